@@ -1,0 +1,1 @@
+"""Hardware supervisor: actuator-space mapping, limit checks and CAN streaming."""

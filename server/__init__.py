@@ -1,0 +1,1 @@
+"""Service: REST API, database, job queue, worker and the `exo` command line."""

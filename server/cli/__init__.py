@@ -1,0 +1,1 @@
+"""The `exo` command line: one root parser, subcommands contributed by each package."""

@@ -1,0 +1,1 @@
+"""Robot models (tree abstraction and series-parallel hybrid) and motion generation."""

@@ -1,0 +1,1 @@
+"""`exo` subcommands of the solver package (model, hybrid, solve)."""
