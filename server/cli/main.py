@@ -40,6 +40,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except CommandError as error:
         print(f"exo {args.command}: error: {error}", file=sys.stderr)
         return 2
+    except BrokenPipeError:
+        # The reader (e.g. `| head`) went away: stop quietly, as POSIX tools do.
+        sys.stderr.close()
+        return 141
 
 
 if __name__ == "__main__":
