@@ -79,6 +79,28 @@ def log6_translation(w: Matrix, p: Matrix) -> Matrix:
     return alpha * p - 0.5 * ca.cross(w, p) + beta * ca.dot(w, p) * w
 
 
+def rotation_log(R: Matrix) -> Matrix:
+    """Rotation vector [rad] of a rotation matrix, as ``pin.log3`` for angles below ``pi``.
+
+    ``w = atan2(s, c) / (2 s) vee(R - R^T)`` with ``s = sin t = |vee| / 2``,
+    ``c = cos t = (tr R - 1) / 2``; its series ``(1 + s^2 / 6) / 2`` near ``t = 0`` keeps the
+    expression and its derivatives finite at the identity. Ill-conditioned near ``t = pi``.
+    """
+    vee = ca.vertcat(R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1])
+    s2 = ca.dot(vee, vee) / 4
+    c = (R[0, 0] + R[1, 1] + R[2, 2] - 1) / 2
+    small = ca.logic_and(s2 < _TAYLOR_ANGLE**2, c > 0)
+    s = ca.sqrt(ca.if_else(small, 1.0, s2))
+    scale = ca.if_else(small, (1 + s2 / 6) / 2, ca.atan2(s, c) / (2 * s))
+    return scale * vee
+
+
+def placement_log(R: Matrix, p: Matrix) -> Matrix:
+    """Twist ``[v; w]`` with ``exp6([v; w]) = (R, p)``, as ``pin.log6`` for angles below ``pi``."""
+    w = rotation_log(R)
+    return ca.vertcat(log6_translation(w, p), w)
+
+
 def _free_flyer_integrate(q: Matrix, v: Matrix) -> Matrix:
     w = v[3:6]
     a, b, c = exp3_left_jacobian_terms(w)
@@ -157,4 +179,9 @@ __all__ = [
     "integrate",
     "integrate_function",
     "neutral_configuration",
+    "placement_log",
+    "quaternion_exp",
+    "quaternion_log",
+    "quaternion_product",
+    "rotation_log",
 ]

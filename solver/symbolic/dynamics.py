@@ -26,18 +26,14 @@ def world_inertias(tree: KinematicTree, state: KinematicState) -> tuple[SpatialI
     )
 
 
-def rnea(
-    tree: KinematicTree, q: Matrix, v: Matrix, a: Matrix, fext: Matrix | None = None
+def inverse_dynamics(
+    tree: KinematicTree, state: KinematicState, fext: Matrix | None = None
 ) -> Matrix:
-    """Joint torques/forces ``tau`` [N m or N] of ``M a + b = tau + J^T fext``, as ``pin.rnea``.
+    """RNEA backward pass on a `KinematicState` that has velocities and accelerations.
 
-    ``fext`` (6 x njoints, optional) holds in column ``i`` the external force ``[f; n]`` [N, N m]
-    applied to the body of joint ``i``, expressed in the frame of joint ``i`` (Pinocchio's
-    ``fext[i]``); column 0 (the universe) is ignored, as Pinocchio does.
     Recursion (RBDA Table 5.1, world frame): ``f_i = Y_i (a_i - g) + v_i ×* Y_i v_i - fext_i``,
-    ``tau_i = S_i^T sum_{k in subtree(i)} f_k``.
+    ``tau_i = S_i^T sum_{k in subtree(i)} f_k``; ``fext`` as in `rnea`.
     """
-    state = forward_kinematics(tree, q, v, a)
     inertias = world_inertias(tree, state)
     gravity = ca.DM(tree.gravity)
     forces: list[Matrix] = [ca.DM.zeros(6, 1)] * tree.njoints
@@ -57,13 +53,24 @@ def rnea(
     return ca.vertcat(*tau)
 
 
-def crba(tree: KinematicTree, q: Matrix) -> Matrix:
-    """Joint-space inertia matrix ``M(q)`` (nv x nv, symmetric), as ``pin.crba`` symmetrised.
+def rnea(
+    tree: KinematicTree, q: Matrix, v: Matrix, a: Matrix, fext: Matrix | None = None
+) -> Matrix:
+    """Joint torques/forces ``tau`` [N m or N] of ``M a + b = tau + J^T fext``, as ``pin.rnea``.
+
+    ``fext`` (6 x njoints, optional) holds in column ``i`` the external force ``[f; n]`` [N, N m]
+    applied to the body of joint ``i``, expressed in the frame of joint ``i`` (Pinocchio's
+    ``fext[i]``); column 0 (the universe) is ignored, as Pinocchio does.
+    """
+    return inverse_dynamics(tree, forward_kinematics(tree, q, v, a), fext)
+
+
+def mass_matrix(tree: KinematicTree, state: KinematicState) -> Matrix:
+    """CRBA on a `KinematicState` (only placements and motion subspaces are used).
 
     Composite inertias ``Yc_i = sum_{k in subtree(i)} Y_k`` (world frame), then
     ``M[j, i] = S_j^T Yc_i S_i`` for ``j`` on the support of ``i`` (RBDA Table 6.2).
     """
-    state = forward_kinematics(tree, q)
     composite = list(world_inertias(tree, state))
     for joint in reversed(tree.moving_joints()):
         if joint.parent > 0:
@@ -82,6 +89,12 @@ def crba(tree: KinematicTree, q: Matrix) -> Matrix:
     return ca.vertcat(*(ca.horzcat(*row) for row in M))
 
 
+def crba(tree: KinematicTree, q: Matrix) -> Matrix:
+    """Joint-space inertia matrix ``M(q)`` [kg, kg m, kg m^2] (nv x nv, full symmetric), as
+    ``pin.crba`` with its lower triangle filled."""
+    return mass_matrix(tree, forward_kinematics(tree, q))
+
+
 def nonlinear_effects(tree: KinematicTree, q: Matrix, v: Matrix) -> Matrix:
     """Coriolis, centrifugal and gravity torques ``b = C v + g``, as ``pin.nonLinearEffects``."""
     return rnea(tree, q, v, ca.DM.zeros(tree.nv, 1))
@@ -96,10 +109,12 @@ def generalized_gravity(tree: KinematicTree, q: Matrix) -> Matrix:
 def forward_dynamics(tree: KinematicTree, q: Matrix, v: Matrix, tau: Matrix) -> Matrix:
     """Joint accelerations ``a = M^{-1} (tau - b)`` [rad/s^2 or m/s^2], as ``pin.aba``.
 
-    Solved with the tree-sparse Cholesky factor of the CRBA mass matrix (see `cholesky`).
+    Solved with the tree-sparse Cholesky factor of the CRBA mass matrix (see `cholesky`);
+    one kinematic pass with ``a = 0`` serves both ``M`` and ``b``.
     """
-    factor = TreeCholesky.factor(crba(tree, q), tree.dof_parent)
-    return factor.solve(tau - nonlinear_effects(tree, q, v))
+    state = forward_kinematics(tree, q, v, ca.DM.zeros(tree.nv, 1))
+    factor = TreeCholesky.factor(mass_matrix(tree, state), tree.dof_parent)
+    return factor.solve(tau - inverse_dynamics(tree, state))
 
 
 def rnea_function(
@@ -155,6 +170,8 @@ __all__ = [
     "forward_dynamics_function",
     "generalized_gravity",
     "gravity_function",
+    "inverse_dynamics",
+    "mass_matrix",
     "mass_matrix_function",
     "nonlinear_effects",
     "nonlinear_effects_function",
