@@ -11,13 +11,11 @@ import importlib
 import sys
 from collections.abc import Sequence
 
+from server.cli.errors import CommandError
+
 COMMAND_MODULES: tuple[str, ...] = (
     "solver.cli.model",
 )
-
-
-class CommandError(Exception):
-    """A command failed for a reason the user can act on; printed without a traceback."""
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -44,7 +42,3 @@ def main(argv: Sequence[str] | None = None) -> int:
         # The reader (e.g. `| head`) went away: stop quietly, as POSIX tools do.
         sys.stderr.close()
         return 141
-
-
-if __name__ == "__main__":
-    sys.exit(main())
