@@ -15,6 +15,11 @@ from server.cli.errors import CommandError
 
 COMMAND_MODULES: tuple[str, ...] = (
     "solver.cli.model",
+    "server.cli.up",
+    "server.cli.worker",
+    "server.cli.user",
+    "server.cli.migrate",
+    "server.cli.audit",
 )
 
 

@@ -1,0 +1,71 @@
+"""The FastAPI application factory."""
+
+from __future__ import annotations
+
+from collections.abc import AsyncIterator
+from contextlib import asynccontextmanager
+from pathlib import Path
+
+from fastapi import APIRouter, FastAPI
+from fastapi.staticfiles import StaticFiles
+
+from server.api.errors import install_error_handlers
+from server.api.routes import (
+    audit,
+    auth,
+    health,
+    jobs,
+    motions,
+    patients,
+    sessions,
+    trajectories,
+    users,
+)
+from server.db.engine import make_engine
+from server.db.sessions import Database
+from server.settings import Settings
+
+API_PREFIX = "/api/v1"
+
+
+def console_static_dir(settings: Settings) -> Path:
+    """Folder served at ``/console``: the setting, or ``static/`` of the console package."""
+    if settings.console_dir is not None:
+        return settings.console_dir
+    return Path(__file__).resolve().parents[2] / "console" / "static"
+
+
+def create_app(settings: Settings, database: Database | None = None) -> FastAPI:
+    """Build the API for ``settings``; the database must already be migrated."""
+    db = database or Database(make_engine(settings))
+
+    @asynccontextmanager
+    async def lifespan(_app: FastAPI) -> AsyncIterator[None]:
+        yield
+        db.dispose()
+
+    app = FastAPI(
+        title="Recupera-Reha service",
+        version="1",
+        description="Patients, motion requests, OCP jobs, trajectories, approvals, sessions.",
+        lifespan=lifespan,
+        max_body_size=settings.payload_limit_bytes,
+    )
+    app.state.settings = settings
+    app.state.database = db
+    install_error_handlers(app)
+    api = APIRouter(prefix=API_PREFIX)
+    for module in (health, auth, users, patients, motions, jobs, trajectories, sessions, audit):
+        api.include_router(module.router)
+    app.include_router(api)
+    app.mount(
+        "/console",
+        StaticFiles(directory=console_static_dir(settings), html=True, check_dir=False),
+        name="console",
+    )
+    return app
+
+
+def app_from_environment() -> FastAPI:
+    """Factory for ``uvicorn --factory``: settings from ``EXO_*`` variables."""
+    return create_app(Settings())

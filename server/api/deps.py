@@ -1,0 +1,116 @@
+"""FastAPI dependencies: settings, database, the authenticated user and role checks."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterator
+from datetime import timedelta
+from typing import Annotated
+
+from fastapi import Depends, Request
+from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
+from sqlalchemy import select
+from sqlalchemy.orm import Session
+
+from server.db.sessions import Database
+from server.db.types import utc_now
+from server.errors import Forbidden, NotAuthenticated
+from server.models import AuthSession, Role, User
+from server.security.tokens import token_digest
+from server.settings import Settings
+
+SESSION_COOKIE = "exo_session"
+CSRF_COOKIE = "exo_csrf"
+CSRF_HEADER = "X-CSRF-Token"
+_SAFE_METHODS = frozenset({"GET", "HEAD", "OPTIONS"})
+# Paths a user whose password must change may still use.
+_PASSWORD_CHANGE_PATHS = frozenset(
+    {"/api/v1/auth/password", "/api/v1/auth/logout", "/api/v1/auth/me"}
+)
+
+_bearer = HTTPBearer(auto_error=False, description="The `access_token` of a login.")
+
+
+def get_settings(request: Request) -> Settings:
+    """The settings the app was created with."""
+    return request.app.state.settings
+
+
+def get_database(request: Request) -> Database:
+    """The app's database."""
+    return request.app.state.database
+
+
+SettingsDep = Annotated[Settings, Depends(get_settings)]
+DatabaseDep = Annotated[Database, Depends(get_database)]
+
+
+def get_read_session(db: DatabaseDep) -> Iterator[Session]:
+    """A session for reads (deferred transaction), closed after the request."""
+    with db.session("read") as session:
+        yield session
+
+
+ReadSession = Annotated[Session, Depends(get_read_session)]
+
+
+def get_auth_session(
+    request: Request,
+    db: DatabaseDep,
+    settings: SettingsDep,
+    credentials: Annotated[HTTPAuthorizationCredentials | None, Depends(_bearer)],
+) -> AuthSession:
+    """The caller's live login session, from the bearer token or the console's cookie.
+
+    Cookie-carried sessions must echo the CSRF token in ``X-CSRF-Token`` on unsafe methods.
+    Activity older than a twentieth of the inactivity timeout is refreshed.
+    """
+    token = credentials.credentials if credentials else request.cookies.get(SESSION_COOKIE)
+    if not token:
+        raise NotAuthenticated("log in first: send 'Authorization: Bearer <access_token>'")
+    with db.session("read") as session:
+        auth = session.scalars(
+            select(AuthSession).where(AuthSession.token_sha256 == token_digest(token))
+        ).first()
+    now = utc_now()
+    timeout = timedelta(seconds=settings.session_inactivity_timeout_s)
+    if auth is None or auth.revoked_at is not None or not auth.user.active:
+        raise NotAuthenticated("session is unknown or revoked")
+    if now - auth.last_seen_at > timeout:
+        raise NotAuthenticated("session expired after inactivity")
+    cookie_session = credentials is None and request.method not in _SAFE_METHODS
+    if cookie_session and request.headers.get(CSRF_HEADER) != auth.csrf_token:
+        raise Forbidden(f"cookie sessions must send the {CSRF_HEADER} header")
+    if auth.user.must_change_password and request.url.path not in _PASSWORD_CHANGE_PATHS:
+        raise Forbidden("change the one-time password first: POST /api/v1/auth/password")
+    if now - auth.last_seen_at > timeout / 20:
+        with db.transaction("write") as session:
+            session.get(AuthSession, auth.id).last_seen_at = now
+    return auth
+
+
+AuthSessionDep = Annotated[AuthSession, Depends(get_auth_session)]
+
+
+def get_current_user(auth: AuthSessionDep) -> User:
+    """The authenticated user."""
+    return auth.user
+
+
+CurrentUser = Annotated[User, Depends(get_current_user)]
+
+
+def require_role(*roles: Role) -> Callable[[User], User]:
+    """A dependency admitting only users with one of ``roles`` (403 otherwise)."""
+    allowed = ", ".join(role.value for role in roles)
+
+    def check(user: CurrentUser) -> User:
+        if user.role not in roles:
+            raise Forbidden(f"needs role {allowed}; you are {user.role.value}")
+        return user
+
+    return check
+
+
+Therapist = Annotated[User, Depends(require_role(Role.THERAPIST))]
+Admin = Annotated[User, Depends(require_role(Role.ADMIN))]
+TherapistOrEngineer = Annotated[User, Depends(require_role(Role.THERAPIST, Role.ENGINEER))]

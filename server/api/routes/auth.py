@@ -1,0 +1,114 @@
+"""Login, logout, the caller's account and password change."""
+
+from __future__ import annotations
+
+import secrets
+from datetime import timedelta
+
+from fastapi import APIRouter, Response
+from sqlalchemy import delete, func, select
+
+from server.api.deps import (
+    CSRF_COOKIE,
+    SESSION_COOKIE,
+    AuthSessionDep,
+    CurrentUser,
+    DatabaseDep,
+    SettingsDep,
+)
+from server.api.schemas.auth import LoginCreate, LoginPublic, PasswordChange
+from server.api.schemas.common import ERROR_RESPONSES, ErrorPublic
+from server.api.schemas.users import UserPublic
+from server.audit import chain
+from server.db.types import utc_now
+from server.errors import Forbidden, NotAuthenticated, TooManyAttempts
+from server.models import AuthSession, LoginFailure, User
+from server.security.passwords import hash_password, verify_password
+from server.security.tokens import new_token, token_digest
+
+router = APIRouter(prefix="/auth", tags=["auth"], responses=ERROR_RESPONSES)
+
+
+@router.post(
+    "/login", responses={429: {"model": ErrorPublic, "description": "Too many failed logins"}}
+)
+def login(
+    body: LoginCreate, response: Response, db: DatabaseDep, settings: SettingsDep
+) -> LoginPublic:
+    """Exchange credentials for a bearer token (and the console's cookie session).
+
+    After ``login_max_failures`` failures for one name within ``login_window_s`` [s],
+    further attempts answer 429 until the window has passed.
+    """
+    window_start = utc_now() - timedelta(seconds=settings.login_window_s)
+    with db.session("read") as session:
+        failures = session.scalar(
+            select(func.count()).where(
+                LoginFailure.username == body.username, LoginFailure.at > window_start
+            )
+        )
+        if failures >= settings.login_max_failures:
+            raise TooManyAttempts(settings.login_window_s)
+        user = session.scalars(select(User).where(User.username == body.username)).first()
+    if user is None or not user.active or not verify_password(user.password_hash, body.password):
+        with db.transaction("durable") as session:
+            session.add(LoginFailure(username=body.username))
+            chain.append(session, "login.failed", actor=None, target=body.username[:128])
+        raise NotAuthenticated("wrong user name or password")
+    token = new_token()
+    with db.transaction("durable") as session:
+        session.execute(delete(LoginFailure).where(LoginFailure.username == user.username))
+        session.add(
+            AuthSession(
+                user_id=user.id, token_sha256=token_digest(token), csrf_token=secrets.token_hex(16)
+            )
+        )
+        chain.append(session, "login", actor=user, target=f"user:{user.id}")
+        csrf = session.scalars(
+            select(AuthSession.csrf_token).where(AuthSession.token_sha256 == token_digest(token))
+        ).one()
+    max_age = int(settings.session_inactivity_timeout_s)
+    response.set_cookie(SESSION_COOKIE, token, httponly=True, samesite="strict", max_age=max_age)
+    response.set_cookie(CSRF_COOKIE, csrf, samesite="strict", max_age=max_age)
+    return LoginPublic(
+        access_token=token,
+        inactivity_timeout_s=settings.session_inactivity_timeout_s,
+        password_change_required=user.must_change_password,
+        user=UserPublic.model_validate(user),
+    )
+
+
+@router.post("/logout", status_code=204)
+def logout(auth: AuthSessionDep, response: Response, db: DatabaseDep) -> None:
+    """Revoke the caller's session."""
+    with db.transaction("durable") as session:
+        session.get(AuthSession, auth.id).revoked_at = utc_now()
+        chain.append(session, "logout", actor=auth.user, target=f"user:{auth.user.id}")
+    response.delete_cookie(SESSION_COOKIE)
+    response.delete_cookie(CSRF_COOKIE)
+
+
+@router.get("/me")
+def me(user: CurrentUser) -> UserPublic:
+    """The caller's account."""
+    return UserPublic.model_validate(user)
+
+
+@router.post("/password", status_code=204)
+def change_password(body: PasswordChange, auth: AuthSessionDep, db: DatabaseDep) -> None:
+    """Replace the caller's password; every other session of the caller is revoked."""
+    if not verify_password(auth.user.password_hash, body.current_password):
+        raise Forbidden("current password is wrong", field="current_password")
+    with db.transaction("durable") as session:
+        user = session.get(User, auth.user.id)
+        user.password_hash = hash_password(body.new_password)
+        user.must_change_password = False
+        for other in session.scalars(
+            select(AuthSession).where(
+                AuthSession.user_id == user.id,
+                AuthSession.id != auth.id,
+                AuthSession.revoked_at.is_(None),
+            )
+        ):
+            other.revoked_at = utc_now()
+        chain.append(session, "password.change", actor=user, target=f"user:{user.id}")

@@ -1,0 +1,102 @@
+"""Jobs: status, the live progress stream and cancellation."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import AsyncIterator
+from typing import Annotated
+
+import anyio
+from fastapi import APIRouter, Depends, Query
+from fastapi.sse import EventSourceResponse, ServerSentEvent
+from sqlalchemy import select
+
+from server.api import access
+from server.api.deps import DatabaseDep, ReadSession, SettingsDep, TherapistOrEngineer
+from server.api.schemas.common import ERROR_RESPONSES
+from server.api.schemas.jobs import JobPublic
+from server.db.sessions import Database
+from server.errors import Conflict
+from server.models import Job, JobState, MotionRequest
+from server.queue import claims
+
+router = APIRouter(prefix="/jobs", tags=["jobs"], responses=ERROR_RESPONSES)
+
+
+def job_public(job: Job) -> JobPublic:
+    """The public view of ``job``."""
+    return JobPublic.model_validate(job)
+
+
+@router.get("")
+def list_jobs(
+    user: TherapistOrEngineer,
+    session: ReadSession,
+    state: JobState | None = None,
+    limit: int = Query(100, ge=1, le=500),
+) -> list[JobPublic]:
+    """Jobs the caller reaches, newest first."""
+    query = select(Job)
+    if user.role == "therapist":
+        query = query.join(MotionRequest).where(
+            MotionRequest.patient_id.in_(access.assigned_patient_ids(user))
+        )
+    if state is not None:
+        query = query.where(Job.state == state)
+    return [job_public(j) for j in session.scalars(query.order_by(Job.id.desc()).limit(limit))]
+
+
+@router.get("/{job_id}")
+def get_job(job_id: int, user: TherapistOrEngineer, session: ReadSession) -> JobPublic:
+    """A job's state, progress, error and trajectory id."""
+    return job_public(access.job_for(session, user, job_id))
+
+
+def _visible_job_id(job_id: int, user: TherapistOrEngineer, session: ReadSession) -> int:
+    """Authorise the stream before it starts (404/403 cannot be sent mid-stream)."""
+    return access.job_for(session, user, job_id).id
+
+
+VisibleJobId = Annotated[int, Depends(_visible_job_id)]
+
+
+def _read_job(db: Database, job_id: int) -> tuple[JobPublic, int]:
+    with db.session("read") as session:
+        job = session.get(Job, job_id)
+        return job_public(job), job.progress_seq
+
+
+@router.get("/{job_id}/events", response_class=EventSourceResponse)
+async def job_events(
+    visible_id: VisibleJobId, db: DatabaseDep, settings: SettingsDep
+) -> AsyncIterator[ServerSentEvent]:
+    """Server-sent events: ``state`` on each state change, ``progress`` on each new
+    iteration report; the stream ends after a terminal state (or after ``sse_max_s`` [s],
+    when the client reconnects).
+
+    Each event's data is the job as ``GET /jobs/{id}`` returns it; its id is the job's
+    progress sequence number.
+    """
+    deadline = time.monotonic() + settings.sse_max_s
+    last_seq, last_state = -1, None
+    while True:
+        job, seq = await anyio.to_thread.run_sync(_read_job, db, visible_id)
+        if job.state != last_state or seq != last_seq:
+            event = "state" if job.state != last_state else "progress"
+            yield ServerSentEvent(event=event, data=job.model_dump(mode="json"), id=str(seq))
+            last_seq, last_state = seq, job.state
+        if job.state.terminal or time.monotonic() > deadline:
+            return
+        await anyio.sleep(settings.sse_poll_s)
+
+
+@router.post("/{job_id}/cancel")
+def cancel_job(job_id: int, user: TherapistOrEngineer, db: DatabaseDep) -> JobPublic:
+    """Cancel a queued job at once, or ask a running job's worker to stop (409 if finished)."""
+    with db.transaction("write") as session:
+        job = access.job_for(session, user, job_id)
+        if JobState(job.state).terminal:
+            raise Conflict(f"job {job_id} is already {job.state.value}")
+        claims.request_cancel(session, job)
+        session.flush()
+        return job_public(job)

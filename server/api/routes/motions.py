@@ -1,0 +1,81 @@
+"""Motion requests: creating one queues its job."""
+
+from __future__ import annotations
+
+from fastapi import APIRouter, Query
+from sqlalchemy import select
+from sqlalchemy.orm import Session
+
+from server.api import access
+from server.api.deps import DatabaseDep, ReadSession, Therapist
+from server.api.routes.jobs import job_public
+from server.api.schemas.common import ERROR_RESPONSES
+from server.api.schemas.jobs import JobPublic
+from server.api.schemas.motions import MotionCreate, MotionPublic
+from server.models import Job, MotionRequest
+from server.queue import claims
+
+router = APIRouter(prefix="/motions", tags=["motions"], responses=ERROR_RESPONSES)
+
+
+def _public(session: Session, motion: MotionRequest) -> MotionPublic:
+    job = session.scalars(select(Job).where(Job.motion_request_id == motion.id)).one()
+    return MotionPublic(
+        id=motion.id,
+        patient_id=motion.patient_id,
+        type=motion.type,
+        params=motion.params,
+        requested_by=motion.requested_by_id,
+        requested_at=motion.requested_at,
+        job_id=job.id,
+        job_state=job.state.value,
+    )
+
+
+@router.post("", status_code=201)
+def create_motion(body: MotionCreate, user: Therapist, db: DatabaseDep) -> MotionPublic:
+    """Request a motion for one of the caller's patients; its job is queued at once."""
+    with db.transaction("write") as session:
+        access.patient_for(session, user, body.patient_id)
+        motion = MotionRequest(
+            patient_id=body.patient_id, type=body.type, params=body.params, requested_by_id=user.id
+        )
+        session.add(motion)
+        session.flush()
+        session.add(Job(motion_request_id=motion.id))
+        session.flush()
+        return _public(session, motion)
+
+
+@router.get("")
+def list_motions(
+    user: Therapist,
+    session: ReadSession,
+    patient_id: int | None = Query(None, ge=1),
+    limit: int = Query(100, ge=1, le=500),
+) -> list[MotionPublic]:
+    """The caller's patients' requests, newest first (optionally of one patient)."""
+    query = select(MotionRequest).where(
+        MotionRequest.patient_id.in_(access.assigned_patient_ids(user))
+    )
+    if patient_id is not None:
+        query = query.where(MotionRequest.patient_id == patient_id)
+    motions = session.scalars(query.order_by(MotionRequest.id.desc()).limit(limit))
+    return [_public(session, m) for m in motions]
+
+
+@router.get("/{motion_id}")
+def get_motion(motion_id: int, user: Therapist, session: ReadSession) -> MotionPublic:
+    """One request."""
+    return _public(session, access.motion_for(session, user, motion_id))
+
+
+@router.post("/{motion_id}/cancel")
+def cancel_motion(motion_id: int, user: Therapist, db: DatabaseDep) -> JobPublic:
+    """Cancel a request's job (see ``POST /jobs/{id}/cancel``)."""
+    with db.transaction("write") as session:
+        access.motion_for(session, user, motion_id)
+        job = session.scalars(select(Job).where(Job.motion_request_id == motion_id)).one()
+        claims.request_cancel(session, job)
+        session.flush()
+        return job_public(job)

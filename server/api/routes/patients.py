@@ -1,0 +1,100 @@
+"""Patients: therapists see and create their own; admins assign therapists."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from fastapi import APIRouter
+from sqlalchemy import select
+from sqlalchemy.exc import IntegrityError
+
+from server.api import access
+from server.api.deps import Admin, DatabaseDep, ReadSession, Therapist
+from server.api.schemas.common import ERROR_RESPONSES
+from server.api.schemas.patients import PatientCreate, PatientPublic, TherapistAssignment
+from server.audit import chain
+from server.errors import Conflict, InvalidInput, NotFound
+from server.models import Patient, Role, User
+from server.patient_export import export_patient
+
+router = APIRouter(prefix="/patients", tags=["patients"], responses=ERROR_RESPONSES)
+
+
+def to_public(patient: Patient) -> PatientPublic:
+    """The public view of ``patient``."""
+    return PatientPublic(
+        id=patient.id,
+        code=patient.code,
+        height_m=patient.height_m,
+        body_mass_kg=patient.body_mass_kg,
+        created_at=patient.created_at,
+        therapist_ids=sorted(t.id for t in patient.therapists),
+    )
+
+
+@router.get("")
+def list_patients(user: Therapist, session: ReadSession) -> list[PatientPublic]:
+    """The caller's patients."""
+    query = select(Patient).where(Patient.id.in_(access.assigned_patient_ids(user)))
+    return [to_public(p) for p in session.scalars(query.order_by(Patient.id))]
+
+
+@router.post("", status_code=201)
+def create_patient(body: PatientCreate, user: Therapist, db: DatabaseDep) -> PatientPublic:
+    """Register a patient, assigned to the caller."""
+    try:
+        with db.transaction("write") as session:
+            patient = Patient(**body.model_dump(), created_by_id=user.id)
+            patient.therapists.append(session.get(User, user.id))
+            session.add(patient)
+            session.flush()
+            public = to_public(patient)
+    except IntegrityError as error:
+        raise Conflict(f"patient code {body.code!r} exists", field="code") from error
+    return public
+
+
+@router.get("/{patient_id}")
+def get_patient(patient_id: int, user: Therapist, session: ReadSession) -> PatientPublic:
+    """One of the caller's patients."""
+    return to_public(access.patient_for(session, user, patient_id))
+
+
+@router.put("/{patient_id}/therapists")
+def assign_therapists(
+    patient_id: int, body: TherapistAssignment, admin: Admin, db: DatabaseDep
+) -> PatientPublic:
+    """Set the therapists of a patient (audited as a configuration change)."""
+    with db.transaction("durable") as session:
+        patient = session.get(Patient, patient_id)
+        if patient is None:
+            raise NotFound("patient", patient_id)
+        therapists = [session.get(User, user_id) for user_id in dict.fromkeys(body.user_ids)]
+        for user_id, therapist in zip(body.user_ids, therapists, strict=False):
+            if therapist is None or therapist.role != Role.THERAPIST:
+                raise InvalidInput(f"user {user_id} is not a therapist", field="user_ids")
+        patient.therapists = therapists
+        chain.append(
+            session,
+            "patient.assign",
+            actor=admin,
+            target=f"patient:{patient_id}",
+            details={"therapist_ids": sorted(t.id for t in therapists)},
+        )
+        session.flush()
+        return to_public(patient)
+
+
+@router.get("/{patient_id}/export")
+def export(patient_id: int, user: Therapist, session: ReadSession) -> dict[str, Any]:
+    """Everything stored about one patient, as JSON (data portability)."""
+    return export_patient(session, access.patient_for(session, user, patient_id))
+
+
+@router.delete("/{patient_id}", status_code=204)
+def delete_patient(patient_id: int, user: Therapist, db: DatabaseDep) -> None:
+    """Erase a patient and everything derived (requests, jobs, trajectories, sessions, logs)."""
+    with db.transaction("durable") as session:
+        patient = access.patient_for(session, user, patient_id)
+        chain.append(session, "patient.delete", actor=user, target=f"patient:{patient_id}")
+        session.delete(patient)

@@ -1,0 +1,127 @@
+"""Trajectories: summary, validation, plot series, the file, and approval."""
+
+from __future__ import annotations
+
+import hashlib
+
+from fastapi import APIRouter, Response
+from sqlalchemy import select
+from sqlalchemy.orm import Session
+
+from server.api import access
+from server.api.deps import DatabaseDep, ReadSession, Therapist, TherapistOrEngineer
+from server.api.schemas.common import ERROR_RESPONSES
+from server.api.schemas.trajectories import (
+    ApprovalCreate,
+    ApprovalPublic,
+    SeriesPublic,
+    TrajectoryPublic,
+)
+from server.audit import chain
+from server.errors import Conflict
+from server.models import Approval, Trajectory
+from server.storage.series import unpack_series
+
+router = APIRouter(prefix="/trajectories", tags=["trajectories"], responses=ERROR_RESPONSES)
+
+
+def file_sha256(trajectory: Trajectory) -> str:
+    """SHA-256 (hex) of the stored file, recomputed: the stored hash column is not trusted."""
+    return hashlib.sha256(trajectory.file).hexdigest()
+
+
+def current_approval(session: Session, trajectory: Trajectory) -> Approval | None:
+    """The newest approval whose hash is the file's current hash, if any."""
+    return session.scalars(
+        select(Approval)
+        .where(
+            Approval.trajectory_id == trajectory.id,
+            Approval.content_hash == file_sha256(trajectory),
+        )
+        .order_by(Approval.id.desc())
+        .limit(1)
+    ).first()
+
+
+def _public(session: Session, trajectory: Trajectory) -> TrajectoryPublic:
+    approval = current_approval(session, trajectory)
+    return TrajectoryPublic(
+        id=trajectory.id,
+        job_id=trajectory.job_id,
+        patient_id=trajectory.patient_id,
+        content_hash=file_sha256(trajectory),
+        size_bytes=len(trajectory.file),
+        summary=trajectory.summary,
+        validation=trajectory.validation,
+        validation_passed=trajectory.validation_passed,
+        approved=approval is not None,
+        approval=ApprovalPublic.model_validate(approval) if approval else None,
+        created_at=trajectory.created_at,
+    )
+
+
+@router.get("/{trajectory_id}")
+def get_trajectory(
+    trajectory_id: int, user: TherapistOrEngineer, session: ReadSession
+) -> TrajectoryPublic:
+    """Summary (converged, iterations, solve time [s], cost, backend), validation, approval."""
+    return _public(session, access.trajectory_for(session, user, trajectory_id))
+
+
+@router.get("/{trajectory_id}/series")
+def get_series(trajectory_id: int, user: TherapistOrEngineer, session: ReadSession) -> SeriesPublic:
+    """The downsampled time series for plots."""
+    trajectory = access.trajectory_for(session, user, trajectory_id)
+    return SeriesPublic(trajectory_id=trajectory.id, series=unpack_series(trajectory.series))
+
+
+@router.get(
+    "/{trajectory_id}/file",
+    response_class=Response,
+    responses={200: {"content": {"application/octet-stream": {}}, "description": "The file"}},
+)
+def get_file(trajectory_id: int, user: TherapistOrEngineer, session: ReadSession) -> Response:
+    """The solver's trajectory file, byte for byte; ``X-Content-SHA256`` is its hash."""
+    trajectory = access.trajectory_for(session, user, trajectory_id)
+    digest = file_sha256(trajectory)
+    return Response(
+        trajectory.file,
+        media_type="application/octet-stream",
+        headers={
+            "X-Content-SHA256": digest,
+            "ETag": f'"{digest}"',
+            "Content-Disposition": f'attachment; filename="trajectory-{trajectory.id}.bin"',
+        },
+    )
+
+
+@router.post("/{trajectory_id}/approval", status_code=201)
+def approve(
+    trajectory_id: int, body: ApprovalCreate, user: Therapist, db: DatabaseDep
+) -> ApprovalPublic:
+    """Approve the trajectory as reviewed: ``content_hash`` must be the file's current hash
+    and the solver's validation must have passed. Recorded durably and audited.
+    """
+    with db.transaction("durable") as session:
+        trajectory = access.trajectory_for(session, user, trajectory_id, engineers=False)
+        if not trajectory.validation_passed:
+            raise Conflict("trajectory failed validation and cannot be approved")
+        if body.content_hash != file_sha256(trajectory):
+            raise Conflict(
+                "content_hash is not the trajectory's current hash", field="content_hash"
+            )
+        if current_approval(session, trajectory) is not None:
+            raise Conflict(f"trajectory {trajectory_id} is already approved")
+        approval = Approval(
+            trajectory_id=trajectory.id, approved_by_id=user.id, content_hash=body.content_hash
+        )
+        session.add(approval)
+        session.flush()
+        chain.append(
+            session,
+            "trajectory.approve",
+            actor=user,
+            target=f"trajectory:{trajectory.id}",
+            details={"content_hash": body.content_hash, "approval_id": approval.id},
+        )
+        return ApprovalPublic.model_validate(approval)

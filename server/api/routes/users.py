@@ -1,0 +1,64 @@
+"""Accounts, managed by admins only."""
+
+from __future__ import annotations
+
+from fastapi import APIRouter
+from sqlalchemy import select
+from sqlalchemy.exc import IntegrityError
+
+from server import accounts
+from server.api.deps import Admin, DatabaseDep, ReadSession
+from server.api.schemas.common import ERROR_RESPONSES
+from server.api.schemas.users import UserCreate, UserPublic, UserUpdate
+from server.audit import chain
+from server.errors import Conflict, NotFound
+from server.models import User
+
+router = APIRouter(prefix="/users", tags=["users"], responses=ERROR_RESPONSES)
+
+
+@router.get("")
+def list_users(_admin: Admin, session: ReadSession) -> list[UserPublic]:
+    """Every account."""
+    return [UserPublic.model_validate(u) for u in session.scalars(select(User).order_by(User.id))]
+
+
+@router.post("", status_code=201)
+def create_user(body: UserCreate, admin: Admin, db: DatabaseDep) -> UserPublic:
+    """Create an account (audited)."""
+    try:
+        with db.transaction("durable") as session:
+            user = accounts.create_user(
+                session, body.username, body.password, body.role, actor=admin
+            )
+    except IntegrityError as error:
+        raise Conflict(f"user name {body.username!r} is taken", field="username") from error
+    return UserPublic.model_validate(user)
+
+
+@router.patch("/{user_id}")
+def update_user(user_id: int, body: UserUpdate, admin: Admin, db: DatabaseDep) -> UserPublic:
+    """Change a role or (de)activate an account; deactivation revokes its sessions (audited)."""
+    with db.transaction("durable") as session:
+        user = session.get(User, user_id)
+        if user is None:
+            raise NotFound("user", user_id)
+        changes = body.model_dump(exclude_none=True, mode="json")
+        if body.role is not None:
+            user.role = body.role
+        if body.active is not None:
+            user.active = body.active
+            if not body.active:
+                accounts.revoke_sessions(session, user_id)
+        chain.append(session, "user.update", actor=admin, target=f"user:{user_id}", details=changes)
+    return UserPublic.model_validate(user)
+
+
+@router.post("/{user_id}/revoke-sessions", status_code=204)
+def revoke_user_sessions(user_id: int, admin: Admin, db: DatabaseDep) -> None:
+    """End every live session of an account (audited)."""
+    with db.transaction("durable") as session:
+        if session.get(User, user_id) is None:
+            raise NotFound("user", user_id)
+        accounts.revoke_sessions(session, user_id)
+        chain.append(session, "user.revoke_sessions", actor=admin, target=f"user:{user_id}")

@@ -1,0 +1,104 @@
+"""Appending to and verifying the hash-chained audit log.
+
+``entry_hash[i] = SHA-256(prev_hash[i] || canonical_json(body[i]))`` with
+``prev_hash[i] = entry_hash[i-1]`` and ``prev_hash[0] = GENESIS``. Changing, inserting or
+deleting any row breaks the equation at that row or the next.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import dataclass
+from typing import Any
+
+from sqlalchemy import select, text
+from sqlalchemy.orm import Session
+
+from server.db.types import utc_now
+from server.models import AuditEntry, User
+
+GENESIS = "0" * 64
+# Any constant works: it names the lock that serialises appends on PostgreSQL.
+_PG_AUDIT_LOCK_KEY = 0x45584F41
+
+
+def _entry_body(entry: AuditEntry) -> bytes:
+    body = {
+        "id": entry.id,
+        "at": entry.at.isoformat(),
+        "actor_id": entry.actor_id,
+        "actor": entry.actor,
+        "action": entry.action,
+        "target": entry.target,
+        "details": entry.details,
+    }
+    return json.dumps(body, sort_keys=True, separators=(",", ":")).encode()
+
+
+def entry_hash(prev_hash: str, entry: AuditEntry) -> str:
+    """The chain hash of ``entry`` following ``prev_hash`` (both hex SHA-256)."""
+    return hashlib.sha256(prev_hash.encode() + _entry_body(entry)).hexdigest()
+
+
+def append(
+    session: Session,
+    action: str,
+    *,
+    actor: User | None,
+    target: str = "",
+    details: dict[str, Any] | None = None,
+) -> AuditEntry:
+    """Append one entry in the caller's (durable) transaction; never log secrets in ``details``."""
+    if session.bind is not None and session.get_bind().dialect.name == "postgresql":
+        session.execute(text("SELECT pg_advisory_xact_lock(:key)"), {"key": _PG_AUDIT_LOCK_KEY})
+    last = session.execute(
+        select(AuditEntry.id, AuditEntry.entry_hash).order_by(AuditEntry.id.desc()).limit(1)
+    ).first()
+    prev_hash = last.entry_hash if last else GENESIS
+    entry = AuditEntry(
+        id=(last.id + 1) if last else 1,
+        at=utc_now().replace(microsecond=0),
+        actor_id=actor.id if actor else None,
+        actor=actor.username if actor else "",
+        action=action,
+        target=target,
+        details=details or {},
+        prev_hash=prev_hash,
+    )
+    entry.entry_hash = entry_hash(prev_hash, entry)
+    session.add(entry)
+    session.flush()
+    return entry
+
+
+@dataclass(frozen=True)
+class ChainReport:
+    """Result of :func:`verify`: ``first_bad_id`` is None when the chain is intact."""
+
+    entries: int
+    first_bad_id: int | None
+    reason: str | None
+
+    @property
+    def ok(self) -> bool:
+        """Whether every entry matched its hash and its predecessor."""
+        return self.first_bad_id is None
+
+
+def verify(session: Session) -> ChainReport:
+    """Recompute the chain in id order and report the first entry that does not match."""
+    prev_hash = GENESIS
+    expected_id = 1
+    count = 0
+    for entry in session.scalars(select(AuditEntry).order_by(AuditEntry.id)):
+        count += 1
+        if entry.id != expected_id:
+            return ChainReport(count, entry.id, f"entry {expected_id} is missing")
+        if entry.prev_hash != prev_hash:
+            return ChainReport(count, entry.id, "prev_hash does not match the previous entry")
+        if entry.entry_hash != entry_hash(prev_hash, entry):
+            return ChainReport(count, entry.id, "entry_hash does not match the entry's content")
+        prev_hash = entry.entry_hash
+        expected_id += 1
+    return ChainReport(count, None, None)

@@ -1,0 +1,37 @@
+"""Options shared by the service's subcommands, and turning them into ``Settings``."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from pydantic import ValidationError
+
+from server.cli.errors import CommandError
+from server.db.engine import make_engine
+from server.db.migrate import upgrade
+from server.db.sessions import Database
+from server.settings import Settings
+
+
+def add_data_dir(parser: argparse.ArgumentParser) -> None:
+    """Add ``--data-dir DIR`` (default: ``EXO_DATA_DIR`` or ``./data``)."""
+    parser.add_argument(
+        "--data-dir", type=Path, default=None, help="folder of the database (default: ./data)"
+    )
+
+
+def load_settings(args: argparse.Namespace) -> Settings:
+    """Settings from the environment, with ``--data-dir`` taking precedence."""
+    overrides = {"data_dir": args.data_dir} if args.data_dir is not None else {}
+    try:
+        return Settings(**overrides)
+    except ValidationError as error:
+        raise CommandError(f"invalid settings: {error}") from error
+
+
+def migrated_database(settings: Settings) -> Database:
+    """The database of ``settings``, migrated to the newest revision."""
+    engine = make_engine(settings)
+    upgrade(engine)
+    return Database(engine)

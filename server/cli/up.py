@@ -1,0 +1,106 @@
+"""``exo up``: migrate, then run the API server and one worker until Ctrl-C or SIGTERM."""
+
+from __future__ import annotations
+
+import argparse
+import secrets
+import signal
+import socket
+import subprocess
+import sys
+from types import FrameType
+
+import uvicorn
+from sqlalchemy import func, select
+
+from server.accounts import create_user
+from server.api.app import create_app
+from server.cli.errors import CommandError
+from server.cli.options import add_data_dir, load_settings, migrated_database
+from server.db.sessions import Database
+from server.models import Role, User
+from server.settings import Settings
+
+WORKER_STOP_TIMEOUT_S = 15.0
+FIRST_ADMIN = "admin"
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add the ``up`` subcommand."""
+    parser = subparsers.add_parser("up", help="run the whole service (API and a worker)")
+    parser.add_argument("--host", default="127.0.0.1", help="address to listen on")
+    parser.add_argument("--port", type=int, default=8000, help="TCP port (0: any free one)")
+    add_data_dir(parser)
+    parser.set_defaults(handler=run)
+
+
+def ensure_first_admin(db: Database) -> str | None:
+    """Create ``admin`` with a random one-time password if there is no account yet."""
+    with db.transaction("durable") as session:
+        if session.scalar(select(func.count()).select_from(User)):
+            return None
+        password = secrets.token_urlsafe(12)
+        create_user(
+            session, FIRST_ADMIN, password, Role.ADMIN, actor=None, must_change_password=True
+        )
+    return password
+
+
+def _bind(host: str, port: int) -> socket.socket:
+    family = socket.AF_INET6 if ":" in host else socket.AF_INET
+    sock = socket.socket(family, socket.SOCK_STREAM)
+    sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+    try:
+        sock.bind((host, port))
+    except OSError as error:
+        sock.close()
+        raise CommandError(f"cannot listen on {host}:{port}: {error.strerror}") from error
+    sock.listen(128)
+    return sock
+
+
+def _start_worker(settings: Settings) -> subprocess.Popen[bytes]:
+    command = [sys.executable, "-m", "server.cli.worker", "--data-dir", str(settings.data_dir)]
+    return subprocess.Popen(command)
+
+
+def _print_welcome(url: str, one_time_password: str | None) -> None:
+    print(f"Recupera-Reha service at {url}  (API {url}/api/v1, docs {url}/docs)")
+    if one_time_password:
+        print(f"First login: user '{FIRST_ADMIN}', one-time password: {one_time_password}")
+        print("  (shown once; change it with POST /api/v1/auth/password before anything else)")
+    else:
+        print("Log in with an existing account; add one with: exo user add NAME --role ROLE")
+    print("Stop with Ctrl-C.", flush=True)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run until SIGINT or SIGTERM, then stop the worker and exit 0."""
+    settings = load_settings(args)
+    db = migrated_database(settings)
+    one_time_password = ensure_first_admin(db)
+    sock = _bind(args.host, args.port)
+    host, port = sock.getsockname()[:2]
+    server = uvicorn.Server(uvicorn.Config(create_app(settings, db), log_level="info"))
+
+    def on_signal(_signum: int, _frame: FrameType | None) -> None:
+        server.should_exit = True
+
+    # uvicorn re-raises the signal it caught once it stopped; these handlers absorb it.
+    signal.signal(signal.SIGTERM, on_signal)
+    signal.signal(signal.SIGINT, on_signal)
+    worker = _start_worker(settings)
+    try:
+        _print_welcome(
+            f"http://{host if ':' not in host else f'[{host}]'}:{port}", one_time_password
+        )
+        server.run(sockets=[sock])
+    finally:
+        worker.terminate()
+        try:
+            worker.wait(WORKER_STOP_TIMEOUT_S)
+        except subprocess.TimeoutExpired:
+            worker.kill()
+            worker.wait()
+        sock.close()
+    return 0

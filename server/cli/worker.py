@@ -1,0 +1,64 @@
+"""``exo worker``: a job queue worker process (also ``python -m server.cli.worker``)."""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import signal
+import sys
+from types import FrameType
+
+from server.cli.errors import CommandError
+from server.cli.options import add_data_dir, load_settings, migrated_database
+from server.errors import RunnerNotFound
+from server.queue.worker import Worker
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """The worker's options."""
+    add_data_dir(parser)
+    parser.add_argument("--worker-id", default=None, help="name in leases (default host:pid)")
+    parser.add_argument("--max-jobs", type=int, default=None, help="exit after this many jobs")
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add the ``worker`` subcommand."""
+    parser = subparsers.add_parser("worker", help="run solver jobs from the queue")
+    add_arguments(parser)
+    parser.set_defaults(handler=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Work the queue until SIGTERM/SIGINT; a running job is handed back on the way out."""
+    logging.basicConfig(level=logging.INFO, format="%(asctime)s worker %(message)s")
+    settings = load_settings(args)
+    db = migrated_database(settings)
+    try:
+        worker = Worker(db, settings, worker_id=args.worker_id)
+    except RunnerNotFound as error:
+        raise CommandError(str(error)) from error
+
+    def stop(_signum: int, _frame: FrameType | None) -> None:
+        worker.stop()
+
+    signal.signal(signal.SIGTERM, stop)
+    signal.signal(signal.SIGINT, stop)
+    logging.getLogger(__name__).info("%s polling %s", worker.worker_id, settings.job_runner)
+    worker.run(max_jobs=args.max_jobs)
+    db.dispose()
+    return 0
+
+
+def main() -> int:
+    """Run the worker without the root ``exo`` parser (used by ``exo up``)."""
+    parser = argparse.ArgumentParser(prog="exo worker")
+    add_arguments(parser)
+    try:
+        return run(parser.parse_args())
+    except CommandError as error:
+        print(f"exo worker: error: {error}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

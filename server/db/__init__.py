@@ -1,0 +1,1 @@
+"""Database access: declarative base, column types, engine and transactions."""

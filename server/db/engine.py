@@ -1,0 +1,66 @@
+"""Engine construction: SQLite pragmas and ``BEGIN IMMEDIATE`` writers, or PostgreSQL.
+
+Transactions come in three kinds, chosen by :func:`server.db.transactions`:
+``read`` (deferred, never takes the write lock), ``write`` (``BEGIN IMMEDIATE``: the write
+lock is taken up front, so two writers never deadlock upgrading a read lock, and waiting
+happens inside ``busy_timeout`` instead of failing with ``database is locked``) and
+``durable`` (``write`` with ``synchronous=FULL``: used for approvals and the audit trail,
+so a commit survives power loss, not only a process crash).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, Literal
+
+from sqlalchemy import Engine, create_engine, event
+from sqlalchemy.engine import make_url
+
+from server.settings import Settings
+
+TxKind = Literal["read", "write", "durable"]
+TX_OPTION = "exo_tx"
+
+
+def make_engine(settings: Settings) -> Engine:
+    """Create the engine for ``settings.resolved_database_url``; create the SQLite folder."""
+    url = make_url(settings.resolved_database_url)
+    if url.get_backend_name() == "sqlite":
+        return _make_sqlite_engine(settings, url.database)
+    return create_engine(url, pool_pre_ping=True, pool_size=5, max_overflow=10)
+
+
+def _make_sqlite_engine(settings: Settings, database: str | None) -> Engine:
+    if not database or database == ":memory:":
+        raise ValueError("the service needs an SQLite file, not an in-memory database")
+    Path(database).parent.mkdir(parents=True, exist_ok=True)
+    engine = create_engine(
+        f"sqlite:///{database}",
+        connect_args={"timeout": settings.sqlite_busy_timeout_ms / 1000.0},
+    )
+    busy_timeout_ms = settings.sqlite_busy_timeout_ms
+
+    @event.listens_for(engine, "connect")
+    def _on_connect(dbapi_connection: Any, _record: Any) -> None:
+        # Let SQLAlchemy's "begin" event below emit BEGIN itself (pysqlite's own implicit
+        # BEGIN would be deferred and come too late for the IMMEDIATE lock).
+        dbapi_connection.isolation_level = None
+        cursor = dbapi_connection.cursor()
+        cursor.execute("PRAGMA journal_mode=WAL")
+        cursor.execute(f"PRAGMA busy_timeout={busy_timeout_ms:d}")
+        cursor.execute("PRAGMA foreign_keys=ON")
+        cursor.close()
+
+    @event.listens_for(engine, "begin")
+    def _on_begin(connection: Any) -> None:
+        kind: TxKind = connection.get_execution_options().get(TX_OPTION, "read")
+        synchronous = "FULL" if kind == "durable" else "NORMAL"
+        connection.exec_driver_sql(f"PRAGMA synchronous={synchronous}")
+        connection.exec_driver_sql("BEGIN" if kind == "read" else "BEGIN IMMEDIATE")
+
+    return engine
+
+
+def is_sqlite(engine: Engine) -> bool:
+    """Whether ``engine`` talks to SQLite (no row locks; the database lock serialises)."""
+    return engine.dialect.name == "sqlite"

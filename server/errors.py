@@ -1,0 +1,83 @@
+"""Exceptions of the service; each carries what the API needs to answer with it."""
+
+from __future__ import annotations
+
+
+class ServiceError(Exception):
+    """Base of every error raised on purpose by ``server``."""
+
+    status_code = 500
+    code = "service_error"
+
+    def __init__(self, message: str, *, field: str | None = None) -> None:
+        super().__init__(message)
+        self.message = message
+        self.field = field
+
+
+class InvalidInput(ServiceError):
+    """A request is well-formed but refers to something it must not (field and reason)."""
+
+    status_code = 422
+    code = "invalid_input"
+
+
+class NotAuthenticated(ServiceError):
+    """No valid, unexpired session came with the request."""
+
+    status_code = 401
+    code = "not_authenticated"
+
+
+class Forbidden(ServiceError):
+    """The caller's role does not allow this operation."""
+
+    status_code = 403
+    code = "forbidden"
+
+
+class NotFound(ServiceError):
+    """The object does not exist or is not visible to the caller."""
+
+    status_code = 404
+    code = "not_found"
+
+    def __init__(self, kind: str, object_id: int | str) -> None:
+        super().__init__(f"{kind} {object_id} not found")
+        self.kind = kind
+        self.object_id = object_id
+
+
+class Conflict(ServiceError):
+    """The object's state does not allow the operation (e.g. cancelling a finished job)."""
+
+    status_code = 409
+    code = "conflict"
+
+
+class TooManyAttempts(ServiceError):
+    """Failed logins for one name exceeded the allowance; retry after ``retry_after_s``."""
+
+    status_code = 429
+    code = "too_many_attempts"
+
+    def __init__(self, retry_after_s: float) -> None:
+        super().__init__(f"too many failed logins; retry in {retry_after_s:.0f} s")
+        self.retry_after_s = retry_after_s
+
+
+class LeaseLost(ServiceError):
+    """A worker's lease on a job was taken over; its result must not be stored."""
+
+    code = "lease_lost"
+
+    def __init__(self, job_id: int, worker_id: str) -> None:
+        super().__init__(f"worker {worker_id} no longer holds the lease of job {job_id}")
+        self.job_id = job_id
+        self.worker_id = worker_id
+
+
+class RunnerNotFound(ServiceError):
+    """``Settings.job_runner`` does not name an importable callable."""
+
+    code = "runner_not_found"

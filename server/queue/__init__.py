@@ -1,0 +1,1 @@
+"""The OCP job queue: leased claims, heartbeats, results, and the worker that runs jobs."""

@@ -1,0 +1,189 @@
+"""The worker: claims jobs, runs the solver with a heartbeat, stores results.
+
+One thread runs the solver; a heartbeat thread renews the lease every
+``Settings.heartbeat_s`` and writes the latest progress at most every
+``Settings.progress_interval_s``, so a slow solver iteration never lets the lease lapse.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import socket
+import threading
+import time
+from typing import Any
+
+from server.db.sessions import Database
+from server.errors import LeaseLost
+from server.models import Trajectory
+from server.queue import claims
+from server.queue.claims import Claim
+from server.queue.runner import (
+    JobRunner,
+    MalformedResult,
+    describe_error,
+    is_cancellation,
+    read_result,
+    resolve_runner,
+)
+from server.settings import Settings
+from server.storage.series import pack_series
+
+log = logging.getLogger(__name__)
+
+
+def default_worker_id() -> str:
+    """``host:pid``, unique among live workers sharing one database."""
+    return f"{socket.gethostname()}:{os.getpid()}"
+
+
+class Heartbeat:
+    """Lease renewal and progress publication for one claim, on a background thread."""
+
+    def __init__(self, db: Database, settings: Settings, claim: Claim, worker_id: str) -> None:
+        self._db = db
+        self._settings = settings
+        self._claim = claim
+        self._worker_id = worker_id
+        self._lock = threading.Lock()
+        self._pending: dict[str, Any] | None = None
+        self._stop = threading.Event()
+        self.cancel_requested = False
+        self.lease_lost = False
+        self._thread = threading.Thread(target=self._run, name=f"heartbeat-{claim.job_id}")
+
+    def __enter__(self) -> Heartbeat:
+        self._thread.start()
+        return self
+
+    def __exit__(self, *_exc: object) -> None:
+        self._stop.set()
+        self._thread.join()
+
+    def on_progress(self, progress: dict[str, Any]) -> None:
+        """The runner's callback: keep the newest progress for the next write."""
+        with self._lock:
+            self._pending = dict(progress)
+
+    def _run(self) -> None:
+        period_s = min(self._settings.heartbeat_s, self._settings.progress_interval_s)
+        last_beat = 0.0
+        while not self._stop.wait(period_s) and not self.lease_lost:
+            with self._lock:
+                progress, self._pending = self._pending, None
+            if progress is None and time.monotonic() - last_beat < self._settings.heartbeat_s:
+                continue
+            try:
+                with self._db.transaction("write") as session:
+                    self.cancel_requested = claims.heartbeat(
+                        session,
+                        self._claim.job_id,
+                        self._claim.lease_token,
+                        self._worker_id,
+                        lease_s=self._settings.lease_s,
+                        progress=progress,
+                    )
+            except LeaseLost:
+                log.warning("lost the lease of job %d", self._claim.job_id)
+                self.lease_lost = True
+            last_beat = time.monotonic()
+
+
+class Worker:
+    """Runs queued jobs until :meth:`stop` is called (e.g. from a signal handler)."""
+
+    def __init__(
+        self,
+        db: Database,
+        settings: Settings,
+        *,
+        worker_id: str | None = None,
+        runner: JobRunner | None = None,
+    ) -> None:
+        self.db = db
+        self.settings = settings
+        self.worker_id = worker_id or default_worker_id()
+        self.runner = runner or resolve_runner(settings.job_runner)
+        self._stopping = threading.Event()
+
+    def stop(self) -> None:
+        """Ask the loop to end; a running job is handed back to the queue."""
+        self._stopping.set()
+
+    def run(self, *, max_jobs: int | None = None) -> int:
+        """Process jobs until stopped (or ``max_jobs`` were run); return how many were run."""
+        done = 0
+        while not self._stopping.is_set() and (max_jobs is None or done < max_jobs):
+            if self.run_one():
+                done += 1
+            else:
+                self._stopping.wait(self.settings.worker_poll_s)
+        return done
+
+    def run_one(self) -> bool:
+        """Claim and run one job; False when the queue had none."""
+        with self.db.transaction("write") as session:
+            claim = claims.claim_next(
+                session,
+                self.worker_id,
+                lease_s=self.settings.lease_s,
+                max_attempts=self.settings.max_attempts,
+            )
+        if claim is None:
+            return False
+        log.info("job %d: attempt %d on %s", claim.job_id, claim.attempt, self.worker_id)
+        try:
+            self._execute(claim)
+        except LeaseLost:
+            log.warning("job %d: lease lost; result discarded", claim.job_id)
+        return True
+
+    def _execute(self, claim: Claim) -> None:
+        with Heartbeat(self.db, self.settings, claim, self.worker_id) as beat:
+
+            def should_cancel() -> bool:
+                return beat.cancel_requested or beat.lease_lost or self._stopping.is_set()
+
+            try:
+                result = self.runner(
+                    claim.kind,
+                    claim.params,
+                    wearer=claim.wearer,
+                    on_progress=beat.on_progress,
+                    should_cancel=should_cancel,
+                )
+            except Exception as error:  # the job boundary: any runner failure ends the job
+                self._record_stop(claim, error, user_cancelled=beat.cancel_requested)
+                return
+        if beat.lease_lost:
+            raise LeaseLost(claim.job_id, self.worker_id)
+        try:
+            output = read_result(result)
+        except MalformedResult as error:
+            self._record_stop(claim, error, user_cancelled=False)
+            return
+        with self.db.transaction("write") as session:
+            trajectory = Trajectory(
+                job_id=claim.job_id,
+                patient_id=claim.patient_id,
+                file=output.trajectory_file,
+                content_hash=output.content_hash,
+                summary=output.summary,
+                validation=output.validation,
+                validation_passed=output.validation_passed,
+                series=pack_series(output.series),
+            )
+            claims.complete(session, claim, self.worker_id, trajectory)
+        log.info("job %d: succeeded", claim.job_id)
+
+    def _record_stop(self, claim: Claim, error: Exception, *, user_cancelled: bool) -> None:
+        """Cancelled by a user, handed back on shutdown, or failed with the error's reason."""
+        with self.db.transaction("write") as session:
+            if user_cancelled:
+                claims.mark_cancelled(session, claim, self.worker_id)
+            elif self._stopping.is_set() and is_cancellation(error):
+                claims.release(session, claim, self.worker_id)
+            else:
+                log.warning("job %d failed: %s", claim.job_id, error)
+                claims.fail(session, claim, self.worker_id, describe_error(error))

@@ -1,0 +1,62 @@
+"""The one validated settings object of the service, read from ``EXO_*`` environment variables.
+
+Every component (API, worker, CLI, tests) receives a ``Settings`` instance; nothing below
+this module reads the environment.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from pydantic import AliasChoices, Field, field_validator
+from pydantic_settings import BaseSettings, SettingsConfigDict
+
+DEFAULT_JOB_RUNNER = "solver.jobs:run_motion"
+
+
+class Settings(BaseSettings):
+    """Service configuration; durations are in seconds, sizes in bytes."""
+
+    model_config = SettingsConfigDict(env_prefix="EXO_", extra="forbid", frozen=True)
+
+    data_dir: Path = Field(Path("data"), description="Folder of the SQLite file and logs.")
+    database_url: str | None = Field(
+        None,
+        validation_alias=AliasChoices("EXO_DATABASE_URL", "DATABASE_URL", "database_url"),
+        description="SQLAlchemy URL; default: SQLite file `exo.sqlite` in `data_dir`.",
+    )
+    session_inactivity_timeout_s: float = Field(900.0, gt=0)
+    lease_s: float = Field(30.0, gt=0, description="Job lease; renewed by heartbeats.")
+    max_attempts: int = Field(3, ge=1, description="Claims of one job before it is failed.")
+    payload_limit_bytes: int = Field(1_048_576, ge=1024)
+    job_runner: str = Field(DEFAULT_JOB_RUNNER, description="`module:function` of the solver.")
+    worker_poll_s: float = Field(0.5, gt=0, description="Idle wait between queue polls.")
+    progress_interval_s: float = Field(0.25, gt=0, description="Min. period of progress writes.")
+    sse_poll_s: float = Field(0.2, gt=0, description="Period of the progress stream's reads.")
+    sse_max_s: float = Field(600.0, gt=0, description="Longest stream before the client resumes.")
+    sqlite_busy_timeout_ms: int = Field(10_000, ge=0)
+    login_max_failures: int = Field(5, ge=1, description="Failed logins per name and window.")
+    login_window_s: float = Field(60.0, gt=0)
+    console_dir: Path | None = Field(
+        None, description="Static console files served at /console; default: console/static."
+    )
+
+    @field_validator("job_runner")
+    @classmethod
+    def _check_import_path(cls, value: str) -> str:
+        module, sep, attribute = value.partition(":")
+        if not sep or not module or not attribute:
+            raise ValueError(f"job_runner must read 'module:function', got {value!r}")
+        return value
+
+    @property
+    def resolved_database_url(self) -> str:
+        """The database URL in use: the configured one or the SQLite file in ``data_dir``."""
+        if self.database_url:
+            return self.database_url
+        return f"sqlite:///{(self.data_dir / 'exo.sqlite').resolve()}"
+
+    @property
+    def heartbeat_s(self) -> float:
+        """Period of lease renewals [s]: a third of the lease, so two may be missed."""
+        return self.lease_s / 3.0

@@ -1,0 +1,1 @@
+"""Compact binary packing of numeric arrays stored in the database."""
