@@ -8,7 +8,8 @@ import pytest
 
 from solver.symbolic import difference_function, integrate_function, neutral_configuration
 from solver.symbolic.configuration import placement_log, rotation_log
-from tests.symbolic.conftest import assert_close, random_states
+
+from .conftest import assert_close, random_states
 
 
 @pytest.fixture(scope="module")

@@ -11,7 +11,8 @@ import pytest
 
 from solver.symbolic import FrameContact, contact_dynamics, contact_dynamics_function, read_tree
 from solver.symbolic.configuration import integrate
-from tests.symbolic.conftest import assert_close, random_states
+
+from .conftest import assert_close, random_states
 
 # Two contacts per model on different branches: one 6D and one 3D, or both soles in 6D.
 CONTACT_FRAMES = {

@@ -17,7 +17,8 @@ from solver.symbolic import (
     rnea_function,
 )
 from solver.symbolic.configuration import integrate
-from tests.symbolic.conftest import assert_close, random_states
+
+from .conftest import assert_close, random_states
 
 
 def _symmetric(M: np.ndarray) -> np.ndarray:

@@ -19,7 +19,8 @@ from solver.symbolic import (
     read_tree,
     rnea_function,
 )
-from tests.symbolic.conftest import MODELS
+
+from .conftest import MODELS
 
 
 def test_unsupported_joint_is_named() -> None:

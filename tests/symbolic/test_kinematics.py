@@ -18,7 +18,8 @@ from solver.symbolic import (
     joint_placements_function,
     total_mass,
 )
-from tests.symbolic.conftest import assert_close, random_states, sample_frames
+
+from .conftest import assert_close, random_states, sample_frames
 
 REFERENCES = (pin.LOCAL, pin.WORLD, pin.LOCAL_WORLD_ALIGNED)
 
