@@ -19,6 +19,8 @@ from solver.symbolic.contact_dynamics import (
     FrameContact,
     contact_dynamics,
     contact_dynamics_function,
+    contact_residuals,
+    contact_residuals_function,
 )
 from solver.symbolic.dynamics import (
     crba,
@@ -67,6 +69,8 @@ __all__ = [
     "center_of_mass_function",
     "contact_dynamics",
     "contact_dynamics_function",
+    "contact_residuals",
+    "contact_residuals_function",
     "crba",
     "difference_function",
     "forward_dynamics",

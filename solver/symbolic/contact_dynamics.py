@@ -73,13 +73,13 @@ class FrameContact:
             raise InvalidContactError(self.frame, "a 3D contact reference must be a 3-vector")
 
 
-def _contact_rows(
+def _constraint_acceleration(
     tree: KinematicTree, state: KinematicState, contact: FrameContact
-) -> tuple[Matrix, Matrix]:
-    """``(Jc, gamma)`` of one contact; ``state`` must have ``a = 0``."""
+) -> Matrix:
+    """Stabilised constrained acceleration of one contact, ``Jc a + gamma`` for the state's
+    ``a`` (so ``gamma`` itself when ``state`` has ``a = 0``)."""
     frame = tree.frame(contact.frame)
     kp, kd = contact.baumgarte
-    J = frame_jacobian(tree, state, frame, pin.LOCAL)
     velocity = frame_velocity(state, frame, pin.LOCAL)
     oMf = frame_placement(state, frame)
     if contact.dimension == 6:
@@ -87,11 +87,20 @@ def _contact_rows(
         if kp != 0.0:
             error = Placement.from_pinocchio(contact.reference.inverse()).compose(oMf)
             gamma = gamma + kp * placement_log(error.R, error.p)
-        return J, gamma + kd * velocity
+        return gamma + kd * velocity
     gamma = frame_classical_acceleration(state, frame, pin.LOCAL)[0:3]
     if kp != 0.0:
         gamma = gamma + kp * ca.mtimes(oMf.R.T, oMf.p - ca.DM(contact.reference))
-    return J[0:3, :], gamma + kd * velocity[0:3]
+    return gamma + kd * velocity[0:3]
+
+
+def _contact_rows(
+    tree: KinematicTree, state: KinematicState, contact: FrameContact
+) -> tuple[Matrix, Matrix]:
+    """``(Jc, gamma)`` of one contact; ``state`` must have ``a = 0``."""
+    J = frame_jacobian(tree, state, tree.frame(contact.frame), pin.LOCAL)
+    rows = J if contact.dimension == 6 else J[0:3, :]
+    return rows, _constraint_acceleration(tree, state, contact)
 
 
 def generalized_forces(tree: KinematicTree, tau: Matrix, actuation: Actuation) -> Matrix:
@@ -139,6 +148,69 @@ def contact_dynamics(
     return a, forces
 
 
+def contact_residuals(
+    tree: KinematicTree,
+    q: Matrix,
+    v: Matrix,
+    a: Matrix,
+    tau: Matrix,
+    forces: Matrix,
+    contacts: Sequence[FrameContact],
+    actuation: Actuation = "full",
+) -> tuple[Matrix, Matrix]:
+    """Residuals of eq. (5) in inverse-dynamics form, zero exactly at its solution:
+    ``(M a + b - S^T tau - Jc^T lambda, Jc a + gamma)`` [N m or N; m/s^2, rad/s^2].
+
+    One kinematic pass with the given ``a`` serves both: ``Jc^T lambda`` enters RNEA as
+    external forces on the contact bodies, and ``Jc a + gamma`` is the constrained frame
+    acceleration itself (spatial for 6D, classical linear for 3D), plus Baumgarte terms.
+    """
+    state = forward_kinematics(tree, q, v, a)
+    wrenches: list[Matrix] = [ca.DM.zeros(6, 1) for _ in range(tree.njoints)]
+    residuals, offset = [], 0
+    for contact in contacts:
+        frame = tree.frame(contact.frame)
+        force = forces[offset : offset + contact.dimension]
+        offset += contact.dimension
+        wrench = force if contact.dimension == 6 else ca.vertcat(force, ca.DM.zeros(3, 1))
+        wrenches[frame.parent] = wrenches[frame.parent] + frame.placement.act_force(wrench)
+        residuals.append(_constraint_acceleration(tree, state, contact))
+    tau_residual = inverse_dynamics(tree, state, ca.horzcat(*wrenches)) - generalized_forces(
+        tree, tau, actuation
+    )
+    return tau_residual, ca.vertcat(*residuals) if residuals else ca.DM.zeros(0, 1)
+
+
+def contact_residuals_function(
+    model: pin.Model,
+    contacts: Sequence[FrameContact],
+    actuation: Actuation = "full",
+    symbol: type = ca.SX,
+) -> ca.Function:
+    """``contact_residuals(q, v, a, tau, forces) -> (dynamics, constraint)``, see
+    `contact_residuals`; ``forces`` laid out as the output of `contact_dynamics_function`.
+
+    Meant for transcriptions that keep ``a`` and ``forces`` as decision variables: its
+    derivatives are far smaller than those of the explicit solve.
+    """
+    tree = read_tree(model)
+    for contact in contacts:
+        contact.validate()
+        tree.frame(contact.frame)
+    nu = actuated_dimension(tree, actuation)
+    nf = sum(c.dimension for c in contacts)
+    q, v, a = symbol.sym("q", tree.nq), symbol.sym("v", tree.nv), symbol.sym("a", tree.nv)
+    tau, forces = symbol.sym("tau", nu), symbol.sym("forces", nf)
+    dynamics, constraint = contact_residuals(tree, q, v, a, tau, forces, contacts, actuation)
+    return ca.Function(
+        "contact_residuals",
+        [q, v, a, tau, forces],
+        [dynamics, constraint],
+        ["q", "v", "a", "tau", "forces"],
+        ["dynamics", "constraint"],
+    )
+
+
 def contact_dynamics_function(
     model: pin.Model,
     contacts: Sequence[FrameContact],
@@ -170,5 +242,7 @@ __all__ = [
     "actuated_dimension",
     "contact_dynamics",
     "contact_dynamics_function",
+    "contact_residuals",
+    "contact_residuals_function",
     "generalized_forces",
 ]

@@ -9,7 +9,13 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from solver.symbolic import FrameContact, contact_dynamics, contact_dynamics_function, read_tree
+from solver.symbolic import (
+    FrameContact,
+    contact_dynamics,
+    contact_dynamics_function,
+    contact_residuals_function,
+    read_tree,
+)
 from solver.symbolic.configuration import integrate
 
 from .conftest import assert_close, random_states
@@ -115,3 +121,25 @@ def test_contact_dynamics_derivatives_match_finite_differences(
             plus, minus = value(s.q, x0 + step), value(s.q, x0 - step)
             columns.append(np.asarray((plus - minus) / (2 * h)).ravel())
         assert_close(jacobian(s.q, x0), np.column_stack(columns), tol=1e-5)
+
+
+def test_residuals_vanish_at_the_solution_and_match_pinocchio(
+    model: pin.Model, model_name: str
+) -> None:
+    contacts = _contacts(model_name, baumgarte=True)
+    solve = contact_dynamics_function(model, contacts)
+    residuals = contact_residuals_function(model, contacts)
+    data = model.createData()
+    for s in random_states(model):
+        a, forces = solve(s.q, s.v, s.tau)
+        dynamics, constraint = residuals(s.q, s.v, a, s.tau, forces)
+        scale = max(1.0, float(np.max(np.abs(np.asarray(forces)))))
+        assert_close(dynamics, np.zeros(model.nv), tol=1e-9 * scale)
+        assert_close(constraint, np.zeros(constraint.shape[0]))
+        # Away from the solution: M a + b - tau - Jc^T lambda and Jc a + gamma from Pinocchio.
+        _, _, Jc, gamma = _kkt_reference(model, s.q, s.v, s.tau, contacts)
+        lam = np.random.default_rng(0).normal(size=Jc.shape[0])
+        dynamics, constraint = residuals(s.q, s.v, s.a, s.tau, lam)
+        expected = pin.rnea(model, data, s.q, s.v, s.a) - s.tau - Jc.T @ lam
+        assert_close(dynamics, expected)
+        assert_close(constraint, Jc @ s.a + gamma)
