@@ -18,7 +18,7 @@ from sqlalchemy import or_, select, update
 from sqlalchemy.orm import Session
 
 from server.db.types import utc_now
-from server.errors import LeaseLost
+from server.errors import Conflict, LeaseLost
 from server.models import Job, JobState, MotionRequest, Patient, Trajectory
 
 
@@ -177,7 +177,12 @@ def release(session: Session, claim: Claim, worker_id: str) -> None:
 
 
 def request_cancel(session: Session, job: Job) -> None:
-    """Cancel a queued job at once; ask a running one's worker to stop."""
+    """Cancel a queued job at once; ask a running one's worker to stop.
+
+    Raises :class:`Conflict` for a job that has already finished.
+    """
+    if job.state.terminal:
+        raise Conflict(f"job {job.id} is already {job.state.value}")
     if job.state == JobState.QUEUED:
         _finish(job, JobState.CANCELLED, None)
     elif job.state == JobState.RUNNING:

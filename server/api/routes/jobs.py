@@ -16,7 +16,6 @@ from server.api.deps import DatabaseDep, ReadSession, SettingsDep, TherapistOrEn
 from server.api.schemas.common import ERROR_RESPONSES
 from server.api.schemas.jobs import JobPublic
 from server.db.sessions import Database
-from server.errors import Conflict
 from server.models import Job, JobState, MotionRequest
 from server.queue import claims
 
@@ -95,8 +94,6 @@ def cancel_job(job_id: int, user: TherapistOrEngineer, db: DatabaseDep) -> JobPu
     """Cancel a queued job at once, or ask a running job's worker to stop (409 if finished)."""
     with db.transaction("write") as session:
         job = access.job_for(session, user, job_id)
-        if JobState(job.state).terminal:
-            raise Conflict(f"job {job_id} is already {job.state.value}")
         claims.request_cancel(session, job)
         session.flush()
         return job_public(job)

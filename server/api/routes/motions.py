@@ -72,7 +72,7 @@ def get_motion(motion_id: int, user: Therapist, session: ReadSession) -> MotionP
 
 @router.post("/{motion_id}/cancel")
 def cancel_motion(motion_id: int, user: Therapist, db: DatabaseDep) -> JobPublic:
-    """Cancel a request's job (see ``POST /jobs/{id}/cancel``)."""
+    """Cancel a request's job, as ``POST /jobs/{id}/cancel`` does (409 if finished)."""
     with db.transaction("write") as session:
         access.motion_for(session, user, motion_id)
         job = session.scalars(select(Job).where(Job.motion_request_id == motion_id)).one()

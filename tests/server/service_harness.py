@@ -1,0 +1,182 @@
+"""Real processes for the service tests: an API server (uvicorn) and worker processes."""
+
+from __future__ import annotations
+
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+import uuid
+from collections.abc import Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import httpx
+import psycopg
+
+from server.accounts import create_user
+from server.db.engine import make_engine
+from server.db.migrate import upgrade
+from server.db.sessions import Database
+from server.models import Role
+from server.settings import Settings
+
+HERE = Path(__file__).resolve().parent
+PG_DSN = "host=127.0.0.1 port=5432 user=postgres dbname=postgres connect_timeout=3"
+TEST_RUNNER = "service_runner:run_motion"
+USERS = {
+    "admin": Role.ADMIN,
+    "engineer": Role.ENGINEER,
+    "ther_a": Role.THERAPIST,
+    "ther_b": Role.THERAPIST,
+}
+
+
+def password_of(username: str) -> str:
+    """The test password of ``username`` (long enough for the policy)."""
+    return f"pw-{username}-correct-horse"
+
+
+def free_port() -> int:
+    """A TCP port free on the loopback interface right now."""
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        return sock.getsockname()[1]
+
+
+def postgres_reason() -> str | None:
+    """Why PostgreSQL tests cannot run, or None when 127.0.0.1:5432 answers."""
+    try:
+        with psycopg.connect(PG_DSN):
+            return None
+    except psycopg.OperationalError as error:
+        return f"PostgreSQL on 127.0.0.1:5432 unreachable: {error}".strip()
+
+
+@contextmanager
+def postgres_database() -> Iterator[str]:
+    """A fresh, empty PostgreSQL database; yields its SQLAlchemy URL, drops it after."""
+    name = f"exo_test_{uuid.uuid4().hex[:10]}"
+    with psycopg.connect(PG_DSN, autocommit=True) as conn:
+        conn.execute(f'CREATE DATABASE "{name}"')
+    try:
+        yield f"postgresql+psycopg://postgres@127.0.0.1:5432/{name}"
+    finally:
+        with psycopg.connect(PG_DSN, autocommit=True) as conn:
+            conn.execute(f'DROP DATABASE IF EXISTS "{name}" WITH (FORCE)')
+
+
+@dataclass
+class Service:
+    """One data directory / database with its settings, server and workers."""
+
+    data_dir: Path
+    env: dict[str, str]
+    url: str = ""
+    server: subprocess.Popen[bytes] | None = None
+    workers: dict[str, subprocess.Popen[bytes]] = field(default_factory=dict)
+
+    @property
+    def settings(self) -> Settings:
+        """The same settings the processes read from ``env``."""
+        overrides = {k[4:].lower(): v for k, v in self.env.items() if k.startswith("EXO_")}
+        overrides.pop("test_ledger", None)
+        return Settings(**overrides)
+
+    @property
+    def ledger(self) -> Path:
+        """The test runner's execution ledger."""
+        return Path(self.env["EXO_TEST_LEDGER"])
+
+    def database(self) -> Database:
+        """A database handle for direct inspection (dispose it after use)."""
+        return Database(make_engine(self.settings))
+
+    def start_server(self) -> None:
+        """Start uvicorn on a free loopback port and wait until /health answers."""
+        port = free_port()
+        self.url = f"http://127.0.0.1:{port}"
+        log = open(self.data_dir / "server.log", "ab")  # noqa: SIM115 (kept by the process)
+        self.server = subprocess.Popen(
+            [sys.executable, "-m", "uvicorn", "--factory", "server.api.app:app_from_environment",
+             "--host", "127.0.0.1", "--port", str(port), "--log-level", "warning"],
+            env=self.env, stdout=log, stderr=subprocess.STDOUT,
+        )
+        deadline = time.monotonic() + 20
+        while time.monotonic() < deadline:
+            if self.server.poll() is not None:
+                raise RuntimeError(f"server exited: {(self.data_dir / 'server.log').read_text()}")
+            try:
+                if httpx.get(f"{self.url}/api/v1/health", timeout=1).status_code == 200:
+                    return
+            except httpx.TransportError:
+                time.sleep(0.1)
+        raise RuntimeError("server did not answer /health within 20 s")
+
+    def start_worker(self, worker_id: str) -> subprocess.Popen[bytes]:
+        """Start ``exo worker`` as its own process."""
+        log = open(self.data_dir / f"{worker_id}.log", "ab")  # noqa: SIM115
+        process = subprocess.Popen(
+            [sys.executable, "-m", "server.cli.worker", "--worker-id", worker_id],
+            env=self.env, stdout=log, stderr=subprocess.STDOUT,
+        )
+        self.workers[worker_id] = process
+        return process
+
+    def stop_worker(self, worker_id: str, sig: int = signal.SIGTERM) -> int:
+        """Signal a worker and wait for its exit code."""
+        process = self.workers.pop(worker_id)
+        process.send_signal(sig)
+        return process.wait(20)
+
+    def stop(self) -> None:
+        """Stop every process started here."""
+        for worker_id in list(self.workers):
+            if self.workers[worker_id].poll() is None:
+                self.stop_worker(worker_id, signal.SIGKILL)
+            else:
+                self.workers.pop(worker_id)
+        if self.server is not None and self.server.poll() is None:
+            self.server.terminate()
+            self.server.wait(20)
+
+    def login(self, username: str) -> httpx.Client:
+        """An HTTP client carrying ``username``'s bearer token."""
+        answer = httpx.post(
+            f"{self.url}/api/v1/auth/login",
+            json={"username": username, "password": password_of(username)},
+        )
+        answer.raise_for_status()
+        token = answer.json()["access_token"]
+        return httpx.Client(
+            base_url=f"{self.url}/api/v1",
+            headers={"Authorization": f"Bearer {token}"},
+            timeout=10,
+        )
+
+
+def prepare_service(data_dir: Path, database_url: str | None = None, **settings: str) -> Service:
+    """Migrate a fresh database and create the test users; start nothing yet."""
+    env = {k: v for k, v in os.environ.items() if not k.startswith("EXO_")}
+    env.pop("DATABASE_URL", None)
+    env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(HERE), env.get("PYTHONPATH")]))
+    env["EXO_DATA_DIR"] = str(data_dir)
+    env["EXO_JOB_RUNNER"] = TEST_RUNNER
+    env["EXO_TEST_LEDGER"] = str(data_dir / "ledger.txt")
+    defaults = {"lease_s": "2", "worker_poll_s": "0.05", "sse_poll_s": "0.05",
+                "progress_interval_s": "0.05"}
+    for key, value in {**defaults, **settings}.items():
+        env[f"EXO_{key.upper()}"] = str(value)
+    if database_url:
+        env["EXO_DATABASE_URL"] = database_url
+    service = Service(data_dir=data_dir, env=env)
+    db = service.database()
+    upgrade(db.engine)
+    with db.transaction("durable") as session:
+        for username, role in USERS.items():
+            create_user(session, username, password_of(username), role, actor=None)
+    db.dispose()
+    return service

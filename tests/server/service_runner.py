@@ -1,0 +1,101 @@
+"""A job runner for queue tests: real, observable work without the solver.
+
+It sleeps in ``params["steps"]`` steps of ``params["step_s"]`` [s], reports progress each
+step, honours ``should_cancel`` and appends ``start``/``finish`` lines (tag, pid) to the
+ledger file named by ``EXO_TEST_LEDGER`` with an fsync, so tests can count executions of
+each job across processes, including ones killed with SIGKILL.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+
+class JobCancelled(Exception):
+    """Raised when ``should_cancel`` returned True (named like the solver's)."""
+
+
+class InvalidParameters(Exception):
+    """Bad parameters, with the field and the reason (like the solver's)."""
+
+    def __init__(self, field: str, reason: str) -> None:
+        super().__init__(f"{field}: {reason}")
+        self.field = field
+        self.reason = reason
+
+
+@dataclass(frozen=True)
+class MotionResult:
+    """Shaped like ``solver.jobs.MotionResult``."""
+
+    trajectory_file: bytes
+    content_hash: str
+    summary: dict[str, Any]
+    validation: dict[str, Any]
+    series: dict[str, list[float]]
+
+
+def _ledger(event: str, tag: str) -> None:
+    path = os.environ.get("EXO_TEST_LEDGER")
+    if not path:
+        return
+    with open(path, "a", encoding="utf-8") as ledger:
+        ledger.write(f"{event} {tag} {os.getpid()}\n")
+        ledger.flush()
+        os.fsync(ledger.fileno())
+
+
+def run_motion(
+    kind: str,
+    params: dict[str, Any],
+    *,
+    wearer: dict[str, float] | None,
+    on_progress: Callable[[dict[str, Any]], None],
+    should_cancel: Callable[[], bool],
+) -> MotionResult:
+    """Work for ``steps * step_s`` [s] and return a small, deterministic trajectory."""
+    tag = str(params.get("tag", "untagged"))
+    steps = int(params.get("steps", 5))
+    step_s = float(params.get("step_s", 0.02))
+    if params.get("bad_field"):
+        raise InvalidParameters(str(params["bad_field"]), "rejected by the test runner")
+    _ledger("start", tag)
+    for iteration in range(steps):
+        if should_cancel():
+            _ledger("cancelled", tag)
+            raise JobCancelled(f"job {tag} cancelled at iteration {iteration}")
+        time.sleep(step_s)
+        on_progress(
+            {
+                "iteration": iteration + 1,
+                "cost": 100.0 / (iteration + 1),
+                "feasibility": 1e-3 / (iteration + 1),
+                "fraction": (iteration + 1) / steps,
+            }
+        )
+    body = json.dumps({"kind": kind, "params": params, "wearer": wearer}, sort_keys=True)
+    data = f"EXOTRAJ 1\n{body}\n".encode()
+    _ledger("finish", tag)
+    passed = not params.get("fail_validation", False)
+    return MotionResult(
+        trajectory_file=data,
+        content_hash=hashlib.sha256(data).hexdigest(),
+        summary={
+            "converged": True,
+            "iterations": steps,
+            "solve_time_s": steps * step_s,
+            "cost": 100.0 / max(steps, 1),
+            "backend": str(params.get("backend", "fddp")),
+        },
+        validation={
+            "passed": passed,
+            "checks": {"velocity": {"value": 1.0, "limit": 2.0, "passed": passed}},
+        },
+        series={"t": [0.0, 0.5, 1.0], "hip_right": [0.0, 0.2, 0.4]},
+    )
