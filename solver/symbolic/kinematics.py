@@ -9,7 +9,7 @@ acceleration ``a_i = a_parent + S_i qdd_i + v_i × S_i qd_i`` (RBDA eq. 2.38, si
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import casadi as ca
 import pinocchio as pin
@@ -32,6 +32,9 @@ class KinematicState:
     S: tuple[Matrix, ...]
     v: tuple[Matrix, ...] | None
     a: tuple[Matrix, ...] | None
+    # Frame placements already built from this state, reused so that SX expressions share
+    # them instead of repeating the product for every Jacobian column.
+    frame_placements: dict[int, Placement] = field(default_factory=dict, compare=False)
 
 
 def forward_kinematics(
@@ -67,7 +70,9 @@ def forward_kinematics(
 
 def frame_placement(state: KinematicState, frame: Frame) -> Placement:
     """World placement ``oMf = oMi * iMf`` of a frame, as ``pin.updateFramePlacements``."""
-    return state.oMi[frame.parent].compose(frame.placement)
+    if frame.id not in state.frame_placements:
+        state.frame_placements[frame.id] = state.oMi[frame.parent].compose(frame.placement)
+    return state.frame_placements[frame.id]
 
 
 def express_motion(

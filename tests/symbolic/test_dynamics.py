@@ -44,6 +44,20 @@ def test_mass_matrix_bias_and_gravity(model: pin.Model) -> None:
         assert_close(gravity(s.q), pin.computeGeneralizedGravity(model, data, s.q))
 
 
+def test_mass_matrix_is_the_finite_difference_of_rnea(model: pin.Model) -> None:
+    """``M = d tau / d a`` by central differences (exact up to round-off: RNEA is affine in a)."""
+    mass_matrix, inverse = mass_matrix_function(model), rnea_function(model)
+    h = 1e-3
+    for s in random_states(model, n=3):
+        columns = []
+        for j in range(model.nv):
+            step = np.zeros(model.nv)
+            step[j] = h
+            plus, minus = inverse(s.q, s.v, s.a + step), inverse(s.q, s.v, s.a - step)
+            columns.append(np.asarray((plus - minus) / (2 * h)).ravel())
+        assert_close(mass_matrix(s.q), np.column_stack(columns), tol=1e-8)
+
+
 def test_forward_dynamics(model: pin.Model) -> None:
     data = model.createData()
     forward = forward_dynamics_function(model)
