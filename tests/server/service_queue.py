@@ -40,6 +40,7 @@ def job_state(client: httpx.Client, job_id: int) -> str:
 
 def submit(client: httpx.Client, patient_id: int, params: dict) -> int:
     """Create a motion request; return its job id."""
-    answer = client.post("/motions", json={"patient_id": patient_id, "type": "walk", "params": params})
+    body = {"patient_id": patient_id, "type": "walk", "params": params}
+    answer = client.post("/motions", json=body)
     assert answer.status_code == 201, answer.text
     return answer.json()["job_id"]
