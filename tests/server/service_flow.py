@@ -43,9 +43,7 @@ def run_flow(
 ) -> dict[str, Any]:
     """patient -> motion request -> job (with its progress stream) -> trajectory ->
     approval -> session; returns the objects created, asserting each step's contract."""
-    patient = client.post(
-        "/patients", json={"code": code, "height_m": 1.74, "body_mass_kg": 71.5}
-    )
+    patient = client.post("/patients", json={"code": code, "height_m": 1.74, "body_mass_kg": 71.5})
     assert patient.status_code == 201, patient.text
     patient = patient.json()
     assert {"id", "code", "height_m", "body_mass_kg"} <= patient.keys()
@@ -88,6 +86,11 @@ def run_flow(
     listed = client.get("/sessions", params={"patient_id": patient["id"]}).json()
     assert [s["id"] for s in listed] == [session["id"]]
     return {
-        "patient": patient, "request": request, "job": job, "events": events,
-        "trajectory": trajectory, "approval": approval.json(), "session": session,
+        "patient": patient,
+        "request": request,
+        "job": job,
+        "events": events,
+        "trajectory": trajectory,
+        "approval": approval.json(),
+        "session": session,
     }

@@ -101,9 +101,22 @@ class Service:
         self.url = f"http://127.0.0.1:{port}"
         log = open(self.data_dir / "server.log", "ab")  # noqa: SIM115 (kept by the process)
         self.server = subprocess.Popen(
-            [sys.executable, "-m", "uvicorn", "--factory", "server.api.app:app_from_environment",
-             "--host", "127.0.0.1", "--port", str(port), "--log-level", "warning"],
-            env=self.env, stdout=log, stderr=subprocess.STDOUT,
+            [
+                sys.executable,
+                "-m",
+                "uvicorn",
+                "--factory",
+                "server.api.app:app_from_environment",
+                "--host",
+                "127.0.0.1",
+                "--port",
+                str(port),
+                "--log-level",
+                "warning",
+            ],
+            env=self.env,
+            stdout=log,
+            stderr=subprocess.STDOUT,
         )
         deadline = time.monotonic() + 20
         while time.monotonic() < deadline:
@@ -121,7 +134,9 @@ class Service:
         log = open(self.data_dir / f"{worker_id}.log", "ab")  # noqa: SIM115
         process = subprocess.Popen(
             [sys.executable, "-m", "server.cli.worker", "--worker-id", worker_id],
-            env=self.env, stdout=log, stderr=subprocess.STDOUT,
+            env=self.env,
+            stdout=log,
+            stderr=subprocess.STDOUT,
         )
         self.workers[worker_id] = process
         return process
@@ -166,8 +181,12 @@ def prepare_service(data_dir: Path, database_url: str | None = None, **settings:
     env["EXO_DATA_DIR"] = str(data_dir)
     env["EXO_JOB_RUNNER"] = TEST_RUNNER
     env["EXO_TEST_LEDGER"] = str(data_dir / "ledger.txt")
-    defaults = {"lease_s": "2", "worker_poll_s": "0.05", "sse_poll_s": "0.05",
-                "progress_interval_s": "0.05"}
+    defaults = {
+        "lease_s": "2",
+        "worker_poll_s": "0.05",
+        "sse_poll_s": "0.05",
+        "progress_interval_s": "0.05",
+    }
     for key, value in {**defaults, **settings}.items():
         env[f"EXO_{key.upper()}"] = str(value)
     if database_url:

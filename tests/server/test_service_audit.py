@@ -26,8 +26,10 @@ def _db_file(service: Service) -> str:
 def audited(service: Service) -> Service:
     """A few audited events: logins (one failed), a user creation, a password change."""
     with service.login("admin") as admin:
-        admin.post("/users", json={"username": "nurse", "password": password_of("nurse"),
-                                   "role": "therapist"}).raise_for_status()
+        admin.post(
+            "/users",
+            json={"username": "nurse", "password": password_of("nurse"), "role": "therapist"},
+        ).raise_for_status()
     with service.login("ther_a"):
         pass
     service.login("ther_b").close()
@@ -48,8 +50,10 @@ def test_logins_and_user_changes_are_audited_without_secrets(audited: Service) -
 
 def test_updates_and_deletes_are_refused_by_the_database(audited: Service) -> None:
     db = audited.database()
-    for statement in ("UPDATE audit_log SET action = 'x' WHERE id = 1",
-                      "DELETE FROM audit_log WHERE id = 1"):
+    for statement in (
+        "UPDATE audit_log SET action = 'x' WHERE id = 1",
+        "DELETE FROM audit_log WHERE id = 1",
+    ):
         with pytest.raises(DatabaseError, match="append-only"), db.transaction() as session:
             session.connection().exec_driver_sql(statement)
     db.dispose()
@@ -58,7 +62,7 @@ def test_updates_and_deletes_are_refused_by_the_database(audited: Service) -> No
 @pytest.mark.parametrize(
     "tamper",
     [
-        "UPDATE audit_log SET details = '{\"role\": \"engineer\"}' WHERE id = 2",
+        'UPDATE audit_log SET details = \'{"role": "engineer"}\' WHERE id = 2',
         "UPDATE audit_log SET actor = 'someone-else' WHERE id = 2",
         "DELETE FROM audit_log WHERE id = 2",
     ],
@@ -80,7 +84,9 @@ def test_altering_one_row_is_detected(audited: Service, tmp_path: Path, tamper: 
     cli = subprocess.run(
         [sys.executable, "-m", "server.cli", "audit", "verify"],
         env={**audited.env, "EXO_DATABASE_URL": f"sqlite:///{copy}"},
-        capture_output=True, text=True, timeout=60,
+        capture_output=True,
+        text=True,
+        timeout=60,
     )
     assert cli.returncode == 2 and "audit entry" in cli.stderr
 
@@ -91,5 +97,9 @@ def test_the_api_reports_a_tampered_chain(audited: Service) -> None:
         conn.execute("UPDATE audit_log SET target = 'user:999' WHERE id = 1")
     with audited.login("admin") as admin:
         report = admin.get("/audit/verify").json()
-    assert report == {"ok": False, "entries": report["entries"], "first_bad_id": 1,
-                      "reason": "entry_hash does not match the entry's content"}
+    assert report == {
+        "ok": False,
+        "entries": report["entries"],
+        "first_bad_id": 1,
+        "reason": "entry_hash does not match the entry's content",
+    }

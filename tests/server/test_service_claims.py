@@ -58,15 +58,22 @@ def _claim(db: Database, worker: str) -> claims.Claim | None:
 def _expire(db: Database, job_id: int) -> None:
     with db.transaction() as session:
         session.execute(
-            update(Job).where(Job.id == job_id)
+            update(Job)
+            .where(Job.id == job_id)
             .values(lease_expires_at=utc_now() - timedelta(seconds=1))
         )
 
 
 def _trajectory(claim: claims.Claim) -> Trajectory:
     return Trajectory(
-        job_id=claim.job_id, patient_id=claim.patient_id, file=b"x", content_hash="0" * 64,
-        summary={}, validation={"passed": True}, validation_passed=True, series=b"",
+        job_id=claim.job_id,
+        patient_id=claim.patient_id,
+        file=b"x",
+        content_hash="0" * 64,
+        summary={},
+        validation={"passed": True},
+        validation_passed=True,
+        series=b"",
     )
 
 
@@ -101,7 +108,11 @@ def test_heartbeat_renews_the_lease_and_reports_cancellation(db: Database) -> No
         claims.request_cancel(session, session.get(Job, claim.job_id))
     with db.transaction() as session:
         cancel = claims.heartbeat(
-            session, claim.job_id, claim.lease_token, "w1", lease_s=LEASE_S,
+            session,
+            claim.job_id,
+            claim.lease_token,
+            "w1",
+            lease_s=LEASE_S,
             progress={"iteration": 4},
         )
     assert cancel is True

@@ -21,7 +21,9 @@ def service_with_worker(service: Service) -> Iterator[Service]:
 def test_flow_patient_to_session_with_progress_stream(service_with_worker: Service) -> None:
     with service_with_worker.login("ther_a") as client:
         flow = run_flow(
-            client, "FLOW-1", {"type": "stand", "params": {"steps": 8, "step_s": 0.05}},
+            client,
+            "FLOW-1",
+            {"type": "stand", "params": {"steps": 8, "step_s": 0.05}},
             timeout_s=30,
         )
     progress = [data["progress"] for name, data in flow["events"] if name == "progress"]
@@ -42,7 +44,9 @@ def test_flow_with_the_real_solver(tmp_path: Path) -> None:
     try:
         with svc.login("ther_a") as client:
             flow = run_flow(
-                client, "FLOW-SOLVER", {"type": "stand", "params": {"backend": "fddp"}},
+                client,
+                "FLOW-SOLVER",
+                {"type": "stand", "params": {"backend": "fddp"}},
                 timeout_s=600,
             )
         assert flow["trajectory"]["summary"]["backend"] == "fddp"

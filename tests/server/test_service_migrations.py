@@ -17,8 +17,17 @@ from server.db.migrate import current_revision, downgrade, head_revision, upgrad
 from server.settings import Settings
 
 TABLES = {
-    "users", "auth_sessions", "login_failures", "patients", "patient_therapists",
-    "motion_requests", "jobs", "trajectories", "approvals", "sessions", "session_logs",
+    "users",
+    "auth_sessions",
+    "login_failures",
+    "patients",
+    "patient_therapists",
+    "motion_requests",
+    "jobs",
+    "trajectories",
+    "approvals",
+    "sessions",
+    "session_logs",
     "audit_log",
 }
 

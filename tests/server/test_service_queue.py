@@ -48,7 +48,8 @@ def test_kill_9_mid_solve_completes_once_on_another_worker(
     job_id = submit(client, patient, {"tag": "k9", "steps": 30, "step_s": 0.05})
     wait_until(
         lambda: (client.get(f"/jobs/{job_id}").json()["progress"] or {}).get("iteration", 0) >= 3,
-        15, "the first worker's progress",
+        15,
+        "the first worker's progress",
     )
     queue_service.stop_worker("w-doomed", signal.SIGKILL)
     queue_service.start_worker("w-heir")
@@ -68,13 +69,12 @@ def test_n_workers_m_jobs_each_solved_exactly_once(
     queue_service: Service, therapist: tuple[httpx.Client, int], n_workers: int, n_jobs: int
 ) -> None:
     client, patient = therapist
-    jobs = [submit(client, patient, {"tag": f"m{i}", "steps": 3, "step_s": 0.03})
-            for i in range(n_jobs)]
+    jobs = [
+        submit(client, patient, {"tag": f"m{i}", "steps": 3, "step_s": 0.03}) for i in range(n_jobs)
+    ]
     for i in range(n_workers):
         queue_service.start_worker(f"w{i}")
-    wait_until(
-        lambda: all(job_state(client, j) == "succeeded" for j in jobs), 60, "every job"
-    )
+    wait_until(lambda: all(job_state(client, j) == "succeeded" for j in jobs), 60, "every job")
     tags = {f"m{i}" for i in range(n_jobs)}
     assert count(queue_service.ledger, "start") == dict.fromkeys(tags, 1)
     assert count(queue_service.ledger, "finish") == dict.fromkeys(tags, 1)
@@ -140,7 +140,8 @@ def test_a_job_whose_workers_keep_dying_fails_with_its_reason(
         queue_service.start_worker(f"w-die{attempt}")
         wait_until(
             lambda a=attempt: count(queue_service.ledger, "start")["cursed"] == a,
-            15, f"attempt {attempt}",
+            15,
+            f"attempt {attempt}",
         )
         queue_service.stop_worker(f"w-die{attempt}", signal.SIGKILL)
     queue_service.start_worker("w-last")

@@ -66,8 +66,15 @@ def world(service: Service) -> World:
         ).raise_for_status()
         session = a.post("/sessions", json={"trajectory_id": trajectory["id"]}).json()["id"]
     return World(
-        patient, doomed, motion["id"], job["id"], trajectory["id"], session,
-        users["ther_a"], users["ther_b"], victim,
+        patient,
+        doomed,
+        motion["id"],
+        job["id"],
+        trajectory["id"],
+        session,
+        users["ther_a"],
+        users["ther_b"],
+        victim,
     )
 
 
@@ -83,16 +90,31 @@ class Case:
 
     def url(self, w: World) -> str:
         return self.path.format(
-            patient_id=w.patient, motion_id=w.motion, job_id=w.job, trajectory_id=w.trajectory,
-            session_id=w.session, user_id=w.ther_b, victim_id=w.victim,
+            patient_id=w.patient,
+            motion_id=w.motion,
+            job_id=w.job,
+            trajectory_id=w.trajectory,
+            session_id=w.session,
+            user_id=w.ther_b,
+            victim_id=w.victim,
             doomed_id=w.patient_to_delete,
         )
 
 
-def roles(anonymous: int = 401, admin: int = 403, engineer: int = 403,
-          ther_b: int = 403, ther_a: int = 403) -> dict[str, int]:
-    return {"anonymous": anonymous, "admin": admin, "engineer": engineer,
-            "ther_b": ther_b, "ther_a": ther_a}
+def roles(
+    anonymous: int = 401,
+    admin: int = 403,
+    engineer: int = 403,
+    ther_b: int = 403,
+    ther_a: int = 403,
+) -> dict[str, int]:
+    return {
+        "anonymous": anonymous,
+        "admin": admin,
+        "engineer": engineer,
+        "ther_b": ther_b,
+        "ther_a": ther_a,
+    }
 
 
 EVERYONE_200 = roles(200, 200, 200, 200, 200)
@@ -103,15 +125,24 @@ ADMIN = roles(admin=200)
 
 CASES = [
     Case("GET", "/health", EVERYONE_200),
-    Case("POST", "/auth/login", roles(200, 200, 200, 200, 200),
-         body={"username": "ther_b", "password": password_of("ther_b")}),
+    Case(
+        "POST",
+        "/auth/login",
+        roles(200, 200, 200, 200, 200),
+        body={"username": "ther_b", "password": password_of("ther_b")},
+    ),
     Case("POST", "/auth/logout", roles(401, 204, 204, 204, 204), fresh_login=True),
     Case("GET", "/auth/me", roles(401, 200, 200, 200, 200)),
-    Case("POST", "/auth/password", roles(401, 422, 422, 422, 422),
-         body={"current_password": "x", "new_password": "short"}),
+    Case(
+        "POST",
+        "/auth/password",
+        roles(401, 422, 422, 422, 422),
+        body={"current_password": "x", "new_password": "short"},
+    ),
     Case("GET", "/users", ADMIN),
-    Case("POST", "/users", roles(admin=422),
-         body={"username": "!", "password": "x", "role": "admin"}),
+    Case(
+        "POST", "/users", roles(admin=422), body={"username": "!", "password": "x", "role": "admin"}
+    ),
     Case("PATCH", "/users/{user_id}", ADMIN, body={"active": True}),
     Case("POST", "/users/{victim_id}/revoke-sessions", roles(admin=204)),
     Case("GET", "/patients", THERAPISTS),
@@ -121,8 +152,12 @@ CASES = [
     Case("GET", "/patients/{patient_id}/export", OWNER_ONLY),
     Case("DELETE", "/patients/{doomed_id}", roles(ther_b=404, ther_a=204)),
     Case("GET", "/motions", THERAPISTS),
-    Case("POST", "/motions", roles(ther_b=404, ther_a=201),
-         body={"patient_id": "{patient}", "type": "walk", "params": {"steps": 1}}),
+    Case(
+        "POST",
+        "/motions",
+        roles(ther_b=404, ther_a=201),
+        body={"patient_id": "{patient}", "type": "walk", "params": {"steps": 1}},
+    ),
     Case("GET", "/motions/{motion_id}", OWNER_ONLY),
     Case("POST", "/motions/{motion_id}/cancel", roles(ther_b=404, ther_a=409)),
     Case("GET", "/jobs", roles(engineer=200, ther_b=200, ther_a=200)),
@@ -132,11 +167,16 @@ CASES = [
     Case("GET", "/trajectories/{trajectory_id}", OWNER_OR_ENGINEER),
     Case("GET", "/trajectories/{trajectory_id}/series", OWNER_OR_ENGINEER),
     Case("GET", "/trajectories/{trajectory_id}/file", OWNER_OR_ENGINEER),
-    Case("POST", "/trajectories/{trajectory_id}/approval", roles(ther_b=404, ther_a=409),
-         body={"content_hash": "0" * 64}),
+    Case(
+        "POST",
+        "/trajectories/{trajectory_id}/approval",
+        roles(ther_b=404, ther_a=409),
+        body={"content_hash": "0" * 64},
+    ),
     Case("GET", "/sessions", THERAPISTS),
-    Case("POST", "/sessions", roles(ther_b=404, ther_a=201),
-         body={"trajectory_id": "{trajectory}"}),
+    Case(
+        "POST", "/sessions", roles(ther_b=404, ther_a=201), body={"trajectory_id": "{trajectory}"}
+    ),
     Case("GET", "/sessions/{session_id}", OWNER_ONLY),
     Case("GET", "/sessions/{session_id}/logs", OWNER_ONLY),
     Case("GET", "/audit", ADMIN),
@@ -170,8 +210,13 @@ def test_the_matrix_covers_every_operation(service: Service) -> None:
         for path, item in schema["paths"].items()
         for method in item
     }
-    covered = {(c.method, c.path.replace("{victim_id}", "{user_id}")
-                .replace("{doomed_id}", "{patient_id}")) for c in CASES}
+    covered = {
+        (
+            c.method,
+            c.path.replace("{victim_id}", "{user_id}").replace("{doomed_id}", "{patient_id}"),
+        )
+        for c in CASES
+    }
     assert operations == covered
 
 
