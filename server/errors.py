@@ -81,3 +81,15 @@ class RunnerNotFound(ServiceError):
     """``Settings.job_runner`` does not name an importable callable."""
 
     code = "runner_not_found"
+
+
+class PayloadTooLarge(ServiceError):
+    """A request body exceeds ``Settings.payload_limit_bytes``."""
+
+    status_code = 413
+    code = "request_entity_too_large"
+
+    def __init__(self, size_bytes: int, limit_bytes: int) -> None:
+        super().__init__(f"body of {size_bytes} bytes or more exceeds the limit of {limit_bytes}")
+        self.size_bytes = size_bytes
+        self.limit_bytes = limit_bytes

@@ -10,6 +10,7 @@ from fastapi import APIRouter, FastAPI
 from fastapi.staticfiles import StaticFiles
 
 from server.api.errors import install_error_handlers
+from server.api.payload_limit import PayloadLimitMiddleware
 from server.api.routes import (
     audit,
     auth,
@@ -49,11 +50,11 @@ def create_app(settings: Settings, database: Database | None = None) -> FastAPI:
         version="1",
         description="Patients, motion requests, OCP jobs, trajectories, approvals, sessions.",
         lifespan=lifespan,
-        max_body_size=settings.payload_limit_bytes,
     )
     app.state.settings = settings
     app.state.database = db
     install_error_handlers(app)
+    app.add_middleware(PayloadLimitMiddleware, limit_bytes=settings.payload_limit_bytes)
     api = APIRouter(prefix=API_PREFIX)
     for module in (health, auth, users, patients, motions, jobs, trajectories, sessions, audit):
         api.include_router(module.router)

@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+from http import HTTPStatus
+
 from fastapi import FastAPI, Request
 from fastapi.responses import JSONResponse
+from starlette.exceptions import HTTPException
 
 from server.errors import NotAuthenticated, ServiceError, TooManyAttempts
 
@@ -22,6 +25,18 @@ async def _service_error(_request: Request, error: Exception) -> JSONResponse:
     )
 
 
+async def _http_error(_request: Request, error: Exception) -> JSONResponse:
+    """Framework errors (unparsable body, unknown route, 413...) in the same shape."""
+    assert isinstance(error, HTTPException)
+    code = HTTPStatus(error.status_code).phrase.lower().replace(" ", "_").replace("-", "_")
+    return JSONResponse(
+        {"detail": str(error.detail), "code": code, "field": None},
+        status_code=error.status_code,
+        headers=error.headers,
+    )
+
+
 def install_error_handlers(app: FastAPI) -> None:
-    """Answer every ``ServiceError`` with its status and an ``ErrorPublic`` body."""
+    """Answer every ``ServiceError`` and HTTP error with its status and an ``ErrorPublic``."""
     app.add_exception_handler(ServiceError, _service_error)
+    app.add_exception_handler(HTTPException, _http_error)

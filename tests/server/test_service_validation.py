@@ -85,10 +85,12 @@ def test_no_mass_assignment_and_checked_motion_requests(
     assert error["loc"] == field and reason in error["msg"]
 
 
-def test_oversize_payloads_are_413(service: Service, client: httpx.Client) -> None:
-    blob = "x" * (service.settings.payload_limit_bytes + 1)
-    answer = client.post("/patients", content=blob, headers={"content-type": "application/json"})
-    assert answer.status_code == 413
+@pytest.mark.parametrize("declared", [True, False], ids=["content-length", "chunked"])
+def test_oversize_payloads_are_413(service: Service, client: httpx.Client, declared: bool) -> None:
+    blob = b"x" * (service.settings.payload_limit_bytes + 1)
+    content = blob if declared else iter([blob[:1000], blob[1000:]])
+    answer = client.post("/patients", content=content, headers={"content-type": "application/json"})
+    assert answer.status_code == 413 and answer.json()["code"] == "request_entity_too_large"
 
 
 @pytest.mark.parametrize(

@@ -6,7 +6,7 @@ from fastapi import APIRouter, Query
 from sqlalchemy import select
 
 from server.api.deps import Admin, ReadSession
-from server.api.schemas.common import ERROR_RESPONSES
+from server.api.schemas.common import ERROR_RESPONSES, MAX_ID
 from server.api.schemas.health import AuditEntryPublic, AuditVerifyPublic
 from server.audit import chain
 from server.models import AuditEntry
@@ -18,7 +18,7 @@ router = APIRouter(prefix="/audit", tags=["audit"], responses=ERROR_RESPONSES)
 def list_entries(
     _admin: Admin,
     session: ReadSession,
-    after_id: int = Query(0, ge=0),
+    after_id: int = Query(0, ge=0, le=MAX_ID),
     limit: int = Query(100, ge=1, le=1000),
 ) -> list[AuditEntryPublic]:
     """Entries after ``after_id``, oldest first."""

@@ -13,7 +13,7 @@ from sqlalchemy import select
 
 from server.api import access
 from server.api.deps import DatabaseDep, ReadSession, SettingsDep, TherapistOrEngineer
-from server.api.schemas.common import ERROR_RESPONSES
+from server.api.schemas.common import ERROR_RESPONSES, PathId
 from server.api.schemas.jobs import JobPublic
 from server.db.sessions import Database
 from server.models import Job, JobState, MotionRequest
@@ -46,12 +46,12 @@ def list_jobs(
 
 
 @router.get("/{job_id}")
-def get_job(job_id: int, user: TherapistOrEngineer, session: ReadSession) -> JobPublic:
+def get_job(job_id: PathId, user: TherapistOrEngineer, session: ReadSession) -> JobPublic:
     """A job's state, progress, error and trajectory id."""
     return job_public(access.job_for(session, user, job_id))
 
 
-def _visible_job_id(job_id: int, user: TherapistOrEngineer, session: ReadSession) -> int:
+def _visible_job_id(job_id: PathId, user: TherapistOrEngineer, session: ReadSession) -> int:
     """Authorise the stream before it starts (404/403 cannot be sent mid-stream)."""
     return access.job_for(session, user, job_id).id
 
@@ -65,7 +65,17 @@ def _read_job(db: Database, job_id: int) -> tuple[JobPublic, int]:
         return job_public(job), job.progress_seq
 
 
-@router.get("/{job_id}/events", response_class=EventSourceResponse)
+# Errors come as JSON before the stream starts; say so, or the route's
+# text/event-stream media type would be documented for them too.
+_JSON_ERRORS = {
+    status: {
+        "content": {"application/json": {"schema": {"$ref": "#/components/schemas/ErrorPublic"}}}
+    }
+    for status in ERROR_RESPONSES
+}
+
+
+@router.get("/{job_id}/events", response_class=EventSourceResponse, responses=_JSON_ERRORS)
 async def job_events(
     visible_id: VisibleJobId, db: DatabaseDep, settings: SettingsDep
 ) -> AsyncIterator[ServerSentEvent]:
@@ -90,7 +100,7 @@ async def job_events(
 
 
 @router.post("/{job_id}/cancel")
-def cancel_job(job_id: int, user: TherapistOrEngineer, db: DatabaseDep) -> JobPublic:
+def cancel_job(job_id: PathId, user: TherapistOrEngineer, db: DatabaseDep) -> JobPublic:
     """Cancel a queued job at once, or ask a running job's worker to stop (409 if finished)."""
     with db.transaction("write") as session:
         job = access.job_for(session, user, job_id)

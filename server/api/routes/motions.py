@@ -9,7 +9,7 @@ from sqlalchemy.orm import Session
 from server.api import access
 from server.api.deps import DatabaseDep, ReadSession, Therapist
 from server.api.routes.jobs import job_public
-from server.api.schemas.common import ERROR_RESPONSES
+from server.api.schemas.common import ERROR_RESPONSES, MAX_ID, PathId
 from server.api.schemas.jobs import JobPublic
 from server.api.schemas.motions import MotionCreate, MotionPublic
 from server.models import Job, MotionRequest
@@ -51,7 +51,7 @@ def create_motion(body: MotionCreate, user: Therapist, db: DatabaseDep) -> Motio
 def list_motions(
     user: Therapist,
     session: ReadSession,
-    patient_id: int | None = Query(None, ge=1),
+    patient_id: int | None = Query(None, ge=1, le=MAX_ID),
     limit: int = Query(100, ge=1, le=500),
 ) -> list[MotionPublic]:
     """The caller's patients' requests, newest first (optionally of one patient)."""
@@ -65,13 +65,13 @@ def list_motions(
 
 
 @router.get("/{motion_id}")
-def get_motion(motion_id: int, user: Therapist, session: ReadSession) -> MotionPublic:
+def get_motion(motion_id: PathId, user: Therapist, session: ReadSession) -> MotionPublic:
     """One request."""
     return _public(session, access.motion_for(session, user, motion_id))
 
 
 @router.post("/{motion_id}/cancel")
-def cancel_motion(motion_id: int, user: Therapist, db: DatabaseDep) -> JobPublic:
+def cancel_motion(motion_id: PathId, user: Therapist, db: DatabaseDep) -> JobPublic:
     """Cancel a request's job, as ``POST /jobs/{id}/cancel`` does (409 if finished)."""
     with db.transaction("write") as session:
         access.motion_for(session, user, motion_id)

@@ -10,7 +10,7 @@ from sqlalchemy.exc import IntegrityError
 
 from server.api import access
 from server.api.deps import Admin, DatabaseDep, ReadSession, Therapist
-from server.api.schemas.common import ERROR_RESPONSES
+from server.api.schemas.common import ERROR_RESPONSES, PathId
 from server.api.schemas.patients import PatientCreate, PatientPublic, TherapistAssignment
 from server.audit import chain
 from server.errors import Conflict, InvalidInput, NotFound
@@ -55,14 +55,14 @@ def create_patient(body: PatientCreate, user: Therapist, db: DatabaseDep) -> Pat
 
 
 @router.get("/{patient_id}")
-def get_patient(patient_id: int, user: Therapist, session: ReadSession) -> PatientPublic:
+def get_patient(patient_id: PathId, user: Therapist, session: ReadSession) -> PatientPublic:
     """One of the caller's patients."""
     return to_public(access.patient_for(session, user, patient_id))
 
 
 @router.put("/{patient_id}/therapists")
 def assign_therapists(
-    patient_id: int, body: TherapistAssignment, admin: Admin, db: DatabaseDep
+    patient_id: PathId, body: TherapistAssignment, admin: Admin, db: DatabaseDep
 ) -> PatientPublic:
     """Set the therapists of a patient (audited as a configuration change)."""
     with db.transaction("durable") as session:
@@ -86,13 +86,13 @@ def assign_therapists(
 
 
 @router.get("/{patient_id}/export")
-def export(patient_id: int, user: Therapist, session: ReadSession) -> dict[str, Any]:
+def export(patient_id: PathId, user: Therapist, session: ReadSession) -> dict[str, Any]:
     """Everything stored about one patient, as JSON (data portability)."""
     return export_patient(session, access.patient_for(session, user, patient_id))
 
 
 @router.delete("/{patient_id}", status_code=204)
-def delete_patient(patient_id: int, user: Therapist, db: DatabaseDep) -> None:
+def delete_patient(patient_id: PathId, user: Therapist, db: DatabaseDep) -> None:
     """Erase a patient and everything derived (requests, jobs, trajectories, sessions, logs)."""
     with db.transaction("durable") as session:
         patient = access.patient_for(session, user, patient_id)

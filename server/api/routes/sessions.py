@@ -8,7 +8,7 @@ from sqlalchemy import select
 from server.api import access
 from server.api.deps import DatabaseDep, ReadSession, Therapist
 from server.api.routes.trajectories import current_approval
-from server.api.schemas.common import ERROR_RESPONSES
+from server.api.schemas.common import ERROR_RESPONSES, MAX_ID, PathId
 from server.api.schemas.sessions import (
     LogBatchPublic,
     SessionCreate,
@@ -26,7 +26,7 @@ router = APIRouter(prefix="/sessions", tags=["sessions"], responses=ERROR_RESPON
 def list_sessions(
     user: Therapist,
     session: ReadSession,
-    patient_id: int | None = Query(None, ge=1),
+    patient_id: int | None = Query(None, ge=1, le=MAX_ID),
     limit: int = Query(100, ge=1, le=500),
 ) -> list[SessionPublic]:
     """The caller's patients' sessions, newest first."""
@@ -64,17 +64,17 @@ def create_session(body: SessionCreate, user: Therapist, db: DatabaseDep) -> Ses
 
 
 @router.get("/{session_id}")
-def get_session(session_id: int, user: Therapist, session: ReadSession) -> SessionPublic:
+def get_session(session_id: PathId, user: Therapist, session: ReadSession) -> SessionPublic:
     """One session."""
     return SessionPublic.model_validate(access.therapy_session_for(session, user, session_id))
 
 
 @router.get("/{session_id}/logs")
 def get_logs(
-    session_id: int,
+    session_id: PathId,
     user: Therapist,
     session: ReadSession,
-    after_seq: int = Query(-1, ge=-1),
+    after_seq: int = Query(-1, ge=-1, le=MAX_ID),
     limit: int = Query(50, ge=1, le=500),
 ) -> SessionLogsPublic:
     """A page of the session's reference vs measured samples, as written by the supervisor."""

@@ -10,7 +10,7 @@ from sqlalchemy.orm import Session
 
 from server.api import access
 from server.api.deps import DatabaseDep, ReadSession, Therapist, TherapistOrEngineer
-from server.api.schemas.common import ERROR_RESPONSES
+from server.api.schemas.common import ERROR_RESPONSES, PathId
 from server.api.schemas.trajectories import (
     ApprovalCreate,
     ApprovalPublic,
@@ -62,14 +62,16 @@ def _public(session: Session, trajectory: Trajectory) -> TrajectoryPublic:
 
 @router.get("/{trajectory_id}")
 def get_trajectory(
-    trajectory_id: int, user: TherapistOrEngineer, session: ReadSession
+    trajectory_id: PathId, user: TherapistOrEngineer, session: ReadSession
 ) -> TrajectoryPublic:
     """Summary (converged, iterations, solve time [s], cost, backend), validation, approval."""
     return _public(session, access.trajectory_for(session, user, trajectory_id))
 
 
 @router.get("/{trajectory_id}/series")
-def get_series(trajectory_id: int, user: TherapistOrEngineer, session: ReadSession) -> SeriesPublic:
+def get_series(
+    trajectory_id: PathId, user: TherapistOrEngineer, session: ReadSession
+) -> SeriesPublic:
     """The downsampled time series for plots."""
     trajectory = access.trajectory_for(session, user, trajectory_id)
     return SeriesPublic(trajectory_id=trajectory.id, series=unpack_series(trajectory.series))
@@ -80,7 +82,7 @@ def get_series(trajectory_id: int, user: TherapistOrEngineer, session: ReadSessi
     response_class=Response,
     responses={200: {"content": {"application/octet-stream": {}}, "description": "The file"}},
 )
-def get_file(trajectory_id: int, user: TherapistOrEngineer, session: ReadSession) -> Response:
+def get_file(trajectory_id: PathId, user: TherapistOrEngineer, session: ReadSession) -> Response:
     """The solver's trajectory file, byte for byte; ``X-Content-SHA256`` is its hash."""
     trajectory = access.trajectory_for(session, user, trajectory_id)
     digest = file_sha256(trajectory)
@@ -97,7 +99,7 @@ def get_file(trajectory_id: int, user: TherapistOrEngineer, session: ReadSession
 
 @router.post("/{trajectory_id}/approval", status_code=201)
 def approve(
-    trajectory_id: int, body: ApprovalCreate, user: Therapist, db: DatabaseDep
+    trajectory_id: PathId, body: ApprovalCreate, user: Therapist, db: DatabaseDep
 ) -> ApprovalPublic:
     """Approve the trajectory as reviewed: ``content_hash`` must be the file's current hash
     and the solver's validation must have passed. Recorded durably and audited.

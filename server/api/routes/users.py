@@ -8,7 +8,7 @@ from sqlalchemy.exc import IntegrityError
 
 from server import accounts
 from server.api.deps import Admin, DatabaseDep, ReadSession
-from server.api.schemas.common import ERROR_RESPONSES
+from server.api.schemas.common import ERROR_RESPONSES, PathId
 from server.api.schemas.users import UserCreate, UserPublic, UserUpdate
 from server.audit import chain
 from server.errors import Conflict, NotFound
@@ -37,7 +37,7 @@ def create_user(body: UserCreate, admin: Admin, db: DatabaseDep) -> UserPublic:
 
 
 @router.patch("/{user_id}")
-def update_user(user_id: int, body: UserUpdate, admin: Admin, db: DatabaseDep) -> UserPublic:
+def update_user(user_id: PathId, body: UserUpdate, admin: Admin, db: DatabaseDep) -> UserPublic:
     """Change a role or (de)activate an account; deactivation revokes its sessions (audited)."""
     with db.transaction("durable") as session:
         user = session.get(User, user_id)
@@ -55,7 +55,7 @@ def update_user(user_id: int, body: UserUpdate, admin: Admin, db: DatabaseDep) -
 
 
 @router.post("/{user_id}/revoke-sessions", status_code=204)
-def revoke_user_sessions(user_id: int, admin: Admin, db: DatabaseDep) -> None:
+def revoke_user_sessions(user_id: PathId, admin: Admin, db: DatabaseDep) -> None:
     """End every live session of an account (audited)."""
     with db.transaction("durable") as session:
         if session.get(User, user_id) is None:

@@ -7,7 +7,7 @@ from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
-from server.api.schemas.common import StrictModel
+from server.api.schemas.common import ObjectId, StrictModel
 from server.models import MotionType
 
 ParamValue = Annotated[str, Field(max_length=200)] | float | int | bool
@@ -25,7 +25,7 @@ class MotionCreate(StrictModel):
         },
     )
 
-    patient_id: int = Field(ge=1)
+    patient_id: ObjectId
     type: MotionType
     params: dict[Annotated[str, Field(max_length=64)], ParamValue] = Field(
         default_factory=dict, max_length=32

@@ -6,7 +6,7 @@ from datetime import datetime
 
 from pydantic import BaseModel, ConfigDict, Field
 
-from server.api.schemas.common import StrictModel
+from server.api.schemas.common import ObjectId, StrictModel
 
 
 class PatientCreate(StrictModel):
@@ -40,4 +40,4 @@ class PatientPublic(BaseModel):
 class TherapistAssignment(StrictModel):
     """The complete set of therapists of a patient (admin only)."""
 
-    user_ids: list[int] = Field(min_length=1, max_length=50)
+    user_ids: list[ObjectId] = Field(min_length=1, max_length=50)

@@ -6,7 +6,7 @@ from datetime import datetime
 
 from pydantic import BaseModel, ConfigDict, Field
 
-from server.api.schemas.common import StrictModel
+from server.api.schemas.common import ObjectId, StrictModel
 from server.models import SessionState
 
 
@@ -18,7 +18,7 @@ class SessionCreate(StrictModel):
         json_schema_extra={"examples": [{"trajectory_id": 1, "notes": "first stand-up"}]},
     )
 
-    trajectory_id: int = Field(ge=1)
+    trajectory_id: ObjectId
     scheduled_for: datetime | None = None
     notes: str = Field("", max_length=500)
 
