@@ -1,0 +1,48 @@
+"""Full series-parallel hybrid model of the exoskeleton (paper Sec. II-A to II-C).
+
+``build_hybrid_model()`` gives a `HybridModel`: ``resolve(y, yd, ydd)`` (q = gamma(y),
+qd = G yd, qdd = G ydd + g in the joint order of spanning_tree.urdf), actuator positions,
+velocities and Jacobian, forward kinematics from actuator positions and inverse dynamics in
+actuation space; ``export_model`` writes the URDFs and closures.yaml. docs/hybrid-model.md
+has the topology, the counts and the design reasoning.
+"""
+
+from solver.hybrid.actuation_dynamics import (
+    ActuationForces,
+    actuation_inverse_dynamics,
+    actuation_inverse_dynamics_details,
+    actuation_inverse_dynamics_fixed,
+)
+from solver.hybrid.errors import (
+    ActuatorOutOfRange,
+    CompilationError,
+    HybridModelError,
+    InvalidInput,
+    LoopClosureError,
+    OutOfRange,
+    UnknownFrame,
+)
+from solver.hybrid.export import closures, export_model
+from solver.hybrid.hybrid_model import HybridModel, Resolution, build_hybrid_model
+from solver.hybrid.reachability import reachable_share, sample_reachable
+
+__all__ = [
+    "ActuationForces",
+    "ActuatorOutOfRange",
+    "CompilationError",
+    "HybridModel",
+    "HybridModelError",
+    "InvalidInput",
+    "LoopClosureError",
+    "OutOfRange",
+    "Resolution",
+    "UnknownFrame",
+    "actuation_inverse_dynamics",
+    "actuation_inverse_dynamics_details",
+    "actuation_inverse_dynamics_fixed",
+    "build_hybrid_model",
+    "closures",
+    "export_model",
+    "reachable_share",
+    "sample_reachable",
+]

@@ -1,0 +1,90 @@
+"""C code generation of CasADi functions, compilation with gcc, and a ctypes caller.
+
+The shared library is cached under a build directory, keyed by a hash of the kinematic
+geometry and of this code generator's version, and rebuilt automatically when missing, so a
+fresh clone works offline. Calls go straight to the generated C entry points through ctypes
+with preallocated buffers: no CasADi or numpy allocation per call.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import os
+import shutil
+import subprocess
+import tempfile
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+from solver.hybrid.errors import CompilationError
+
+CC_FLAGS = ("-O2", "-fPIC", "-shared")
+
+
+class CompiledFunction:
+    """One generated C function with dense, preallocated input and output buffers.
+
+    Fill ``inputs[i]`` in place, call, read ``outputs[j]`` (matrices are column-major: use
+    `matrix`). Not thread-safe: each thread needs its own instance.
+    """
+
+    def __init__(self, library: ctypes.CDLL, function: ca.Function):
+        self.name = function.name()
+        self._entry = getattr(library, self.name)
+        self._entry.restype = ctypes.c_int
+        work = getattr(library, f"{self.name}_work")
+        sizes = [ctypes.c_longlong() for _ in range(4)]
+        work(*(ctypes.byref(s) for s in sizes))
+        n_arg, n_res, n_iw, n_w = (int(s.value) for s in sizes)
+        self.inputs = [np.zeros(function.nnz_in(i)) for i in range(function.n_in())]
+        self.outputs = [np.zeros(function.nnz_out(i)) for i in range(function.n_out())]
+        self._shapes = [function.size_out(i) for i in range(function.n_out())]
+        self._iw = np.zeros(max(n_iw, 1), dtype=np.int64)
+        self._w = np.zeros(max(n_w, 1))
+        pointers = lambda arrays, n: (ctypes.c_void_p * max(n, 1))(  # noqa: E731
+            *[a.ctypes.data for a in arrays], *([None] * (n - len(arrays))))
+        self._arg = pointers(self.inputs, n_arg)
+        self._res = pointers(self.outputs, n_res)
+        self._iw_p = self._iw.ctypes.data_as(ctypes.c_void_p)
+        self._w_p = self._w.ctypes.data_as(ctypes.c_void_p)
+
+    def __call__(self) -> None:
+        """Evaluate with the current input buffers into the output buffers."""
+        self._entry(self._arg, self._res, self._iw_p, self._w_p, 0)
+
+    def matrix(self, index: int) -> np.ndarray:
+        """Output ``index`` as a (rows x cols) array view."""
+        rows, cols = self._shapes[index]
+        return self.outputs[index].reshape((cols, rows)).T
+
+
+def compile_library(functions: list[ca.Function], build_dir: Path, key: str) -> Path:
+    """Path of the compiled library for ``functions``, generating and compiling it if missing."""
+    target = build_dir / f"libhybrid_{key}.so"
+    if target.exists():
+        return target
+    compiler = shutil.which("gcc") or shutil.which("cc")
+    if compiler is None:
+        raise CompilationError("gcc", "no C compiler (gcc or cc) on PATH")
+    build_dir.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(dir=build_dir) as scratch:
+        source = f"hybrid_{key}.c"
+        generator = ca.CodeGenerator(source, {"with_header": False})
+        for function in functions:
+            generator.add(function)
+        generator.generate(scratch + os.sep)
+        partial = Path(scratch) / target.name
+        command = [compiler, *CC_FLAGS, str(Path(scratch) / source), "-o", str(partial), "-lm"]
+        result = subprocess.run(command, capture_output=True, text=True, check=False)
+        if result.returncode != 0:
+            raise CompilationError(" ".join(command), result.stderr)
+        os.replace(partial, target)  # atomic: concurrent builders never see a partial file
+    return target
+
+
+def load(path: Path, functions: list[ca.Function]) -> dict[str, CompiledFunction]:
+    """Callers for ``functions`` from the compiled library at ``path``."""
+    library = ctypes.CDLL(str(path))
+    return {f.name(): CompiledFunction(library, f) for f in functions}

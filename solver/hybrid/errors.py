@@ -1,0 +1,77 @@
+"""Errors of the hybrid (closed-loop) model; one base class, subclasses carry what went wrong."""
+
+from __future__ import annotations
+
+
+class HybridModelError(Exception):
+    """Base class of every error raised by `solver.hybrid`."""
+
+
+class OutOfRange(HybridModelError):
+    """An independent joint value lies outside its Table II range (m or rad)."""
+
+    def __init__(self, joint: str, value: float, lower: float, upper: float):
+        self.joint = joint
+        self.value = value
+        self.lower = lower
+        self.upper = upper
+        super().__init__(
+            f"joint {joint} = {value:.6g} is outside its Table II range [{lower:g}, {upper:g}]"
+        )
+
+
+class ActuatorOutOfRange(HybridModelError):
+    """A configuration needs an actuator position outside its Table I range (m or rad)."""
+
+    def __init__(self, actuator: str, value: float, lower: float, upper: float):
+        self.actuator = actuator
+        self.value = value
+        self.lower = lower
+        self.upper = upper
+        super().__init__(
+            f"actuator {actuator} would be at {value:.6g}, outside its Table I range "
+            f"[{lower:g}, {upper:g}]: the configuration is not reachable"
+        )
+
+
+class LoopClosureError(HybridModelError):
+    """Newton's method did not close the loops of a submechanism.
+
+    ``residual`` is the 2-norm of the constraint vector (m) after ``iterations`` iterations.
+    """
+
+    def __init__(self, submechanism: str, residual: float, iterations: int, tolerance: float):
+        self.submechanism = submechanism
+        self.residual = residual
+        self.iterations = iterations
+        self.tolerance = tolerance
+        super().__init__(
+            f"loop closure of {submechanism} failed: residual {residual:.3e} m after "
+            f"{iterations} iterations (tolerance {tolerance:.1e} m)"
+        )
+
+
+class InvalidInput(HybridModelError):
+    """An input array has the wrong shape or holds non-finite values."""
+
+    def __init__(self, name: str, detail: str):
+        self.name = name
+        self.detail = detail
+        super().__init__(f"{name}: {detail}")
+
+
+class UnknownFrame(HybridModelError):
+    """A contact wrench names a frame that the spanning tree does not have."""
+
+    def __init__(self, frame: str):
+        self.frame = frame
+        super().__init__(f"no frame {frame!r} in the spanning-tree model")
+
+
+class CompilationError(HybridModelError):
+    """The C code generated for the real-time functions could not be compiled."""
+
+    def __init__(self, command: str, stderr: str):
+        self.command = command
+        self.stderr = stderr
+        super().__init__(f"compiling the hybrid model failed: {command}\n{stderr}")

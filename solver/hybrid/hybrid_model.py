@@ -1,0 +1,296 @@
+"""The full series-parallel hybrid model: explicit loop closures, both kinematic directions.
+
+`build_hybrid_model()` assembles the spanning tree (148-joint topology of the paper, see
+docs/hybrid-model.md for our counts), compiles its CasADi functions to C once per geometry
+and returns a `HybridModel`. Units: m and rad for positions, N and Nm for forces.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from solver.hybrid.compiled import CompiledFunction, compile_library, load
+from solver.hybrid.errors import ActuatorOutOfRange, InvalidInput, LoopClosureError, OutOfRange
+from solver.hybrid.explicit_model import build_functions, geometry_key
+from solver.hybrid.spanning_tree import SpanningTree, to_pinocchio, to_urdf
+from solver.model import ExoModel
+from solver.model.limits import actuators, independent_joint_names, joint_range
+
+DEFAULT_BUILD_DIR = Path(__file__).resolve().parents[2] / "build" / "hybrid"
+RESIDUAL_TOLERANCE_M = 1e-10  # ||phi|| per submechanism accepted as closed
+MAX_ITERATIONS = 30
+WARM_START_RADIUS = 0.05  # m or rad: farther than this, start from the design configuration
+
+
+@dataclass(frozen=True)
+class Resolution:
+    """Spanning-tree motion q, qd, qdd (spanning_tree.urdf joint order), m/rad and rates."""
+
+    q: np.ndarray
+    qd: np.ndarray
+    qdd: np.ndarray
+
+
+def _vector(name: str, value: object, size: int) -> np.ndarray:
+    array = np.asarray(value, dtype=float).reshape(-1)
+    if array.shape != (size,):
+        raise InvalidInput(name, f"expected {size} values, got shape {np.shape(value)}")
+    if not np.all(np.isfinite(array)):
+        raise InvalidInput(name, "holds NaN or infinite values")
+    return array
+
+
+class HybridModel:
+    """Spanning tree + cut joints of the exoskeleton, with real-time explicit constraints.
+
+    Holds the last converged configuration as the warm start of the next call, so calls
+    along a trajectory cost one Newton step per numerical submechanism. Not thread-safe.
+    """
+
+    def __init__(self, exo: ExoModel, tree: SpanningTree, functions: dict[str, CompiledFunction],
+                 library: Path):
+        self.exo = exo
+        self.tree = tree
+        self.urdf = to_urdf(tree)
+        self.model = to_pinocchio(self.urdf)
+        self.data = self.model.createData()
+        self.library = library
+        self.joint_names: tuple[str, ...] = tuple(self.model.names[2:])
+        self.independent_names = independent_joint_names()
+        self.actuator_specs = actuators()
+        self.actuator_names = tuple(a.name for a in self.actuator_specs)
+        self._y_lower = np.array([joint_range(n).lower for n in self.independent_names])
+        self._y_upper = np.array([joint_range(n).upper for n in self.independent_names])
+        self._a_lower = np.array([a.lower for a in self.actuator_specs])
+        self._a_upper = np.array([a.upper for a in self.actuator_specs])
+        position = {name: i for i, name in enumerate(self.joint_names)}
+        self.independent_index = np.array([position[n] for n in self.independent_names])
+        actuated = [j for sub in tree.submechanisms for j in sub.actuated]
+        self.actuated_index = np.array([position[n] for n in actuated])
+        self._resolve = functions["resolve_cycle"]
+        self._forward = functions["forward_step"]
+        self._implicit = functions["implicit"]
+        self._fext = pin.StdVec_Force()
+        for _ in range(self.model.njoints):
+            self._fext.append(pin.Force.Zero())
+        self._fixed_base = (np.array([0, 0, 0, 0, 0, 0, 1.0]), np.zeros(6), np.zeros(6))
+        self._q_design = np.zeros(len(self.joint_names))
+        self._q_design = self._solve(np.zeros(20), np.zeros(20), np.zeros(20),
+                                     self._q_design, None)[0].copy()
+        self._warm = (np.zeros(20), self._q_design.copy(), np.zeros((len(self.joint_names), 20)))
+
+    # -- counts -------------------------------------------------------------------------
+    @property
+    def submechanisms(self) -> tuple:
+        """The seven submechanisms S1..S7."""
+        return self.tree.submechanisms
+
+    def counts(self) -> dict[str, int]:
+        """n (spanning-tree joints), n_c (constraints), m (independent), p (actuated)."""
+        return {"spanning_tree_joints": len(self.joint_names),
+                "constraints": sum(s.constraint_count for s in self.submechanisms),
+                "independent": len(self.independent_names), "actuated": len(self.actuator_names)}
+
+    # -- input checks -------------------------------------------------------------------
+    def check_independent(self, y: object, name: str = "y") -> np.ndarray:
+        """``y`` as an array of 20, raising OutOfRange outside Table II."""
+        y = _vector(name, y, 20)
+        bad = np.flatnonzero((y < self._y_lower - 1e-12) | (y > self._y_upper + 1e-12))
+        if bad.size:
+            i = int(bad[0])
+            raise OutOfRange(self.independent_names[i], float(y[i]), float(self._y_lower[i]),
+                             float(self._y_upper[i]))
+        return y
+
+    def check_actuators(self, act: np.ndarray) -> None:
+        """Raise ActuatorOutOfRange if any actuator position lies outside Table I."""
+        bad = np.flatnonzero((act < self._a_lower - 1e-12) | (act > self._a_upper + 1e-12))
+        if bad.size:
+            i = int(bad[0])
+            raise ActuatorOutOfRange(self.actuator_names[i], float(act[i]),
+                                     float(self._a_lower[i]), float(self._a_upper[i]))
+
+    # -- explicit constraints -----------------------------------------------------------
+    def _solve(self, y: np.ndarray, yd: np.ndarray, ydd: np.ndarray, q_warm: np.ndarray,
+               predictor: tuple[np.ndarray, np.ndarray] | None) -> list[np.ndarray]:
+        """Run resolve_cycle until every submechanism closes; returns its output buffers."""
+        f = self._resolve
+        f.inputs[0][:], f.inputs[1][:], f.inputs[2][:], f.inputs[3][:] = y, yd, ydd, q_warm
+        if predictor is None:
+            f.inputs[4][:] = y
+            f.inputs[5][:] = 0.0
+        else:
+            f.inputs[4][:] = predictor[0]
+            f.inputs[5][:] = predictor[1].ravel(order="F")
+        f()
+        iterations = 1
+        while f.outputs[3].max() > RESIDUAL_TOLERANCE_M:
+            if iterations >= MAX_ITERATIONS or not np.all(np.isfinite(f.outputs[3])):
+                worst = int(np.nanargmax(np.where(np.isfinite(f.outputs[3]), f.outputs[3],
+                                                  np.inf)))
+                raise LoopClosureError(self.submechanisms[worst].name,
+                                       float(f.outputs[3][worst]), iterations,
+                                       RESIDUAL_TOLERANCE_M)
+            f.inputs[3][:] = f.outputs[0]
+            f.inputs[4][:] = y
+            f.inputs[5][:] = 0.0
+            f()
+            iterations += 1
+        return f.outputs
+
+    def _cycle(self, y: np.ndarray, yd: np.ndarray, ydd: np.ndarray) -> list[np.ndarray]:
+        """Warm-started resolution from the last solution (or the design configuration)."""
+        y_last, q_last, G_last = self._warm
+        if np.max(np.abs(y - y_last)) <= WARM_START_RADIUS:
+            out = self._solve(y, yd, ydd, q_last, (y_last, G_last))
+        else:
+            out = self._solve(y, yd, ydd, self._q_design, None)
+        self._warm = (y.copy(), out[0].copy(), self._resolve.matrix(4).copy())
+        return out
+
+    def resolve(self, y: object, yd: object | None = None, ydd: object | None = None,
+                check_actuators: bool = True) -> Resolution:
+        """q = gamma(y), qd = G yd, qdd = G ydd + g (paper Table I, eqs. 1-3).
+
+        ``y``, ``yd``, ``ydd``: the 20 independent joints in tree-abstraction order (m, rad and
+        their rates); q in the joint order of spanning_tree.urdf. Raises OutOfRange outside
+        Table II, ActuatorOutOfRange if an actuator would leave Table I, LoopClosureError if
+        a loop cannot be closed.
+        """
+        y = self.check_independent(y)
+        yd = np.zeros(20) if yd is None else _vector("yd", yd, 20)
+        ydd = np.zeros(20) if ydd is None else _vector("ydd", ydd, 20)
+        out = self._cycle(y, yd, ydd)
+        if check_actuators:
+            self.check_actuators(out[5])
+        return Resolution(out[0].copy(), out[1].copy(), out[2].copy())
+
+    def explicit_constraints(self, y: object, yd: object | None = None
+                             ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(q, G, g) at ``y``: G = dgamma/dy (n x 20) and g = Gd yd (n), eqs. (2)-(3)."""
+        y = self.check_independent(y)
+        yd = np.zeros(20) if yd is None else _vector("yd", yd, 20)
+        out = self._cycle(y, yd, np.zeros(20))
+        return out[0].copy(), self._resolve.matrix(4).copy(), out[2].copy()
+
+    def implicit_constraints(self, q: object, qd: object | None = None
+                             ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """phi(q) (102, m), K = dphi/dq (102 x n) and k = -Kd qd (102), stacked S1..S7."""
+        n = len(self.joint_names)
+        f = self._implicit
+        f.inputs[0][:] = _vector("q", q, n)
+        f.inputs[1][:] = np.zeros(n) if qd is None else _vector("qd", qd, n)
+        f()
+        return f.outputs[0].copy(), f.matrix(1).copy(), f.outputs[2].copy()
+
+    # -- actuator space -----------------------------------------------------------------
+    def actuator_positions(self, y: object) -> np.ndarray:
+        """The 20 actuator positions (Table I order; m for linear, rad for rotary)."""
+        self.resolve(y)
+        return self._resolve.outputs[5].copy()
+
+    def actuator_velocities(self, y: object, yd: object) -> np.ndarray:
+        """Actuator velocities G_a yd (m/s, rad/s) in Table I order."""
+        self.resolve(y, yd)
+        return self._resolve.outputs[6].copy()
+
+    def actuator_jacobian(self, y: object) -> np.ndarray:
+        """d(actuator positions)/dy, 20 x 20, block-diagonal over S1..S7."""
+        self.resolve(y)
+        return self._resolve.matrix(4)[self.actuated_index, :].copy()
+
+    def independent_from_actuators(self, actuator_positions: object,
+                                   y_guess: object | None = None) -> np.ndarray:
+        """Forward kinematics: the 20 independent joints from measured actuator positions.
+
+        Newton on phi(q) = 0 with the actuated joints fixed, from ``y_guess`` (default: the
+        design configuration). Raises ActuatorOutOfRange outside Table I, LoopClosureError
+        when the mechanism cannot be assembled and OutOfRange if the result leaves Table II.
+        """
+        act = _vector("actuator_positions", actuator_positions, 20)
+        self.check_actuators(act)
+        if y_guess is None:
+            q = self._q_design
+        else:
+            q = self._solve(self.check_independent(y_guess, "y_guess"), np.zeros(20),
+                            np.zeros(20), self._q_design, None)[0]
+        f = self._forward
+        f.inputs[0][:], f.inputs[1][:] = act, q
+        f()
+        iterations = 1
+        while f.outputs[1].max() > RESIDUAL_TOLERANCE_M or iterations < 2:
+            if iterations >= MAX_ITERATIONS or not np.all(np.isfinite(f.outputs[1])):
+                worst = int(np.nanargmax(np.nan_to_num(f.outputs[1], nan=np.inf)))
+                raise LoopClosureError(self.submechanisms[worst].name,
+                                       float(f.outputs[1][worst]), iterations,
+                                       RESIDUAL_TOLERANCE_M)
+            f.inputs[1][:] = f.outputs[0]
+            f()
+            iterations += 1
+        y = f.outputs[0][self.independent_index].copy()
+        return self.check_independent(y, "independent joints from actuators")
+
+    # -- dynamics -----------------------------------------------------------------------
+    @property
+    def last_G(self) -> np.ndarray:
+        """G (n x 20) of the last resolution, a view of the real-time buffer."""
+        return self._resolve.matrix(4)
+
+    @property
+    def last_P(self) -> np.ndarray:
+        """P = G_a^-T G^T (20 x n) of the last resolution: u = P tau_q (virtual power)."""
+        return self._resolve.matrix(7)
+
+    @property
+    def fext_buffer(self) -> pin.StdVec_Force:
+        """Preallocated per-joint external forces for `pinocchio.rnea`."""
+        return self._fext
+
+    @property
+    def fixed_base(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Base q (identity placement), v and a (zero) of the fixed-base variant."""
+        return self._fixed_base
+
+    def actuation_inverse_dynamics(self, base_q: object, base_v: object, base_a: object,
+                                   y: object, yd: object, ydd: object,
+                                   contact_wrenches: dict[str, object] | None = None
+                                   ) -> np.ndarray:
+        """Actuator forces/torques u (20; N, Nm) for a floating-base motion, u = P tau_q.
+
+        See `solver.hybrid.actuation_dynamics` for the conventions (Pinocchio free flyer,
+        contact wrenches in their frame, LOCAL).
+        """
+        from solver.hybrid.actuation_dynamics import actuation_inverse_dynamics
+
+        return actuation_inverse_dynamics(self, base_q, base_v, base_a, y, yd, ydd,
+                                          contact_wrenches)
+
+    def actuation_inverse_dynamics_fixed(self, y: object, yd: object, ydd: object
+                                         ) -> np.ndarray:
+        """Actuator forces/torques u (20) with the pelvis fixed upright (the 1 kHz loop)."""
+        from solver.hybrid.actuation_dynamics import actuation_inverse_dynamics_fixed
+
+        return actuation_inverse_dynamics_fixed(self, y, yd, ydd)
+
+
+def build_hybrid_model(exo: ExoModel | None = None, build_dir: Path | None = None
+                       ) -> HybridModel:
+    """Assemble, compile (once per geometry, cached in ``build_dir``) and load the model."""
+    from solver.hybrid.assembly import assemble
+    from solver.hybrid.mass_distribution import match_tree_abstraction
+    from solver.hybrid.spine_stewart import StewartGeometry, layout
+    from solver.model import build_model
+
+    exo = exo or build_model()
+    tree = assemble(exo)
+    joint_order = tuple(to_pinocchio(to_urdf(tree)).names[2:])
+    functions = build_functions(tree, joint_order,
+                                layout(StewartGeometry(), exo.description.dimensions.spine_origin_m))
+    library = compile_library(functions, build_dir or DEFAULT_BUILD_DIR, geometry_key(tree))
+    first = HybridModel(exo, tree, load(library, functions), library)
+    matched = match_tree_abstraction(first)
+    return HybridModel(exo, matched, load(library, functions), library)
