@@ -2,13 +2,19 @@
 
 from __future__ import annotations
 
+from functools import cache
+
 from argon2 import PasswordHasher
 from argon2.exceptions import InvalidHashError, VerificationError
 
 _HASHER = PasswordHasher()  # Argon2id, t=3, m=64 MiB, p=4
 
-# Verified against when the user name is unknown, so the answer takes as long either way.
-_DUMMY_HASH = _HASHER.hash("not-a-password-of-anyone")
+
+@cache
+def _dummy_hash() -> str:
+    """Verified against when the user name is unknown, so the answer takes as long."""
+    return _HASHER.hash("not-a-password-of-anyone")
+
 
 MIN_PASSWORD_LENGTH = 12
 
@@ -21,6 +27,8 @@ def hash_password(password: str) -> str:
 def verify_password(password_hash: str | None, password: str) -> bool:
     """Whether ``password`` matches ``password_hash``; None compares against a dummy hash."""
     try:
-        return _HASHER.verify(password_hash or _DUMMY_HASH, password) and password_hash is not None
+        return (
+            _HASHER.verify(password_hash or _dummy_hash(), password) and password_hash is not None
+        )
     except (VerificationError, InvalidHashError):
         return False

@@ -121,7 +121,7 @@ def test_api_conforms_to_its_schema(
             assert mode == GenerationMode.NEGATIVE, operation.label  # nothing to make invalid
         except (AssertionError, FailureGroup) as failure:
             failures[operation.label] = str(failure)[:2000]
-    assert failures == {}, '\n\n'.join(f'{k}: {v}' for k, v in failures.items())
+    assert failures == {}, "\n\n".join(f"{k}: {v}" for k, v in failures.items())
 
 
 def test_the_schema_has_examples_for_request_bodies(fuzzed: Service) -> None:

@@ -1,0 +1,172 @@
+"""``exo up`` and ``exo user add`` as a user runs them (real processes, real signals)."""
+
+from __future__ import annotations
+
+import os
+import re
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import httpx
+import pytest
+from service_harness import HERE, TEST_RUNNER
+
+pytestmark = pytest.mark.slow
+
+
+def _env(data_dir: Path) -> dict[str, str]:
+    env = {k: v for k, v in os.environ.items() if not k.startswith("EXO_")}
+    env.pop("DATABASE_URL", None)
+    env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(HERE), env.get("PYTHONPATH")]))
+    env["EXO_JOB_RUNNER"] = TEST_RUNNER
+    env["EXO_WORKER_POLL_S"] = "0.05"
+    return env
+
+
+def _exo(*args: str, data_dir: Path, stdin: str = "") -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, "-m", "server.cli", *args, "--data-dir", str(data_dir)],
+        input=stdin,
+        capture_output=True,
+        text=True,
+        env=_env(data_dir),
+        timeout=60,
+    )
+
+
+def _children(pid: int) -> list[int]:
+    path = Path(f"/proc/{pid}/task/{pid}/children")
+    return [int(child) for child in path.read_text().split()]
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    return Path(f"/proc/{pid}/stat").read_text().split()[2] != "Z"
+
+
+def _start_up(data_dir: Path) -> tuple[subprocess.Popen[str], str, str | None]:
+    process = subprocess.Popen(
+        [sys.executable, "-m", "server.cli", "up", "--port", "0", "--data-dir", str(data_dir)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.DEVNULL,
+        text=True,
+        env=_env(data_dir),
+        start_new_session=True,
+    )
+    lines = []
+    deadline = time.monotonic() + 30
+    while time.monotonic() < deadline:
+        line = process.stdout.readline()
+        lines.append(line)
+        if line.startswith("Stop with Ctrl-C") or not line:
+            break
+    text = "".join(lines)
+    url = re.search(r"service at (http://\S+)", text)
+    assert url, text
+    password = re.search(r"one-time password: (\S+)", text)
+    return process, url.group(1), password.group(1) if password else None
+
+
+@pytest.mark.parametrize("stop_signal", [signal.SIGTERM, signal.SIGINT], ids=["sigterm", "ctrl-c"])
+def test_up_migrates_serves_runs_a_worker_and_stops_cleanly(
+    tmp_path: Path, stop_signal: signal.Signals
+) -> None:
+    process, url, password = _start_up(tmp_path)
+    try:
+        assert password and len(password) >= 12
+        api = f"{url}/api/v1"
+        login = httpx.post(f"{api}/auth/login", json={"username": "admin", "password": password})
+        assert login.json()["password_change_required"] is True
+        headers = {"Authorization": f"Bearer {login.json()['access_token']}"}
+        new = "admin-chose-this-one"
+        assert (
+            httpx.post(
+                f"{api}/auth/password",
+                headers=headers,
+                json={"current_password": password, "new_password": new},
+            ).status_code
+            == 204
+        )
+        therapist = {"username": "t.one", "password": "therapist-secret", "role": "therapist"}
+        assert httpx.post(f"{api}/users", headers=headers, json=therapist).status_code == 201
+        credentials = {"username": "t.one", "password": "therapist-secret"}
+        token = httpx.post(f"{api}/auth/login", json=credentials).json()["access_token"]
+        auth = {"Authorization": f"Bearer {token}"}
+        patient = httpx.post(
+            f"{api}/patients",
+            headers=auth,
+            json={"code": "UP-1", "height_m": 1.7, "body_mass_kg": 65},
+        ).json()
+        job_id = httpx.post(
+            f"{api}/motions", headers=auth, json={"patient_id": patient["id"], "type": "sit"}
+        ).json()["job_id"]
+        deadline = time.monotonic() + 20
+        while httpx.get(f"{api}/jobs/{job_id}", headers=auth).json()["state"] != "succeeded":
+            assert time.monotonic() < deadline, "the worker of exo up did not run the job"
+            time.sleep(0.1)
+        [worker] = _children(process.pid)
+        if stop_signal == signal.SIGINT:
+            os.killpg(process.pid, signal.SIGINT)  # a terminal's Ctrl-C: the whole group
+        else:
+            process.send_signal(signal.SIGTERM)
+        assert process.wait(20) == 0
+        assert not _alive(worker)
+    finally:
+        if process.poll() is None:
+            process.kill()
+
+
+def test_up_on_an_existing_database_prints_no_password(tmp_path: Path) -> None:
+    assert (
+        _exo(
+            "user",
+            "add",
+            "first",
+            "--role",
+            "admin",
+            data_dir=tmp_path,
+            stdin="a-sufficient-password\n",
+        ).returncode
+        == 0
+    )
+    process, url, password = _start_up(tmp_path)
+    try:
+        assert password is None
+        assert httpx.get(f"{url}/api/v1/health").json()["status"] == "ok"
+    finally:
+        process.send_signal(signal.SIGTERM)
+        assert process.wait(20) == 0
+
+
+def test_user_add_reads_the_password_from_stdin(tmp_path: Path) -> None:
+    done = _exo(
+        "user",
+        "add",
+        "alice",
+        "--role",
+        "therapist",
+        data_dir=tmp_path,
+        stdin="alice-long-password\n",
+    )
+    assert done.returncode == 0 and "created therapist 'alice'" in done.stdout
+    assert "alice-long-password" not in done.stdout + done.stderr
+    again = _exo(
+        "user",
+        "add",
+        "alice",
+        "--role",
+        "therapist",
+        data_dir=tmp_path,
+        stdin="alice-long-password\n",
+    )
+    assert again.returncode == 2 and "exists" in again.stderr
+    short = _exo("user", "add", "bob", "--role", "admin", data_dir=tmp_path, stdin="short\n")
+    assert short.returncode == 2 and "at least 12 characters" in short.stderr
+    bad_role = _exo("user", "add", "carl", "--role", "boss", data_dir=tmp_path, stdin="x\n")
+    assert bad_role.returncode == 2 and "invalid choice" in bad_role.stderr
