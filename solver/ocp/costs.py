@@ -1,0 +1,81 @@
+"""Cost weights of the motions (paper Sec. III-C, eq. (6)) and the paper's cost on any solution.
+
+Running cost  l = a_com |c - c_ref(t_N)|^2 + a_tau |tau|^2 + a_q |q (-) q_ref(t_N)|^2_W
+                  + a_v |v|^2_W + a_foot |r - r_ref(t)|^2   (foot term in swing phases only),
+terminal cost l_N = the same without the torque term. The weights were tuned on the default
+problems (docs/ocp.md); like the paper's they are empirical. Costs are summed as Crocoddyl
+does: running terms times the time step, phase-end and terminal terms once.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Literal
+
+import numpy as np
+from numpy.typing import NDArray
+
+
+@dataclass(frozen=True)
+class CostWeights:
+    """Weights alpha_c of eq. (6); the unit of each is 1 / (unit of its residual)^2.
+
+    com: CoM target in running knots [1/m^2]; com_phase_end: CoM target at the last knot of
+    each phase and in the terminal cost [1/m^2]; torque: joint torque regularisation
+    [1/(N or Nm)^2]; posture: posture regularisation [1/(m or rad)^2] (scaled per joint by
+    ``posture_base``/``posture_joint``); velocity: velocity regularisation
+    [1/(m/s or rad/s)^2]; foot: swing-foot translation tracking [1/m^2]; foot_phase_end:
+    swing-foot placement (translation and orientation) and zero landing velocity at the end
+    of a swing [1/m^2, 1/rad^2, 1/(m/s)^2]; rest: zero velocity at every phase end
+    [1/(m/s or rad/s)^2] (a static motion pauses between phases); limits: barrier on joint
+    ranges and velocities;
+    wrench_cone: barrier keeping contact wrenches in the friction / CoP cone; com_support:
+    barrier keeping the CoM over the stance sole in swing phases.
+    """
+
+    com: float = 1e4
+    com_phase_end: float = 1e5
+    torque: float = 1e-3
+    posture: float = 1e1
+    posture_base: float = 10.0
+    posture_joint: float = 1.0
+    velocity: float = 1.0
+    foot: float = 1e4
+    foot_phase_end: float = 1e6
+    rest: float = 1e3
+    limits: float = 1e5
+    wrench_cone: float = 1e1
+    com_support: float = 1e6
+
+    def posture_scale(self, nv: int) -> NDArray[np.float64]:
+        """Per-coordinate posture weights (nv): base 6, then the 20 joints."""
+        scale = np.full(nv, self.posture_joint)
+        scale[:6] = self.posture_base
+        return scale
+
+
+DEFAULT_WEIGHTS = CostWeights()
+
+
+TermKind = Literal["com", "torque", "state", "foot_translation", "foot_placement",
+                   "foot_velocity"]
+
+
+@dataclass(frozen=True)
+class Term:
+    """One weighted cost term 0.5 * weight * |r|^2_W of a node or interval, as data.
+
+    kind and residual r: ``com`` c(q) - target [m]; ``torque`` tau [N, Nm]; ``state``
+    x (-) target, with per-coordinate weights ``scale`` (2 nv); ``foot_translation``
+    p_frame(q) - target [m]; ``foot_placement`` log6(target^-1 oMf(q)) [m, rad];
+    ``foot_velocity`` world-aligned frame twist [m/s, rad/s]. Every backend turns the same
+    terms into its own residuals, and :func:`solver.ocp.paper_cost.paper_cost` evaluates them
+    on any trajectory.
+    """
+
+    name: str
+    kind: TermKind
+    weight: float
+    target: Any = None
+    frame: str | None = None
+    scale: NDArray[np.float64] | None = None

@@ -1,0 +1,247 @@
+"""Crocoddyl Box-FDDP backend (the paper's solver, Sec. III-B).
+
+Each stage becomes an Euler-integrated contact forward-dynamics action model (eq. (5), 6D
+sole contacts, Baumgarte velocity gain ``CONTACT_GAINS``); the torque boxes are the model's
+effort limits (Box-FDDP); joint ranges and velocities, the friction/CoP cone and the CoM box
+of a static swing are quadratic barriers, since DDP takes no hard state constraints.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+
+import crocoddyl
+import numpy as np
+import pinocchio as pin
+from numpy.typing import NDArray
+
+from solver.errors import JobCancelled
+from solver.ocp.costs import Term
+from solver.ocp.problem import Problem
+from solver.ocp.progress import Progress
+from solver.ocp.stages import Stage, sole_placements, stages, terminal_terms
+from solver.ocp.targets import RANGE_MARGIN
+
+CONTACT_GAINS = np.array([100.0, 20.0])  # Baumgarte (position [1/s^2], velocity [1/s])
+UNBOUNDED = 1e5  # stand-in for an infinite barrier bound
+BARRIER_RANGE_MARGIN = RANGE_MARGIN / 4  # fraction of a joint range kept off by the barrier
+VELOCITY_SHRINK = 0.95  # fraction of the velocity limit the barrier allows
+CONE_SHRINK = 0.9  # fraction of the sole size the CoP barrier allows
+CONE_FACETS = 4
+# Box-FDDP stops when the expected cost decrease falls below this; our costs are O(10-1000),
+# so the last 1e-3 is below anything the validation can see and halves the iterations.
+STOP_THRESHOLD = 1e-3
+MIN_NORMAL_FORCE_N = 1.0
+
+
+class _Builder:
+    """Turns stages and terms into Crocoddyl models for one problem."""
+
+    def __init__(self, problem: Problem):
+        self.problem = problem
+        self.exo = problem.exo
+        self.state = crocoddyl.StateMultibody(problem.exo.model)
+        self.actuation = crocoddyl.ActuationModelFloatingBase(self.state)
+        self.nu = self.actuation.nu
+
+    def residual(self, term: Term) -> crocoddyl.ResidualModelAbstract:
+        state, nu = self.state, self.nu
+        if term.kind == "com":
+            return crocoddyl.ResidualModelCoMPosition(state, term.target, nu)
+        if term.kind == "torque":
+            return crocoddyl.ResidualModelControl(state, nu)
+        if term.kind == "state":
+            return crocoddyl.ResidualModelState(state, term.target, nu)
+        frame_id = self.exo.frame_id(term.frame)
+        if term.kind == "foot_translation":
+            return crocoddyl.ResidualModelFrameTranslation(state, frame_id, term.target, nu)
+        if term.kind == "foot_placement":
+            return crocoddyl.ResidualModelFramePlacement(state, frame_id, term.target, nu)
+        return crocoddyl.ResidualModelFrameVelocity(state, frame_id, pin.Motion(term.target),
+                                                    pin.LOCAL_WORLD_ALIGNED, nu)
+
+    def cost(self, term: Term) -> crocoddyl.CostModelResidual:
+        if term.scale is not None:
+            activation = crocoddyl.ActivationModelWeightedQuad(term.scale)
+            return crocoddyl.CostModelResidual(self.state, activation, self.residual(term))
+        return crocoddyl.CostModelResidual(self.state, self.residual(term))
+
+    def barrier(self, residual: crocoddyl.ResidualModelAbstract, lower: NDArray,
+                upper: NDArray) -> crocoddyl.CostModelResidual:
+        bounds = crocoddyl.ActivationBounds(lower, upper)
+        activation = crocoddyl.ActivationModelQuadraticBarrier(bounds)
+        return crocoddyl.CostModelResidual(self.state, activation, residual)
+
+    def limit_barrier(self) -> crocoddyl.CostModelResidual:
+        """Joint ranges (Table II, shrunk) and velocity limits on x (-) neutral."""
+        model = self.exo.model
+        nv = model.nv
+        span = model.upperPositionLimit[7:] - model.lowerPositionLimit[7:]
+        lower = np.concatenate([np.full(6, -UNBOUNDED),
+                                model.lowerPositionLimit[7:] + BARRIER_RANGE_MARGIN * span,
+                                np.full(6, -UNBOUNDED), -VELOCITY_SHRINK * model.velocityLimit[6:]])
+        upper = np.concatenate([np.full(6, UNBOUNDED),
+                                model.upperPositionLimit[7:] - BARRIER_RANGE_MARGIN * span,
+                                np.full(6, UNBOUNDED), VELOCITY_SHRINK * model.velocityLimit[6:]])
+        reference = np.concatenate([pin.neutral(model), np.zeros(nv)])
+        return self.barrier(crocoddyl.ResidualModelState(self.state, reference, self.nu),
+                            lower, upper)
+
+    def wrench_cone(self, frame: str) -> crocoddyl.CostModelResidual:
+        dims = self.exo.description.dimensions
+        box = CONE_SHRINK * np.array([dims.sole_length_m, dims.sole_width_m])
+        mu = float(self.problem.params.friction_coefficient)
+        cone = crocoddyl.WrenchCone(np.eye(3), mu, box, CONE_FACETS, True, MIN_NORMAL_FORCE_N)
+        residual = crocoddyl.ResidualModelContactWrenchCone(self.state, self.exo.frame_id(frame),
+                                                            cone, self.nu, True)
+        return self.barrier(residual, cone.lb, cone.ub)
+
+    def com_box(self, box: tuple[NDArray, NDArray]) -> crocoddyl.CostModelResidual:
+        residual = crocoddyl.ResidualModelCoMPosition(self.state, np.zeros(3), self.nu)
+        return self.barrier(residual, np.append(box[0], -UNBOUNDED),
+                            np.append(box[1], UNBOUNDED))
+
+    def costs(self, terms: tuple[Term, ...], stage: Stage | None) -> crocoddyl.CostModelSum:
+        costs = crocoddyl.CostModelSum(self.state, self.nu)
+        for term in terms:
+            costs.addCost(term.name, self.cost(term), term.weight)
+        weights = self.problem.weights
+        costs.addCost("limits", self.limit_barrier(), weights.limits)
+        if stage is not None:
+            for frame in stage.contacts:
+                costs.addCost(f"{frame}_wrench_cone", self.wrench_cone(frame),
+                              weights.wrench_cone)
+            if stage.com_box_m is not None:
+                costs.addCost("com_support", self.com_box(stage.com_box_m), weights.com_support)
+        return costs
+
+    def contacts(self, stage: Stage) -> crocoddyl.ContactModelMultiple:
+        contacts = crocoddyl.ContactModelMultiple(self.state, self.nu)
+        for name, placement in sole_placements(stage).items():
+            model = crocoddyl.ContactModel6D(self.state, self.exo.frame_id(name), placement,
+                                             pin.LOCAL_WORLD_ALIGNED, self.nu, CONTACT_GAINS)
+            contacts.addContact(name, model)
+        return contacts
+
+    def action(self, stage: Stage, terms: tuple[Term, ...], dt: float,
+               ) -> crocoddyl.IntegratedActionModelEuler:
+        dynamics = crocoddyl.DifferentialActionModelContactFwdDynamics(
+            self.state, self.actuation, self.contacts(stage), self.costs(terms, stage if dt
+                                                                           else None), 0.0, True)
+        effort = self.exo.model.effortLimit[6:]
+        dynamics.u_lb, dynamics.u_ub = -effort, effort
+        return crocoddyl.IntegratedActionModelEuler(dynamics, dt)
+
+    def shooting_problem(self) -> tuple[crocoddyl.ShootingProblem, tuple[Stage, ...]]:
+        problem_stages = stages(self.problem)
+        dt = self.problem.time_step_s
+        running = [self.action(stage, stage.terms, dt) for stage in problem_stages]
+        terminal = self.action(problem_stages[-1], terminal_terms(self.problem), 0.0)
+        return crocoddyl.ShootingProblem(self.problem.x0, running, terminal), problem_stages
+
+
+def build_shooting_problem(problem: Problem) -> tuple[crocoddyl.ShootingProblem,
+                                                      tuple[Stage, ...]]:
+    """Crocoddyl shooting problem of a motion and its stages."""
+    return _Builder(problem).shooting_problem()
+
+
+def initial_guess(problem: Problem) -> list[NDArray[np.float64]]:
+    """States at rest moving through the phase-end reference postures (N + 1 states).
+
+    Within a phase, q goes from the previous phase's reference posture to this one's on the
+    configuration manifold; the reference postures keep the CoM over the stance sole, so the
+    quasi-static torques of the guess are within the limits.
+    """
+    model = problem.exo.model
+    zero_v = np.zeros(model.nv)
+    start = problem.x0[: model.nq]
+    xs = [problem.x0.copy()]
+    for phase in problem.phases:
+        for j in range(1, phase.spec.knots + 1):
+            q = pin.interpolate(model, start, phase.posture_target, j / phase.spec.knots)
+            xs.append(np.concatenate([q, zero_v]))
+        start = phase.posture_target
+    return xs
+
+
+class _ProgressCallback(crocoddyl.CallbackAbstract):
+    """Reports each iteration; raises JobCancelled (through Crocoddyl) when asked to stop."""
+
+    def __init__(self, on_iteration: Callable[[Progress], None] | None,
+                 should_cancel: Callable[[], bool] | None, max_iterations: int):
+        super().__init__()
+        self.on_iteration = on_iteration
+        self.should_cancel = should_cancel
+        self.max_iterations = max_iterations
+        self.cancelled_at: int | None = None
+
+    def __call__(self, solver: crocoddyl.SolverAbstract) -> None:
+        iteration = int(solver.iter) + 1
+        if self.on_iteration is not None:
+            feasibility = max(float(solver.ffeas), float(solver.hfeas))
+            self.on_iteration(Progress(iteration, float(solver.cost), feasibility,
+                                       iteration / self.max_iterations))
+        if self.should_cancel is not None and self.should_cancel():
+            self.cancelled_at = iteration
+            raise JobCancelled(iteration)
+
+
+def solve_fddp(problem: Problem, on_iteration: Callable[[Progress], None] | None = None,
+               should_cancel: Callable[[], bool] | None = None, max_iterations: int = 200,
+               threads: int = 1) -> FddpSolution:
+    """Solve a motion with Box-FDDP from the reference-posture guess (:func:`initial_guess`).
+
+    threads: OpenMP threads of Crocoddyl's per-knot calc; 1 by default, since our machines
+    are shared 2-core hosts on which a second thread mostly waits.
+    """
+    shooting, problem_stages = build_shooting_problem(problem)
+    shooting.nthreads = threads
+    solver = crocoddyl.SolverBoxFDDP(shooting)
+    solver.th_stop = STOP_THRESHOLD
+    callback = _ProgressCallback(on_iteration, should_cancel, max_iterations)
+    solver.setCallbacks([callback])
+    xs = initial_guess(problem)
+    effort = problem.exo.model.effortLimit[6:]
+    us = [np.clip(u, -effort, effort) for u in shooting.quasiStatic(xs[:-1])]
+    start = time.perf_counter()
+    try:
+        converged = solver.solve(xs, us, max_iterations, False)
+    except Exception as error:  # Crocoddyl wraps what the callback raised
+        if callback.cancelled_at is not None:
+            raise JobCancelled(callback.cancelled_at) from error
+        raise
+    elapsed = time.perf_counter() - start
+    return FddpSolution(solver, shooting, problem_stages, bool(converged), elapsed)
+
+
+class FddpSolution:
+    """A finished Box-FDDP solve: states, controls and per-interval contact wrenches."""
+
+    def __init__(self, solver: crocoddyl.SolverBoxFDDP, shooting: crocoddyl.ShootingProblem,
+                 problem_stages: tuple[Stage, ...], converged: bool, solve_time_s: float):
+        self.xs = np.array(solver.xs)
+        self.us = np.array(solver.us)
+        self.cost = float(solver.cost)
+        self.iterations = int(solver.iter)
+        self.converged = converged
+        self.solve_time_s = solve_time_s
+        self.feasibility = max(float(solver.ffeas), float(solver.hfeas))
+        self.stop = float(solver.stop)
+        self.wrenches = _contact_wrenches(shooting, problem_stages)
+
+
+def _contact_wrenches(shooting: crocoddyl.ShootingProblem,
+                      problem_stages: tuple[Stage, ...]) -> list[dict[str, NDArray]]:
+    """World-aligned sole wrenches [N, Nm] of each interval from Pinocchio's lambda_c.
+
+    Crocoddyl stacks the contacts by name; each block is the LOCAL_WORLD_ALIGNED wrench at
+    the sole centre, the dual of the Jacobian used in eq. (5).
+    """
+    result = []
+    for data, stage in zip(shooting.runningDatas, problem_stages, strict=True):
+        forces = np.array(data.differential.pinocchio.lambda_c)
+        names = sorted(stage.contacts)
+        result.append({name: forces[6 * i: 6 * i + 6].copy() for i, name in enumerate(names)})
+    return result

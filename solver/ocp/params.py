@@ -1,0 +1,167 @@
+"""Validated parameter sets of the three motions, with defaults that solve.
+
+Each set is a frozen dataclass checked on construction; :func:`parse_params` builds one from
+a plain mapping (the job queue and the CLI) and refuses unknown keys. Durations in s, lengths
+in m. Whether the motion is *physically* reachable (a step longer than the legs allow, a CoM
+drop beyond the knee stroke) is decided when the problem is built and raises
+:class:`~solver.errors.Infeasible`; here only the documented ranges are checked.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, fields
+from typing import Any, ClassVar, Literal
+
+from solver.errors import InvalidParameters
+
+MotionKind = Literal["sit", "stand", "walk"]
+Foot = Literal["right", "left"]
+
+# field -> (lower, upper, unit); bounds inclusive.
+_RANGES: dict[str, tuple[float, float, str]] = {
+    "duration_s": (0.5, 10.0, "s"),
+    "time_step_s": (0.005, 0.1, "s"),
+    "com_drop_m": (0.005, 0.5, "m"),
+    "com_rise_m": (0.005, 0.5, "m"),
+    "steps": (1, 20, "steps"),
+    "step_length_m": (0.01, 1.0, "m"),
+    "step_height_m": (0.0, 0.2, "m"),
+    "support_duration_s": (0.2, 5.0, "s"),
+    "swing_duration_s": (0.2, 5.0, "s"),
+    "friction_coefficient": (0.1, 1.5, ""),
+    "com_margin_m": (0.0, 0.05, "m"),
+}
+MIN_KNOTS_PER_PHASE = 4
+
+
+def knots_of(duration_s: float, time_step_s: float) -> int:
+    """Number of shooting intervals of a phase: ``round(duration / time step)``."""
+    return round(duration_s / time_step_s)
+
+
+def _check_range(name: str, value: Any) -> None:
+    lower, upper, unit = _RANGES[name]
+    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+        raise InvalidParameters(name, f"must be a finite number, got {value!r}")
+    if not lower <= value <= upper:
+        raise InvalidParameters(name, f"{value:g} {unit} is outside [{lower:g}, {upper:g}] {unit}"
+                                .replace("  ", " "))
+
+
+class _Validated:
+    """Range-checks every numeric field named in ``_RANGES`` after construction."""
+
+    kind: ClassVar[MotionKind]
+
+    def __post_init__(self) -> None:
+        for item in fields(self):  # type: ignore[arg-type]
+            value = getattr(self, item.name)
+            if item.name in _RANGES and value is not None:
+                _check_range(item.name, value)
+
+    def _check_knots(self, name: str, duration_s: float) -> None:
+        knots = knots_of(duration_s, self.time_step_s)  # type: ignore[attr-defined]
+        if knots < MIN_KNOTS_PER_PHASE:
+            raise InvalidParameters(name, f"{duration_s:g} s is only {knots} time steps of "
+                                    f"{self.time_step_s:g} s; need at least "  # type: ignore[attr-defined]
+                                    f"{MIN_KNOTS_PER_PHASE}")
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain mapping of the parameters (JSON-ready)."""
+        return {item.name: getattr(self, item.name) for item in fields(self)}  # type: ignore[arg-type]
+
+
+@dataclass(frozen=True)
+class SitParams(_Validated):
+    """Sitting (paper Sec. III-C-1): one phase from ``standing``, CoM lowered by ``com_drop_m``.
+
+    duration_s: phase length in [s]; time_step_s: shooting interval in [s];
+    com_drop_m: requested CoM descent in [m] (the ``sitting`` posture is about 0.064 m);
+    friction_coefficient: Coulomb coefficient of the sole on the floor [-].
+    """
+
+    kind: ClassVar[MotionKind] = "sit"
+    duration_s: float = 1.5
+    time_step_s: float = 0.03
+    com_drop_m: float = 0.06
+    friction_coefficient: float = 0.7
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        self._check_knots("duration_s", self.duration_s)
+
+
+@dataclass(frozen=True)
+class StandParams(_Validated):
+    """Standing (paper Sec. III-C-1): one phase from ``sitting`` back to ``standing``.
+
+    com_rise_m: CoM ascent in [m]; None rises to the ``standing`` posture's CoM height.
+    Other fields as :class:`SitParams`.
+    """
+
+    kind: ClassVar[MotionKind] = "stand"
+    duration_s: float = 1.5
+    time_step_s: float = 0.03
+    com_rise_m: float | None = None
+    friction_coefficient: float = 0.7
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        self._check_knots("duration_s", self.duration_s)
+
+
+@dataclass(frozen=True)
+class WalkParams(_Validated):
+    """Static walk (paper Sec. III-C-2): ``steps`` steps, each a support then a swing phase.
+
+    steps: number of steps, feet alternating from ``first_foot``; step_length_m: forward
+    advance of the swinging foot per step in [m]; step_height_m: swing-foot apex above the
+    floor in [m]; support_duration_s / swing_duration_s: phase lengths in [s]; com_margin_m:
+    how far inside the stance sole the CoM is placed for a swing, in [m].
+    """
+
+    kind: ClassVar[MotionKind] = "walk"
+    steps: int = 4
+    step_length_m: float = 0.10
+    step_height_m: float = 0.03
+    support_duration_s: float = 1.2
+    swing_duration_s: float = 0.8
+    time_step_s: float = 0.05
+    first_foot: Foot = "left"
+    friction_coefficient: float = 0.7
+    com_margin_m: float = 0.03
+
+    def __post_init__(self) -> None:
+        if isinstance(self.steps, bool) or not isinstance(self.steps, int):
+            raise InvalidParameters("steps", f"must be an integer, got {self.steps!r}")
+        if self.first_foot not in ("right", "left"):
+            raise InvalidParameters("first_foot", f"must be 'right' or 'left', got "
+                                    f"{self.first_foot!r}")
+        super().__post_init__()
+        self._check_knots("support_duration_s", self.support_duration_s)
+        self._check_knots("swing_duration_s", self.swing_duration_s)
+
+
+Params = SitParams | StandParams | WalkParams
+PARAMS_OF: dict[str, type[SitParams] | type[StandParams] | type[WalkParams]] = {
+    "sit": SitParams, "stand": StandParams, "walk": WalkParams,
+}
+
+
+def parse_params(kind: str, values: Mapping[str, Any]) -> Params:
+    """Validated parameter set of motion ``kind`` from a mapping; defaults fill the gaps.
+
+    Raises InvalidParameters for an unknown kind, an unknown key or a value out of range.
+    """
+    if kind not in PARAMS_OF:
+        raise InvalidParameters("kind", f"unknown motion {kind!r}; known: "
+                                f"{', '.join(PARAMS_OF)}")
+    cls = PARAMS_OF[kind]
+    known = tuple(item.name for item in fields(cls))
+    for key in values:
+        if key not in known:
+            raise InvalidParameters(key, f"unknown parameter for {kind!r}; known: "
+                                    f"{', '.join(known)}")
+    return cls(**dict(values))

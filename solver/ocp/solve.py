@@ -1,0 +1,50 @@
+"""One entry point for both backends: ``solve(problem, backend) -> Trajectory``."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+from solver.errors import UnknownBackend
+from solver.ocp.assemble import assemble_trajectory
+from solver.ocp.problem import Problem
+from solver.ocp.progress import Progress
+from solver.trajectory import Trajectory
+from solver.trajectory.validation import validate
+
+BACKENDS: tuple[str, ...] = ("fddp", "casadi")
+
+
+def _solve_fddp(problem: Problem, on_iteration: Callable[[Progress], None] | None,
+                should_cancel: Callable[[], bool] | None) -> Trajectory:
+    from solver.ocp.fddp_backend import solve_fddp
+
+    solution = solve_fddp(problem, on_iteration, should_cancel)
+    return assemble_trajectory(
+        problem, solution.xs, solution.us, solution.wrenches, backend="fddp",
+        converged=solution.converged, iterations=solution.iterations,
+        solve_time_s=solution.solve_time_s, cost=solution.cost,
+        extra={"feasibility": solution.feasibility, "stop": solution.stop,
+               "knots": problem.knots})
+
+
+def _solve_casadi(problem: Problem, on_iteration: Callable[[Progress], None] | None,
+                  should_cancel: Callable[[], bool] | None) -> Trajectory:
+    from solver.ocp.casadi_backend import solve_casadi
+
+    return solve_casadi(problem, on_iteration, should_cancel)
+
+
+def solve(problem: Problem, backend: str = "fddp",
+          on_iteration: Callable[[Progress], None] | None = None,
+          should_cancel: Callable[[], bool] | None = None) -> Trajectory:
+    """Solve a motion problem and return its validated trajectory.
+
+    backend: "fddp" (Crocoddyl Box-FDDP, the paper's) or "casadi" (direct multiple shooting
+    with hard constraints, IPOPT). on_iteration receives a Progress per solver iteration;
+    should_cancel is polled each iteration and True raises JobCancelled.
+    """
+    if backend not in BACKENDS:
+        raise UnknownBackend(backend, BACKENDS)
+    run = _solve_fddp if backend == "fddp" else _solve_casadi
+    trajectory = run(problem, on_iteration, should_cancel)
+    return trajectory.with_validation(validate(problem.exo, trajectory))

@@ -1,0 +1,131 @@
+"""Phase-end reference postures by bounded inverse kinematics, and the reachability check.
+
+The paper's posture cost pulls q towards q_ref(t_N), the posture at the end of each phase.
+We compute q_ref as the configuration closest to a nominal posture that puts the soles in
+contact at their placements and the CoM at its target, with every joint inside its Table II
+range. If no such configuration exists the motion is infeasible, and the joints pressed
+against their ranges name the violated limit.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import NDArray
+from scipy.optimize import OptimizeResult, least_squares
+
+from solver.errors import Infeasible
+from solver.model import ExoModel, joint_range
+
+CONTACT_WEIGHT = 1e3  # per m (translation) and rad (rotation) of sole placement error
+COM_WEIGHT = 1e3  # per m of CoM error
+POSTURE_WEIGHT = 1e-1  # per m or rad of deviation from the nominal posture
+RANGE_MARGIN = 0.02  # fraction of each joint range kept free for the dynamics
+CONTACT_TOLERANCE_M = 1e-4
+COM_TOLERANCE_M = 2e-3
+
+
+@dataclass(frozen=True)
+class PostureTarget:
+    """What a reference posture must achieve.
+
+    soles: world placement of each sole frame that must be met; com_m: world CoM in [m];
+    nominal: configuration (nq) the posture stays close to; joint_weights: relative posture
+    weight per independent joint (default 1), e.g. low on the knees so they move first.
+    """
+
+    soles: Mapping[str, pin.SE3]
+    com_m: NDArray[np.float64]
+    nominal: NDArray[np.float64]
+    joint_weights: Mapping[str, float] | None = None
+
+
+def _bounds(exo: ExoModel, seed: NDArray[np.float64]) -> tuple[NDArray, NDArray]:
+    """Tangent-space bounds around ``seed`` keeping joints inside the shrunk Table II ranges."""
+    lower = np.full(exo.model.nv, -np.inf)
+    upper = np.full(exo.model.nv, np.inf)
+    for name in exo.joint_names:
+        rng = joint_range(name)
+        margin = RANGE_MARGIN * (rng.upper - rng.lower)
+        iq, iv = exo.joint_q_index(name), exo.joint_v_index(name)
+        lower[iv] = rng.lower + margin - seed[iq]
+        upper[iv] = rng.upper - margin - seed[iq]
+    return lower, upper
+
+
+def _weights(exo: ExoModel, target: PostureTarget) -> NDArray[np.float64]:
+    weights = np.ones(exo.model.nv)
+    weights[:6] = 0.0  # the base goes where the soles and the CoM put it
+    for name, value in (target.joint_weights or {}).items():
+        weights[exo.joint_v_index(name)] = value
+    return np.sqrt(POSTURE_WEIGHT * weights)
+
+
+def solve_posture(exo: ExoModel, target: PostureTarget, what: str) -> NDArray[np.float64]:
+    """Reference posture q (nq) meeting ``target``; raises Infeasible naming the binding limit.
+
+    ``what`` describes the requested motion for the error message (e.g. "CoM drop 0.30 m").
+    """
+    model, data = exo.model, exo.model.createData()
+    seed = target.nominal.copy()
+    sole_ids = {name: exo.frame_id(name) for name in target.soles}
+    posture_weights = _weights(exo, target)
+
+    def configuration(dq: NDArray) -> NDArray:
+        return pin.integrate(model, seed, dq)
+
+    def residual(dq: NDArray) -> NDArray:
+        q = configuration(dq)
+        pin.framesForwardKinematics(model, data, q)
+        parts = [CONTACT_WEIGHT * pin.log6(placement.actInv(data.oMf[sole_ids[name]])).vector
+                 for name, placement in target.soles.items()]
+        parts.append(COM_WEIGHT * (pin.centerOfMass(model, data, q, False) - target.com_m))
+        parts.append(posture_weights * pin.difference(model, target.nominal, q))
+        return np.concatenate(parts)
+
+    lower, upper = _bounds(exo, seed)
+    start = np.clip(np.zeros(model.nv), lower, upper)
+    result = least_squares(residual, start, bounds=(lower, upper), method="trf",
+                           xtol=1e-12, ftol=1e-12, gtol=1e-10, max_nfev=400)
+    q = configuration(result.x)
+    _check_reached(exo, q, target, result, what)
+    return q
+
+
+def _check_reached(exo: ExoModel, q: NDArray, target: PostureTarget, result: OptimizeResult,
+                   what: str) -> None:
+    data = exo.model.createData()
+    pin.framesForwardKinematics(exo.model, data, q)
+    contact_error = max((np.linalg.norm(pin.log6(p.actInv(data.oMf[exo.frame_id(n)])).vector)
+                         for n, p in target.soles.items()), default=0.0)
+    com_error = float(np.linalg.norm(pin.centerOfMass(exo.model, data, q) - target.com_m))
+    if contact_error <= CONTACT_TOLERANCE_M and com_error <= COM_TOLERANCE_M:
+        return
+    binding = binding_joints(exo, result)
+    limit = binding[0] if binding else "kinematic reach of the legs"
+    others = f"; also at their range: {', '.join(binding[1:4])}" if len(binding) > 1 else ""
+    raise Infeasible(limit, f"{what}: the closest posture within the Table II ranges misses "
+                     f"the CoM target by {com_error:.3f} m and the sole placements by "
+                     f"{contact_error:.3f} m{others}")
+
+
+def binding_joints(exo: ExoModel, result: OptimizeResult) -> list[str]:
+    """Joints held at their (shrunk) Table II range by the IK, most constraining first.
+
+    A joint is binding when it sits on a bound (``active_mask``); the size of the cost
+    gradient there (the bound's multiplier) orders them. Formatted ``"name range [a, b] unit
+    (Table II)"``.
+    """
+    ranked = []
+    for name in exo.joint_names:
+        iv = exo.joint_v_index(name)
+        if result.active_mask[iv] != 0:
+            rng = joint_range(name)
+            joint = exo.model.joints[exo.model.getJointId(name)]
+            unit = "m" if "JointModelP" in joint.shortname() else "rad"
+            ranked.append((abs(result.grad[iv]),
+                           f"{name} range [{rng.lower:g}, {rng.upper:g}] {unit} (Table II)"))
+    return [text for _, text in sorted(ranked, reverse=True)]

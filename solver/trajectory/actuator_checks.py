@@ -1,0 +1,90 @@
+"""Actuator-space checks against paper Table I through the hybrid model, when it exists.
+
+``solver.hybrid`` (the full series-parallel model) maps independent joints to actuators:
+``build_hybrid_model(exo).actuator_positions(y)``, ``.actuator_velocities(y, yd)`` and
+``.actuation_inverse_dynamics(base_q, base_v, base_a, y, yd, ydd, contact_wrenches)``, each
+giving the 20 actuators in ``solver.model.actuators()`` order. Without that package the
+checks are reported as unavailable, never as passed.
+"""
+
+from __future__ import annotations
+
+import importlib
+import importlib.util
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from solver.model import ExoModel, actuators
+from solver.trajectory.trajectory import Trajectory
+
+HYBRID_MODULE = "solver.hybrid"
+
+
+def _limits() -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    specs = actuators()
+    return (np.array([s.lower for s in specs]), np.array([s.upper for s in specs]),
+            np.array([s.max_velocity for s in specs]), np.array([s.limit for s in specs]))
+
+
+def sole_wrenches_local(exo: ExoModel, traj: Trajectory, k: int) -> dict[str, np.ndarray]:
+    """Contact wrenches of interval k expressed in their sole frame (hybrid convention)."""
+    data = exo.model.createData()
+    pin.framesForwardKinematics(exo.model, data, traj.q[k])
+    wrenches = {}
+    for i, name in enumerate(traj.sole_frames):
+        if traj.in_contact[k, i]:
+            rotation = data.oMf[exo.frame_id(name)].rotation
+            wrench = traj.contact_wrench[k, i]
+            wrenches[name] = np.concatenate([rotation.T @ wrench[:3], rotation.T @ wrench[3:]])
+    return wrenches
+
+
+def _violations(hybrid: Any, exo: ExoModel, traj: Trajectory, errors: tuple[type, ...]
+                ) -> dict[str, float]:
+    """Worst excess over Table I of actuator range [m, rad], speed [m/s, rad/s] and force
+    [N, Nm] over the knots; a knot the hybrid model refuses as out of its actuator range
+    counts with that excess."""
+    lower, upper, speed, effort = _limits()
+    worst = {"actuator_range_violation": 0.0, "actuator_velocity_violation": 0.0,
+             "actuator_force_violation": 0.0, "actuator_unresolved_knots": 0.0}
+    for k in range(traj.knots):
+        y, yd, ydd = traj.q[k, 7:], traj.v[k, 6:], traj.a[k, 6:]
+        try:
+            position = np.asarray(hybrid.actuator_positions(y), dtype=float)
+        except errors[0] as error:  # ActuatorOutOfRange: the excess is the violation
+            excess = max(error.value - error.upper, error.lower - error.value)
+            worst["actuator_range_violation"] = max(worst["actuator_range_violation"], excess)
+            continue
+        except errors[1]:  # any other HybridModelError: the knot could not be resolved
+            worst["actuator_unresolved_knots"] += 1.0
+            continue
+        velocity = np.asarray(hybrid.actuator_velocities(y, yd), dtype=float)
+        force = np.asarray(hybrid.actuation_inverse_dynamics(
+            traj.q[k, :7], traj.v[k, :6], traj.a[k, :6], y, yd, ydd,
+            sole_wrenches_local(exo, traj, k)), dtype=float)
+        for name, value in (("actuator_range_violation",
+                             np.maximum(position - upper, lower - position).max()),
+                            ("actuator_velocity_violation", (np.abs(velocity) - speed).max()),
+                            ("actuator_force_violation", (np.abs(force) - effort).max())):
+            worst[name] = max(worst[name], float(value))
+    return worst
+
+
+def actuator_checks(exo: ExoModel, traj: Trajectory) -> tuple[dict[str, Any], dict[str, str]]:
+    """(checks, unavailable): Table I checks in actuator space, or why they could not run."""
+    if importlib.util.find_spec(HYBRID_MODULE) is None:
+        return {}, {"actuator_space": f"{HYBRID_MODULE} is not available yet"}
+    module = importlib.import_module(HYBRID_MODULE)
+    needed = ("build_hybrid_model", "ActuatorOutOfRange", "HybridModelError")
+    missing = [name for name in needed if not hasattr(module, name)]
+    if missing:
+        return {}, {"actuator_space": f"{HYBRID_MODULE} lacks {', '.join(missing)}"}
+    errors = (module.ActuatorOutOfRange, module.HybridModelError)
+    violations = _violations(module.build_hybrid_model(exo), exo, traj, errors)
+    tolerance = {"actuator_range_violation": 1e-4, "actuator_velocity_violation": 1e-3,
+                 "actuator_force_violation": 1e-3, "actuator_unresolved_knots": 0.0}
+    return ({name: {"value": value, "limit": tolerance[name],
+                    "passed": bool(value <= tolerance[name])}
+             for name, value in violations.items()}, {})

@@ -1,0 +1,161 @@
+"""Validation of any trajectory, whichever backend made it: numbers, limits, pass or fail.
+
+Every check is recomputed here from the trajectory arrays with Pinocchio, never taken from
+the solver. A check is ``{"value", "limit", "passed"}``; names ending in ``_margin*`` or
+starting with ``min_`` pass when value >= limit, all others when value <= limit.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import NDArray
+
+from solver.model import ExoModel
+from solver.model.support import margin_in_polygon_m, support_polygon_m
+from solver.trajectory.actuator_checks import actuator_checks
+from solver.trajectory.trajectory import Trajectory
+
+TARGET_TOLERANCE_M = 0.01  # CoM and foot targets, issue 4 ("within 1 cm")
+POSTURE_TOLERANCE = 0.02  # final posture error for stand [m or rad]
+RANGE_TOLERANCE = 1e-4  # joint range overshoot [m or rad]
+VELOCITY_TOLERANCE = 1e-3  # joint velocity overshoot [m/s or rad/s]
+TORQUE_TOLERANCE = 1e-6  # joint effort overshoot [N or Nm]
+DYNAMICS_TOLERANCE_N = 0.5  # eq. (2) residual [N or Nm], ~0.15 % of the weight
+DRIFT_TOLERANCE_M = 2e-3  # sole motion while in contact [m]
+FINAL_SPEED_TOLERANCE = 0.05  # |v_N| at the end of the motion [m/s or rad/s]
+# The CoP of a sole is only defined while it carries weight; below this share of the total
+# weight (a foot being unloaded before a swing) it is not checked, the normal force still is.
+COP_MIN_LOAD_FRACTION = 0.05
+Check = dict[str, Any]
+
+
+def check(value: float, limit: float, at_least: bool = False) -> Check:
+    """One check result; ``at_least`` for margins and minima."""
+    value = float(value)
+    passed = value >= limit if at_least else value <= limit
+    return {"value": value, "limit": float(limit), "passed": bool(passed)}
+
+
+def _joint_checks(exo: ExoModel, traj: Trajectory) -> dict[str, Check]:
+    model = exo.model
+    joints_q = traj.q[:, 7:]
+    over = np.maximum(joints_q - model.upperPositionLimit[7:],
+                      model.lowerPositionLimit[7:] - joints_q)
+    speed_over = np.abs(traj.v[:, 6:]) - model.velocityLimit[6:]
+    torque_over = np.abs(traj.tau) - model.effortLimit[6:]
+    return {
+        "joint_range_violation": check(max(over.max(), 0.0), RANGE_TOLERANCE),
+        "joint_velocity_violation": check(max(speed_over.max(), 0.0), VELOCITY_TOLERANCE),
+        "torque_limit_violation": check(max(torque_over.max(), 0.0), TORQUE_TOLERANCE),
+    }
+
+
+def dynamics_residual(exo: ExoModel, traj: Trajectory) -> NDArray[np.float64]:
+    """Per interval, max |M a + b - S^T tau - sum_k J_k^T f_k| of eq. (2), in [N or Nm].
+
+    J_k is the world-aligned Jacobian of sole k at its centre, the dual of the stored wrench.
+    """
+    model, data = exo.model, exo.model.createData()
+    ids = [exo.frame_id(name) for name in traj.sole_frames]
+    residual = np.zeros(traj.knots)
+    for k in range(traj.knots):
+        q, v = traj.q[k], traj.v[k]
+        generalized = pin.rnea(model, data, q, v, traj.a[k]).copy()
+        generalized[6:] -= traj.tau[k]
+        pin.computeJointJacobians(model, data, q)
+        pin.updateFramePlacements(model, data)
+        for index, frame_id in enumerate(ids):
+            if traj.in_contact[k, index]:
+                jac = pin.getFrameJacobian(model, data, frame_id, pin.LOCAL_WORLD_ALIGNED)
+                generalized -= jac.T @ traj.contact_wrench[k, index]
+        residual[k] = np.abs(generalized).max()
+    return residual
+
+
+def _contact_checks(exo: ExoModel, traj: Trajectory, mu: float) -> dict[str, Check]:
+    dims = exo.description.dimensions
+    half = np.array([dims.sole_length_m / 2, dims.sole_width_m / 2])
+    model, data = exo.model, exo.model.createData()
+    min_fz, max_ratio, min_cop, drift = np.inf, 0.0, np.inf, 0.0
+    cop_min_force_n = COP_MIN_LOAD_FRACTION * exo.total_mass_kg() * 9.81
+    anchors: dict[int, pin.SE3] = {}
+    for k in range(traj.knots):
+        pin.framesForwardKinematics(model, data, traj.q[k + 1])
+        for index, name in enumerate(traj.sole_frames):
+            if not traj.in_contact[k, index]:
+                anchors.pop(index, None)
+                continue
+            placement = data.oMf[exo.frame_id(name)]
+            anchor = anchors.setdefault(index, placement.copy())
+            drift = max(drift, np.linalg.norm(placement.translation - anchor.translation))
+            wrench = traj.contact_wrench[k, index]
+            force, moment = placement.rotation.T @ wrench[:3], placement.rotation.T @ wrench[3:]
+            min_fz = min(min_fz, force[2])
+            if force[2] <= 0.0:
+                max_ratio = np.inf
+                continue
+            max_ratio = max(max_ratio, np.hypot(force[0], force[1]) / force[2])
+            if force[2] >= cop_min_force_n:
+                cop = np.array([-moment[1], moment[0]]) / force[2]
+                min_cop = min(min_cop, float((half - np.abs(cop)).min()))
+    return {
+        "min_normal_force_N": check(min_fz, 0.0, at_least=True),
+        "max_friction_ratio": check(max_ratio, mu),
+        "min_cop_margin_m": check(min_cop, 0.0, at_least=True),
+        "contact_drift_m": check(drift, DRIFT_TOLERANCE_M),
+    }
+
+
+def com_support_margins_m(exo: ExoModel, traj: Trajectory) -> NDArray[np.float64]:
+    """CoM ground projection margin in the support polygon at every node 1..N, in [m]."""
+    margins = np.zeros(traj.knots)
+    for k in range(traj.knots):
+        q = traj.q[k + 1]
+        frames = [name for index, name in enumerate(traj.sole_frames)
+                  if traj.in_contact[k, index]]
+        margins[k] = margin_in_polygon_m(exo.com_m(q)[:2], support_polygon_m(exo, q, frames))
+    return margins
+
+
+def _target_checks(exo: ExoModel, traj: Trajectory) -> dict[str, Check]:
+    targets = traj.targets
+    com = np.array([exo.com_m(q) for q in (traj.q[0], traj.q[-1])])
+    checks = {"com_final_error_m": check(np.linalg.norm(com[1] - targets["com_final_m"]),
+                                         TARGET_TOLERANCE_M),
+              "final_speed": check(np.abs(traj.v[-1]).max(), FINAL_SPEED_TOLERANCE)}
+    if "com_drop_m" in targets:
+        drop = com[0, 2] - com[1, 2]
+        checks["com_drop_error_m"] = check(abs(drop - targets["com_drop_m"]),
+                                           TARGET_TOLERANCE_M)
+    if "posture_final" in targets:
+        error = pin.difference(exo.model, np.array(targets["posture_final"]), traj.q[-1])
+        checks["posture_final_error"] = check(np.abs(error).max(), POSTURE_TOLERANCE)
+    for name, expected in targets.get("sole_advance_m", {}).items():
+        start, end = (exo.frame_placement(traj.q[i], name).translation for i in (0, -1))
+        checks[f"{name}_advance_error_m"] = check(np.linalg.norm(end - start - expected),
+                                                  TARGET_TOLERANCE_M)
+    return checks
+
+
+def validate(exo: ExoModel, traj: Trajectory) -> dict[str, Any]:
+    """Validation report ``{"passed", "checks", "unavailable"}`` of a trajectory.
+
+    The model must be the one the trajectory was made for (same identity).
+    """
+    if exo.identity != traj.model_identity:
+        raise ValueError("trajectory was made for another model (identity mismatch)")
+    mu = float(traj.params.get("friction_coefficient", 0.7))
+    checks = {**_joint_checks(exo, traj),
+              "dynamics_residual": check(dynamics_residual(exo, traj).max(),
+                                         DYNAMICS_TOLERANCE_N),
+              **_contact_checks(exo, traj, mu), **_target_checks(exo, traj)}
+    if traj.kind == "walk":
+        checks["min_com_support_margin_m"] = check(com_support_margins_m(exo, traj).min(), 0.0,
+                                                   at_least=True)
+    hybrid, unavailable = actuator_checks(exo, traj)
+    checks.update(hybrid)
+    return {"passed": all(item["passed"] for item in checks.values()), "checks": checks,
+            "unavailable": unavailable}
