@@ -105,6 +105,17 @@ def _urdf(args: argparse.Namespace) -> int:
     return 0
 
 
+def _export(args: argparse.Namespace) -> int:
+    from solver.hybrid.export import export_files
+
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise CommandError(f"--out {out} is a file; give a directory")
+    for path in export_files(out, build_model(_wearer(args))):
+        print(f"wrote {path}")
+    return 0
+
+
 def _posture(args: argparse.Namespace) -> int:
     exo = build_model(_wearer(args))
     try:
@@ -152,6 +163,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     urdf.add_argument("--out", required=True, metavar="FILE", help="URDF file to write")
     _add_wearer_options(urdf)
     urdf.set_defaults(handler=_urdf)
+    export = commands.add_parser(
+        "export", help="write tree.urdf, spanning_tree.urdf and closures.yaml (hybrid model)")
+    export.add_argument("--out", required=True, metavar="DIR", help="directory to write into")
+    _add_wearer_options(export)
+    export.set_defaults(handler=_export)
     named = commands.add_parser("posture", help="a named reference posture and its balance")
     named.add_argument("name", help=f"one of: {', '.join(posture_names())}")
     named.add_argument("--json", action="store_true", help="print JSON")

@@ -109,7 +109,8 @@ def build_functions(tree: SpanningTree, joint_order: tuple[str, ...],
         [dense(stack("q")), dense(stack("qd")), dense(stack("qdd")),
          dense(ca.vertcat(*parts["res"])), dense(G), dense(ca.vertcat(*parts["act"])),
          dense(ca.vertcat(*parts["act_d"])), dense(P)],
-        ["y", "yd", "ydd", "q_warm", "y_warm", "G_warm"], ["q", "qd", "qdd", "residual", "G", "act", "act_d", "P"])
+        ["y", "yd", "ydd", "q_warm", "y_warm", "G_warm"],
+        ["q", "qd", "qdd", "residual", "G", "act", "act_d", "P"])
     forward = ca.Function("forward_step", [act_in, q_warm],
                           [dense(stack("fk")), dense(ca.vertcat(*parts["fk_res"]))],
                           ["act", "q_warm"], ["q", "residual"])

@@ -15,7 +15,8 @@ from typing import Any
 
 import yaml
 
-from solver.hybrid.hybrid_model import HybridModel
+from solver.hybrid.hybrid_model import HybridModel, build_hybrid_model
+from solver.model import ExoModel
 
 
 def closures(hybrid: HybridModel) -> dict[str, Any]:
@@ -58,3 +59,8 @@ def export_model(hybrid: HybridModel, out_dir: Path) -> list[Path]:
         path.write_text(text)
         paths.append(path)
     return paths
+
+
+def export_files(out_dir: Path, exo: ExoModel | None = None) -> list[Path]:
+    """Build the hybrid model of ``exo`` (default: no wearer) and export it to ``out_dir``."""
+    return export_model(build_hybrid_model(exo), out_dir)

@@ -21,8 +21,9 @@ from solver.model import ExoModel
 from solver.model.limits import actuators, independent_joint_names, joint_range
 
 DEFAULT_BUILD_DIR = Path(__file__).resolve().parents[2] / "build" / "hybrid"
-RESIDUAL_TOLERANCE_M = 1e-10  # ||phi|| per submechanism accepted as closed
+RESIDUAL_TOLERANCE_M = 1e-12  # ||phi|| per submechanism accepted as closed
 MAX_ITERATIONS = 30
+CONTINUATION_STEPS = 8  # actuator-space steps of the cold-start forward kinematics
 WARM_START_RADIUS = 0.05  # m or rad: farther than this, start from the design configuration
 
 
@@ -79,6 +80,7 @@ class HybridModel:
             self._fext.append(pin.Force.Zero())
         self._fixed_base = (np.array([0, 0, 0, 0, 0, 0, 1.0]), np.zeros(6), np.zeros(6))
         self._q_design = np.zeros(len(self.joint_names))
+        self.last_iterations = 0  # resolve_cycle calls (Newton steps) of the last resolution
         self._q_design = self._solve(np.zeros(20), np.zeros(20), np.zeros(20),
                                      self._q_design, None)[0].copy()
         self._warm = (np.zeros(20), self._q_design.copy(), np.zeros((len(self.joint_names), 20)))
@@ -94,6 +96,11 @@ class HybridModel:
         return {"spanning_tree_joints": len(self.joint_names),
                 "constraints": sum(s.constraint_count for s in self.submechanisms),
                 "independent": len(self.independent_names), "actuated": len(self.actuator_names)}
+
+    @property
+    def independent_limits(self) -> tuple[np.ndarray, np.ndarray]:
+        """Table II lower and upper bounds of y (m or rad), tree-abstraction order."""
+        return self._y_lower.copy(), self._y_upper.copy()
 
     # -- input checks -------------------------------------------------------------------
     def check_independent(self, y: object, name: str = "y") -> np.ndarray:
@@ -140,6 +147,7 @@ class HybridModel:
             f.inputs[5][:] = 0.0
             f()
             iterations += 1
+        self.last_iterations = iterations
         return f.outputs
 
     def _cycle(self, y: np.ndarray, yd: np.ndarray, ydd: np.ndarray) -> list[np.ndarray]:
@@ -207,22 +215,36 @@ class HybridModel:
                                    y_guess: object | None = None) -> np.ndarray:
         """Forward kinematics: the 20 independent joints from measured actuator positions.
 
-        Newton on phi(q) = 0 with the actuated joints fixed, from ``y_guess`` (default: the
-        design configuration). Raises ActuatorOutOfRange outside Table I, LoopClosureError
-        when the mechanism cannot be assembled and OutOfRange if the result leaves Table II.
+        Newton on phi(q) = 0 with the actuated joints fixed, from ``y_guess`` (the last
+        measured state, one or two iterations) or, without a guess, by continuation in
+        actuator space from the design configuration (which may reach another assembly mode of
+        the spine far from it, docs/hybrid-model.md). Raises ActuatorOutOfRange outside
+        Table I, LoopClosureError when the mechanism cannot be assembled and OutOfRange if
+        the result leaves Table II.
         """
         act = _vector("actuator_positions", actuator_positions, 20)
         self.check_actuators(act)
-        if y_guess is None:
-            q = self._q_design
+        if y_guess is not None:
+            start = self._solve(self.check_independent(y_guess, "y_guess"), np.zeros(20),
+                                np.zeros(20), self._q_design, None)[0].copy()
+            q = self._forward_solve(act, start)
         else:
-            q = self._solve(self.check_independent(y_guess, "y_guess"), np.zeros(20),
-                            np.zeros(20), self._q_design, None)[0]
+            # continuation from the design configuration keeps the assembly mode of every
+            # submechanism (a Stewart platform's forward kinematics has many solutions)
+            q = self._q_design.copy()
+            design_act = self._q_design[self.actuated_index]
+            for fraction in np.linspace(0.0, 1.0, CONTINUATION_STEPS + 1)[1:]:
+                q = self._forward_solve(design_act + fraction * (act - design_act), q)
+        y = q[self.independent_index].copy()
+        return self.check_independent(y, "independent joints from actuators")
+
+    def _forward_solve(self, act: np.ndarray, q_start: np.ndarray) -> np.ndarray:
+        """Newton with the actuated joints fixed at ``act`` from ``q_start``; returns q."""
         f = self._forward
-        f.inputs[0][:], f.inputs[1][:] = act, q
+        f.inputs[0][:], f.inputs[1][:] = act, q_start
         f()
         iterations = 1
-        while f.outputs[1].max() > RESIDUAL_TOLERANCE_M or iterations < 2:
+        while f.outputs[1].max() > RESIDUAL_TOLERANCE_M:
             if iterations >= MAX_ITERATIONS or not np.all(np.isfinite(f.outputs[1])):
                 worst = int(np.nanargmax(np.nan_to_num(f.outputs[1], nan=np.inf)))
                 raise LoopClosureError(self.submechanisms[worst].name,
@@ -231,8 +253,11 @@ class HybridModel:
             f.inputs[1][:] = f.outputs[0]
             f()
             iterations += 1
-        y = f.outputs[0][self.independent_index].copy()
-        return self.check_independent(y, "independent joints from actuators")
+        # one more step: the residual tolerance is on m of leg, the result is wanted to
+        # 1e-9 rad of joint after the mechanism's gain, and a closed step is nearly free
+        f.inputs[1][:] = f.outputs[0]
+        f()
+        return f.outputs[0].copy()
 
     # -- dynamics -----------------------------------------------------------------------
     @property
@@ -288,8 +313,8 @@ def build_hybrid_model(exo: ExoModel | None = None, build_dir: Path | None = Non
     exo = exo or build_model()
     tree = assemble(exo)
     joint_order = tuple(to_pinocchio(to_urdf(tree)).names[2:])
-    functions = build_functions(tree, joint_order,
-                                layout(StewartGeometry(), exo.description.dimensions.spine_origin_m))
+    spine = layout(StewartGeometry(), exo.description.dimensions.spine_origin_m)
+    functions = build_functions(tree, joint_order, spine)
     library = compile_library(functions, build_dir or DEFAULT_BUILD_DIR, geometry_key(tree))
     first = HybridModel(exo, tree, load(library, functions), library)
     matched = match_tree_abstraction(first)

@@ -43,6 +43,12 @@ def actuator_image(exo: ExoModel, sub: str, y: np.ndarray) -> np.ndarray:
     return rotary_3rus.motor_angles(lay, rotary_3rus.rotations(kind, side, y))
 
 
+def _spine_condition(exo: ExoModel, y: np.ndarray) -> np.ndarray:
+    lay = spine_stewart.layout(spine_stewart.StewartGeometry(),
+                               exo.description.dimensions.spine_origin_m)
+    return spine_stewart.jacobian_condition(lay, y)
+
+
 def _inside(sub: str, act: np.ndarray) -> np.ndarray:
     specs = [a for a in actuators() if a.submechanism == sub]
     lower, upper = np.array([s.lower for s in specs]), np.array([s.upper for s in specs])
@@ -64,15 +70,24 @@ def reachable_share(exo: ExoModel, samples: int = 200_000, seed: int = 0) -> dic
         lower, upper = _box(idx)
         y = rng.uniform(lower, upper, size=(samples, len(idx)))
         shares[sub] = float(np.mean(_inside(sub, actuator_image(exo, sub, y))))
-    shares["total"] = float(np.prod(list(shares.values())))
+        if sub == "S1_spine":
+            inside = _inside(sub, actuator_image(exo, sub, y))
+            well = _spine_condition(exo, y) < SPINE_MAX_CONDITION
+            shares["S1_spine_well_conditioned"] = float(np.mean(inside & well))
+    shares["total"] = float(np.prod([v for k, v in shares.items() if k.startswith("S")
+                                     and not k.endswith("conditioned")]))
     return shares
 
 
-def sample_reachable(exo: ExoModel, count: int, seed: int = 0,
-                     margin: float = 0.0) -> np.ndarray:
+SPINE_MAX_CONDITION = 200.0  # twist-Jacobian condition number a real platform works within
+
+
+def sample_reachable(exo: ExoModel, count: int, seed: int = 0, margin: float = 0.0,
+                     spine_max_condition: float | None = SPINE_MAX_CONDITION) -> np.ndarray:
     """``count`` uniform samples (count x 20) of the reachable part of the Table II box.
 
-    ``margin`` shrinks the actuator ranges (m or rad) so samples stay strictly inside.
+    ``margin`` shrinks the actuator ranges (m or rad) so samples stay strictly inside;
+    ``spine_max_condition`` leaves out spine poses near a singularity (None keeps them).
     """
     rng = np.random.default_rng(seed)
     out = np.empty((count, 20))
@@ -88,6 +103,8 @@ def sample_reachable(exo: ExoModel, count: int, seed: int = 0,
             act = actuator_image(exo, sub, y)
             with np.errstate(invalid="ignore"):
                 keep = np.all((act >= a_lo) & (act <= a_hi), axis=1)
+            if sub == "S1_spine" and spine_max_condition is not None:
+                keep &= _spine_condition(exo, y) < spine_max_condition
             found.append(y[keep])
             total += int(keep.sum())
         out[:, idx] = np.concatenate(found)[:count]

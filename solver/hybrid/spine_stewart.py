@@ -151,3 +151,15 @@ def strokes(lay: StewartLayout, y: np.ndarray) -> np.ndarray:
     p = lay.origin + y[:, :3]
     tips = p[:, None, :] + np.einsum("nij,kj->nki", R, lay.platform)
     return np.linalg.norm(tips - lay.base[None], axis=2) - lay.min_length[None]
+
+
+def jacobian_condition(lay: StewartLayout, y: np.ndarray) -> np.ndarray:
+    """Condition number of the twist Jacobian [n_k, (R b_k) x n_k] for a batch of poses.
+
+    Large values mean a pose near a singularity, where the platform cannot hold a load.
+    """
+    R = np.array(_rotation_xyz(y[:, 3], y[:, 4], y[:, 5], lib=np)).transpose(2, 0, 1)
+    arms = np.einsum("nij,kj->nki", R, lay.platform)
+    legs = lay.origin + y[:, None, :3] + arms - lay.base[None]
+    n = legs / np.linalg.norm(legs, axis=2)[..., None]
+    return np.linalg.cond(np.concatenate([n, np.cross(arms, n)], axis=2))

@@ -1,0 +1,39 @@
+"""`exo hybrid info|check|resolve` and `exo model export` contracts."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from server.cli.main import main
+
+
+def test_info_json(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["hybrid", "info", "--json"]) == 0
+    info = json.loads(capsys.readouterr().out)
+    assert (info["spanning_tree_joints"], info["constraints"], info["independent"],
+            info["actuated"]) == (122, 102, 20, 20)
+    assert [s["constraints"] for s in info["submechanisms"]] == [18, 18, 6, 18, 18, 6, 18]
+
+
+def test_resolve_json_and_error(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["hybrid", "resolve", "--y", json.dumps([0.0] * 20), "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert len(out["q"]) == len(out["joints"]) == 122
+    assert main(["hybrid", "resolve", "--y", json.dumps([0.0] * 9 + [0.2] + [0.0] * 10)]) == 2
+    assert "right_knee = 0.2 is outside its Table II range" in capsys.readouterr().err
+
+
+def test_check_json(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["hybrid", "check", "--samples", "5", "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["worst"]["phi_m"] < 1e-9
+    assert 0.0 < report["reachable_share"]["total"] < 1.0
+
+
+def test_model_export(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["model", "export", "--out", str(tmp_path)]) == 0
+    assert {p.name for p in tmp_path.iterdir()} == {"tree.urdf", "spanning_tree.urdf",
+                                                    "closures.yaml"}
