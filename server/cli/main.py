@@ -15,6 +15,7 @@ from server.cli.errors import CommandError
 
 COMMAND_MODULES: tuple[str, ...] = (
     "solver.cli.model",
+    "solver.cli.solve",
     "solver.cli.hybrid",
     "server.cli.up",
     "server.cli.worker",

@@ -8,6 +8,7 @@ import signal
 import socket
 import subprocess
 import sys
+import threading
 from types import FrameType
 
 import uvicorn
@@ -59,9 +60,23 @@ def _bind(host: str, port: int) -> socket.socket:
     return sock
 
 
-def _start_worker(settings: Settings) -> subprocess.Popen[bytes]:
+def _start_worker(settings: Settings, server: uvicorn.Server) -> subprocess.Popen[bytes]:
+    """Start the worker process and report it if it dies while the server runs."""
     command = [sys.executable, "-m", "server.cli.worker", "--data-dir", str(settings.data_dir)]
-    return subprocess.Popen(command)
+    worker = subprocess.Popen(command)
+
+    def watch() -> None:
+        code = worker.wait()
+        if not server.should_exit:
+            print(
+                f"exo up: the worker exited with code {code}; queued jobs wait for a worker "
+                "(start one with: exo worker)",
+                file=sys.stderr,
+                flush=True,
+            )
+
+    threading.Thread(target=watch, name="worker-watch", daemon=True).start()
+    return worker
 
 
 def _print_welcome(url: str, one_time_password: str | None) -> None:
@@ -89,7 +104,7 @@ def run(args: argparse.Namespace) -> int:
     # uvicorn re-raises the signal it caught once it stopped; these handlers absorb it.
     signal.signal(signal.SIGTERM, on_signal)
     signal.signal(signal.SIGINT, on_signal)
-    worker = _start_worker(settings)
+    worker = _start_worker(settings, server)
     try:
         _print_welcome(
             f"http://{host if ':' not in host else f'[{host}]'}:{port}", one_time_password

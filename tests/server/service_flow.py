@@ -38,11 +38,11 @@ def read_events(client: httpx.Client, job_id: int, timeout_s: float) -> list[tup
     return events
 
 
-def run_flow(
+def solve_flow(
     client: httpx.Client, code: str, motion: dict[str, Any], *, timeout_s: float
 ) -> dict[str, Any]:
-    """patient -> motion request -> job (with its progress stream) -> trajectory ->
-    approval -> session; returns the objects created, asserting each step's contract."""
+    """patient -> motion request -> job (with its progress stream) -> trajectory; returns
+    the objects created, asserting each step's contract."""
     patient = client.post("/patients", json={"code": code, "height_m": 1.74, "body_mass_kg": 71.5})
     assert patient.status_code == 201, patient.text
     patient = patient.json()
@@ -71,7 +71,17 @@ def run_flow(
     assert file.status_code == 200
     assert hashlib.sha256(file.content).hexdigest() == trajectory["content_hash"]
     assert file.headers["x-content-sha256"] == trajectory["content_hash"]
+    return {
+        "patient": patient,
+        "request": request,
+        "job": job,
+        "events": events,
+        "trajectory": trajectory,
+    }
 
+
+def approve_and_schedule(client: httpx.Client, trajectory: dict[str, Any]) -> dict[str, Any]:
+    """approval -> session for a trajectory that passed validation; returns both."""
     approval = client.post(
         f"/trajectories/{trajectory['id']}/approval",
         json={"content_hash": trajectory["content_hash"]},
@@ -82,15 +92,15 @@ def run_flow(
     session = client.post("/sessions", json={"trajectory_id": trajectory["id"]})
     assert session.status_code == 201, session.text
     session = session.json()
-    assert session["state"] == "scheduled" and session["patient_id"] == patient["id"]
-    listed = client.get("/sessions", params={"patient_id": patient["id"]}).json()
+    assert session["state"] == "scheduled" and session["patient_id"] == trajectory["patient_id"]
+    listed = client.get("/sessions", params={"patient_id": trajectory["patient_id"]}).json()
     assert [s["id"] for s in listed] == [session["id"]]
-    return {
-        "patient": patient,
-        "request": request,
-        "job": job,
-        "events": events,
-        "trajectory": trajectory,
-        "approval": approval.json(),
-        "session": session,
-    }
+    return {"approval": approval.json(), "session": session}
+
+
+def run_flow(
+    client: httpx.Client, code: str, motion: dict[str, Any], *, timeout_s: float
+) -> dict[str, Any]:
+    """The whole flow, patient to scheduled session."""
+    solved = solve_flow(client, code, motion, timeout_s=timeout_s)
+    return solved | approve_and_schedule(client, solved["trajectory"])

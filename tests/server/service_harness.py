@@ -147,13 +147,17 @@ class Service:
         process.send_signal(sig)
         return process.wait(20)
 
-    def stop(self) -> None:
-        """Stop every process started here."""
+    def stop_workers(self) -> None:
+        """Kill every worker still running."""
         for worker_id in list(self.workers):
             if self.workers[worker_id].poll() is None:
                 self.stop_worker(worker_id, signal.SIGKILL)
             else:
                 self.workers.pop(worker_id)
+
+    def stop(self) -> None:
+        """Stop every process started here."""
+        self.stop_workers()
         if self.server is not None and self.server.poll() is None:
             self.server.terminate()
             self.server.wait(20)

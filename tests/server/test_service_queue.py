@@ -23,11 +23,14 @@ pytestmark = pytest.mark.slow
 
 
 @pytest.fixture
-def therapist(queue_service: Service) -> Iterator[tuple[httpx.Client, int]]:
-    """``ther_a``'s client and a patient of theirs."""
+def therapist(
+    queue_service: Service, request: pytest.FixtureRequest
+) -> Iterator[tuple[httpx.Client, int]]:
+    """``ther_a``'s client and a new patient of theirs."""
+    code = f"Q-{abs(hash(request.node.name)) % 10**8}"
     with queue_service.login("ther_a") as client:
         patient = client.post(
-            "/patients", json={"code": "Q-1", "height_m": 1.8, "body_mass_kg": 80.0}
+            "/patients", json={"code": code, "height_m": 1.8, "body_mass_kg": 80.0}
         ).json()
         yield client, patient["id"]
 
