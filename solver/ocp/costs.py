@@ -23,7 +23,9 @@ class CostWeights:
     com: CoM target in running knots [1/m^2]; com_phase_end: CoM target at the last knot of
     each phase and in the terminal cost [1/m^2]; torque: joint torque regularisation
     [1/(N or Nm)^2]; posture: posture regularisation [1/(m or rad)^2] (scaled per joint by
-    ``posture_base``/``posture_joint``); velocity: velocity regularisation
+    ``posture_base``/``posture_joint``/``posture_spine``: the spine is held near its reference
+    because its Stewart actuators run out of stroke (Table I) long before the spine joints
+    reach their Table II ranges); velocity: velocity regularisation
     [1/(m/s or rad/s)^2]; foot: swing-foot translation tracking [1/m^2]; foot_phase_end:
     swing-foot placement (translation and orientation) and zero landing velocity at the end
     of a swing [1/m^2, 1/rad^2, 1/(m/s)^2]; rest: zero velocity at every phase end
@@ -39,18 +41,20 @@ class CostWeights:
     posture: float = 1e1
     posture_base: float = 10.0
     posture_joint: float = 1.0
+    posture_spine: float = 100.0
     velocity: float = 1.0
     foot: float = 1e4
     foot_phase_end: float = 1e6
     rest: float = 1e3
     limits: float = 1e5
-    wrench_cone: float = 1e1
+    wrench_cone: float = 1e2
     com_support: float = 1e6
 
     def posture_scale(self, nv: int) -> NDArray[np.float64]:
         """Per-coordinate posture weights (nv): base 6, then the 20 joints."""
         scale = np.full(nv, self.posture_joint)
         scale[:6] = self.posture_base
+        scale[6:12] = self.posture_spine  # spine joints come first (paper order)
         return scale
 
 

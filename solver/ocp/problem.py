@@ -26,6 +26,13 @@ SIT_JOINT_WEIGHTS = {f"{side}_{kind}": weight for side in ("right", "left")
                      for kind, weight in (("knee", 0.05), ("hip_pitch", 0.3))}
 
 
+# A static walk shifts the CoM with the legs (hip and ankle roll), not by sliding the backpack
+# on the spine: large spine offsets drive the Stewart actuators past their Table I stroke
+# although every spine joint is inside Table II.
+WALK_JOINT_WEIGHTS = {name: 50.0 for name in ("spine_x", "spine_y", "spine_z", "spine_roll",
+                                              "spine_pitch", "spine_yaw")}
+
+
 @dataclass(frozen=True)
 class Phase:
     """A phase with its targets.
@@ -184,7 +191,7 @@ def build_walk_problem(exo: ExoModel, params: WalkParams) -> Problem:
             centre = np.mean([p.translation for p in soles.values()], axis=0)
             com = np.array([centre[0] + offset_x, centre[1], com0[2]])
         nominal = _shifted(q0, soles, initial_x)
-        q_ref = solve_posture(exo, PostureTarget(soles, com, nominal), what)
+        q_ref = solve_posture(exo, PostureTarget(soles, com, nominal, WALK_JOINT_WEIGHTS), what)
         phases.append(Phase(spec, com, q_ref, dict(soles), path))
     expected = {name: (soles[name].translation - p.translation).tolist()
                 for name, p in _soles(exo, q0).items()}

@@ -88,3 +88,20 @@ def actuator_checks(exo: ExoModel, traj: Trajectory) -> tuple[dict[str, Any], di
     return ({name: {"value": value, "limit": tolerance[name],
                     "passed": bool(value <= tolerance[name])}
              for name, value in violations.items()}, {})
+
+
+def actuator_positions(exo: ExoModel, traj: Trajectory
+                       ) -> tuple[np.ndarray, tuple[str, ...]] | None:
+    """Actuator positions (N+1, 20) of a trajectory, NaN where the hybrid model refuses a
+    configuration, with the Table I names; None without the hybrid model."""
+    if importlib.util.find_spec(HYBRID_MODULE) is None:
+        return None
+    module = importlib.import_module(HYBRID_MODULE)
+    hybrid = module.build_hybrid_model(exo)
+    positions = np.full((traj.q.shape[0], len(actuators())), np.nan)
+    for k, q in enumerate(traj.q):
+        try:
+            positions[k] = hybrid.actuator_positions(q[7:])
+        except module.HybridModelError:
+            continue  # out of reach: left NaN, reported by the actuator checks
+    return positions, tuple(spec.name for spec in actuators())

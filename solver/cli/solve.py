@@ -1,0 +1,124 @@
+"""`exo solve {sit,stand,walk}`: solve a motion, write its trajectory file and plots.
+
+Prints a summary (or, with --json, {converged, iterations, solve_time_s, cost, paper_cost,
+backend, out, plots, validation{passed, checks{NAME{value, limit, passed}}}}). Infeasible
+motions print the violated limit and exit with status 3.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from dataclasses import MISSING, fields
+from pathlib import Path
+from typing import Any
+
+from server.cli.errors import CommandError
+from solver.errors import Infeasible, InvalidParameters
+from solver.jobs import parse_wearer
+from solver.model import build_model
+from solver.ocp import BACKENDS, Progress, build_problem, parse_params, solve
+from solver.ocp.params import PARAMS_OF
+from solver.trajectory import save
+from solver.trajectory.actuator_checks import actuator_positions
+from solver.trajectory.plots import actuator_space_plots, joint_space_plots
+
+INFEASIBLE_EXIT = 3
+
+
+def _add_param_options(parser: argparse.ArgumentParser, kind: str) -> None:
+    """One --option per motion parameter, typed from the dataclass default."""
+    for item in fields(PARAMS_OF[kind]):
+        default = item.default if item.default is not MISSING else None
+        kind_of = int if isinstance(default, int) and not isinstance(default, bool) else (
+            str if isinstance(default, str) else float)
+        parser.add_argument(f"--{item.name.replace('_', '-')}", dest=item.name, type=kind_of,
+                            default=None, help=f"default {default!r}")
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add `exo solve` and its three motions."""
+    parser = subparsers.add_parser("solve", help="solve a sit, stand or walk motion")
+    motions = parser.add_subparsers(dest="motion", metavar="MOTION", required=True)
+    for kind in PARAMS_OF:
+        sub = motions.add_parser(kind, help=f"solve the {kind} motion")
+        sub.add_argument("--backend", choices=BACKENDS, default="fddp")
+        sub.add_argument("--out", type=Path, default=None,
+                         help="trajectory file (default <motion>_<backend>.traj)")
+        sub.add_argument("--no-plots", action="store_true", help="do not write PNG plots")
+        sub.add_argument("--json", action="store_true", help="print the summary as JSON")
+        sub.add_argument("--wearer-height", type=float, default=None, help="stature [m]")
+        sub.add_argument("--wearer-mass", type=float, default=None, help="body mass [kg]")
+        _add_param_options(sub, kind)
+        sub.set_defaults(handler=run, motion=kind)
+
+
+def _wearer(args: argparse.Namespace) -> dict[str, float] | None:
+    if args.wearer_height is None and args.wearer_mass is None:
+        return None
+    if args.wearer_height is None or args.wearer_mass is None:
+        raise CommandError("--wearer-height and --wearer-mass must be given together")
+    return {"height_m": args.wearer_height, "body_mass_kg": args.wearer_mass}
+
+
+def _print_progress(progress: Progress) -> None:
+    print(f"  iter {progress.iteration:4d}  cost {progress.cost:12.6g}  "
+          f"feasibility {progress.feasibility:9.3g}", file=sys.stderr)
+
+
+def summary(trajectory: Any, out: Path, plots: list[Path]) -> dict[str, Any]:
+    """The --json contract."""
+    stats = trajectory.stats
+    return {"converged": stats.converged, "iterations": stats.iterations,
+            "solve_time_s": stats.solve_time_s, "cost": stats.cost,
+            "paper_cost": stats.paper_cost, "backend": stats.backend, "out": str(out),
+            "plots": [str(path) for path in plots], "validation": trajectory.validation}
+
+
+def _print_text(result: dict[str, Any]) -> None:
+    validation = result["validation"]
+    print(f"{result['backend']}: converged={result['converged']} "
+          f"iterations={result['iterations']} time={result['solve_time_s']:.2f} s "
+          f"cost={result['cost']:.6g} paper_cost={result['paper_cost']:.6g}")
+    for name, item in validation["checks"].items():
+        mark = "ok  " if item["passed"] else "FAIL"
+        print(f"  {mark} {name:32s} {item['value']:12.5g}  (limit {item['limit']:g})")
+    for name, reason in validation.get("unavailable", {}).items():
+        print(f"  n/a  {name}: {reason}")
+    print(f"validation {'passed' if validation['passed'] else 'FAILED'}; "
+          f"trajectory written to {result['out']}")
+
+
+def run(args: argparse.Namespace) -> int:
+    """Handler of `exo solve MOTION`."""
+    values = {item.name: getattr(args, item.name) for item in fields(PARAMS_OF[args.motion])
+              if getattr(args, item.name) is not None}
+    out = args.out or Path(f"{args.motion}_{args.backend}.traj")
+    try:
+        exo = build_model(parse_wearer(_wearer(args)))
+        problem = build_problem(exo, parse_params(args.motion, values))
+    except InvalidParameters as error:
+        raise CommandError(str(error)) from error
+    except Infeasible as error:
+        if args.json:
+            print(json.dumps({"infeasible": {"limit": error.limit, "detail": error.detail}}))
+        else:
+            print(f"exo solve: {error}", file=sys.stderr)
+        return INFEASIBLE_EXIT
+    trajectory = solve(problem, args.backend,
+                       on_iteration=None if args.json else _print_progress)
+    save(trajectory, out)
+    plots: list[Path] = []
+    if not args.no_plots:
+        stem = out.name.removesuffix(".traj")
+        plots = joint_space_plots(trajectory, out.parent, stem)
+        mapped = actuator_positions(exo, trajectory)
+        if mapped is not None:
+            plots += actuator_space_plots(trajectory, mapped[0], mapped[1], out.parent, stem)
+    result = summary(trajectory, out, plots)
+    if args.json:
+        print(json.dumps(result, indent=1))
+    else:
+        _print_text(result)
+    return 0

@@ -1,0 +1,99 @@
+"""The worker's entry point: one motion from plain parameters to a stored, validated result.
+
+Contract with the server (``server`` codes against exactly this)::
+
+    run_motion(kind, params, *, wearer, on_progress, should_cancel) -> MotionResult
+
+kind in {"sit", "stand", "walk"}; ``params`` are the motion parameters of
+``solver.ocp.params`` plus an optional "backend" ("fddp" | "casadi", default "fddp");
+``wearer`` is {"height_m", "body_mass_kg"} or None. ``on_progress`` receives
+{"iteration", "cost", "feasibility", "fraction"} per solver iteration; ``should_cancel`` is
+polled each iteration and True raises :class:`JobCancelled`. Bad parameters raise
+InvalidParameters(field, reason); an unreachable motion raises Infeasible(limit, detail).
+"""
+
+from __future__ import annotations
+
+import hashlib
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from typing import Any
+
+from solver.errors import Infeasible, InvalidParameters, JobCancelled, SolverError
+from solver.model import ModelError, Wearer, build_model
+from solver.ocp import BACKENDS, build_problem, parse_params, solve
+from solver.trajectory import to_bytes
+from solver.trajectory.plots import downsample
+
+__all__ = ["Infeasible", "InvalidParameters", "JobCancelled", "MotionResult", "SolverError",
+           "run_motion"]
+
+
+@dataclass(frozen=True)
+class MotionResult:
+    """What a finished job stores.
+
+    trajectory_file: the versioned trajectory file (docs/trajectory-format.md);
+    content_hash: sha256 hex of those bytes; summary: converged, iterations, solve_time_s,
+    cost, paper_cost, backend; validation: {"passed", "checks": {NAME: {"value", "limit",
+    "passed"}}, "unavailable"}; series: "t" [s] and knee/hip/ankle positions [m, rad],
+    downsampled for plots.
+    """
+
+    trajectory_file: bytes
+    content_hash: str
+    summary: dict[str, Any]
+    validation: dict[str, Any]
+    series: dict[str, list[float]]
+
+
+def parse_wearer(wearer: Mapping[str, Any] | None) -> Wearer | None:
+    """Wearer from {"height_m", "body_mass_kg"}; InvalidParameters names the bad field."""
+    if wearer is None:
+        return None
+    expected = ("height_m", "body_mass_kg")
+    for key in wearer:
+        if key not in expected:
+            raise InvalidParameters(f"wearer.{key}", f"unknown; known: {', '.join(expected)}")
+    for key in expected:
+        if key not in wearer:
+            raise InvalidParameters(f"wearer.{key}", "missing")
+        value = wearer[key]
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise InvalidParameters(f"wearer.{key}", f"must be a number, got {value!r}")
+    try:
+        return Wearer(height_m=float(wearer["height_m"]),
+                      body_mass_kg=float(wearer["body_mass_kg"]))
+    except ModelError as error:
+        field = "wearer.height_m" if getattr(error, "field", "") == "height" \
+            else "wearer.body_mass_kg"
+        raise InvalidParameters(field, str(error)) from error
+
+
+def split_backend(params: Mapping[str, Any]) -> tuple[str, dict[str, Any]]:
+    """(backend, motion parameters) from the job parameters."""
+    values = dict(params)
+    backend = values.pop("backend", "fddp")
+    if backend not in BACKENDS:
+        raise InvalidParameters("backend", f"unknown backend {backend!r}; known: "
+                                f"{', '.join(BACKENDS)}")
+    return backend, values
+
+
+def run_motion(kind: str, params: dict[str, Any], *, wearer: dict[str, Any] | None,
+               on_progress: Callable[[dict[str, Any]], None],
+               should_cancel: Callable[[], bool]) -> MotionResult:
+    """Build, solve, validate and serialise one motion (see the module docstring)."""
+    backend, motion_params = split_backend(params)
+    parsed = parse_params(kind, motion_params)
+    exo = build_model(parse_wearer(wearer))
+    problem = build_problem(exo, parsed)
+    trajectory = solve(problem, backend, on_iteration=lambda p: on_progress(p.to_dict()),
+                       should_cancel=should_cancel)
+    payload = to_bytes(trajectory)
+    stats = trajectory.stats
+    summary = {"converged": stats.converged, "iterations": stats.iterations,
+               "solve_time_s": stats.solve_time_s, "cost": stats.cost,
+               "paper_cost": stats.paper_cost, "backend": stats.backend}
+    return MotionResult(payload, hashlib.sha256(payload).hexdigest(), summary,
+                        trajectory.validation or {}, downsample(trajectory))

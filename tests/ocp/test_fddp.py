@@ -1,0 +1,72 @@
+"""Box-FDDP solves of the default motions: convergence, validation, the issue's targets."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from solved import exo, problem, solved
+
+from solver.errors import JobCancelled, UnknownBackend
+from solver.model import posture
+from solver.ocp import solve
+from solver.ocp.paper_cost import paper_cost
+
+pytestmark = pytest.mark.slow
+
+
+def checks(kind: str) -> dict:
+    return solved(kind)["validation"] if isinstance(solved(kind), dict) else \
+        solved(kind).validation["checks"]
+
+
+@pytest.mark.parametrize("kind", ["sit", "stand", "walk"])
+def test_default_motion_converges_and_passes_validation(kind: str) -> None:
+    trajectory = solved(kind)
+    assert trajectory.stats.converged
+    failed = {n: c for n, c in trajectory.validation["checks"].items() if not c["passed"]}
+    assert not failed, failed
+
+
+def test_sit_lowers_the_com_by_the_drop_within_1_cm() -> None:
+    trajectory = solved("sit")
+    drop = exo().com_m(trajectory.q[0])[2] - exo().com_m(trajectory.q[-1])[2]
+    assert abs(drop - 0.06) < 0.01
+    assert checks("sit")["com_drop_error_m"]["value"] == pytest.approx(abs(drop - 0.06))
+
+
+def test_stand_returns_to_standing() -> None:
+    trajectory = solved("stand")
+    standing = posture(exo(), "standing")
+    np.testing.assert_allclose(exo().com_m(trajectory.q[-1]), exo().com_m(standing), atol=0.01)
+    assert checks("stand")["posture_final_error"]["passed"]
+
+
+def test_walk_advances_each_foot_by_two_steps_and_reports_the_com_margin() -> None:
+    trajectory = solved("walk")
+    for name in trajectory.sole_frames:
+        start, end = (exo().frame_placement(trajectory.q[i], name).translation
+                      for i in (0, -1))
+        np.testing.assert_allclose(end - start, [0.2, 0.0, 0.0], atol=0.01)
+    margin = checks("walk")["min_com_support_margin_m"]
+    assert margin["limit"] == 0.0 and np.isfinite(margin["value"])
+
+
+def test_paper_cost_matches_the_solver_cost_without_barriers() -> None:
+    trajectory = solved("sit")
+    recomputed = paper_cost(problem("sit"), trajectory.q, trajectory.v, trajectory.tau)
+    assert recomputed == pytest.approx(trajectory.stats.paper_cost, rel=1e-12)
+    assert trajectory.stats.paper_cost <= trajectory.stats.cost + 1e-9
+    assert trajectory.stats.paper_cost == pytest.approx(trajectory.stats.cost, rel=1e-3)
+
+
+def test_progress_is_reported_and_cancel_stops_the_solve() -> None:
+    seen: list[int] = []
+    with pytest.raises(JobCancelled) as caught:
+        solve(problem("stand"), "fddp", on_iteration=lambda p: seen.append(p.iteration),
+              should_cancel=lambda: len(seen) >= 1)
+    assert seen == [1] and caught.value.iteration == 1
+
+
+def test_unknown_backend() -> None:
+    with pytest.raises(UnknownBackend, match="known backends: fddp, casadi"):
+        solve(problem("sit"), "ipopt")

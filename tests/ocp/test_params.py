@@ -1,0 +1,57 @@
+"""Parameter sets: defaults, ranges and exact error messages."""
+
+from __future__ import annotations
+
+import pytest
+
+from solver.errors import InvalidParameters
+from solver.ocp import SitParams, WalkParams, parse_params
+from solver.ocp.schedule import swinging_feet, walk_schedule
+
+
+def test_defaults_parse_for_every_motion() -> None:
+    for kind in ("sit", "stand", "walk"):
+        assert parse_params(kind, {}).kind == kind
+
+
+def test_unknown_key_is_refused_with_the_known_keys() -> None:
+    with pytest.raises(InvalidParameters) as caught:
+        parse_params("sit", {"com_drop": 0.05})
+    assert caught.value.field == "com_drop"
+    assert "known: duration_s, time_step_s, com_drop_m" in str(caught.value)
+
+
+def test_out_of_range_value_names_field_range_and_unit() -> None:
+    with pytest.raises(InvalidParameters) as caught:
+        SitParams(time_step_s=0.5)
+    assert str(caught.value) == ("invalid parameter 'time_step_s': 0.5 s is outside "
+                                 "[0.005, 0.1] s")
+
+
+@pytest.mark.parametrize("value", ["0.1", float("nan"), True])
+def test_non_numbers_are_refused(value: object) -> None:
+    with pytest.raises(InvalidParameters, match=r"step_length_m.*finite number"):
+        WalkParams(step_length_m=value)  # type: ignore[arg-type]
+
+
+def test_too_few_knots_per_phase() -> None:
+    with pytest.raises(InvalidParameters, match=r"swing_duration_s.*need at least 4"):
+        WalkParams(swing_duration_s=0.2, time_step_s=0.1)
+
+
+def test_unknown_motion() -> None:
+    with pytest.raises(InvalidParameters, match="unknown motion 'jump'"):
+        parse_params("jump", {})
+
+
+def test_walk_schedule_alternates_support_and_swing() -> None:
+    params = WalkParams(steps=4, first_foot="left")
+    phases = walk_schedule(params)
+    assert [p.label for p in phases] == ["support_1", "swing_1", "support_2", "swing_2",
+                                         "support_3", "swing_3", "support_4", "swing_4",
+                                         "support_final"]
+    assert swinging_feet(params) == ("left_sole", "right_sole", "left_sole", "right_sole")
+    swing = phases[1]
+    assert swing.contacts == ("right_sole",) and swing.swing_frame == "left_sole"
+    assert phases[0].contacts == ("right_sole", "left_sole")
+    assert phases[0].knots == 24 and swing.knots == 16

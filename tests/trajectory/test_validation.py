@@ -1,0 +1,57 @@
+"""Validation reports numbers against limits, and fails when a trajectory breaks one."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+from solved import exo, solved
+
+from solver.trajectory.validation import validate
+
+pytestmark = pytest.mark.slow
+
+
+def _broken(**arrays: np.ndarray):
+    return dataclasses.replace(solved("sit"), validation=None, **arrays)
+
+
+def test_every_check_has_value_limit_and_passed() -> None:
+    report = validate(exo(), solved("sit"))
+    assert report["passed"]
+    for name, item in report["checks"].items():
+        assert set(item) == {"value", "limit", "passed"}, name
+        assert isinstance(item["value"], float) and isinstance(item["passed"], bool)
+
+
+def test_torque_beyond_the_effort_limit_fails() -> None:
+    tau = solved("sit").tau.copy()
+    knee = solved("sit").joint_names.index("right_knee")
+    tau[5, knee] = 700.0  # knee actuator limit 662 N (Table I)
+    report = validate(exo(), _broken(tau=tau))
+    assert report["checks"]["torque_limit_violation"]["value"] == pytest.approx(38.0)
+    assert not report["checks"]["torque_limit_violation"]["passed"]
+    assert not report["checks"]["dynamics_residual"]["passed"]  # tau no longer explains a
+    assert not report["passed"]
+
+
+def test_joint_outside_its_range_fails() -> None:
+    q = solved("sit").q.copy()
+    q[10, 7 + solved("sit").joint_names.index("left_knee")] = 0.1  # range ends at 0.09 m
+    check = validate(exo(), _broken(q=q))["checks"]["joint_range_violation"]
+    assert check["value"] == pytest.approx(0.01) and not check["passed"]
+
+
+def test_pulling_contact_force_fails_the_normal_force_check() -> None:
+    wrench = solved("sit").contact_wrench.copy()
+    wrench[7, 0, 2] = -5.0
+    check = validate(exo(), _broken(contact_wrench=wrench))["checks"]["min_normal_force_N"]
+    assert check["value"] == -5.0 and not check["passed"]
+
+
+def test_unavailable_actuator_checks_are_not_reported_as_passed() -> None:
+    report = validate(exo(), solved("sit"))
+    hybrid = {"actuator_range_violation", "actuator_velocity_violation",
+              "actuator_force_violation"}
+    assert bool(report["unavailable"]) != hybrid.issubset(report["checks"])
