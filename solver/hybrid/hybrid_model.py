@@ -36,11 +36,15 @@ class Resolution:
     qdd: np.ndarray
 
 
+_ZERO = np.zeros(20)
+_ZERO.flags.writeable = False
+
+
 def _vector(name: str, value: object, size: int) -> np.ndarray:
     array = np.asarray(value, dtype=float).reshape(-1)
     if array.shape != (size,):
         raise InvalidInput(name, f"expected {size} values, got shape {np.shape(value)}")
-    if not np.all(np.isfinite(array)):
+    if not np.isfinite(array).all():
         raise InvalidInput(name, "holds NaN or infinite values")
     return array
 
@@ -82,8 +86,7 @@ class HybridModel:
         self._q_design = np.zeros(len(self.joint_names))
         self.last_iterations = 0  # resolve_cycle calls (Newton steps) of the last resolution
         self._q_design = self._solve(np.zeros(20), np.zeros(20), np.zeros(20),
-                                     self._q_design, None)[0].copy()
-        self._warm = (np.zeros(20), self._q_design.copy(), np.zeros((len(self.joint_names), 20)))
+                                     self._q_design, False)[0].copy()
 
     # -- counts -------------------------------------------------------------------------
     @property
@@ -105,60 +108,69 @@ class HybridModel:
     # -- input checks -------------------------------------------------------------------
     def check_independent(self, y: object, name: str = "y") -> np.ndarray:
         """``y`` as an array of 20, raising OutOfRange outside Table II."""
+        y = np.asarray(y, dtype=float).reshape(-1)
+        # one vectorised test on the fast path; NaN fails it too and is diagnosed below
+        if y.shape == (20,) and ((y >= self._y_lower) & (y <= self._y_upper)).all():
+            return y
         y = _vector(name, y, 20)
-        bad = np.flatnonzero((y < self._y_lower - 1e-12) | (y > self._y_upper + 1e-12))
-        if bad.size:
-            i = int(bad[0])
-            raise OutOfRange(self.independent_names[i], float(y[i]), float(self._y_lower[i]),
-                             float(self._y_upper[i]))
-        return y
+        i = int(np.flatnonzero((y < self._y_lower) | (y > self._y_upper))[0])
+        raise OutOfRange(self.independent_names[i], float(y[i]), float(self._y_lower[i]),
+                         float(self._y_upper[i]))
 
     def check_actuators(self, act: np.ndarray) -> None:
         """Raise ActuatorOutOfRange if any actuator position lies outside Table I."""
-        bad = np.flatnonzero((act < self._a_lower - 1e-12) | (act > self._a_upper + 1e-12))
-        if bad.size:
-            i = int(bad[0])
-            raise ActuatorOutOfRange(self.actuator_names[i], float(act[i]),
-                                     float(self._a_lower[i]), float(self._a_upper[i]))
+        if ((act >= self._a_lower) & (act <= self._a_upper)).all():
+            return
+        i = int(np.flatnonzero(~((act >= self._a_lower) & (act <= self._a_upper)))[0])
+        raise ActuatorOutOfRange(self.actuator_names[i], float(act[i]),
+                                 float(self._a_lower[i]), float(self._a_upper[i]))
 
     # -- explicit constraints -----------------------------------------------------------
     def _solve(self, y: np.ndarray, yd: np.ndarray, ydd: np.ndarray, q_warm: np.ndarray,
-               predictor: tuple[np.ndarray, np.ndarray] | None) -> list[np.ndarray]:
-        """Run resolve_cycle until every submechanism closes; returns its output buffers."""
+               predict: bool) -> list[np.ndarray]:
+        """Run resolve_cycle until every submechanism closes; returns its output buffers.
+
+        With ``predict`` the inputs y_warm and G_warm already hold the previous cycle's y and
+        G, and the first Newton step starts from q_warm + G_warm (y - y_warm).
+        """
         f = self._resolve
-        f.inputs[0][:], f.inputs[1][:], f.inputs[2][:], f.inputs[3][:] = y, yd, ydd, q_warm
-        if predictor is None:
-            f.inputs[4][:] = y
-            f.inputs[5][:] = 0.0
-        else:
-            f.inputs[4][:] = predictor[0]
-            f.inputs[5][:] = predictor[1].ravel(order="F")
+        inputs = f.inputs
+        np.copyto(inputs[0], y)
+        np.copyto(inputs[1], yd)
+        np.copyto(inputs[2], ydd)
+        if q_warm is not inputs[3]:
+            np.copyto(inputs[3], q_warm)
+        if not predict:
+            np.copyto(inputs[4], y)
         f()
         iterations = 1
-        while f.outputs[3].max() > RESIDUAL_TOLERANCE_M:
-            if iterations >= MAX_ITERATIONS or not np.all(np.isfinite(f.outputs[3])):
-                worst = int(np.nanargmax(np.where(np.isfinite(f.outputs[3]), f.outputs[3],
-                                                  np.inf)))
-                raise LoopClosureError(self.submechanisms[worst].name,
-                                       float(f.outputs[3][worst]), iterations,
-                                       RESIDUAL_TOLERANCE_M)
-            f.inputs[3][:] = f.outputs[0]
-            f.inputs[4][:] = y
-            f.inputs[5][:] = 0.0
+        residual = f.outputs[3]
+        while not residual.max() <= RESIDUAL_TOLERANCE_M:
+            if iterations >= MAX_ITERATIONS or not np.isfinite(residual).all():
+                worst = int(np.argmax(np.where(np.isfinite(residual), residual, np.inf)))
+                # a failed solve must not seed the next one: fall back to the design pose
+                np.copyto(inputs[3], self._q_design)
+                inputs[4][:] = np.inf
+                raise LoopClosureError(self.submechanisms[worst].name, float(residual[worst]),
+                                       iterations, RESIDUAL_TOLERANCE_M)
+            np.copyto(inputs[3], f.outputs[0])
+            np.copyto(inputs[4], y)
             f()
             iterations += 1
         self.last_iterations = iterations
+        # the next call predicts from this solution: keep q, y and G in the input buffers
+        np.copyto(inputs[3], f.outputs[0])
+        np.copyto(inputs[4], y)
+        np.copyto(inputs[5], f.outputs[4])
         return f.outputs
 
     def _cycle(self, y: np.ndarray, yd: np.ndarray, ydd: np.ndarray) -> list[np.ndarray]:
         """Warm-started resolution from the last solution (or the design configuration)."""
-        y_last, q_last, G_last = self._warm
-        if np.max(np.abs(y - y_last)) <= WARM_START_RADIUS:
-            out = self._solve(y, yd, ydd, q_last, (y_last, G_last))
-        else:
-            out = self._solve(y, yd, ydd, self._q_design, None)
-        self._warm = (y.copy(), out[0].copy(), self._resolve.matrix(4).copy())
-        return out
+        f = self._resolve
+        if np.abs(y - f.inputs[4]).max() <= WARM_START_RADIUS:
+            return self._solve(y, yd, ydd, f.inputs[3], True)
+        f.inputs[5][:] = 0.0
+        return self._solve(y, yd, ydd, self._q_design, False)
 
     def resolve(self, y: object, yd: object | None = None, ydd: object | None = None,
                 check_actuators: bool = True) -> Resolution:
@@ -170,8 +182,8 @@ class HybridModel:
         a loop cannot be closed.
         """
         y = self.check_independent(y)
-        yd = np.zeros(20) if yd is None else _vector("yd", yd, 20)
-        ydd = np.zeros(20) if ydd is None else _vector("ydd", ydd, 20)
+        yd = _ZERO if yd is None else _vector("yd", yd, 20)
+        ydd = _ZERO if ydd is None else _vector("ydd", ydd, 20)
         out = self._cycle(y, yd, ydd)
         if check_actuators:
             self.check_actuators(out[5])
@@ -225,8 +237,7 @@ class HybridModel:
         act = _vector("actuator_positions", actuator_positions, 20)
         self.check_actuators(act)
         if y_guess is not None:
-            start = self._solve(self.check_independent(y_guess, "y_guess"), np.zeros(20),
-                                np.zeros(20), self._q_design, None)[0].copy()
+            start = self.resolve(y_guess, check_actuators=False).q
             q = self._forward_solve(act, start)
         else:
             # continuation from the design configuration keeps the assembly mode of every

@@ -1,0 +1,146 @@
+"""Benchmark one real-time cycle of the full hybrid model (issue 3, "Speed").
+
+One cycle = position, velocity and acceleration resolution of all 7 submechanisms
+(warm-started along a 1 kHz trajectory) + inverse dynamics in actuation space (fixed base:
+the 1 kHz loop; floating base with two sole wrenches: the OCP check). Also times a
+monolithic resolution (all 102 constraints in one Newton system with dense LU, as a generic
+closed-loop solver would) and prints the ratio. Run: python bench/hybrid_cycle.py [--cycles N]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import time
+from collections.abc import Callable
+
+import numpy as np
+
+from solver.hybrid import HybridModel, build_hybrid_model, sample_reachable
+
+RATE_HZ = 1000.0
+
+
+def trajectory(hybrid: HybridModel, cycles: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A smooth reachable motion: every joint oscillates about a reachable centre."""
+    lower, upper = hybrid.independent_limits
+    centre = sample_reachable(hybrid.exo, 1, seed=11, margin=0.02)[0] * 0.3
+    amplitude = 0.15 * (upper - lower)
+    omega = 2 * np.pi * np.linspace(0.2, 0.7, 20)  # rad/s, 0.2-0.7 Hz
+    t = np.arange(cycles)[:, None] / RATE_HZ
+    y = centre + amplitude * np.sin(omega * t)
+    return y, amplitude * omega * np.cos(omega * t), -amplitude * omega**2 * np.sin(omega * t)
+
+
+def percentiles_us(samples_ns: np.ndarray) -> str:
+    """Median, p99 and max of a timing array, in microseconds."""
+    us = samples_ns / 1e3
+    return (
+        f"median {np.median(us):7.1f} us   p99 {np.percentile(us, 99):7.1f} us   "
+        f"max {us.max():8.1f} us"
+    )
+
+
+def time_cycles(step: Callable[[int], object], count: int) -> np.ndarray:
+    """Wall time of ``step(k)`` for k = 0 .. count-1, in ns."""
+    out = np.empty(count)
+    clock = time.perf_counter_ns
+    for k in range(count):
+        start = clock()
+        step(k)
+        out[k] = clock() - start
+    return out
+
+
+def monolithic_resolution(
+    hybrid: HybridModel,
+    y: np.ndarray,
+    yd: np.ndarray,
+    ydd: np.ndarray,
+    state: dict[str, np.ndarray],
+) -> np.ndarray:
+    """q, qd, qdd from Newton on all 102 constraints at once (dense K_u, LAPACK LU)."""
+    free, fixed = state["free"], state["fixed"]
+    q = state["q"].copy()
+    q[free] += state["G_u"] @ (y - state["y"])  # the same first-order predictor
+    q[fixed] = y
+    for _ in range(30):
+        phi, K, _ = hybrid.implicit_constraints(q)
+        if np.linalg.norm(phi) < 1e-12:
+            break
+        q[free] -= np.linalg.solve(K[:, free], phi)
+    K_u, K_y = K[:, free], K[:, fixed]
+    G_u = -np.linalg.solve(K_u, K_y)
+    qd = np.empty_like(q)
+    qd[fixed], qd[free] = yd, G_u @ yd
+    _, _, k = hybrid.implicit_constraints(q, qd)
+    qdd = np.empty_like(q)
+    qdd[fixed], qdd[free] = ydd, G_u @ ydd + np.linalg.solve(K_u, k)
+    state.update(q=q, y=y, G_u=G_u)
+    return qdd
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--cycles", type=int, default=20_000)
+    args = parser.parse_args()
+    if hasattr(os, "sched_setaffinity"):
+        os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})  # one core
+    hybrid = build_hybrid_model()
+    y, yd, ydd = trajectory(hybrid, args.cycles)
+    for k in range(0, args.cycles, 50):  # the whole motion is reachable
+        hybrid.actuator_positions(y[k])
+    hybrid.resolve(y[0])
+    base = (np.array([0, 0, 0.9, 0, 0, 0, 1.0]), np.zeros(6), np.zeros(6))
+    wrenches = {
+        "right_sole": np.array([0, 0, 170.0, 0, 0, 0]),
+        "left_sole": np.array([0, 0, 170.0, 0, 0, 0]),
+    }
+    extra = [0]
+
+    def cycle(k: int) -> None:
+        hybrid.actuation_inverse_dynamics_fixed(y[k], yd[k], ydd[k])
+        extra[0] += hybrid.last_iterations > 1
+
+    def floating(k: int) -> None:
+        hybrid.actuation_inverse_dynamics(*base, y[k], yd[k], ydd[k], wrenches)
+
+    def resolve(k: int) -> None:
+        hybrid.resolve(y[k], yd[k], ydd[k], check_actuators=False)
+
+    print(f"hybrid model: {hybrid.counts()}  library {hybrid.library.name}")
+    print(f"{args.cycles} cycles along a 1 kHz trajectory, one core")
+    fixed = time_cycles(cycle, args.cycles)
+    print(f"  cycle, fixed base (resolve 7 submechanisms + actuation ID):  {percentiles_us(fixed)}")
+    print(f"    cycles needing a second Newton step: {extra[0]}")
+    print(
+        f"  cycle, floating base + 2 sole wrenches:                     "
+        f"{percentiles_us(time_cycles(floating, args.cycles))}"
+    )
+    modular = time_cycles(resolve, args.cycles)
+    print(
+        f"  resolution only (q, qd, qdd, G, actuators), modular:        {percentiles_us(modular)}"
+    )
+    names = hybrid.joint_names
+    fixed_idx = np.array([names.index(n) for n in hybrid.independent_names])
+    free_idx = np.array([i for i in range(len(names)) if i not in set(fixed_idx)])
+    hybrid.resolve(y[0])
+    state = {
+        "q": hybrid.resolve(y[0]).q,
+        "y": y[0].copy(),
+        "free": free_idx,
+        "fixed": fixed_idx,
+        "G_u": hybrid.last_G[free_idx, :].copy(),
+    }
+    mono_cycles = min(args.cycles, 10_000)
+    mono = time_cycles(
+        lambda k: monolithic_resolution(hybrid, y[k], yd[k], ydd[k], state), mono_cycles
+    )
+    print(f"  resolution only, monolithic (102 x 102 dense Newton):       {percentiles_us(mono)}")
+    reference = hybrid.resolve(y[mono_cycles - 1], yd[mono_cycles - 1], ydd[mono_cycles - 1])
+    assert np.allclose(state["q"], reference.q, atol=1e-9)
+    print(f"  monolithic / modular (median): {np.median(mono) / np.median(modular):.1f}x")
+
+
+if __name__ == "__main__":
+    main()
