@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterator
+from collections.abc import Awaitable, Callable, Iterator
 from datetime import timedelta
 from typing import Annotated
 
@@ -30,12 +30,14 @@ _PASSWORD_CHANGE_PATHS = frozenset(
 _bearer = HTTPBearer(auto_error=False, description="The `access_token` of a login.")
 
 
-def get_settings(request: Request) -> Settings:
+# Dependencies that do no I/O are async: FastAPI runs sync ones in the thread pool, one
+# hop each, which costs more than they do.
+async def get_settings(request: Request) -> Settings:
     """The settings the app was created with."""
     return request.app.state.settings
 
 
-def get_database(request: Request) -> Database:
+async def get_database(request: Request) -> Database:
     """The app's database."""
     return request.app.state.database
 
@@ -91,7 +93,7 @@ def get_auth_session(
 AuthSessionDep = Annotated[AuthSession, Depends(get_auth_session)]
 
 
-def get_current_user(auth: AuthSessionDep) -> User:
+async def get_current_user(auth: AuthSessionDep) -> User:
     """The authenticated user."""
     return auth.user
 
@@ -99,11 +101,11 @@ def get_current_user(auth: AuthSessionDep) -> User:
 CurrentUser = Annotated[User, Depends(get_current_user)]
 
 
-def require_role(*roles: Role) -> Callable[[User], User]:
+def require_role(*roles: Role) -> Callable[[User], Awaitable[User]]:
     """A dependency admitting only users with one of ``roles`` (403 otherwise)."""
     allowed = ", ".join(role.value for role in roles)
 
-    def check(user: CurrentUser) -> User:
+    async def check(user: CurrentUser) -> User:
         if user.role not in roles:
             raise Forbidden(f"needs role {allowed}; you are {user.role.value}")
         return user

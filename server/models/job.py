@@ -6,8 +6,8 @@ from datetime import datetime
 from enum import StrEnum
 from typing import Any
 
-from sqlalchemy import JSON, Boolean, Enum, ForeignKey, Index, Integer, String
-from sqlalchemy.orm import Mapped, mapped_column, relationship
+from sqlalchemy import JSON, Boolean, Enum, ForeignKey, Index, Integer, String, select
+from sqlalchemy.orm import Mapped, column_property, mapped_column, relationship
 
 from server.db.base import Base
 from server.db.types import UTCDateTime, utc_now
@@ -61,11 +61,11 @@ class Job(Base):
     finished_at: Mapped[datetime | None] = mapped_column(UTCDateTime, default=None)
 
     motion_request: Mapped[MotionRequest] = relationship()
-    trajectory: Mapped[Trajectory | None] = relationship(
-        primaryjoin="Job.id == foreign(Trajectory.job_id)", viewonly=True, uselist=False
+    # Id of the trajectory the job produced (the row that points at the job), read with
+    # the job in one query; storing it too would duplicate ``trajectories.job_id``.
+    trajectory_id: Mapped[int | None] = column_property(
+        select(Trajectory.id)
+        .where(Trajectory.job_id == id)
+        .correlate_except(Trajectory)
+        .scalar_subquery()
     )
-
-    @property
-    def trajectory_id(self) -> int | None:
-        """Id of the trajectory this job produced, once it succeeded."""
-        return self.trajectory.id if self.trajectory else None

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 from typing import Any, Protocol
 
 from server.errors import RunnerNotFound
+from server.queue.json_safe import json_safe
 
 
 class JobRunner(Protocol):
@@ -75,8 +76,13 @@ def read_result(result: Any) -> RunOutput:
     digest = hashlib.sha256(data).hexdigest()
     if part("content_hash") != digest:
         raise MalformedResult("content_hash is not the SHA-256 of trajectory_file")
-    series = {str(key): [float(v) for v in values] for key, values in part("series").items()}
-    return RunOutput(data, digest, dict(part("summary")), dict(part("validation")), series)
+    try:
+        series = {str(key): [float(v) for v in values] for key, values in part("series").items()}
+        return RunOutput(
+            data, digest, json_safe(part("summary")), json_safe(part("validation")), series
+        )
+    except (TypeError, ValueError, AttributeError) as error:
+        raise MalformedResult(f"result is not storable: {error}") from error
 
 
 def describe_error(error: Exception) -> dict[str, Any]:

@@ -19,6 +19,7 @@ from server.errors import LeaseLost
 from server.models import Trajectory
 from server.queue import claims
 from server.queue.claims import Claim
+from server.queue.json_safe import json_safe
 from server.queue.runner import (
     JobRunner,
     MalformedResult,
@@ -31,6 +32,7 @@ from server.settings import Settings
 from server.storage.series import pack_series
 
 log = logging.getLogger(__name__)
+PROGRESS_KEYS = ("iteration", "cost", "feasibility", "fraction")
 
 
 def default_worker_id() -> str:
@@ -63,8 +65,9 @@ class Heartbeat:
 
     def on_progress(self, progress: dict[str, Any]) -> None:
         """The runner's callback: keep the newest progress for the next write."""
+        report = {key: json_safe(progress.get(key)) for key in PROGRESS_KEYS}
         with self._lock:
-            self._pending = dict(progress)
+            self._pending = report
 
     def _run(self) -> None:
         period_s = min(self._settings.heartbeat_s, self._settings.progress_interval_s)

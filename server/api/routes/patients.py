@@ -7,6 +7,7 @@ from typing import Any
 from fastapi import APIRouter
 from sqlalchemy import select
 from sqlalchemy.exc import IntegrityError
+from sqlalchemy.orm import selectinload
 
 from server.api import access
 from server.api.deps import Admin, DatabaseDep, ReadSession, Therapist
@@ -35,8 +36,13 @@ def to_public(patient: Patient) -> PatientPublic:
 @router.get("")
 def list_patients(user: Therapist, session: ReadSession) -> list[PatientPublic]:
     """The caller's patients."""
-    query = select(Patient).where(Patient.id.in_(access.assigned_patient_ids(user)))
-    return [to_public(p) for p in session.scalars(query.order_by(Patient.id))]
+    query = (
+        select(Patient)
+        .where(Patient.id.in_(access.assigned_patient_ids(user)))
+        .options(selectinload(Patient.therapists))
+        .order_by(Patient.id)
+    )
+    return [to_public(p) for p in session.scalars(query)]
 
 
 @router.post("", status_code=201)

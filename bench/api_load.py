@@ -1,0 +1,340 @@
+"""Bounded load test of the service: API latency p50/p99 and job throughput, 1 vs 2 workers.
+
+Starts the API (uvicorn) and workers as separate processes on a fresh SQLite file in a
+temporary folder, listening on 127.0.0.1 only, then drives them from this process.
+Everything is bounded: a request count, a job count and a wall-clock deadline.
+
+    python bench/api_load.py [--requests 2000] [--concurrency 8] [--jobs 40]
+                             [--job-work-s 0.2] [--max-seconds 120] [--runner MODULE:FN]
+
+By default workers run :func:`run_motion` below, a CPU-bound stand-in for the solver
+(``--job-work-s`` of busy work in 10 iterations, with progress reports), so throughput
+measures the queue and the workers, not one motion's difficulty. ``--runner
+solver.jobs:run_motion`` measures the real solver instead.
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import os
+import secrets
+import socket
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import httpx
+
+from server.accounts import create_user
+from server.db.engine import make_engine
+from server.db.migrate import upgrade
+from server.db.sessions import Database
+from server.models import Role
+from server.settings import Settings
+
+HERE = Path(__file__).resolve().parent
+LOAD_BEFORE = ""
+
+
+@dataclass(frozen=True)
+class BenchResult:
+    """A stand-in for ``solver.jobs.MotionResult``."""
+
+    trajectory_file: bytes
+    content_hash: str
+    summary: dict[str, Any]
+    validation: dict[str, Any]
+    series: dict[str, list[float]]
+
+
+def run_motion(
+    kind: str,
+    params: dict[str, Any],
+    *,
+    wearer: dict[str, float] | None,
+    on_progress: Callable[[dict[str, Any]], None],
+    should_cancel: Callable[[], bool],
+) -> BenchResult:
+    """``params["work_s"]`` [s] of work in 10 iterations, busy on the CPU (like the solver)
+    or, with ``params["work"] == "sleep"``, waiting; returns a tiny trajectory."""
+    work_s = float(params.get("work_s", 0.2))
+    for iteration in range(10):
+        if should_cancel():
+            raise RuntimeError("cancelled")
+        if params.get("work") == "sleep":
+            time.sleep(work_s / 10)
+        else:
+            end = time.process_time() + work_s / 10
+            while time.process_time() < end:
+                pass
+        on_progress(
+            {
+                "iteration": iteration + 1,
+                "cost": 1.0,
+                "feasibility": 0.0,
+                "fraction": (iteration + 1) / 10,
+            }
+        )
+    data = f"bench {kind} {sorted(params.items())} {wearer}".encode()
+    return BenchResult(
+        data,
+        hashlib.sha256(data).hexdigest(),
+        {
+            "converged": True,
+            "iterations": 10,
+            "solve_time_s": work_s,
+            "cost": 1.0,
+            "backend": "bench",
+        },
+        {"passed": True, "checks": {}},
+        {"t": [0.0, 1.0]},
+    )
+
+
+def _free_port() -> int:
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        return sock.getsockname()[1]
+
+
+def _percentile(samples: list[float], q: float) -> float:
+    return (
+        statistics.quantiles(samples, n=100, method="inclusive")[q - 1]
+        if len(samples) > 1
+        else samples[0]
+    )
+
+
+class Bench:
+    """The processes under test and a logged-in therapist client."""
+
+    def __init__(self, data_dir: Path, runner: str) -> None:
+        self.env = {k: v for k, v in os.environ.items() if not k.startswith("EXO_")}
+        self.env.pop("DATABASE_URL", None)
+        self.env.update(
+            {
+                "EXO_DATA_DIR": str(data_dir),
+                "EXO_JOB_RUNNER": runner,
+                "EXO_WORKER_POLL_S": "0.05",
+                "PYTHONPATH": os.pathsep.join(
+                    filter(None, [str(HERE), os.environ.get("PYTHONPATH")])
+                ),
+            }
+        )
+        self.data_dir = data_dir
+        self.password = secrets.token_urlsafe(16)
+        db = Database(make_engine(Settings(data_dir=data_dir)))
+        upgrade(db.engine)
+        with db.transaction("durable") as session:
+            create_user(session, "bench", self.password, Role.THERAPIST, actor=None)
+        db.dispose()
+        self.port = _free_port()
+        self.server = subprocess.Popen(
+            [
+                sys.executable,
+                "-m",
+                "uvicorn",
+                "--factory",
+                "server.api.app:app_from_environment",
+                "--host",
+                "127.0.0.1",
+                "--port",
+                str(self.port),
+                "--log-level",
+                "warning",
+            ],
+            env=self.env,
+        )
+        self.workers: list[subprocess.Popen[bytes]] = []
+        self.base = f"http://127.0.0.1:{self.port}/api/v1"
+        self._wait_healthy()
+        token = (
+            httpx.post(
+                f"{self.base}/auth/login", json={"username": "bench", "password": self.password}
+            )
+            .raise_for_status()
+            .json()["access_token"]
+        )
+        self.headers = {"Authorization": f"Bearer {token}"}
+        self.patient = (
+            httpx.post(
+                f"{self.base}/patients",
+                headers=self.headers,
+                json={"code": "BENCH-1", "height_m": 1.75, "body_mass_kg": 75},
+            )
+            .raise_for_status()
+            .json()["id"]
+        )
+
+    def _wait_healthy(self) -> None:
+        deadline = time.monotonic() + 30
+        while time.monotonic() < deadline:
+            try:
+                if httpx.get(f"{self.base}/health", timeout=1).status_code == 200:
+                    return
+            except httpx.TransportError:
+                time.sleep(0.1)
+        raise RuntimeError("the API did not come up within 30 s")
+
+    def start_workers(self, n: int) -> None:
+        for i in range(n):
+            self.workers.append(
+                subprocess.Popen(
+                    [sys.executable, "-m", "server.cli.worker", "--worker-id", f"bench-{i}"],
+                    env=self.env,
+                    stdout=subprocess.DEVNULL,
+                    stderr=subprocess.DEVNULL,
+                )
+            )
+
+    def stop_workers(self) -> None:
+        for worker in self.workers:
+            worker.terminate()
+        for worker in self.workers:
+            worker.wait(30)
+        self.workers.clear()
+
+    def close(self) -> None:
+        self.stop_workers()
+        self.server.terminate()
+        self.server.wait(30)
+
+
+def measure_latency(bench: Bench, requests: int, concurrency: int, deadline: float) -> dict:
+    """Latency [ms] of a read/write mix, ``concurrency`` clients in parallel."""
+    job_id = httpx.post(
+        f"{bench.base}/motions",
+        headers=bench.headers,
+        json={"patient_id": bench.patient, "type": "sit"},
+    ).json()["job_id"]
+    mix = [
+        ("GET /jobs/{id}", "GET", f"/jobs/{job_id}", None),
+        ("GET /patients", "GET", "/patients", None),
+        ("GET /patients/{id}", "GET", f"/patients/{bench.patient}", None),
+        ("GET /health", "GET", "/health", None),
+        ("POST /motions", "POST", "/motions", {"patient_id": bench.patient, "type": "walk"}),
+    ]
+    samples: dict[str, list[float]] = {name: [] for name, *_ in mix}
+    errors = 0
+
+    def one(i: int, client: httpx.Client) -> tuple[str, float, int]:
+        name, method, path, body = mix[i % len(mix)]
+        start = time.perf_counter()
+        status = client.request(method, path, json=body).status_code
+        return name, (time.perf_counter() - start) * 1e3, status
+
+    clients = [
+        httpx.Client(base_url=bench.base, headers=bench.headers, timeout=30)
+        for _ in range(concurrency)
+    ]
+    with ThreadPoolExecutor(concurrency) as pool:
+        futures = []
+        for i in range(requests):
+            if time.monotonic() > deadline:
+                break
+            futures.append(pool.submit(one, i, clients[i % concurrency]))
+        for future in futures:
+            name, ms, status = future.result()
+            samples[name].append(ms)
+            errors += status >= 400
+    for client in clients:
+        client.close()
+    _cancel_queued(bench)
+    every = [ms for values in samples.values() for ms in values]
+    return {"all": every, "by_endpoint": samples, "errors": errors}
+
+
+def _cancel_queued(bench: Bench) -> None:
+    """Cancel the jobs the latency phase queued, so the throughput phase starts empty."""
+    with httpx.Client(base_url=bench.base, headers=bench.headers, timeout=30) as client:
+        while queued := client.get("/jobs", params={"state": "queued", "limit": 500}).json():
+            for job in queued:
+                client.post(f"/jobs/{job['id']}/cancel").raise_for_status()
+
+
+def measure_throughput(
+    bench: Bench, workers: int, jobs: int, params: dict[str, Any], deadline: float
+) -> tuple[float, float]:
+    """(jobs per second, seconds) for ``jobs`` jobs on ``workers`` worker processes."""
+    bench.start_workers(workers)
+    time.sleep(1.5)  # let the workers import and start polling before the clock runs
+    with httpx.Client(base_url=bench.base, headers=bench.headers, timeout=30) as client:
+        start = time.perf_counter()
+        ids = [
+            client.post(
+                "/motions",
+                json={"patient_id": bench.patient, "type": "stand", "params": params},
+            ).json()["job_id"]
+            for _ in range(jobs)
+        ]
+        pending = set(ids)
+        while pending and time.monotonic() < deadline:
+            finished = client.get("/jobs", params={"state": "succeeded", "limit": jobs}).json()
+            pending -= {job["id"] for job in finished}
+            time.sleep(0.05)
+        elapsed = time.perf_counter() - start
+    bench.stop_workers()
+    if pending:
+        raise RuntimeError(f"{len(pending)} jobs unfinished at the deadline")
+    return jobs / elapsed, elapsed
+
+
+def main() -> int:
+    """Run the bounded benchmark and print its figures."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--requests", type=int, default=2000)
+    parser.add_argument("--concurrency", type=int, default=8)
+    parser.add_argument("--jobs", type=int, default=40)
+    parser.add_argument("--job-work-s", type=float, default=0.2)
+    parser.add_argument("--max-seconds", type=float, default=180.0)
+    parser.add_argument("--runner", default="api_load:run_motion")
+    args = parser.parse_args()
+    deadline = time.monotonic() + args.max_seconds
+    global LOAD_BEFORE
+    LOAD_BEFORE = ", ".join(f"{x:.1f}" for x in os.getloadavg())
+    with tempfile.TemporaryDirectory(prefix="exo-bench-") as tmp:
+        bench = Bench(Path(tmp), args.runner)
+        try:
+            latency = measure_latency(bench, args.requests, args.concurrency, deadline)
+            print(
+                f"API latency over {len(latency['all'])} requests, {args.concurrency} "
+                f"concurrent clients, {latency['errors']} errors (SQLite, loopback):"
+            )
+            print(f"  load average before: {LOAD_BEFORE}, cores: {os.cpu_count()}")
+            print(
+                f"  all                p50 {_percentile(latency['all'], 50):7.1f} ms   "
+                f"p99 {_percentile(latency['all'], 99):7.1f} ms"
+            )
+            for name, values in latency["by_endpoint"].items():
+                print(
+                    f"  {name:<18} p50 {_percentile(values, 50):7.1f} ms   "
+                    f"p99 {_percentile(values, 99):7.1f} ms"
+                )
+            for work in ("cpu", "sleep"):
+                params = {"work_s": args.job_work_s, "work": work}
+                print(
+                    f"Job throughput, {args.jobs} jobs of {args.job_work_s} s {work} work each "
+                    f"({args.runner}):"
+                )
+                for workers in (1, 2):
+                    rate, seconds = measure_throughput(bench, workers, args.jobs, params, deadline)
+                    ideal = workers / args.job_work_s
+                    print(
+                        f"  {workers} worker{'s' if workers > 1 else ' '}  {rate:6.2f} jobs/s   "
+                        f"({seconds:.1f} s; {100 * rate / ideal:.0f} % of {ideal:.0f} jobs/s)"
+                    )
+        finally:
+            bench.close()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
