@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from solver.hybrid.errors import InvalidInput, UnknownFrame
+from solver.hybrid.errors import InvalidInput
 from solver.hybrid.hybrid_model import HybridModel, _vector
 
 
@@ -32,19 +32,6 @@ class ActuationForces:
     base_residual: np.ndarray
 
 
-def _external_forces(hybrid: HybridModel, wrenches: dict[str, object] | None) -> pin.StdVec_Force:
-    fext = hybrid.fext_buffer
-    for i in range(len(fext)):
-        fext[i].setZero()
-    for name, wrench in (wrenches or {}).items():
-        if not hybrid.model.existFrame(name):
-            raise UnknownFrame(name)
-        frame = hybrid.model.frames[hybrid.model.getFrameId(name)]
-        force = frame.placement.act(pin.Force(_vector(f"contact_wrenches[{name!r}]", wrench, 6)))
-        fext[frame.parentJoint] = fext[frame.parentJoint] + force
-    return fext
-
-
 def actuation_inverse_dynamics_details(
         hybrid: HybridModel, base_q: object, base_v: object, base_a: object, y: object,
         yd: object, ydd: object, contact_wrenches: dict[str, object] | None = None
@@ -53,11 +40,9 @@ def actuation_inverse_dynamics_details(
     base_q = _vector("base_q", base_q, 7)
     if abs(np.linalg.norm(base_q[3:]) - 1.0) > 1e-6:
         raise InvalidInput("base_q", "the quaternion (x, y, z, w) must have unit norm")
-    motion = hybrid.resolve(y, yd, ydd)
-    fext = _external_forces(hybrid, contact_wrenches)
-    tau = pin.rnea(hybrid.model, hybrid.data, np.concatenate([base_q, motion.q]),
-                   np.concatenate([_vector("base_v", base_v, 6), motion.qd]),
-                   np.concatenate([_vector("base_a", base_a, 6), motion.qdd]), fext)
+    q, v, a = hybrid.tree_motion(y, yd, ydd, (base_q, _vector("base_v", base_v, 6),
+                                              _vector("base_a", base_a, 6)))
+    tau = pin.rnea(hybrid.model, hybrid.data, q, v, a, hybrid.external_forces(contact_wrenches))
     P, G = hybrid.last_P, hybrid.last_G
     return ActuationForces(P @ tau[6:], G.T @ tau[6:], tau[:6].copy())
 
@@ -77,8 +62,5 @@ def actuation_inverse_dynamics_fixed(hybrid: HybridModel, y: object, yd: object,
 
     The 1 kHz variant: no contact, no base motion; one resolution, one RNEA, one product.
     """
-    motion = hybrid.resolve(y, yd, ydd)
-    base_q, base_v, base_a = hybrid.fixed_base
-    tau = pin.rnea(hybrid.model, hybrid.data, np.concatenate([base_q, motion.q]),
-                   np.concatenate([base_v, motion.qd]), np.concatenate([base_a, motion.qdd]))
-    return hybrid.last_P @ tau[6:]
+    q, v, a = hybrid.tree_motion(y, yd, ydd)
+    return hybrid.last_P @ pin.rnea(hybrid.model, hybrid.data, q, v, a)[6:]

@@ -14,7 +14,13 @@ import numpy as np
 import pinocchio as pin
 
 from solver.hybrid.compiled import CompiledFunction, compile_library, load
-from solver.hybrid.errors import ActuatorOutOfRange, InvalidInput, LoopClosureError, OutOfRange
+from solver.hybrid.errors import (
+    ActuatorOutOfRange,
+    InvalidInput,
+    LoopClosureError,
+    OutOfRange,
+    UnknownFrame,
+)
 from solver.hybrid.explicit_model import build_functions, geometry_key
 from solver.hybrid.spanning_tree import SpanningTree, to_pinocchio, to_urdf
 from solver.model import ExoModel
@@ -79,10 +85,12 @@ class HybridModel:
         self._resolve = functions["resolve_cycle"]
         self._forward = functions["forward_step"]
         self._implicit = functions["implicit"]
+        self._fext_touched: set[int] = set()
         self._fext = pin.StdVec_Force()
         for _ in range(self.model.njoints):
             self._fext.append(pin.Force.Zero())
         self._fixed_base = (np.array([0, 0, 0, 0, 0, 0, 1.0]), np.zeros(6), np.zeros(6))
+        self._motion = (np.zeros(self.model.nq), np.zeros(self.model.nv), np.zeros(self.model.nv))
         self._q_design = np.zeros(len(self.joint_names))
         self.last_iterations = 0  # resolve_cycle calls (Newton steps) of the last resolution
         self._q_design = self._solve(np.zeros(20), np.zeros(20), np.zeros(20),
@@ -281,10 +289,43 @@ class HybridModel:
         """P = G_a^-T G^T (20 x n) of the last resolution: u = P tau_q (virtual power)."""
         return self._resolve.matrix(7)
 
-    @property
-    def fext_buffer(self) -> pin.StdVec_Force:
-        """Preallocated per-joint external forces for `pinocchio.rnea`."""
-        return self._fext
+    def external_forces(self, wrenches: dict[str, object] | None) -> pin.StdVec_Force:
+        """Per-joint forces for `pinocchio.rnea` from wrenches in their frames (LOCAL).
+
+        ``wrenches``: frame name -> (force N, torque Nm) acting on the robot, expressed in
+        that frame. Returns a reused buffer, overwritten by the next call.
+        """
+        fext = self._fext
+        for joint in self._fext_touched:
+            fext[joint] = pin.Force.Zero()
+        self._fext_touched.clear()
+        for name, wrench in (wrenches or {}).items():
+            if not self.model.existFrame(name):
+                raise UnknownFrame(name)
+            frame = self.model.frames[self.model.getFrameId(name)]
+            force = frame.placement.act(pin.Force(_vector(f"contact_wrenches[{name!r}]",
+                                                          wrench, 6)))
+            fext[frame.parentJoint] = fext[frame.parentJoint] + force
+            self._fext_touched.add(frame.parentJoint)
+        return fext
+
+    def tree_motion(self, y: object, yd: object, ydd: object,
+                    base: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Full (free-flyer + spanning-tree) q, v, a for Pinocchio, in reused buffers.
+
+        ``base``: free-flyer (q: xyz + quaternion xyzw, v, a: 6 in the base frame); default
+        the fixed, upright pelvis. The arrays are overwritten by the next call.
+        """
+        y = self.check_independent(y)
+        out = self._cycle(y, _vector("yd", yd, 20), _vector("ydd", ydd, 20))
+        self.check_actuators(out[5])
+        q, v, a = self._motion
+        for buffer, base_part, tree_part in zip(self._motion, base or self._fixed_base, out[:3],
+                                                strict=True):
+            np.copyto(buffer[:len(base_part)], base_part)
+            np.copyto(buffer[len(base_part):], tree_part)
+        return q, v, a
 
     @property
     def fixed_base(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
