@@ -10,17 +10,19 @@ import subprocess
 import sys
 import threading
 from types import FrameType
+from typing import TYPE_CHECKING
 
-import uvicorn
 from sqlalchemy import func, select
 
 from server.accounts import create_user
-from server.api.app import create_app
 from server.cli.errors import CommandError
 from server.cli.options import add_data_dir, load_settings, migrated_database
 from server.db.sessions import Database
 from server.models import Role, User
 from server.settings import Settings
+
+if TYPE_CHECKING:
+    import uvicorn
 
 WORKER_STOP_TIMEOUT_S = 15.0
 FIRST_ADMIN = "admin"
@@ -91,6 +93,12 @@ def _print_welcome(url: str, one_time_password: str | None) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run until SIGINT or SIGTERM, then stop the worker and exit 0."""
+    # Imported here, not at the top: every `exo` command imports this module to build
+    # its parser, and the web stack costs about a second of start-up.
+    import uvicorn
+
+    from server.api.app import create_app
+
     settings = load_settings(args)
     db = migrated_database(settings)
     one_time_password = ensure_first_admin(db)

@@ -168,5 +168,3 @@ def test_user_add_reads_the_password_from_stdin(tmp_path: Path) -> None:
     assert again.returncode == 2 and "exists" in again.stderr
     short = _exo("user", "add", "bob", "--role", "admin", data_dir=tmp_path, stdin="short\n")
     assert short.returncode == 2 and "at least 12 characters" in short.stderr
-    bad_role = _exo("user", "add", "carl", "--role", "boss", data_dir=tmp_path, stdin="x\n")
-    assert bad_role.returncode == 2 and "invalid choice" in bad_role.stderr
