@@ -1,21 +1,22 @@
 """CasADi backend: direct multiple shooting with hard constraints, solved by IPOPT.
 
-Transcription (docs/ocp.md): nodes k = 0..N carry q_k = q_ws,k (+) dq_k and v_k; intervals
-carry tau_k and the sole wrenches lambda_k (LOCAL). The dynamics are the Crocoddyl scheme
-(semi-implicit Euler: a_k = (v_{k+1} - v_k) / dt, q_{k+1} = q_k (+) v_{k+1} dt) with the
-contact dynamics of eq. (2) in residual form from ``solver.symbolic``, and the contacts held
-at position level (sole placement fixed at every node it touches the floor). Hard
-constraints the paper's DDP cannot carry: joint ranges (Table II), joint speeds, torque
-limits, unilateral normal force, friction pyramid, CoP inside each sole and, for the static
-walk, the CoM ground projection inside the support polygon at every node. The cost is the
-same stage terms as the ``fddp`` backend without its barriers. Warm-started from ``fddp``.
+Transcription (docs/ocp.md): node k carries z_k = (dq_k, v_k) with q_k = q_ws,k (+) dq_k
+around the warm start; interval k carries u_k = (tau_k, lambda_k), lambda the LOCAL sole
+wrenches. Dynamics: Crocoddyl's semi-implicit Euler (a_k = (v_{k+1} - v_k) / dt,
+q_{k+1} = q_k (+) v_{k+1} dt) with eq. (2) in residual form from ``solver.symbolic``; contacts
+held at position level at every node a sole touches the floor. Hard constraints the paper's
+DDP cannot carry: joint ranges (Table II), joint speeds, torque limits, unilateral normal
+force, friction pyramid, CoP inside each sole and, for the static walk, the CoM ground
+projection inside the support polygon at every node. The cost is the ``fddp`` backend's
+stage terms without its barriers. One SX function per contact configuration is mapped over
+its intervals, so the NLP graph (and its derivatives) stays small.
 """
 
 from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
@@ -25,54 +26,38 @@ from numpy.typing import NDArray
 from solver.errors import Infeasible, JobCancelled
 from solver.model.support import convex_hull
 from solver.ocp.assemble import assemble_trajectory
-from solver.ocp.casadi_terms import SymbolicModel
+from solver.ocp.casadi_terms import SymbolicModel, slot_cost, slot_values, slots
 from solver.ocp.problem import Problem
 from solver.ocp.progress import Progress
 from solver.ocp.schedule import BOTH_FEET
 from solver.ocp.stages import Stage, stages, terminal_terms
-from solver.symbolic import FrameContact, contact_residuals_function
+from solver.symbolic import FrameContact, contact_residuals
+from solver.symbolic.joints import read_tree
 from solver.trajectory import Trajectory
 
 MIN_NORMAL_FORCE_N = 1.0
 CONE_SHRINK = 0.95  # fraction of the sole half-size the CoP may use
 STATIC_MARGIN_M = 0.005  # CoM margin inside the double-support polygon
+MAX_PLANES = 8  # half-planes of a support polygon (two rectangles: at most 8 hull edges)
 MAX_ITERATIONS = 300
 IPOPT_OPTIONS = {"tol": 1e-6, "acceptable_tol": 1e-4, "mu_init": 1e-4, "max_iter": MAX_ITERATIONS,
                  "print_level": 0, "bound_push": 1e-8, "bound_frac": 1e-8,
                  "mu_strategy": "adaptive", "linear_solver": "mumps"}
 
 
-@dataclass
-class _Blocks:
-    """Decision variables or constraints with bounds, start values and group names."""
+def support_planes(problem: Problem, stage: Stage) -> NDArray[np.float64]:
+    """Half-planes (MAX_PLANES x 3: a_x, a_y, b; a . c <= b) the CoM must satisfy.
 
-    symbols: list[ca.MX] = field(default_factory=list)
-    lower: list[NDArray] = field(default_factory=list)
-    upper: list[NDArray] = field(default_factory=list)
-    start: list[NDArray] = field(default_factory=list)
-    groups: list[str] = field(default_factory=list)
-
-    def add(self, expression: ca.MX, lower: NDArray | float, upper: NDArray | float,
-            group: str, start: NDArray | None = None) -> ca.MX:
-        size = expression.numel()
-        self.symbols.append(expression)
-        self.lower.append(np.broadcast_to(np.asarray(lower, dtype=float), (size,)).copy())
-        self.upper.append(np.broadcast_to(np.asarray(upper, dtype=float), (size,)).copy())
-        self.start.append(np.zeros(size) if start is None else np.asarray(start, float))
-        self.groups += [group] * size
-        return expression
-
-    def stacked(self) -> tuple[ca.MX, NDArray, NDArray, NDArray]:
-        return (ca.vertcat(*self.symbols), np.concatenate(self.lower),
-                np.concatenate(self.upper), np.concatenate(self.start))
-
-
-def _sole_polygon(problem: Problem, stage: Stage, margin_m: float) -> NDArray:
-    """Half-planes (k x 3: a_x, a_y, b) of the support polygon shrunk by ``margin_m``."""
+    Swing: the stance sole shrunk by ``com_margin_m``; double support: the hull of both soles
+    shrunk by STATIC_MARGIN_M. Unused rows are zero (always satisfied, bounds opened).
+    """
+    planes = np.zeros((MAX_PLANES, 3))
     if stage.com_box_m is not None:
         lower, upper = stage.com_box_m
-        return np.array([[1, 0, upper[0]], [-1, 0, -lower[0]], [0, 1, upper[1]],
-                         [0, -1, -lower[1]]], dtype=float)
+        box = np.array([[1, 0, upper[0]], [-1, 0, -lower[0]], [0, 1, upper[1]],
+                        [0, -1, -lower[1]]], dtype=float)
+        planes[:4] = box
+        return planes
     dims = problem.exo.description.dimensions
     hx, hy = dims.sole_length_m / 2, dims.sole_width_m / 2
     local = np.array([[hx, hy, 0.0], [-hx, hy, 0.0], [-hx, -hy, 0.0], [hx, -hy, 0.0]])
@@ -83,114 +68,130 @@ def _sole_polygon(problem: Problem, stage: Stage, margin_m: float) -> NDArray:
     edges = np.roll(hull, -1, axis=0) - hull
     normals = np.column_stack([edges[:, 1], -edges[:, 0]])
     normals /= np.linalg.norm(normals, axis=1, keepdims=True)
-    offsets = np.einsum("ij,ij->i", normals, hull) - margin_m
-    return np.column_stack([normals, offsets])
+    planes[: len(hull)] = np.column_stack(
+        [normals, np.einsum("ij,ij->i", normals, hull) - STATIC_MARGIN_M])
+    return planes
 
 
-class _Transcription:
-    """The NLP of one problem, warm-started from a trajectory of the same problem."""
+@dataclass(frozen=True)
+class _Rows:
+    """Constraint rows of one interval: names and bounds (landing/polygon rows vary)."""
 
-    def __init__(self, problem: Problem, warm: Trajectory):
-        self.problem, self.warm = problem, warm
-        self.exo = problem.exo
-        self.model = problem.exo.model
-        self.sym = SymbolicModel(problem.exo, BOTH_FEET)
-        self.stages = stages(problem)
-        self.x, self.g = _Blocks(), _Blocks()
-        self.residuals: dict[tuple[str, ...], ca.Function] = {}
-        self.q: list[ca.MX] = []
-        self.v: list[ca.MX] = []
-        self.tau: list[ca.MX] = []
-        self.lam: list[ca.MX] = []
-        self.objective = ca.MX(0.0)
-        self._nodes()
-        self._intervals()
+    groups: tuple[str, ...]
+    lower: NDArray[np.float64]
+    upper: NDArray[np.float64]
 
-    def residual_function(self, contacts: tuple[str, ...]) -> ca.Function:
-        if contacts not in self.residuals:
-            self.residuals[contacts] = contact_residuals_function(
-                self.model, [FrameContact(name) for name in contacts], "floating_base")
-        return self.residuals[contacts]
 
-    def _nodes(self) -> None:
-        model, nv = self.model, self.model.nv
-        lower_q = model.lowerPositionLimit[7:]
-        upper_q = model.upperPositionLimit[7:]
-        speed = model.velocityLimit[6:]
-        for k in range(self.problem.knots + 1):
-            q_ws, v_ws = self.warm.q[k], self.warm.v[k]
-            fixed = k == 0
-            dq_lower = np.concatenate([np.full(6, -np.inf), lower_q - q_ws[7:]])
-            dq_upper = np.concatenate([np.full(6, np.inf), upper_q - q_ws[7:]])
-            if fixed:
-                dq_lower = dq_upper = np.zeros(nv)
-            dq = self.x.add(ca.MX.sym(f"dq_{k}", nv), dq_lower, dq_upper, "joint ranges")
-            v_lower = np.concatenate([np.full(6, -np.inf), -speed])
-            v_upper = -v_lower
-            if fixed:
-                v_lower = v_upper = self.problem.x0[model.nq:]
-            v = self.x.add(ca.MX.sym(f"v_{k}", nv), v_lower, v_upper, "joint speeds",
-                           v_ws if not fixed else v_lower)
-            self.q.append(self.sym.integrate(ca.DM(q_ws), dq))
-            self.v.append(v)
+class _StageFunction:
+    """One SX function (z0, z1, u, p) -> (g, running cost) per contact configuration."""
 
-    def _wrench_start(self, k: int, contacts: tuple[str, ...]) -> NDArray:
-        data = self.model.createData()
-        pin.framesForwardKinematics(self.model, data, self.warm.q[k])
-        parts = []
-        for name in contacts:
-            rotation = data.oMf[self.exo.frame_id(name)].rotation
-            wrench = self.warm.contact_wrench[k, BOTH_FEET.index(name)]
-            parts += [rotation.T @ wrench[:3], rotation.T @ wrench[3:]]
-        return np.concatenate(parts)
+    def __init__(self, problem: Problem, sym: SymbolicModel, contacts: tuple[str, ...]):
+        self.problem, self.contacts = problem, contacts
+        model = problem.exo.model
+        nq, nv, nc = model.nq, model.nv, len(contacts)
+        self.layout = slots(nq, nv)
+        self.nz, self.nu = 2 * nv, 20 + 6 * nc
+        self.np = 2 * nq + sum(s.size for s in self.layout) + 12 * nc + 3 * MAX_PLANES
+        z0, z1 = ca.SX.sym("z0", self.nz), ca.SX.sym("z1", self.nz)
+        u, p = ca.SX.sym("u", self.nu), ca.SX.sym("p", self.np)
+        g, cost = self._expressions(sym, z0, z1, u, p)
+        self._hessian: ca.Function | None = None
+        self.function = ca.Function(f"stage_{len(contacts)}_{contacts[0]}", [z0, z1, u, p],
+                                    [g, cost], {"cse": True})
 
-    def _contact_limits(self, lam: ca.MX, contacts: tuple[str, ...]) -> None:
-        dims = self.exo.description.dimensions
-        mu = float(self.problem.params.friction_coefficient) / np.sqrt(2.0)  # inner pyramid
+    def _expressions(self, sym: SymbolicModel, z0: ca.SX, z1: ca.SX, u: ca.SX, p: ca.SX
+                     ) -> tuple[ca.SX, ca.SX]:
+        problem = self.problem
+        nq, nv, dt = sym.nq, sym.nv, problem.time_step_s
+        q0 = sym.integrate(p[:nq], z0[:nv])
+        q1 = sym.integrate(p[nq: 2 * nq], z1[:nv])
+        v0, v1 = z0[nv:], z1[nv:]
+        tau, lam = u[:20], u[20:]
+        offset = 2 * nq + sum(s.size for s in self.layout)
+        cost = slot_cost(sym, self.layout, p[2 * nq: offset], q0, v0, tau)
+        tree = read_tree(problem.exo.model)
+        dynamics, _ = contact_residuals(tree, q0, v0, (v1 - v0) / dt, tau, lam,
+                                        [FrameContact(name) for name in self.contacts],
+                                        "floating_base")
+        rows = [sym.difference(sym.integrate(q0, v1 * dt), q1), dynamics]
+        holds, lands = [], []
+        for i, name in enumerate(self.contacts):
+            ref = p[offset + 12 * i: offset + 12 * i + 12]
+            rotation, position = ca.reshape(ref[:9], 3, 3), ref[9:]
+            holds.append(sym.placement_error(q1, name, rotation, position))
+            lands.append(sym.placement_error(q0, name, rotation, position))
+        rows += holds + lands + self._contact_limits(lam)
+        planes = ca.reshape(p[offset + 12 * len(self.contacts):], MAX_PLANES, 3)
+        rows.append(planes[:, :2] @ sym.com_position(q1)[:2] - planes[:, 2])
+        return ca.vertcat(*rows), cost
+
+    def jacobian(self) -> ca.Function:
+        """(z0, z1, u, p) -> (g, dg/d(z0, z1, u))."""
+        f = self.function
+        w, p = ca.SX.sym("w", 2 * self.nz + self.nu), ca.SX.sym("p", self.np)
+        g, _ = f(w[: self.nz], w[self.nz: 2 * self.nz], w[2 * self.nz:], p)
+        inner = ca.Function("j", [w, p], [g, ca.jacobian(g, w)], {"cse": True})
+        z0, z1 = ca.SX.sym("z0", self.nz), ca.SX.sym("z1", self.nz)
+        u = ca.SX.sym("u", self.nu)
+        return ca.Function(f"jac_{f.name()}", [z0, z1, u, p],
+                           inner(ca.vertcat(z0, z1, u), p))
+
+    def hessian(self) -> ca.Function:
+        """(z0, z1, u, p, sigma, mu) -> triu Hessian of sigma * cost + mu' g w.r.t. (z0, z1, u)."""
+        if self._hessian is None:
+            f = self.function
+            w = ca.SX.sym("w", 2 * self.nz + self.nu)
+            p, sigma = ca.SX.sym("p", self.np), ca.SX.sym("sigma")
+            mu = ca.SX.sym("mu", f.size1_out(0))
+            g, cost = f(w[: self.nz], w[self.nz: 2 * self.nz], w[2 * self.nz:], p)
+            hess = ca.triu(ca.hessian(sigma * cost + ca.dot(mu, g), w)[0])
+            z0, z1 = ca.SX.sym("z0", self.nz), ca.SX.sym("z1", self.nz)
+            u = ca.SX.sym("u", self.nu)
+            inner = ca.Function("h", [w, p, sigma, mu], [hess], {"cse": True})
+            self._hessian = ca.Function(f"hess_{f.name()}", [z0, z1, u, p, sigma, mu],
+                                        [inner(ca.vertcat(z0, z1, u), p, sigma, mu)])
+        return self._hessian
+
+    def _contact_limits(self, lam: ca.SX) -> list[ca.SX]:
+        dims = self.problem.exo.description.dimensions
+        # Inner pyramid, shrunk like the CoP so the friction ratio stays strictly below mu.
+        mu = CONE_SHRINK * float(self.problem.params.friction_coefficient) / np.sqrt(2.0)
         hx, hy = CONE_SHRINK * dims.sole_length_m / 2, CONE_SHRINK * dims.sole_width_m / 2
-        for i, _ in enumerate(contacts):
+        friction, cop = [], []
+        for i in range(len(self.contacts)):
             fx, fy, fz, mx, my = (lam[6 * i + j] for j in range(5))
-            friction = ca.vertcat(fx - mu * fz, -fx - mu * fz, fy - mu * fz, -fy - mu * fz)
-            self.g.add(friction, -np.inf, 0.0, "friction cone")
-            cop = ca.vertcat(mx - hy * fz, -mx - hy * fz, my - hx * fz, -my - hx * fz)
-            self.g.add(cop, -np.inf, 0.0, "centre of pressure in sole")
+            friction.append(ca.vertcat(fx - mu * fz, -fx - mu * fz, fy - mu * fz,
+                                       -fy - mu * fz))
+            cop.append(ca.vertcat(mx - hy * fz, -mx - hy * fz, my - hx * fz, -my - hx * fz))
+        return friction + cop
 
-    def _intervals(self) -> None:
-        dt = self.problem.time_step_s
-        effort = self.model.effortLimit[6:]
-        previous: tuple[str, ...] = BOTH_FEET
-        for k, stage in enumerate(self.stages):
-            tau = self.x.add(ca.MX.sym(f"tau_{k}", 20), -effort, effort, "torque limits",
-                             self.warm.tau[k])
-            lam_lower = np.tile([-np.inf, -np.inf, MIN_NORMAL_FORCE_N, -np.inf, -np.inf,
-                                 -np.inf], len(stage.contacts))
-            lam = self.x.add(ca.MX.sym(f"lambda_{k}", 6 * len(stage.contacts)), lam_lower,
-                             np.inf, "unilateral normal force",
-                             self._wrench_start(k, stage.contacts))
-            self.tau.append(tau)
-            self.lam.append(lam)
-            q0, q1, v0, v1 = self.q[k], self.q[k + 1], self.v[k], self.v[k + 1]
-            self.g.add(self.sym.difference(self.sym.integrate(q0, v1 * dt), q1), 0.0, 0.0,
-                       "integration")
-            dynamics = self.residual_function(stage.contacts)(q0, v0, (v1 - v0) / dt, tau,
-                                                              lam)[0]
-            self.g.add(dynamics, 0.0, 0.0, "dynamics eq. (2)")
-            for name in stage.contacts:
-                target = stage.phase.soles[name]
-                self.g.add(self.sym.placement_error(q1, name, target), 0.0, 0.0, "contact")
-                if name not in previous:
-                    self.g.add(self.sym.placement_error(q0, name, target), 0.0, 0.0,
-                               "contact")
-            self._contact_limits(lam, stage.contacts)
-            if self.problem.kind == "walk":
-                planes = _sole_polygon(self.problem, stage, STATIC_MARGIN_M)
-                com = self.sym.com_position(q1)[:2]
-                self.g.add(ca.DM(planes[:, :2]) @ com - ca.DM(planes[:, 2]), -np.inf, 0.0,
-                           "CoM in support polygon")
-            self.objective += dt * self.sym.cost(stage.terms, q0, v0, tau)
-            previous = stage.contacts
-        self.objective += self.sym.cost(terminal_terms(self.problem), self.q[-1], self.v[-1],
-                                        None)
+    def rows(self, landing: tuple[bool, ...], walk: bool, planes: NDArray) -> _Rows:
+        """Row names and bounds of one interval."""
+        nv, nc = self.problem.exo.model.nv, len(self.contacts)
+        groups = ["integration"] * nv + ["dynamics eq. (2)"] * nv + ["contact"] * (6 * nc)
+        lower = [np.zeros(2 * nv + 6 * nc)]
+        upper = [np.zeros(2 * nv + 6 * nc)]
+        for lands in landing:
+            groups += ["contact"] * 6
+            lower.append(np.zeros(6) if lands else np.full(6, -np.inf))
+            upper.append(np.zeros(6) if lands else np.full(6, np.inf))
+        groups += ["friction cone"] * (4 * nc) + ["centre of pressure in sole"] * (4 * nc)
+        lower.append(np.full(8 * nc, -np.inf))
+        upper.append(np.zeros(8 * nc))
+        used = walk & np.any(planes[:, :2] != 0.0, axis=1)
+        groups += ["CoM in support polygon"] * MAX_PLANES
+        lower.append(np.full(MAX_PLANES, -np.inf))
+        upper.append(np.where(used, 0.0, np.inf))
+        return _Rows(tuple(groups), np.concatenate(lower), np.concatenate(upper))
+
+    def parameters(self, stage: Stage, q_ws0: NDArray, q_ws1: NDArray, neutral_x: NDArray,
+                   planes: NDArray) -> NDArray:
+        """Numeric parameter vector of one interval."""
+        refs = [np.concatenate([stage.phase.soles[name].rotation.ravel(order="F"),
+                                stage.phase.soles[name].translation])
+                for name in self.contacts]
+        return np.concatenate([q_ws0, q_ws1, slot_values(stage.terms, self.layout, neutral_x),
+                               *refs, planes.ravel(order="F")])
 
 
 class _IterationCallback(ca.Callback):
@@ -219,9 +220,8 @@ class _IterationCallback(ca.Callback):
         return "ret"
 
     def get_sparsity_in(self, i: int) -> ca.Sparsity:
-        name = ca.nlpsol_out(i)
         sizes = {"f": 1, "x": self.nx, "lam_x": self.nx, "g": self.ng, "lam_g": self.ng}
-        return ca.Sparsity.dense(sizes.get(name, 0), 1)
+        return ca.Sparsity.dense(sizes.get(ca.nlpsol_out(i), 0), 1)
 
     def eval(self, arg: list) -> list:
         self.iteration += 1
@@ -235,6 +235,241 @@ class _IterationCallback(ca.Callback):
             self.cancelled = True
             return [1]
         return [0]
+
+
+def _world_to_local(problem: Problem, q: NDArray, wrenches: NDArray,
+                    contacts: tuple[str, ...]) -> NDArray:
+    """World-aligned sole wrenches of one interval -> LOCAL, stacked in ``contacts`` order."""
+    model, data = problem.exo.model, problem.exo.model.createData()
+    pin.framesForwardKinematics(model, data, q)
+    parts = []
+    for name in contacts:
+        rotation = data.oMf[problem.exo.frame_id(name)].rotation
+        wrench = wrenches[BOTH_FEET.index(name)]
+        parts += [rotation.T @ wrench[:3], rotation.T @ wrench[3:]]
+    return np.concatenate(parts)
+
+
+class _Transcription:
+    """The NLP of one problem around a warm start of the same problem."""
+
+    def __init__(self, problem: Problem, warm: Trajectory):
+        self.problem, self.warm = problem, warm
+        model = problem.exo.model
+        nv, n = model.nv, problem.knots
+        self.stages = stages(problem)
+        sym = SymbolicModel(problem.exo)
+        keys = sorted({stage.contacts for stage in self.stages})
+        self.functions = {key: _StageFunction(problem, sym, key) for key in keys}
+        self.indices = {key: [k for k, s in enumerate(self.stages) if s.contacts == key]
+                        for key in keys}
+        self.z = ca.MX.sym("z", 2 * nv, n + 1)
+        self.u = {key: ca.MX.sym(f"u_{len(key)}_{key[0]}", self.functions[key].nu,
+                                 len(self.indices[key])) for key in keys}
+        neutral_x = np.concatenate([pin.neutral(model), np.zeros(nv)])
+        constraints, costs, self.rows = [], [], []
+        self.params: dict[tuple[str, ...], NDArray] = {}
+        self.sym = sym
+        for key in keys:
+            idx = self.indices[key]
+            function = self.functions[key]
+            params = np.column_stack([function.parameters(
+                self.stages[k], warm.q[k], warm.q[k + 1], neutral_x,
+                support_planes(problem, self.stages[k])) for k in idx])
+            g, cost = function.function.map(len(idx))(self.z[:, idx],
+                                                      self.z[:, [k + 1 for k in idx]],
+                                                      self.u[key], ca.DM(params))
+            constraints.append(ca.vec(g))
+            costs.append(ca.sum2(cost))
+            self.params[key] = params
+            for k in idx:
+                previous = self.stages[k - 1].contacts if k > 0 else BOTH_FEET
+                landing = tuple(name not in previous for name in key)
+                self.rows.append(function.rows(landing, problem.kind == "walk",
+                                               support_planes(problem, self.stages[k])))
+        self.g = ca.vertcat(*constraints)
+        self.objective = problem.time_step_s * sum(costs) + self.terminal(self.z[:, -1])
+        self.x = ca.vertcat(ca.vec(self.z), *(ca.vec(self.u[key]) for key in keys))
+        self.keys = keys
+
+    def hessian_function(self) -> ca.Function:
+        """hess_lag(x, p, lam_f, lam_g) -> triu Hessian of lam_f f + lam_g' g, assembled
+        from one explicit SX Hessian per stage function mapped over its intervals.
+
+        Each stage couples only (z_k, z_{k+1}, u_k), which are ordered as in x, so the upper
+        triangle of every block lands in the upper triangle of the global Hessian.
+        """
+        problem, nv = self.problem, self.problem.exo.model.nv
+        n, nz = problem.knots, 2 * nv
+        x = ca.MX.sym("x", self.x.numel())
+        lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", self.g.numel())
+        z = ca.reshape(x[: nz * (n + 1)], nz, n + 1)
+        rows, cols, blocks = [], [], []
+        x_offset, g_offset = nz * (n + 1), 0
+        for key in self.keys:
+            function, idx = self.functions[key], self.indices[key]
+            nu, count = function.nu, len(idx)
+            u = ca.reshape(x[x_offset: x_offset + nu * count], nu, count)
+            ng = function.function.size1_out(0)
+            mu = ca.reshape(lam_g[g_offset: g_offset + ng * count], ng, count)
+            hessian = function.hessian()
+            local = hessian.sparsity_out(0)
+            block = hessian.map(count)(z[:, idx], z[:, [k + 1 for k in idx]], u,
+                                       ca.DM(self.params[key]),
+                                       lam_f * problem.time_step_s, mu)
+            for j, k in enumerate(idx):
+                index = np.concatenate([np.arange(k * nz, (k + 2) * nz),
+                                        x_offset + j * nu + np.arange(nu)])
+                r, c = local.get_triplet()
+                rows.append(index[r])
+                cols.append(index[c])
+            blocks.append(block.nz[:])
+            x_offset += nu * count
+            g_offset += ng * count
+        terminal = self._terminal_hessian()
+        r, c = terminal.sparsity_out(0).get_triplet()
+        rows.append(n * nz + np.asarray(r))
+        cols.append(n * nz + np.asarray(c))
+        blocks.append(terminal(z[:, -1], lam_f).nz[:])
+        rows_all, cols_all = np.concatenate(rows), np.concatenate(cols)
+        size = self.x.numel()
+        pattern = ca.Sparsity.triplet(size, size, rows_all.tolist(), cols_all.tolist())
+        flat = np.ravel_multi_index((cols_all, rows_all), (size, size))  # column-major
+        order = {value: i for i, value in enumerate(
+            np.ravel_multi_index(pattern.get_triplet()[::-1], (size, size)))}
+        scatter = ca.DM(ca.Sparsity.triplet(pattern.nnz(), len(flat),
+                                            [order[v] for v in flat], list(range(len(flat)))),
+                        1.0)
+        values = ca.mtimes(scatter, ca.vertcat(*blocks))
+        hess = ca.MX(pattern, values)
+        return ca.Function("hess_lag", [x, ca.MX.sym("p", 0), lam_f, lam_g], [hess],
+                           ["x", "p", "lam_f", "lam_g"], ["hess_gamma_x_x"])
+
+    def jacobian_function(self) -> ca.Function:
+        """jac_g(x, p) -> (g, dg/dx), from one explicit SX Jacobian per stage function."""
+        problem, nv = self.problem, self.problem.exo.model.nv
+        n, nz = problem.knots, 2 * nv
+        x = ca.MX.sym("x", self.x.numel())
+        z = ca.reshape(x[: nz * (n + 1)], nz, n + 1)
+        rows, cols, blocks, values = [], [], [], []
+        x_offset, g_offset = nz * (n + 1), 0
+        for key in self.keys:
+            function, idx = self.functions[key], self.indices[key]
+            nu, count = function.nu, len(idx)
+            u = ca.reshape(x[x_offset: x_offset + nu * count], nu, count)
+            jacobian = function.jacobian()
+            ng = function.function.size1_out(0)
+            local_r, local_c = jacobian.sparsity_out(1).get_triplet()
+            g, jac = jacobian.map(count)(z[:, idx], z[:, [k + 1 for k in idx]], u,
+                                         ca.DM(self.params[key]))
+            for j, k in enumerate(idx):
+                index = np.concatenate([np.arange(k * nz, (k + 2) * nz),
+                                        x_offset + j * nu + np.arange(nu)])
+                rows.append(g_offset + j * ng + np.asarray(local_r))
+                cols.append(index[local_c])
+            values.append(ca.vec(g))
+            blocks.append(jac.nz[:])
+            x_offset += nu * count
+            g_offset += ng * count
+        rows_all, cols_all = np.concatenate(rows), np.concatenate(cols)
+        pattern = ca.Sparsity.triplet(self.g.numel(), self.x.numel(), rows_all.tolist(),
+                                      cols_all.tolist())
+        shape = (self.g.numel(), self.x.numel())
+        order = {value: i for i, value in enumerate(
+            np.ravel_multi_index(pattern.get_triplet()[::-1], shape[::-1]))}
+        flat = np.ravel_multi_index((cols_all, rows_all), shape[::-1])
+        permutation = ca.DM(ca.Sparsity.triplet(pattern.nnz(), len(flat),
+                                                [order[v] for v in flat],
+                                                list(range(len(flat)))), 1.0)
+        jac_g = ca.MX(pattern, ca.mtimes(permutation, ca.vertcat(*blocks)))
+        return ca.Function("jac_g", [x, ca.MX.sym("p", 0)], [ca.vertcat(*values), jac_g],
+                           ["x", "p"], ["g", "jac_g_x"])
+
+    def _terminal_hessian(self) -> ca.Function:
+        nv = self.problem.exo.model.nv
+        z, scale = ca.SX.sym("z", 2 * nv), ca.SX.sym("s")
+        cost = self.terminal(z)
+        return ca.Function("terminal_hessian", [z, scale],
+                           [ca.triu(ca.hessian(scale * cost, z)[0])], {"cse": True})
+
+    def bounds(self) -> tuple[NDArray, NDArray, NDArray, list[str]]:
+        """(lbx, ubx, x0, variable group names) in the layout of ``self.x``."""
+        problem, warm, model = self.problem, self.warm, self.problem.exo.model
+        nv = model.nv
+        lower_z, upper_z, start_z = [], [], []
+        groups = []
+        for k in range(problem.knots + 1):
+            fixed = k == 0
+            dq_lo = np.concatenate([np.full(6, -np.inf),
+                                    model.lowerPositionLimit[7:] - warm.q[k, 7:]])
+            dq_hi = np.concatenate([np.full(6, np.inf),
+                                    model.upperPositionLimit[7:] - warm.q[k, 7:]])
+            v_hi = np.concatenate([np.full(6, np.inf), model.velocityLimit[6:]])
+            if fixed:
+                dq_lo = dq_hi = np.zeros(nv)
+                v_lo = v_hi = problem.x0[model.nq:]
+            else:
+                v_lo = -v_hi
+            lower_z.append(np.concatenate([dq_lo, v_lo]))
+            upper_z.append(np.concatenate([dq_hi, v_hi]))
+            start_z.append(np.concatenate([np.zeros(nv), warm.v[k] if not fixed else v_lo]))
+            groups += ["joint ranges"] * nv + ["joint speeds"] * nv
+        lower, upper, start = [np.concatenate(lower_z)], [np.concatenate(upper_z)], \
+            [np.concatenate(start_z)]
+        effort = model.effortLimit[6:]
+        for key in self.keys:
+            nc = len(key)
+            force_lo = np.tile([-np.inf, -np.inf, MIN_NORMAL_FORCE_N, -np.inf, -np.inf,
+                                -np.inf], nc)
+            for k in self.indices[key]:
+                lower.append(np.concatenate([-effort, force_lo]))
+                upper.append(np.concatenate([effort, np.full(6 * nc, np.inf)]))
+                start.append(np.concatenate([warm.tau[k], _world_to_local(
+                    problem, warm.q[k], warm.contact_wrench[k], key)]))
+                groups += ["torque limits"] * 20 + ["unilateral normal force"] * (6 * nc)
+        return np.concatenate(lower), np.concatenate(upper), np.concatenate(start), groups
+
+    def constraint_bounds(self) -> tuple[NDArray, NDArray, list[str]]:
+        """(lbg, ubg, row group names) in the layout of ``self.g``."""
+        return (np.concatenate([r.lower for r in self.rows]),
+                np.concatenate([r.upper for r in self.rows]),
+                [group for r in self.rows for group in r.groups])
+
+    def terminal(self, z: ca.MX | ca.SX) -> ca.MX | ca.SX:
+        """Terminal terms (no torque) on the last node z_N = (dq_N, v_N)."""
+        sym, problem = self.sym, self.problem
+        layout = slots(sym.nq, sym.nv)
+        neutral_x = np.concatenate([pin.neutral(problem.exo.model), np.zeros(sym.nv)])
+        values = slot_values(terminal_terms(problem), layout, neutral_x)
+        zs = ca.SX.sym("z", 2 * sym.nv)
+        q = sym.integrate(ca.DM(self.warm.q[-1]), zs[: sym.nv])
+        cost = slot_cost(sym, layout, ca.DM(values), q, zs[sym.nv:], None)
+        return ca.Function("terminal", [zs], [cost])(z)
+
+    def unpack(self, x: NDArray) -> tuple[NDArray, NDArray, NDArray, list[dict]]:
+        """(xs (N+1, nq+nv), us (N, 20), world wrenches per interval) of a solution."""
+        problem, model = self.problem, self.problem.exo.model
+        nv, n = model.nv, problem.knots
+        z = x[: 2 * nv * (n + 1)].reshape((n + 1, 2 * nv))
+        q = np.array([pin.integrate(model, self.warm.q[k], z[k, :nv]) for k in range(n + 1)])
+        offset = 2 * nv * (n + 1)
+        tau = np.zeros((n, 20))
+        local: list[NDArray] = [np.zeros(0)] * n
+        for key in self.keys:
+            nu = self.functions[key].nu
+            block = x[offset: offset + nu * len(self.indices[key])].reshape((-1, nu))
+            offset += block.size
+            for row, k in zip(block, self.indices[key], strict=True):
+                tau[k], local[k] = row[:20], row[20:]
+        wrenches = []
+        data = model.createData()
+        for k, stage in enumerate(self.stages):
+            pin.framesForwardKinematics(model, data, q[k])
+            wrenches.append({name: np.concatenate([
+                data.oMf[problem.exo.frame_id(name)].rotation @ local[k][6 * i: 6 * i + 3],
+                data.oMf[problem.exo.frame_id(name)].rotation @ local[k][6 * i + 3: 6 * i + 6]])
+                for i, name in enumerate(stage.contacts)})
+        return np.hstack([q, z[:, nv:]]), tau, wrenches
 
 
 def worst_violations(groups: list[str], values: NDArray, lower: NDArray, upper: NDArray
@@ -261,12 +496,14 @@ def solve_casadi(problem: Problem, on_iteration: Callable[[Progress], None] | No
         warm = solve_backend(problem, "fddp", should_cancel=should_cancel)
     build_start = time.perf_counter()
     nlp = _Transcription(problem, warm)
-    x, lbx, ubx, x0 = nlp.x.stacked()
-    g, lbg, ubg, _ = nlp.g.stacked()
-    callback = _IterationCallback(x.numel(), g.numel(), lbg, ubg, on_iteration, should_cancel)
-    solver = ca.nlpsol("ocp", "ipopt", {"x": x, "f": nlp.objective, "g": g},
+    lbx, ubx, x0, x_groups = nlp.bounds()
+    lbg, ubg, g_groups = nlp.constraint_bounds()
+    callback = _IterationCallback(nlp.x.numel(), nlp.g.numel(), lbg, ubg, on_iteration,
+                                  should_cancel)
+    solver = ca.nlpsol("ocp", "ipopt", {"x": nlp.x, "f": nlp.objective, "g": nlp.g},
                        {"ipopt": IPOPT_OPTIONS, "print_time": False,
-                        "iteration_callback": callback})
+                        "iteration_callback": callback, "hess_lag": nlp.hessian_function(),
+                        "jac_g": nlp.jacobian_function()})
     start = time.perf_counter()
     result = solver(x0=x0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
     elapsed = time.perf_counter() - start
@@ -274,39 +511,17 @@ def solve_casadi(problem: Problem, on_iteration: Callable[[Progress], None] | No
     if callback.cancelled:
         raise JobCancelled(callback.iteration)
     x_opt = np.asarray(result["x"]).ravel()
-    worst = {**worst_violations(nlp.x.groups, x_opt, lbx, ubx),
-             **worst_violations(nlp.g.groups, np.asarray(result["g"]).ravel(), lbg, ubg)}
-    if stats["return_status"] in ("Infeasible_Problem_Detected",
-                                  "Restoration_Failed") and max(worst.values()) > 1e-4:
+    worst = {**worst_violations(x_groups, x_opt, lbx, ubx),
+             **worst_violations(g_groups, np.asarray(result["g"]).ravel(), lbg, ubg)}
+    if stats["return_status"] in ("Infeasible_Problem_Detected", "Restoration_Failed"):
         group = max(worst, key=worst.get)
         raise Infeasible(group, f"IPOPT: {stats['return_status']}; worst violation "
                          f"{worst[group]:.3g} in {group!r}")
-    values = ca.Function("values", [x], [ca.horzcat(*nlp.q), ca.horzcat(*nlp.v),
-                                         ca.horzcat(*nlp.tau)])(x_opt)
-    q, v, tau = (np.asarray(item).T for item in values)
-    lam = [np.asarray(ca.Function("lam", [x], [item])(x_opt)).ravel() for item in nlp.lam]
+    xs, us, wrenches = nlp.unpack(x_opt)
     return assemble_trajectory(
-        problem, np.hstack([q, v]), tau, _world_wrenches(problem, q, nlp.stages, lam),
-        backend="casadi", converged=bool(stats["success"]),
-        iterations=int(stats["iter_count"]), solve_time_s=elapsed,
-        cost=float(result["f"]),
+        problem, xs, us, wrenches, backend="casadi", converged=bool(stats["success"]),
+        iterations=int(stats["iter_count"]), solve_time_s=elapsed, cost=float(result["f"]),
         extra={"status": stats["return_status"], "build_time_s": start - build_start,
                "warm_start_solve_time_s": warm.stats.solve_time_s,
-               "variables": int(x.numel()), "constraints": int(g.numel()),
+               "variables": int(nlp.x.numel()), "constraints": int(nlp.g.numel()),
                "worst_violation": worst, "knots": problem.knots})
-
-
-def _world_wrenches(problem: Problem, q: NDArray, problem_stages: tuple[Stage, ...],
-                    lam: list[NDArray]) -> list[dict[str, NDArray]]:
-    """LOCAL sole wrenches -> world-aligned at the sole centre (the Trajectory convention)."""
-    model, data = problem.exo.model, problem.exo.model.createData()
-    result = []
-    for k, stage in enumerate(problem_stages):
-        pin.framesForwardKinematics(model, data, q[k])
-        wrenches = {}
-        for i, name in enumerate(stage.contacts):
-            rotation = data.oMf[problem.exo.frame_id(name)].rotation
-            local = lam[k][6 * i: 6 * i + 6]
-            wrenches[name] = np.concatenate([rotation @ local[:3], rotation @ local[3:]])
-        result.append(wrenches)
-    return result

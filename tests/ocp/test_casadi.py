@@ -1,0 +1,60 @@
+"""CasADi backend: hard constraints hold exactly where the fddp backend only penalises."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from solved import exo, problem, solved
+
+from solver.errors import JobCancelled
+from solver.ocp.casadi_backend import solve_casadi, support_planes
+from solver.ocp.paper_cost import paper_cost
+from solver.ocp.stages import stages
+
+pytestmark = pytest.mark.slow
+HARD = ("joint_range_violation", "joint_velocity_violation", "torque_limit_violation")
+
+
+@pytest.mark.parametrize("kind", ["sit", "walk"])
+def test_casadi_solves_and_passes_validation(kind: str) -> None:
+    trajectory = solved(kind, "casadi")
+    assert trajectory.stats.converged, trajectory.stats.extra["status"]
+    checks = trajectory.validation["checks"]
+    failed = {n: c for n, c in checks.items() if not c["passed"]}
+    assert not failed, failed
+    for name in HARD:
+        assert checks[name]["value"] <= 1e-7, name
+    assert checks["contact_drift_m"]["value"] < 1e-8  # contacts held at position level
+    assert checks["dynamics_residual"]["value"] < 1e-5
+    assert max(trajectory.stats.extra["worst_violation"].values()) < 1e-6
+
+
+def test_casadi_walk_keeps_the_com_in_the_support_polygon_at_every_node() -> None:
+    checks = solved("walk", "casadi").validation["checks"]
+    assert checks["min_com_support_margin_m"]["value"] > 0.0
+    assert checks["right_sole_advance_error_m"]["value"] < 0.01
+    assert checks["left_sole_advance_error_m"]["value"] < 0.01
+
+
+def test_casadi_objective_is_the_paper_cost() -> None:
+    trajectory = solved("sit", "casadi")
+    recomputed = paper_cost(problem("sit"), trajectory.q, trajectory.v, trajectory.tau)
+    assert trajectory.stats.cost == pytest.approx(recomputed, rel=1e-9)
+
+
+def test_support_planes_contain_the_stance_sole_centre() -> None:
+    walk = problem("walk")
+    for stage in stages(walk):
+        planes = support_planes(walk, stage)
+        used = np.any(planes[:, :2] != 0.0, axis=1)
+        centre = np.mean([stage.phase.soles[n].translation[:2] for n in stage.contacts], axis=0)
+        assert np.all(planes[used, :2] @ centre <= planes[used, 2] + 1e-12)
+
+
+def test_casadi_cancel() -> None:
+    with pytest.raises(JobCancelled):
+        solve_casadi(problem("sit"), warm=solved("sit"), should_cancel=lambda: True)
+
+
+def test_exo_identity_is_kept() -> None:
+    assert solved("sit", "casadi").model_identity == exo().identity
