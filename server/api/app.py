@@ -9,6 +9,7 @@ from pathlib import Path
 from fastapi import APIRouter, FastAPI
 from fastapi.staticfiles import StaticFiles
 
+from server.api.deps import API_PREFIX
 from server.api.errors import install_error_handlers
 from server.api.payload_limit import PayloadLimitMiddleware
 from server.api.routes import (
@@ -25,8 +26,6 @@ from server.api.routes import (
 from server.db.engine import make_engine
 from server.db.sessions import Database
 from server.settings import Settings
-
-API_PREFIX = "/api/v1"
 
 
 def console_static_dir(settings: Settings) -> Path:

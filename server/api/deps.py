@@ -18,13 +18,14 @@ from server.models import AuthSession, Role, User
 from server.security.tokens import token_digest
 from server.settings import Settings
 
+API_PREFIX = "/api/v1"
 SESSION_COOKIE = "exo_session"
 CSRF_COOKIE = "exo_csrf"
 CSRF_HEADER = "X-CSRF-Token"
 _SAFE_METHODS = frozenset({"GET", "HEAD", "OPTIONS"})
 # Paths a user whose password must change may still use.
 _PASSWORD_CHANGE_PATHS = frozenset(
-    {"/api/v1/auth/password", "/api/v1/auth/logout", "/api/v1/auth/me"}
+    f"{API_PREFIX}/auth/{name}" for name in ("password", "logout", "me")
 )
 
 _bearer = HTTPBearer(auto_error=False, description="The `access_token` of a login.")

@@ -32,7 +32,7 @@ class Claim:
     patient_id: int
     kind: str
     params: dict[str, Any]
-    wearer: dict[str, float] | None
+    wearer: dict[str, float]
 
 
 def claim_next(
@@ -77,7 +77,7 @@ def claim_next(
             patient_id=request.patient_id,
             kind=request.type.value,
             params=dict(request.params),
-            wearer=patient.wearer if patient else None,
+            wearer=patient.wearer,
         )
 
 

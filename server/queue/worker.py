@@ -14,6 +14,8 @@ import threading
 import time
 from typing import Any
 
+from sqlalchemy.exc import OperationalError
+
 from server.db.sessions import Database
 from server.errors import LeaseLost
 from server.models import Trajectory
@@ -90,6 +92,8 @@ class Heartbeat:
             except LeaseLost:
                 log.warning("lost the lease of job %d", self._claim.job_id)
                 self.lease_lost = True
+            except OperationalError as error:  # retried next period, within the lease
+                log.warning("heartbeat of job %d failed: %s", self._claim.job_id, error)
             last_beat = time.monotonic()
 
 

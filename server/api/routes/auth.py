@@ -50,23 +50,17 @@ def login(
         if failures >= settings.login_max_failures:
             raise TooManyAttempts(settings.login_window_s)
         user = session.scalars(select(User).where(User.username == body.username)).first()
-    if user is None or not user.active or not verify_password(user.password_hash, body.password):
+    password_ok = verify_password(user.password_hash if user else None, body.password)
+    if user is None or not password_ok or not user.active:
         with db.transaction("durable") as session:
             session.add(LoginFailure(username=body.username))
             chain.append(session, "login.failed", actor=None, target=body.username[:128])
         raise NotAuthenticated("wrong user name or password")
-    token = new_token()
+    token, csrf = new_token(), secrets.token_hex(16)
     with db.transaction("durable") as session:
         session.execute(delete(LoginFailure).where(LoginFailure.username == user.username))
-        session.add(
-            AuthSession(
-                user_id=user.id, token_sha256=token_digest(token), csrf_token=secrets.token_hex(16)
-            )
-        )
+        session.add(AuthSession(user_id=user.id, token_sha256=token_digest(token), csrf_token=csrf))
         chain.append(session, "login", actor=user, target=f"user:{user.id}")
-        csrf = session.scalars(
-            select(AuthSession.csrf_token).where(AuthSession.token_sha256 == token_digest(token))
-        ).one()
     max_age = int(settings.session_inactivity_timeout_s)
     response.set_cookie(SESSION_COOKIE, token, httponly=True, samesite="strict", max_age=max_age)
     response.set_cookie(CSRF_COOKIE, csrf, samesite="strict", max_age=max_age)

@@ -16,7 +16,7 @@ from server.api.deps import DatabaseDep, ReadSession, SettingsDep, TherapistOrEn
 from server.api.schemas.common import ERROR_RESPONSES, PathId
 from server.api.schemas.jobs import JobPublic
 from server.db.sessions import Database
-from server.models import Job, JobState, MotionRequest
+from server.models import Job, JobState, MotionRequest, Role
 from server.queue import claims
 
 router = APIRouter(prefix="/jobs", tags=["jobs"], responses=ERROR_RESPONSES)
@@ -36,7 +36,7 @@ def list_jobs(
 ) -> list[JobPublic]:
     """Jobs the caller reaches, newest first."""
     query = select(Job)
-    if user.role == "therapist":
+    if user.role == Role.THERAPIST:
         query = query.join(MotionRequest).where(
             MotionRequest.patient_id.in_(access.assigned_patient_ids(user))
         )

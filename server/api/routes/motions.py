@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from fastapi import APIRouter, Query
 from sqlalchemy import select
-from sqlalchemy.orm import Session
+from sqlalchemy.orm import Session, contains_eager
 
 from server.api import access
 from server.api.deps import DatabaseDep, ReadSession, Therapist
@@ -18,8 +18,12 @@ from server.queue import claims
 router = APIRouter(prefix="/motions", tags=["motions"], responses=ERROR_RESPONSES)
 
 
-def _public(session: Session, motion: MotionRequest) -> MotionPublic:
-    job = session.scalars(select(Job).where(Job.motion_request_id == motion.id)).one()
+def _job_of(session: Session, motion_id: int) -> Job:
+    return session.scalars(select(Job).where(Job.motion_request_id == motion_id)).one()
+
+
+def _public(job: Job) -> MotionPublic:
+    motion = job.motion_request
     return MotionPublic(
         id=motion.id,
         patient_id=motion.patient_id,
@@ -28,7 +32,7 @@ def _public(session: Session, motion: MotionRequest) -> MotionPublic:
         requested_by=motion.requested_by_id,
         requested_at=motion.requested_at,
         job_id=job.id,
-        job_state=job.state.value,
+        job_state=job.state,
     )
 
 
@@ -42,9 +46,10 @@ def create_motion(body: MotionCreate, user: Therapist, db: DatabaseDep) -> Motio
         )
         session.add(motion)
         session.flush()
-        session.add(Job(motion_request_id=motion.id))
+        job = Job(motion_request=motion)
+        session.add(job)
         session.flush()
-        return _public(session, motion)
+        return _public(job)
 
 
 @router.get("")
@@ -55,27 +60,29 @@ def list_motions(
     limit: int = Query(100, ge=1, le=500),
 ) -> list[MotionPublic]:
     """The caller's patients' requests, newest first (optionally of one patient)."""
-    query = select(MotionRequest).where(
-        MotionRequest.patient_id.in_(access.assigned_patient_ids(user))
+    query = (
+        select(Job)
+        .join(Job.motion_request)
+        .options(contains_eager(Job.motion_request))
+        .where(MotionRequest.patient_id.in_(access.assigned_patient_ids(user)))
     )
     if patient_id is not None:
         query = query.where(MotionRequest.patient_id == patient_id)
-    motions = session.scalars(query.order_by(MotionRequest.id.desc()).limit(limit))
-    return [_public(session, m) for m in motions]
+    jobs = session.scalars(query.order_by(MotionRequest.id.desc()).limit(limit))
+    return [_public(job) for job in jobs]
 
 
 @router.get("/{motion_id}")
 def get_motion(motion_id: PathId, user: Therapist, session: ReadSession) -> MotionPublic:
     """One request."""
-    return _public(session, access.motion_for(session, user, motion_id))
+    return _public(_job_of(session, access.motion_for(session, user, motion_id).id))
 
 
 @router.post("/{motion_id}/cancel")
 def cancel_motion(motion_id: PathId, user: Therapist, db: DatabaseDep) -> JobPublic:
     """Cancel a request's job, as ``POST /jobs/{id}/cancel`` does (409 if finished)."""
     with db.transaction("write") as session:
-        access.motion_for(session, user, motion_id)
-        job = session.scalars(select(Job).where(Job.motion_request_id == motion_id)).one()
+        job = _job_of(session, access.motion_for(session, user, motion_id).id)
         claims.request_cancel(session, job)
         session.flush()
         return job_public(job)

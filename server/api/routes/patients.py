@@ -75,8 +75,9 @@ def assign_therapists(
         patient = session.get(Patient, patient_id)
         if patient is None:
             raise NotFound("patient", patient_id)
-        therapists = [session.get(User, user_id) for user_id in dict.fromkeys(body.user_ids)]
-        for user_id, therapist in zip(body.user_ids, therapists, strict=False):
+        user_ids = list(dict.fromkeys(body.user_ids))
+        therapists = [session.get(User, user_id) for user_id in user_ids]
+        for user_id, therapist in zip(user_ids, therapists, strict=True):
             if therapist is None or therapist.role != Role.THERAPIST:
                 raise InvalidInput(f"user {user_id} is not a therapist", field="user_ids")
         patient.therapists = therapists

@@ -30,13 +30,15 @@ def file_sha256(trajectory: Trajectory) -> str:
     return hashlib.sha256(trajectory.file).hexdigest()
 
 
-def current_approval(session: Session, trajectory: Trajectory) -> Approval | None:
-    """The newest approval whose hash is the file's current hash, if any."""
+def current_approval(
+    session: Session, trajectory: Trajectory, digest: str | None = None
+) -> Approval | None:
+    """The newest approval whose hash is the file's current hash (``digest``), if any."""
     return session.scalars(
         select(Approval)
         .where(
             Approval.trajectory_id == trajectory.id,
-            Approval.content_hash == file_sha256(trajectory),
+            Approval.content_hash == (digest or file_sha256(trajectory)),
         )
         .order_by(Approval.id.desc())
         .limit(1)
@@ -44,12 +46,13 @@ def current_approval(session: Session, trajectory: Trajectory) -> Approval | Non
 
 
 def _public(session: Session, trajectory: Trajectory) -> TrajectoryPublic:
-    approval = current_approval(session, trajectory)
+    digest = file_sha256(trajectory)
+    approval = current_approval(session, trajectory, digest)
     return TrajectoryPublic(
         id=trajectory.id,
         job_id=trajectory.job_id,
         patient_id=trajectory.patient_id,
-        content_hash=file_sha256(trajectory),
+        content_hash=digest,
         size_bytes=len(trajectory.file),
         summary=trajectory.summary,
         validation=trajectory.validation,
@@ -108,11 +111,12 @@ def approve(
         trajectory = access.trajectory_for(session, user, trajectory_id, engineers=False)
         if not trajectory.validation_passed:
             raise Conflict("trajectory failed validation and cannot be approved")
-        if body.content_hash != file_sha256(trajectory):
+        digest = file_sha256(trajectory)
+        if body.content_hash != digest:
             raise Conflict(
                 "content_hash is not the trajectory's current hash", field="content_hash"
             )
-        if current_approval(session, trajectory) is not None:
+        if current_approval(session, trajectory, digest) is not None:
             raise Conflict(f"trajectory {trajectory_id} is already approved")
         approval = Approval(
             trajectory_id=trajectory.id, approved_by_id=user.id, content_hash=body.content_hash

@@ -3,12 +3,12 @@
 from __future__ import annotations
 
 from datetime import datetime
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 from server.api.schemas.common import ObjectId, StrictModel
-from server.models import MotionType
+from server.models import JobState, MotionType
 
 ParamValue = Annotated[str, Field(max_length=200)] | float | int | bool
 # Safety limits and approval state are never request parameters (OWASP API3).
@@ -53,4 +53,4 @@ class MotionPublic(BaseModel):
     requested_by: int | None
     requested_at: datetime
     job_id: int
-    job_state: Literal["queued", "running", "succeeded", "failed", "cancelled"]
+    job_state: JobState
