@@ -32,9 +32,10 @@ class StewartGeometry:
     """Hexapod parameters (m, degrees); reasoning in docs/hybrid-model.md.
 
     Base joints lie on a circle of ``base_radius_m`` a height ``height_m`` below the spine
-    origin, in pairs centred at 0, 120, 240 deg, each joint ``base_half_angle_deg`` off its
-    pair centre; platform joints on a circle of ``platform_radius_m`` in the platform plane,
-    pairs centred at 60, 180, 300 deg. ``home_stroke_m`` is the stroke at y = 0.
+    origin, at 120 j -+ ``base_half_angle_deg`` (j = 0, 1, 2); platform joints on a circle of
+    ``platform_radius_m`` in the platform plane at 120 j -+ (60 - ``platform_half_angle_deg``)
+    deg, leg 2j+1 running from the first of each pair to the first, leg 2j+2 from the second
+    to the second (the legs of a pair splay apart). ``home_stroke_m`` is the stroke at y = 0.
     """
 
     base_radius_m: float = 0.12
