@@ -28,6 +28,7 @@ import time
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
+from datetime import datetime
 from pathlib import Path
 from typing import Any
 
@@ -263,28 +264,32 @@ def _cancel_queued(bench: Bench) -> None:
 def measure_throughput(
     bench: Bench, workers: int, jobs: int, params: dict[str, Any], deadline: float
 ) -> tuple[float, float]:
-    """(jobs per second, seconds) for ``jobs`` jobs on ``workers`` worker processes."""
-    bench.start_workers(workers)
-    time.sleep(1.5)  # let the workers import and start polling before the clock runs
+    """(jobs per second, seconds) for ``jobs`` queued jobs on ``workers`` worker processes.
+
+    The queue is filled first; the span runs from the first claim to the last finish, by
+    the jobs' own timestamps, so neither worker start-up nor submission is counted.
+    """
     with httpx.Client(base_url=bench.base, headers=bench.headers, timeout=30) as client:
-        start = time.perf_counter()
-        ids = [
+        ids = {
             client.post(
                 "/motions",
                 json={"patient_id": bench.patient, "type": "stand", "params": params},
             ).json()["job_id"]
             for _ in range(jobs)
-        ]
-        pending = set(ids)
-        while pending and time.monotonic() < deadline:
-            finished = client.get("/jobs", params={"state": "succeeded", "limit": jobs}).json()
-            pending -= {job["id"] for job in finished}
-            time.sleep(0.05)
-        elapsed = time.perf_counter() - start
+        }
+        bench.start_workers(workers)
+        done: list[dict[str, Any]] = []
+        while len(done) < jobs and time.monotonic() < deadline:
+            time.sleep(0.2)
+            listed = client.get("/jobs", params={"state": "succeeded", "limit": jobs}).json()
+            done = [job for job in listed if job["id"] in ids]
     bench.stop_workers()
-    if pending:
-        raise RuntimeError(f"{len(pending)} jobs unfinished at the deadline")
-    return jobs / elapsed, elapsed
+    if len(done) < jobs:
+        raise RuntimeError(f"{jobs - len(done)} jobs unfinished at the deadline")
+    first = min(datetime.fromisoformat(job["started_at"]) for job in done)
+    last = max(datetime.fromisoformat(job["finished_at"]) for job in done)
+    span_s = (last - first).total_seconds()
+    return jobs / span_s, span_s
 
 
 def main() -> int:
