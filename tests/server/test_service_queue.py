@@ -157,3 +157,18 @@ def test_a_job_whose_workers_keep_dying_fails_with_its_reason(
     with db.session() as session:
         assert session.get(Job, job_id).lease_owner is None
     db.dispose()
+
+
+def test_a_slow_iteration_keeps_its_lease(
+    queue_service: Service, therapist: tuple[httpx.Client, int]
+) -> None:
+    """One 5 s iteration without progress reports, lease 2 s, a second worker waiting:
+    the heartbeat thread keeps the lease, so the job runs once."""
+    client, patient = therapist
+    queue_service.start_worker("w-slow")
+    job_id = submit(client, patient, {"tag": "slow", "steps": 1, "step_s": 5.0})
+    wait_until(lambda: job_state(client, job_id) == "running", 15, "the job to run")
+    queue_service.start_worker("w-waiting")
+    wait_until(lambda: job_state(client, job_id) == "succeeded", 20, "the job to succeed")
+    assert client.get(f"/jobs/{job_id}").json()["attempts"] == 1
+    assert count(queue_service.ledger, "start")["slow"] == 1
