@@ -150,3 +150,15 @@ def test_a_one_time_password_must_be_changed_first(service: Service) -> None:
 def test_bad_credentials_are_401(service: Service, header: str) -> None:
     answer = httpx.get(f"{service.url}/api/v1/patients", headers={"Authorization": header})
     assert answer.status_code == 401
+
+
+def test_the_last_active_admin_cannot_be_deactivated_or_demoted(service: Service) -> None:
+    with service.login("admin") as admin:
+        admins = [u for u in admin.get("/users").json() if u["role"] == "admin" and u["active"]]
+        for extra in admins[1:]:  # other tests may have made admins; leave exactly one
+            admin.patch(f"/users/{extra['id']}", json={"active": False}).raise_for_status()
+        me = admin.get("/auth/me").json()
+        for change in ({"active": False}, {"role": "engineer"}):
+            refused = admin.patch(f"/users/{me['id']}", json=change)
+            assert refused.status_code == 409 and "last active admin" in refused.json()["detail"]
+        assert admin.patch(f"/users/{me['id']}", json={"role": "admin"}).status_code == 200

@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 from fastapi import APIRouter
-from sqlalchemy import select
+from sqlalchemy import func, select
 from sqlalchemy.exc import IntegrityError
+from sqlalchemy.orm import Session
 
 from server import accounts
 from server.api.deps import Admin, DatabaseDep, ReadSession
@@ -12,7 +13,7 @@ from server.api.schemas.common import ERROR_RESPONSES, PathId
 from server.api.schemas.users import UserCreate, UserPublic, UserUpdate
 from server.audit import chain
 from server.errors import Conflict, NotFound
-from server.models import User
+from server.models import Role, User
 
 router = APIRouter(prefix="/users", tags=["users"], responses=ERROR_RESPONSES)
 
@@ -44,6 +45,9 @@ def update_user(user_id: PathId, body: UserUpdate, admin: Admin, db: DatabaseDep
         if user is None:
             raise NotFound("user", user_id)
         changes = body.model_dump(exclude_none=True, mode="json")
+        loses_admin = body.active is False or body.role not in (None, Role.ADMIN)
+        if user.role == Role.ADMIN and user.active and loses_admin and _active_admins(session) == 1:
+            raise Conflict("the last active admin cannot be deactivated or demoted")
         if body.role is not None:
             user.role = body.role
         if body.active is not None:
@@ -52,6 +56,12 @@ def update_user(user_id: PathId, body: UserUpdate, admin: Admin, db: DatabaseDep
                 accounts.revoke_sessions(session, user_id)
         chain.append(session, "user.update", actor=admin, target=f"user:{user_id}", details=changes)
     return UserPublic.model_validate(user)
+
+
+def _active_admins(session: Session) -> int:
+    return session.scalar(
+        select(func.count()).where(User.role == Role.ADMIN, User.active.is_(True))
+    )
 
 
 @router.post("/{user_id}/revoke-sessions", status_code=204)
