@@ -9,14 +9,19 @@ closed-loop solver would) and prints the ratio. Run: python bench/hybrid_cycle.p
 
 from __future__ import annotations
 
-import argparse
 import os
-import time
-from collections.abc import Callable
 
-import numpy as np
+# one core: keep BLAS (the monolithic solver's LU) single-threaded, set before numpy loads
+for _variable in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_variable, "1")
 
-from solver.hybrid import HybridModel, build_hybrid_model, sample_reachable
+import argparse  # noqa: E402
+import time  # noqa: E402
+from collections.abc import Callable  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+from solver.hybrid import HybridModel, build_hybrid_model, sample_reachable  # noqa: E402
 
 RATE_HZ = 1000.0
 
@@ -33,22 +38,25 @@ def trajectory(hybrid: HybridModel, cycles: int) -> tuple[np.ndarray, np.ndarray
 
 
 def percentiles_us(samples_ns: np.ndarray) -> str:
-    """Median, p99 and max of a timing array, in microseconds."""
-    us = samples_ns / 1e3
-    return (
-        f"median {np.median(us):7.1f} us   p99 {np.percentile(us, 99):7.1f} us   "
-        f"max {us.max():8.1f} us"
-    )
+    """Median and p99 of wall-clock and thread-CPU times (2 x count, ns), in microseconds."""
+    wall, cpu = samples_ns / 1e3
+    return (f"wall median {np.median(wall):7.1f} p99 {np.percentile(wall, 99):8.1f} us | "
+            f"cpu median {np.median(cpu):7.1f} p99 {np.percentile(cpu, 99):7.1f} us")
 
 
 def time_cycles(step: Callable[[int], object], count: int) -> np.ndarray:
-    """Wall time of ``step(k)`` for k = 0 .. count-1, in ns."""
-    out = np.empty(count)
-    clock = time.perf_counter_ns
+    """Wall-clock and thread-CPU time of ``step(k)``, k = 0 .. count-1: (2 x count) ns.
+
+    On a shared machine the wall-clock tail is preemption by other processes; the thread CPU
+    time is what the cycle itself costs (what a dedicated real-time core would see).
+    """
+    out = np.empty((2, count))
+    wall, cpu = time.perf_counter_ns, time.thread_time_ns
     for k in range(count):
-        start = clock()
+        start_wall, start_cpu = wall(), cpu()
         step(k)
-        out[k] = clock() - start
+        out[1, k] = cpu() - start_cpu
+        out[0, k] = wall() - start_wall
     return out
 
 
@@ -111,16 +119,12 @@ def main() -> None:
     print(f"hybrid model: {hybrid.counts()}  library {hybrid.library.name}")
     print(f"{args.cycles} cycles along a 1 kHz trajectory, one core")
     fixed = time_cycles(cycle, args.cycles)
-    print(f"  cycle, fixed base (resolve 7 submechanisms + actuation ID):  {percentiles_us(fixed)}")
+    print(f"  cycle, fixed base (7 resolutions + actuation ID): {percentiles_us(fixed)}")
     print(f"    cycles needing a second Newton step: {extra[0]}")
-    print(
-        f"  cycle, floating base + 2 sole wrenches:                     "
-        f"{percentiles_us(time_cycles(floating, args.cycles))}"
-    )
+    print(f"  cycle, floating base + 2 sole wrenches:           "
+          f"{percentiles_us(time_cycles(floating, args.cycles))}")
     modular = time_cycles(resolve, args.cycles)
-    print(
-        f"  resolution only (q, qd, qdd, G, actuators), modular:        {percentiles_us(modular)}"
-    )
+    print(f"  resolution only, modular (7 submechanisms):       {percentiles_us(modular)}")
     names = hybrid.joint_names
     fixed_idx = np.array([names.index(n) for n in hybrid.independent_names])
     free_idx = np.array([i for i in range(len(names)) if i not in set(fixed_idx)])
@@ -136,10 +140,13 @@ def main() -> None:
     mono = time_cycles(
         lambda k: monolithic_resolution(hybrid, y[k], yd[k], ydd[k], state), mono_cycles
     )
-    print(f"  resolution only, monolithic (102 x 102 dense Newton):       {percentiles_us(mono)}")
+    print(f"  resolution only, monolithic (102 x 102 Newton):   {percentiles_us(mono)}")
     reference = hybrid.resolve(y[mono_cycles - 1], yd[mono_cycles - 1], ydd[mono_cycles - 1])
     assert np.allclose(state["q"], reference.q, atol=1e-9)
-    print(f"  monolithic / modular (median): {np.median(mono) / np.median(modular):.1f}x")
+    ratio_wall = np.median(mono[0]) / np.median(modular[0])
+    ratio_cpu = np.median(mono[1]) / np.median(modular[1])
+    print(f"  monolithic / modular (median): {ratio_wall:.1f}x wall, {ratio_cpu:.1f}x cpu")
+    print(f"  load average during the run: {os.getloadavg()[0]:.1f} (2 cores)")
 
 
 if __name__ == "__main__":

@@ -27,7 +27,7 @@ from solver.hybrid.spanning_tree import SpanningTree
 from solver.hybrid.spine_stewart import StewartLayout, gamma_sx
 
 NEWTON_STEPS = 1
-GENERATOR_VERSION = "explicit-model-3"
+GENERATOR_VERSION = "explicit-model-4"
 
 
 def geometry_key(tree: SpanningTree) -> str:
@@ -89,7 +89,7 @@ def build_functions(tree: SpanningTree, joint_order: tuple[str, ...],
         parts["act"].append(q_l[actuated])
         parts["act_d"].append(G_a @ yd_l)
         parts["P"].append(ca.solve(G_a.T, G_l.T, LINEAR_SOLVER))
-        forward = LoopClosure(sub, sub.actuated)
+        forward = LoopClosure(sub, sub.actuated, "forward")
         u_f = warm[list(forward.free)]
         for _ in range(NEWTON_STEPS):
             u_f = forward.newton_step(a_l, u_f)

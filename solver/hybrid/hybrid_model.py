@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from solver.hybrid.assembly import assemble
 from solver.hybrid.compiled import CompiledFunction, compile_library, load
 from solver.hybrid.errors import (
     ActuatorOutOfRange,
@@ -22,8 +23,10 @@ from solver.hybrid.errors import (
     UnknownFrame,
 )
 from solver.hybrid.explicit_model import build_functions, geometry_key
+from solver.hybrid.mass_distribution import match_tree_abstraction
 from solver.hybrid.spanning_tree import SpanningTree, to_pinocchio, to_urdf
-from solver.model import ExoModel
+from solver.hybrid.spine_stewart import StewartGeometry, layout
+from solver.model import ExoModel, build_model
 from solver.model.limits import actuators, independent_joint_names, joint_range
 
 DEFAULT_BUILD_DIR = Path(__file__).resolve().parents[2] / "build" / "hybrid"
@@ -357,11 +360,6 @@ class HybridModel:
 def build_hybrid_model(exo: ExoModel | None = None, build_dir: Path | None = None
                        ) -> HybridModel:
     """Assemble, compile (once per geometry, cached in ``build_dir``) and load the model."""
-    from solver.hybrid.assembly import assemble
-    from solver.hybrid.mass_distribution import match_tree_abstraction
-    from solver.hybrid.spine_stewart import StewartGeometry, layout
-    from solver.model import build_model
-
     exo = exo or build_model()
     tree = assemble(exo)
     joint_order = tuple(to_pinocchio(to_urdf(tree)).names[2:])

@@ -41,10 +41,11 @@ class LoopClosure:
     """Implicit constraints of one submechanism and their Newton / explicit resolution.
 
     ``fixed`` names the joints held fixed (the independent joints for q = gamma(y), the
-    actuated joints for forward kinematics); the others (u) are solved for.
+    actuated joints for forward kinematics); the others (u) are solved for. ``role`` names
+    the generated functions (``inverse`` or ``forward``).
     """
 
-    def __init__(self, sub: Submechanism, fixed: tuple[str, ...]):
+    def __init__(self, sub: Submechanism, fixed: tuple[str, ...], role: str = "inverse"):
         names = sub.joint_names
         self.sub = sub
         self.n = len(names)
@@ -59,7 +60,7 @@ class LoopClosure:
                              "dependent joints; the loop closure would not be square")
         K = ca.jacobian(phi, q)
         k = -ca.jtimes(ca.jtimes(phi, q, qd), q, qd)  # -Kd qd = -(d2phi/dq2 qd) qd
-        tag = f"{sub.name}_{'inv' if tuple(fixed) == sub.independent else 'fwd'}"
+        tag = f"{sub.name}_{role}"
         self.phi = ca.Function(f"{tag}_phi", [q], [phi])
         self.K = ca.Function(f"{tag}_K", [q], [K])
         self.k = ca.Function(f"{tag}_k", [q, qd], [k])

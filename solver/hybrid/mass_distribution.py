@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pinocchio as pin
 
-from solver.hybrid.spanning_tree import SpanningTree, vec
+from solver.hybrid.spanning_tree import SpanningTree, to_pinocchio, to_urdf, vec
 from solver.model.limits import LEG_SIDES
 
 if TYPE_CHECKING:
@@ -54,7 +54,5 @@ def match_tree_abstraction(hybrid: HybridModel) -> SpanningTree:
                  - hybrid_moments[hybrid.model.getJointId(joint)])
         tree = _shifted(tree, f"{side}_thigh", delta)
     # after the knee correction only the spine legs remain: correct them on the pelvis
-    from solver.hybrid.spanning_tree import to_pinocchio, to_urdf
-
     _, hybrid_moments = _moments(to_pinocchio(to_urdf(tree)), q_hybrid)
     return _shifted(tree, "pelvis", tree_moments[1] - hybrid_moments[1])
