@@ -31,7 +31,7 @@ def hybrid_check(hybrid: HybridModel, samples: int, seed: int) -> dict[str, Any]
     rng = np.random.default_rng(seed)
     worst = {"phi_m": 0.0, "KG": 0.0, "Kg_minus_k": 0.0, "round_trip": 0.0,
              "virtual_power_relative": 0.0, "com_difference_m": 0.0}
-    tree_data = hybrid.exo.model.createData()
+    tree_data, data = hybrid.exo.model.createData(), hybrid.model.createData()
     for y in sample_reachable(hybrid.exo, samples, seed=seed, margin=1e-3):
         yd, ydd = rng.normal(size=20), rng.normal(size=20)
         motion = hybrid.resolve(y, yd, ydd)
@@ -43,7 +43,7 @@ def hybrid_check(hybrid: HybridModel, samples: int, seed: int) -> dict[str, Any]
                                   float(np.abs(K @ (motion.qdd - G @ ydd) - k).max()))
         u = hybrid.actuation_inverse_dynamics_fixed(y, yd, ydd)
         base = np.array([0, 0, 0, 0, 0, 0, 1.0])
-        tau_q = pin.rnea(hybrid.model, hybrid.model.createData(),
+        tau_q = pin.rnea(hybrid.model, data,
                          np.concatenate([base, motion.q]), np.concatenate([np.zeros(6), motion.qd]),
                          np.concatenate([np.zeros(6), motion.qdd]))[6:]
         power = float(tau_q @ motion.qd)

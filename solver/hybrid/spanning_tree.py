@@ -105,7 +105,6 @@ class Submechanism:
     independent: tuple[str, ...]
     actuated: tuple[str, ...]
     actuator_names: tuple[str, ...]
-    bodies: tuple[Body, ...] = ()
 
     @property
     def joint_names(self) -> tuple[str, ...]:

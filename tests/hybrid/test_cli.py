@@ -37,3 +37,13 @@ def test_model_export(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> Non
     assert main(["model", "export", "--out", str(tmp_path)]) == 0
     assert {p.name for p in tmp_path.iterdir()} == {"tree.urdf", "spanning_tree.urdf",
                                                     "closures.yaml"}
+
+
+def test_fresh_build_directory_compiles_the_library(tmp_path: Path) -> None:
+    """A fresh clone has no build/: the C library is generated and compiled on first use."""
+    from solver.hybrid import build_hybrid_model
+
+    hybrid = build_hybrid_model(build_dir=tmp_path)
+    assert hybrid.library.parent == tmp_path and hybrid.library.exists()
+    assert [p.suffix for p in tmp_path.iterdir()] == [".so"]  # no scratch files left
+    assert hybrid.counts()["constraints"] == 102
