@@ -16,9 +16,11 @@ solver.jobs:run_motion`` measures the real solver instead.
 from __future__ import annotations
 
 import argparse
+import ctypes
 import hashlib
 import os
 import secrets
+import signal
 import socket
 import statistics
 import subprocess
@@ -100,6 +102,11 @@ def run_motion(
     )
 
 
+def _die_with_parent() -> None:
+    """In a child: SIGTERM when this benchmark dies, even by SIGKILL (Linux prctl)."""
+    ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGTERM)  # 1 = PR_SET_PDEATHSIG
+
+
 def _free_port() -> int:
     with socket.socket() as sock:
         sock.bind(("127.0.0.1", 0))
@@ -153,6 +160,7 @@ class Bench:
                 "warning",
             ],
             env=self.env,
+            preexec_fn=_die_with_parent,
         )
         self.workers: list[subprocess.Popen[bytes]] = []
         self.base = f"http://127.0.0.1:{self.port}/api/v1"
@@ -191,6 +199,7 @@ class Bench:
                 subprocess.Popen(
                     [sys.executable, "-m", "server.cli.worker", "--worker-id", f"bench-{i}"],
                     env=self.env,
+                    preexec_fn=_die_with_parent,
                     stdout=subprocess.DEVNULL,
                     stderr=subprocess.DEVNULL,
                 )

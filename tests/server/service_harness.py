@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import ctypes
 import os
 import signal
 import socket
@@ -33,6 +34,15 @@ USERS = {
     "ther_a": Role.THERAPIST,
     "ther_b": Role.THERAPIST,
 }
+
+
+PR_SET_PDEATHSIG = 1
+
+
+def die_with_parent() -> None:
+    """In a child: get SIGTERM when the test process dies, even by SIGKILL (Linux), so a
+    killed test run leaves no server or worker behind on a shared machine."""
+    ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
 
 
 def password_of(username: str) -> str:
@@ -117,6 +127,7 @@ class Service:
             env=self.env,
             stdout=log,
             stderr=subprocess.STDOUT,
+            preexec_fn=die_with_parent,
         )
         deadline = time.monotonic() + 20
         while time.monotonic() < deadline:
@@ -137,6 +148,7 @@ class Service:
             env=self.env,
             stdout=log,
             stderr=subprocess.STDOUT,
+            preexec_fn=die_with_parent,
         )
         self.workers[worker_id] = process
         return process
