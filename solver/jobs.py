@@ -17,6 +17,7 @@ from __future__ import annotations
 import hashlib
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 from solver.errors import Infeasible, InvalidParameters, JobCancelled, SolverError
@@ -24,6 +25,10 @@ from solver.model import ModelError, Wearer, build_model
 from solver.ocp import BACKENDS, build_problem, parse_params, solve
 from solver.trajectory import to_bytes
 from solver.trajectory.plots import downsample
+
+# The casadi backend's stage derivatives take tens of seconds to build and depend only on the
+# model and the transcription; the worker keeps them here between jobs.
+DEFAULT_CASADI_CACHE_DIR = Path.home() / ".cache" / "recupera-exo" / "casadi"
 
 __all__ = ["Infeasible", "InvalidParameters", "JobCancelled", "MotionResult", "SolverError",
            "run_motion"]
@@ -82,14 +87,18 @@ def split_backend(params: Mapping[str, Any]) -> tuple[str, dict[str, Any]]:
 
 def run_motion(kind: str, params: dict[str, Any], *, wearer: dict[str, Any] | None,
                on_progress: Callable[[dict[str, Any]], None],
-               should_cancel: Callable[[], bool]) -> MotionResult:
-    """Build, solve, validate and serialise one motion (see the module docstring)."""
+               should_cancel: Callable[[], bool],
+               casadi_cache_dir: Path | None = DEFAULT_CASADI_CACHE_DIR) -> MotionResult:
+    """Build, solve, validate and serialise one motion (see the module docstring).
+
+    casadi_cache_dir: cache of the casadi backend's stage functions (None: no cache).
+    """
     backend, motion_params = split_backend(params)
     parsed = parse_params(kind, motion_params)
     exo = build_model(parse_wearer(wearer))
     problem = build_problem(exo, parsed)
     trajectory = solve(problem, backend, on_iteration=lambda p: on_progress(p.to_dict()),
-                       should_cancel=should_cancel)
+                       should_cancel=should_cancel, casadi_cache_dir=casadi_cache_dir)
     payload = to_bytes(trajectory)
     stats = trajectory.stats
     summary = {"converged": stats.converged, "iterations": stats.iterations,

@@ -16,7 +16,7 @@ from typing import Any
 
 from server.cli.errors import CommandError
 from solver.errors import Infeasible, InvalidParameters
-from solver.jobs import parse_wearer
+from solver.jobs import DEFAULT_CASADI_CACHE_DIR, parse_wearer
 from solver.model import build_model
 from solver.ocp import BACKENDS, Progress, build_problem, parse_params, solve
 from solver.ocp.params import PARAMS_OF
@@ -48,6 +48,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                          help="trajectory file (default <motion>_<backend>.traj)")
         sub.add_argument("--no-plots", action="store_true", help="do not write PNG plots")
         sub.add_argument("--json", action="store_true", help="print the summary as JSON")
+        sub.add_argument("--casadi-cache", type=Path, default=DEFAULT_CASADI_CACHE_DIR,
+                         help="cache of the casadi stage derivatives")
         sub.add_argument("--wearer-height", type=float, default=None, help="stature [m]")
         sub.add_argument("--wearer-mass", type=float, default=None, help="body mass [kg]")
         _add_param_options(sub, kind)
@@ -107,7 +109,8 @@ def run(args: argparse.Namespace) -> int:
             print(f"exo solve: {error}", file=sys.stderr)
         return INFEASIBLE_EXIT
     trajectory = solve(problem, args.backend,
-                       on_iteration=None if args.json else _print_progress)
+                       on_iteration=None if args.json else _print_progress,
+                       casadi_cache_dir=args.casadi_cache)
     save(trajectory, out)
     plots: list[Path] = []
     if not args.no_plots:

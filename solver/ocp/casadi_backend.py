@@ -14,9 +14,11 @@ its intervals, so the NLP graph (and its derivatives) stays small.
 
 from __future__ import annotations
 
+import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from pathlib import Path
 
 import casadi as ca
 import numpy as np
@@ -26,6 +28,7 @@ from numpy.typing import NDArray
 from solver.errors import Infeasible, JobCancelled
 from solver.model.support import convex_hull
 from solver.ocp.assemble import assemble_trajectory
+from solver.ocp.casadi_cache import FunctionCache, source_digest
 from solver.ocp.casadi_terms import SymbolicModel, slot_cost, slot_values, slots
 from solver.ocp.problem import Problem
 from solver.ocp.progress import Progress
@@ -73,6 +76,20 @@ def support_planes(problem: Problem, stage: Stage) -> NDArray[np.float64]:
     return planes
 
 
+def _cache_key(problem: Problem, contacts: tuple[str, ...]) -> str:
+    """Everything a stage function depends on besides its parameters."""
+    from solver.ocp import casadi_terms
+    from solver.symbolic import configuration, contact_dynamics, dynamics, kinematics
+
+    dims = problem.exo.description.dimensions
+    constants = (contacts, problem.time_step_s, float(problem.params.friction_coefficient),
+                 dims.sole_length_m, dims.sole_width_m, MIN_NORMAL_FORCE_N, CONE_SHRINK,
+                 MAX_PLANES, ca.__version__)
+    code = source_digest(sys.modules[__name__], casadi_terms, configuration,
+                         contact_dynamics, dynamics, kinematics)
+    return f"{problem.exo.identity}|{constants!r}|{code}"
+
+
 @dataclass(frozen=True)
 class _Rows:
     """Constraint rows of one interval: names and bounds (landing/polygon rows vary)."""
@@ -85,19 +102,24 @@ class _Rows:
 class _StageFunction:
     """One SX function (z0, z1, u, p) -> (g, running cost) per contact configuration."""
 
-    def __init__(self, problem: Problem, sym: SymbolicModel, contacts: tuple[str, ...]):
-        self.problem, self.contacts = problem, contacts
+    def __init__(self, problem: Problem, sym: SymbolicModel, contacts: tuple[str, ...],
+                 cache: FunctionCache):
+        self.problem, self.contacts, self.sym, self.cache = problem, contacts, sym, cache
         model = problem.exo.model
         nq, nv, nc = model.nq, model.nv, len(contacts)
         self.layout = slots(nq, nv)
         self.nz, self.nu = 2 * nv, 20 + 6 * nc
         self.np = 2 * nq + sum(s.size for s in self.layout) + 12 * nc + 3 * MAX_PLANES
+        self.key = _cache_key(problem, contacts)
+        self.function = cache.get(self.key + "|stage", self._build)
+        self._hessian: ca.Function | None = None
+
+    def _build(self) -> ca.Function:
         z0, z1 = ca.SX.sym("z0", self.nz), ca.SX.sym("z1", self.nz)
         u, p = ca.SX.sym("u", self.nu), ca.SX.sym("p", self.np)
-        g, cost = self._expressions(sym, z0, z1, u, p)
-        self._hessian: ca.Function | None = None
-        self.function = ca.Function(f"stage_{len(contacts)}_{contacts[0]}", [z0, z1, u, p],
-                                    [g, cost], {"cse": True})
+        g, cost = self._expressions(self.sym, z0, z1, u, p)
+        name = f"stage_{len(self.contacts)}_{self.contacts[0]}"
+        return ca.Function(name, [z0, z1, u, p], [g, cost], {"cse": True})
 
     def _expressions(self, sym: SymbolicModel, z0: ca.SX, z1: ca.SX, u: ca.SX, p: ca.SX
                      ) -> tuple[ca.SX, ca.SX]:
@@ -127,6 +149,9 @@ class _StageFunction:
 
     def jacobian(self) -> ca.Function:
         """(z0, z1, u, p) -> (g, dg/d(z0, z1, u))."""
+        return self.cache.get(self.key + "|jacobian", self._build_jacobian)
+
+    def _build_jacobian(self) -> ca.Function:
         f = self.function
         w, p = ca.SX.sym("w", 2 * self.nz + self.nu), ca.SX.sym("p", self.np)
         g, _ = f(w[: self.nz], w[self.nz: 2 * self.nz], w[2 * self.nz:], p)
@@ -139,18 +164,21 @@ class _StageFunction:
     def hessian(self) -> ca.Function:
         """(z0, z1, u, p, sigma, mu) -> triu Hessian of sigma * cost + mu' g w.r.t. (z0, z1, u)."""
         if self._hessian is None:
-            f = self.function
-            w = ca.SX.sym("w", 2 * self.nz + self.nu)
-            p, sigma = ca.SX.sym("p", self.np), ca.SX.sym("sigma")
-            mu = ca.SX.sym("mu", f.size1_out(0))
-            g, cost = f(w[: self.nz], w[self.nz: 2 * self.nz], w[2 * self.nz:], p)
-            hess = ca.triu(ca.hessian(sigma * cost + ca.dot(mu, g), w)[0])
-            z0, z1 = ca.SX.sym("z0", self.nz), ca.SX.sym("z1", self.nz)
-            u = ca.SX.sym("u", self.nu)
-            inner = ca.Function("h", [w, p, sigma, mu], [hess], {"cse": True})
-            self._hessian = ca.Function(f"hess_{f.name()}", [z0, z1, u, p, sigma, mu],
-                                        [inner(ca.vertcat(z0, z1, u), p, sigma, mu)])
+            self._hessian = self.cache.get(self.key + "|hessian", self._build_hessian)
         return self._hessian
+
+    def _build_hessian(self) -> ca.Function:
+        f = self.function
+        w = ca.SX.sym("w", 2 * self.nz + self.nu)
+        p, sigma = ca.SX.sym("p", self.np), ca.SX.sym("sigma")
+        mu = ca.SX.sym("mu", f.size1_out(0))
+        g, cost = f(w[: self.nz], w[self.nz: 2 * self.nz], w[2 * self.nz:], p)
+        hess = ca.triu(ca.hessian(sigma * cost + ca.dot(mu, g), w)[0])
+        z0, z1 = ca.SX.sym("z0", self.nz), ca.SX.sym("z1", self.nz)
+        u = ca.SX.sym("u", self.nu)
+        inner = ca.Function("h", [w, p, sigma, mu], [hess], {"cse": True})
+        return ca.Function(f"hess_{f.name()}", [z0, z1, u, p, sigma, mu],
+                           [inner(ca.vertcat(z0, z1, u), p, sigma, mu)])
 
     def _contact_limits(self, lam: ca.SX) -> list[ca.SX]:
         dims = self.problem.exo.description.dimensions
@@ -253,14 +281,14 @@ def _world_to_local(problem: Problem, q: NDArray, wrenches: NDArray,
 class _Transcription:
     """The NLP of one problem around a warm start of the same problem."""
 
-    def __init__(self, problem: Problem, warm: Trajectory):
+    def __init__(self, problem: Problem, warm: Trajectory, cache: FunctionCache):
         self.problem, self.warm = problem, warm
         model = problem.exo.model
         nv, n = model.nv, problem.knots
         self.stages = stages(problem)
         sym = SymbolicModel(problem.exo)
         keys = sorted({stage.contacts for stage in self.stages})
-        self.functions = {key: _StageFunction(problem, sym, key) for key in keys}
+        self.functions = {key: _StageFunction(problem, sym, key, cache) for key in keys}
         self.indices = {key: [k for k, s in enumerate(self.stages) if s.contacts == key]
                         for key in keys}
         self.z = ca.MX.sym("z", 2 * nv, n + 1)
@@ -484,8 +512,11 @@ def worst_violations(groups: list[str], values: NDArray, lower: NDArray, upper: 
 
 def solve_casadi(problem: Problem, on_iteration: Callable[[Progress], None] | None = None,
                  should_cancel: Callable[[], bool] | None = None,
-                 warm: Trajectory | None = None) -> Trajectory:
+                 warm: Trajectory | None = None, cache_dir: Path | None = None) -> Trajectory:
     """Solve with IPOPT from a warm start (the ``fddp`` solution unless given).
+
+    cache_dir: where the stage functions and their derivatives are kept between solves
+    (:mod:`solver.ocp.casadi_cache`); None builds them every time.
 
     Raises Infeasible naming the most violated constraint group if IPOPT proves the
     constrained problem locally infeasible; JobCancelled if asked to stop.
@@ -495,7 +526,7 @@ def solve_casadi(problem: Problem, on_iteration: Callable[[Progress], None] | No
 
         warm = solve_backend(problem, "fddp", should_cancel=should_cancel)
     build_start = time.perf_counter()
-    nlp = _Transcription(problem, warm)
+    nlp = _Transcription(problem, warm, FunctionCache(cache_dir))
     lbx, ubx, x0, x_groups = nlp.bounds()
     lbg, ubg, g_groups = nlp.constraint_bounds()
     callback = _IterationCallback(nlp.x.numel(), nlp.g.numel(), lbg, ubg, on_iteration,

@@ -23,7 +23,7 @@ from solver.ocp.progress import Progress
 from solver.ocp.stages import Stage, sole_placements, stages, terminal_terms
 from solver.ocp.targets import RANGE_MARGIN
 
-CONTACT_GAINS = np.array([200.0, 25.0])  # Baumgarte (position [1/s^2], velocity [1/s])
+CONTACT_GAINS = np.array([400.0, 25.0])  # Baumgarte (position [1/s^2], velocity [1/s])
 UNBOUNDED = 1e5  # stand-in for an infinite barrier bound
 BARRIER_RANGE_MARGIN = RANGE_MARGIN / 4  # fraction of a joint range kept off by the barrier
 VELOCITY_SHRINK = 0.95  # fraction of the velocity limit the barrier allows

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Callable
+from pathlib import Path
 
 from solver.errors import UnknownBackend
 from solver.ocp.assemble import assemble_trajectory
@@ -15,7 +16,8 @@ BACKENDS: tuple[str, ...] = ("fddp", "casadi")
 
 
 def _solve_fddp(problem: Problem, on_iteration: Callable[[Progress], None] | None,
-                should_cancel: Callable[[], bool] | None) -> Trajectory:
+                should_cancel: Callable[[], bool] | None, casadi_cache_dir: Path | None,
+                ) -> Trajectory:
     from solver.ocp.fddp_backend import solve_fddp
 
     solution = solve_fddp(problem, on_iteration, should_cancel)
@@ -28,23 +30,26 @@ def _solve_fddp(problem: Problem, on_iteration: Callable[[Progress], None] | Non
 
 
 def _solve_casadi(problem: Problem, on_iteration: Callable[[Progress], None] | None,
-                  should_cancel: Callable[[], bool] | None) -> Trajectory:
+                  should_cancel: Callable[[], bool] | None, casadi_cache_dir: Path | None,
+                  ) -> Trajectory:
     from solver.ocp.casadi_backend import solve_casadi
 
-    return solve_casadi(problem, on_iteration, should_cancel)
+    return solve_casadi(problem, on_iteration, should_cancel, cache_dir=casadi_cache_dir)
 
 
 def solve(problem: Problem, backend: str = "fddp",
           on_iteration: Callable[[Progress], None] | None = None,
-          should_cancel: Callable[[], bool] | None = None) -> Trajectory:
+          should_cancel: Callable[[], bool] | None = None,
+          casadi_cache_dir: Path | None = None) -> Trajectory:
     """Solve a motion problem and return its validated trajectory.
 
     backend: "fddp" (Crocoddyl Box-FDDP, the paper's) or "casadi" (direct multiple shooting
     with hard constraints, IPOPT). on_iteration receives a Progress per solver iteration;
-    should_cancel is polled each iteration and True raises JobCancelled.
+    should_cancel is polled each iteration and True raises JobCancelled. casadi_cache_dir
+    keeps the casadi backend's compiled-once stage derivatives between solves.
     """
     if backend not in BACKENDS:
         raise UnknownBackend(backend, BACKENDS)
     run = _solve_fddp if backend == "fddp" else _solve_casadi
-    trajectory = run(problem, on_iteration, should_cancel)
+    trajectory = run(problem, on_iteration, should_cancel, casadi_cache_dir)
     return trajectory.with_validation(validate(problem.exo, trajectory))

@@ -58,3 +58,11 @@ def test_casadi_cancel() -> None:
 
 def test_exo_identity_is_kept() -> None:
     assert solved("sit", "casadi").model_identity == exo().identity
+
+
+def test_cached_stage_functions_give_the_same_solution(tmp_path) -> None:
+    first = solve_casadi(problem("sit"), warm=solved("sit"), cache_dir=tmp_path)
+    second = solve_casadi(problem("sit"), warm=solved("sit"), cache_dir=tmp_path)
+    assert len(list(tmp_path.glob("*.casadi"))) == 3  # stage, its Jacobian, its Hessian
+    np.testing.assert_allclose(second.q, first.q, atol=1e-9)
+    assert second.stats.extra["build_time_s"] < first.stats.extra["build_time_s"]
