@@ -11,13 +11,15 @@ from dataclasses import replace
 
 import numpy as np
 
-from solver.hybrid.body_inertia import combine, from_inertial
+from solver.hybrid.body_inertia import ball, combine, from_inertial
 from solver.hybrid.knee_linkage import LINK_MASSES_KG, SHANK_SIDE, THIGH_SIDE, build_knee
 from solver.hybrid.rotary_3rus import ANKLE_GEOMETRY, HIP_GEOMETRY, build_rotary
 from solver.hybrid.spanning_tree import Body, SpanningTree, TreeFrame, vec
 from solver.hybrid.spine_stewart import StewartGeometry, build_spine
 from solver.model import ExoModel
 from solver.model.limits import LEG_SIDES
+
+SPINE_LEG_SHARE = 0.4  # of the tree abstraction's virtual spine links' mass
 
 
 def _scaled(body: Body, mass_kg: float) -> Body:
@@ -33,11 +35,18 @@ def assemble(exo: ExoModel, stewart: StewartGeometry | None = None) -> SpanningT
     dims = desc.dimensions
     mass = {link.name: link.inertial.mass_kg for link in desc.links}
     intermediates = sum(mass[f"spine_{a}_link"] for a in ("x", "y", "z", "roll", "pitch"))
-    spine, bodies, _ = build_spine(stewart or StewartGeometry(), dims.spine_origin_m,
-                                   intermediates / 6.0)
+    # the five virtual spine links' mass: 60 % in the six upper joint housings on the
+    # platform (their centroid is the platform origin, where the tree links' CoMs are),
+    # 40 % in the legs
+    spine, bodies, lay = build_spine(stewart or StewartGeometry(), dims.spine_origin_m,
+                                     SPINE_LEG_SHARE * intermediates / 6.0)
+    housings = [ball("housing", (1.0 - SPINE_LEG_SHARE) * intermediates / 6.0, 0.015, b)
+                for b in lay.platform]
     subs = [spine]
     bodies += [from_inertial("pelvis", desc.link("pelvis").inertial),
-               from_inertial("backpack_link", desc.link("backpack_link").inertial)]
+               combine("backpack_link", [from_inertial("backpack_link",
+                                                       desc.link("backpack_link").inertial),
+                                         *housings])]
     numbers = {"right": (2, 3, 4), "left": (5, 6, 7)}
     for side in LEG_SIDES:
         s = 1.0 if side == "left" else -1.0

@@ -7,7 +7,7 @@ import pinocchio as pin
 
 from solver.hybrid import HybridModel
 
-COM_TOLERANCE_M = 2e-3  # the knee linkage and Stewart legs move about 1 kg off the tree links
+COM_TOLERANCE_M = 1e-3  # the knee linkages and Stewart legs move 0.9 kg off the tree links
 
 
 def test_total_mass_matches(hybrid: HybridModel) -> None:
