@@ -40,8 +40,10 @@ def trajectory(hybrid: HybridModel, cycles: int) -> tuple[np.ndarray, np.ndarray
 def percentiles_us(samples_ns: np.ndarray) -> str:
     """Median and p99 of wall-clock and thread-CPU times (2 x count, ns), in microseconds."""
     wall, cpu = samples_ns / 1e3
-    return (f"wall median {np.median(wall):7.1f} p99 {np.percentile(wall, 99):8.1f} us | "
-            f"cpu median {np.median(cpu):7.1f} p99 {np.percentile(cpu, 99):7.1f} us")
+    return (
+        f"wall median {np.median(wall):7.1f} p99 {np.percentile(wall, 99):8.1f} us | "
+        f"cpu median {np.median(cpu):7.1f} p99 {np.percentile(cpu, 99):7.1f} us"
+    )
 
 
 def time_cycles(step: Callable[[int], object], count: int) -> np.ndarray:
@@ -121,8 +123,10 @@ def main() -> None:
     fixed = time_cycles(cycle, args.cycles)
     print(f"  cycle, fixed base (7 resolutions + actuation ID): {percentiles_us(fixed)}")
     print(f"    cycles needing a second Newton step: {extra[0]}")
-    print(f"  cycle, floating base + 2 sole wrenches:           "
-          f"{percentiles_us(time_cycles(floating, args.cycles))}")
+    print(
+        f"  cycle, floating base + 2 sole wrenches:           "
+        f"{percentiles_us(time_cycles(floating, args.cycles))}"
+    )
     modular = time_cycles(resolve, args.cycles)
     print(f"  resolution only, modular (7 submechanisms):       {percentiles_us(modular)}")
     names = hybrid.joint_names
