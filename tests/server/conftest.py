@@ -6,7 +6,7 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
-from service_harness import Service, postgres_database, postgres_reason, prepare_service
+from service_harness import Service, postgres_database, prepare_service, require_postgres
 from sqlalchemy import update
 
 from server.models import Job, JobState
@@ -35,8 +35,7 @@ def queue_server(
         yield svc
         svc.stop()
         return
-    if reason := postgres_reason():
-        pytest.skip(reason)
+    require_postgres()
     with postgres_database() as url:
         svc = prepare_service(data_dir, url)
         svc.start_server()

@@ -17,6 +17,7 @@ from pathlib import Path
 
 import httpx
 import psycopg
+import pytest
 
 from server.accounts import create_user
 from server.db.engine import make_engine
@@ -64,6 +65,17 @@ def postgres_reason() -> str | None:
             return None
     except psycopg.OperationalError as error:
         return f"PostgreSQL on 127.0.0.1:5432 unreachable: {error}".strip()
+
+
+def require_postgres() -> None:
+    """Skip the calling test when PostgreSQL is unreachable, or fail it if the environment
+    says it must be there (``EXO_REQUIRE_POSTGRES=1``, set by CI)."""
+    reason = postgres_reason()
+    if reason is None:
+        return
+    if os.environ.get("EXO_REQUIRE_POSTGRES") == "1":
+        pytest.fail(f"EXO_REQUIRE_POSTGRES=1 but {reason}")
+    pytest.skip(reason)
 
 
 @contextmanager

@@ -7,7 +7,7 @@ from datetime import timedelta
 from pathlib import Path
 
 import pytest
-from service_harness import postgres_database, postgres_reason
+from service_harness import postgres_database, require_postgres
 from sqlalchemy import update
 
 from server.db.engine import make_engine
@@ -26,8 +26,7 @@ LEASE_S = 30.0
 def db(request: pytest.FixtureRequest, tmp_path: Path) -> Iterator[Database]:
     """A migrated database with two queued jobs (ids 1 and 2)."""
     if request.param == "postgres":
-        if reason := postgres_reason():
-            pytest.skip(reason)
+        require_postgres()
         with postgres_database() as url:
             yield from _seeded(Settings(data_dir=tmp_path, database_url=url))
     else:
@@ -125,8 +124,7 @@ def test_heartbeat_renews_the_lease_and_reports_cancellation(db: Database) -> No
 @pytest.mark.postgres
 def test_postgres_claims_skip_rows_locked_by_another_claim(tmp_path: Path) -> None:
     """Two claims in open transactions: the second takes job 2 at once, not waiting on 1."""
-    if reason := postgres_reason():
-        pytest.skip(reason)
+    require_postgres()
     with postgres_database() as url:
         for database in _seeded(Settings(data_dir=tmp_path, database_url=url)):
             with database.session("write") as first, database.session("write") as second:

@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 from alembic.autogenerate import compare_metadata
 from alembic.runtime.migration import MigrationContext
-from service_harness import postgres_database, postgres_reason
+from service_harness import postgres_database, require_postgres
 from sqlalchemy import Engine, inspect
 
 from server.db.base import Base
@@ -36,8 +36,7 @@ TABLES = {
 def empty_engine(request: pytest.FixtureRequest, tmp_path: Path) -> Iterator[Engine]:
     """An engine on an empty database."""
     if request.param == "postgres":
-        if reason := postgres_reason():
-            pytest.skip(reason)
+        require_postgres()
         with postgres_database() as url:
             engine = make_engine(Settings(data_dir=tmp_path, database_url=url))
             yield engine
