@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from solver.cache import cache_dir
 from solver.hybrid.assembly import assemble
 from solver.hybrid.compiled import CompiledFunction, compile_library, load
 from solver.hybrid.errors import (
@@ -29,7 +30,6 @@ from solver.hybrid.spine_stewart import StewartGeometry, layout
 from solver.model import ExoModel, build_model
 from solver.model.limits import actuators, independent_joint_names, joint_range
 
-DEFAULT_BUILD_DIR = Path(__file__).resolve().parents[2] / "build" / "hybrid"
 RESIDUAL_TOLERANCE_M = 1e-12  # ||phi|| per submechanism accepted as closed
 MAX_ITERATIONS = 30
 CONTINUATION_STEPS = 8  # actuator-space steps of the cold-start forward kinematics
@@ -365,7 +365,7 @@ def build_hybrid_model(exo: ExoModel | None = None, build_dir: Path | None = Non
     joint_order = tuple(to_pinocchio(to_urdf(tree)).names[2:])
     spine = layout(StewartGeometry(), exo.description.dimensions.spine_origin_m)
     functions = build_functions(tree, joint_order, spine)
-    library = compile_library(functions, build_dir or DEFAULT_BUILD_DIR, geometry_key(tree))
+    library = compile_library(functions, build_dir or cache_dir("hybrid"), geometry_key(tree))
     first = HybridModel(exo, tree, load(library, functions), library)
     matched = match_tree_abstraction(first)
     return HybridModel(exo, matched, load(library, functions), library)
