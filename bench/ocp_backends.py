@@ -4,9 +4,10 @@ Crocoddyl's own Talos walking example on this machine.
 For each motion: solve time [s], iterations, the paper's cost (eq. (6), the same stage terms
 evaluated on each solution by ``solver.ocp.paper_cost``), and the worst violation of the hard
 constraints recomputed by the validation. The casadi backend is warm-started from the fddp
-solution of the same problem (its time excludes that solve; its NLP build time is shown).
+solution of the same problem (its time excludes that solve; its NLP build time is shown and
+drops to about a second once the stage functions are cached).
 
-    python bench/ocp_backends.py [--motions sit stand walk] [--json]
+    python bench/ocp_backends.py [--motions sit stand walk] [--json] [--cache DIR]
 """
 
 from __future__ import annotations
@@ -14,13 +15,16 @@ from __future__ import annotations
 import argparse
 import json
 import time
+from pathlib import Path
 from typing import Any
 
+from solver.jobs import DEFAULT_CASADI_CACHE_DIR
 from solver.model import build_model
 from solver.ocp import build_problem, parse_params
 from solver.ocp.casadi_backend import solve_casadi
 from solver.ocp.solve import solve
 from solver.trajectory import Trajectory
+from solver.trajectory.validation import validate
 
 # Validation checks that measure a hard constraint, and how to read a violation from them.
 VIOLATIONS = {
@@ -47,19 +51,29 @@ def row(motion: str, trajectory: Trajectory) -> dict[str, Any]:
     """One result line."""
     stats = trajectory.stats
     worst, where = worst_violation(trajectory)
-    return {"motion": motion, "backend": stats.backend, "knots": trajectory.knots,
-            "converged": stats.converged, "iterations": stats.iterations,
-            "solve_time_s": stats.solve_time_s,
-            "build_time_s": stats.extra.get("build_time_s", 0.0),
-            "paper_cost": stats.paper_cost, "worst_violation": worst, "worst_check": where,
-            "validation_passed": trajectory.validation["passed"],
-            "ms_per_knot_iteration": 1e3 * stats.solve_time_s
-            / max(stats.iterations, 1) / trajectory.knots}
+    return {
+        "motion": motion,
+        "backend": stats.backend,
+        "knots": trajectory.knots,
+        "converged": stats.converged,
+        "iterations": stats.iterations,
+        "solve_time_s": stats.solve_time_s,
+        "build_time_s": stats.extra.get("build_time_s", 0.0),
+        "paper_cost": stats.paper_cost,
+        "worst_violation": worst,
+        "worst_check": where,
+        "validation_passed": trajectory.validation["passed"],
+        "ms_per_knot_iteration": 1e3
+        * stats.solve_time_s
+        / max(stats.iterations, 1)
+        / trajectory.knots,
+    }
 
 
 def talos_reference() -> dict[str, Any]:
     """Box-FDDP on Crocoddyl's Talos-legs walking example (examples/bipedal_walk.py, first
-    gait phase: step 0.6 m, height 0.1 m, dt 0.03 s, 35 step / 10 support knots)."""
+    gait phase: step 0.6 m, height 0.1 m, dt 0.03 s, 35 step / 10 support knots), with one
+    thread like our fddp backend (two OpenMP threads are twice slower on our shared hosts)."""
     import crocoddyl
     import example_robot_data
     from crocoddyl.utils.biped import SimpleBipedGaitProblem
@@ -68,18 +82,25 @@ def talos_reference() -> dict[str, Any]:
     gait = SimpleBipedGaitProblem(talos.model, "right_sole_link", "left_sole_link")
     x0 = talos.model.defaultState
     problem = gait.createWalkingProblem(x0, 0.6, 0.1, 0.03, 35, 10)
+    problem.nthreads = 1
     solver = crocoddyl.SolverBoxFDDP(problem)
     start = time.perf_counter()
     solver.solve([x0] * (problem.T + 1), problem.quasiStatic([x0] * problem.T), 100, False)
     elapsed = time.perf_counter() - start
-    return {"knots": problem.T, "iterations": solver.iter, "solve_time_s": elapsed,
-            "ms_per_knot_iteration": 1e3 * elapsed / max(solver.iter, 1) / problem.T}
+    return {
+        "knots": problem.T,
+        "iterations": solver.iter,
+        "solve_time_s": elapsed,
+        "ms_per_knot_iteration": 1e3 * elapsed / max(solver.iter, 1) / problem.T,
+    }
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--motions", nargs="+", default=["sit", "stand", "walk"])
     parser.add_argument("--json", action="store_true")
+    parser.add_argument("--cache", type=Path, default=DEFAULT_CASADI_CACHE_DIR,
+                        help="casadi stage-function cache (build time drops once warm)")
     args = parser.parse_args()
     exo = build_model()
     rows = []
@@ -87,30 +108,38 @@ def main() -> None:
         problem = build_problem(exo, parse_params(motion, {}))
         fddp = solve(problem, "fddp")
         rows.append(row(motion, fddp))
-        casadi = solve_casadi(problem, warm=fddp)
-        from solver.trajectory.validation import validate
-
+        casadi = solve_casadi(problem, warm=fddp, cache_dir=args.cache)
         rows.append(row(motion, casadi.with_validation(validate(exo, casadi))))
     talos = talos_reference()
     fddp_rows = [r for r in rows if r["backend"] == "fddp"]
-    result = {"rows": rows, "talos": talos,
-              "fddp_over_talos_per_knot_iteration": {
-                  r["motion"]: r["ms_per_knot_iteration"] / talos["ms_per_knot_iteration"]
-                  for r in fddp_rows}}
+    result = {
+        "rows": rows,
+        "talos": talos,
+        "fddp_over_talos_per_knot_iteration": {
+            r["motion"]: r["ms_per_knot_iteration"] / talos["ms_per_knot_iteration"]
+            for r in fddp_rows
+        },
+    }
     if args.json:
         print(json.dumps(result, indent=1))
         return
-    print(f"{'motion':6s} {'backend':7s} {'knots':>5s} {'conv':>5s} {'iter':>5s} "
-          f"{'solve s':>8s} {'build s':>8s} {'paper cost':>11s} {'worst viol.':>12s} "
-          f"{'(check)':24s} {'ms/knot/it':>10s} valid")
+    print(
+        f"{'motion':6s} {'backend':7s} {'knots':>5s} {'conv':>5s} {'iter':>5s} "
+        f"{'solve s':>8s} {'build s':>8s} {'paper cost':>11s} {'worst viol.':>12s} "
+        f"{'(check)':24s} {'ms/knot/it':>10s} valid"
+    )
     for r in rows:
-        print(f"{r['motion']:6s} {r['backend']:7s} {r['knots']:5d} {r['converged']!s:>5s} "
-              f"{r['iterations']:5d} {r['solve_time_s']:8.2f} {r['build_time_s']:8.2f} "
-              f"{r['paper_cost']:11.5g} {r['worst_violation']:12.3g} {r['worst_check']:24s} "
-              f"{r['ms_per_knot_iteration']:10.3f} {r['validation_passed']}")
-    print(f"Talos-legs walk (Crocoddyl example): {talos['knots']} knots, "
-          f"{talos['iterations']} iterations, {talos['solve_time_s']:.3f} s, "
-          f"{talos['ms_per_knot_iteration']:.3f} ms per knot-iteration")
+        print(
+            f"{r['motion']:6s} {r['backend']:7s} {r['knots']:5d} {r['converged']!s:>5s} "
+            f"{r['iterations']:5d} {r['solve_time_s']:8.2f} {r['build_time_s']:8.2f} "
+            f"{r['paper_cost']:11.5g} {r['worst_violation']:12.3g} {r['worst_check']:24s} "
+            f"{r['ms_per_knot_iteration']:10.3f} {r['validation_passed']}"
+        )
+    print(
+        f"Talos-legs walk (Crocoddyl example): {talos['knots']} knots, "
+        f"{talos['iterations']} iterations, {talos['solve_time_s']:.3f} s, "
+        f"{talos['ms_per_knot_iteration']:.3f} ms per knot-iteration"
+    )
     for motion, ratio in result["fddp_over_talos_per_knot_iteration"].items():
         print(f"  fddp {motion}: {ratio:.2f}x Talos per knot-iteration")
 
