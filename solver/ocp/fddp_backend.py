@@ -126,9 +126,10 @@ class _Builder:
 
     def action(self, stage: Stage, terms: tuple[Term, ...], dt: float,
                ) -> crocoddyl.IntegratedActionModelEuler:
+        # The terminal node (dt = 0) has no control, hence no wrench-cone or CoM barrier.
+        costs = self.costs(terms, stage if dt > 0.0 else None)
         dynamics = crocoddyl.DifferentialActionModelContactFwdDynamics(
-            self.state, self.actuation, self.contacts(stage), self.costs(terms, stage if dt
-                                                                           else None), 0.0, True)
+            self.state, self.actuation, self.contacts(stage), costs, 0.0, True)
         effort = self.exo.model.effortLimit[6:]
         dynamics.u_lb, dynamics.u_ub = -effort, effort
         return crocoddyl.IntegratedActionModelEuler(dynamics, dt)

@@ -1,0 +1,203 @@
+"""One interval of the casadi transcription as a CasADi SX function, per contact set.
+
+``(z_k, z_{k+1}, u_k, p_k) -> (constraints, running cost)`` with z = (dq, v), u = (tau,
+LOCAL sole wrenches) and p the interval's parameters (warm-start configurations, cost-term
+slots, contact references, support-polygon half-planes); plus its explicit Jacobian and
+Lagrangian Hessian, cached on disk (:mod:`solver.ocp.casadi_cache`). See docs/ocp.md.
+"""
+
+from __future__ import annotations
+
+import sys
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+from numpy.typing import NDArray
+
+from solver.model.support import convex_hull
+from solver.ocp.casadi_cache import FunctionCache, source_digest
+from solver.ocp.casadi_terms import SymbolicModel, slot_cost, slot_values, slots
+from solver.ocp.problem import Problem
+from solver.ocp.stages import Stage
+from solver.symbolic import FrameContact, contact_residuals
+from solver.symbolic.joints import read_tree
+
+MIN_NORMAL_FORCE_N = 1.0
+CONE_SHRINK = 0.95  # fraction of the sole half-size the CoP may use
+STATIC_MARGIN_M = 0.005  # CoM margin inside the double-support polygon
+MAX_PLANES = 8  # half-planes of a support polygon (two rectangles: at most 8 hull edges)
+
+
+def support_planes(problem: Problem, stage: Stage) -> NDArray[np.float64]:
+    """Half-planes (MAX_PLANES x 3: a_x, a_y, b; a . c <= b) the CoM must satisfy.
+
+    Swing: the stance sole shrunk by ``com_margin_m``; double support: the hull of both soles
+    shrunk by STATIC_MARGIN_M. Unused rows are zero (always satisfied, bounds opened).
+    """
+    planes = np.zeros((MAX_PLANES, 3))
+    if stage.com_box_m is not None:
+        lower, upper = stage.com_box_m
+        box = np.array([[1, 0, upper[0]], [-1, 0, -lower[0]], [0, 1, upper[1]],
+                        [0, -1, -lower[1]]], dtype=float)
+        planes[:4] = box
+        return planes
+    dims = problem.exo.description.dimensions
+    hx, hy = dims.sole_length_m / 2, dims.sole_width_m / 2
+    local = np.array([[hx, hy, 0.0], [-hx, hy, 0.0], [-hx, -hy, 0.0], [hx, -hy, 0.0]])
+    corners = np.vstack([(local @ stage.phase.soles[name].rotation.T
+                          + stage.phase.soles[name].translation)[:, :2]
+                         for name in stage.contacts])
+    hull = convex_hull(corners)
+    edges = np.roll(hull, -1, axis=0) - hull
+    normals = np.column_stack([edges[:, 1], -edges[:, 0]])
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    planes[: len(hull)] = np.column_stack(
+        [normals, np.einsum("ij,ij->i", normals, hull) - STATIC_MARGIN_M])
+    return planes
+
+
+def _cache_key(problem: Problem, contacts: tuple[str, ...]) -> str:
+    """Everything a stage function depends on besides its parameters."""
+    from solver.ocp import casadi_terms
+    from solver.symbolic import configuration, contact_dynamics, dynamics, kinematics
+
+    dims = problem.exo.description.dimensions
+    constants = (contacts, problem.time_step_s, float(problem.params.friction_coefficient),
+                 dims.sole_length_m, dims.sole_width_m, MIN_NORMAL_FORCE_N, CONE_SHRINK,
+                 MAX_PLANES, ca.__version__)
+    code = source_digest(sys.modules[__name__], casadi_terms, configuration,
+                         contact_dynamics, dynamics, kinematics)
+    return f"{problem.exo.identity}|{constants!r}|{code}"
+
+
+@dataclass(frozen=True)
+class Rows:
+    """Constraint rows of one interval: names and bounds (landing/polygon rows vary)."""
+
+    groups: tuple[str, ...]
+    lower: NDArray[np.float64]
+    upper: NDArray[np.float64]
+
+
+class StageFunction:
+    """One SX function (z0, z1, u, p) -> (g, running cost) per contact configuration."""
+
+    def __init__(self, problem: Problem, sym: SymbolicModel, contacts: tuple[str, ...],
+                 cache: FunctionCache):
+        self.problem, self.contacts, self.sym, self.cache = problem, contacts, sym, cache
+        model = problem.exo.model
+        nq, nv, nc = model.nq, model.nv, len(contacts)
+        self.layout = slots(nq, nv)
+        self.nz, self.nu = 2 * nv, 20 + 6 * nc
+        self.np = 2 * nq + sum(s.size for s in self.layout) + 12 * nc + 3 * MAX_PLANES
+        self.key = _cache_key(problem, contacts)
+        self.function = cache.get(self.key + "|stage", self._build)
+        self._hessian: ca.Function | None = None
+
+    def _build(self) -> ca.Function:
+        z0, z1 = ca.SX.sym("z0", self.nz), ca.SX.sym("z1", self.nz)
+        u, p = ca.SX.sym("u", self.nu), ca.SX.sym("p", self.np)
+        g, cost = self._expressions(self.sym, z0, z1, u, p)
+        name = f"stage_{len(self.contacts)}_{self.contacts[0]}"
+        return ca.Function(name, [z0, z1, u, p], [g, cost], {"cse": True})
+
+    def _expressions(self, sym: SymbolicModel, z0: ca.SX, z1: ca.SX, u: ca.SX, p: ca.SX
+                     ) -> tuple[ca.SX, ca.SX]:
+        problem = self.problem
+        nq, nv, dt = sym.nq, sym.nv, problem.time_step_s
+        q0 = sym.integrate(p[:nq], z0[:nv])
+        q1 = sym.integrate(p[nq: 2 * nq], z1[:nv])
+        v0, v1 = z0[nv:], z1[nv:]
+        tau, lam = u[:20], u[20:]
+        offset = 2 * nq + sum(s.size for s in self.layout)
+        cost = slot_cost(sym, self.layout, p[2 * nq: offset], q0, v0, tau)
+        tree = read_tree(problem.exo.model)
+        dynamics, _ = contact_residuals(tree, q0, v0, (v1 - v0) / dt, tau, lam,
+                                        [FrameContact(name) for name in self.contacts],
+                                        "floating_base")
+        rows = [sym.difference(sym.integrate(q0, v1 * dt), q1), dynamics]
+        holds, lands = [], []
+        for i, name in enumerate(self.contacts):
+            ref = p[offset + 12 * i: offset + 12 * i + 12]
+            rotation, position = ca.reshape(ref[:9], 3, 3), ref[9:]
+            holds.append(sym.placement_error(q1, name, rotation, position))
+            lands.append(sym.placement_error(q0, name, rotation, position))
+        rows += holds + lands + self._contact_limits(lam)
+        planes = ca.reshape(p[offset + 12 * len(self.contacts):], MAX_PLANES, 3)
+        rows.append(planes[:, :2] @ sym.com_position(q1)[:2] - planes[:, 2])
+        return ca.vertcat(*rows), cost
+
+    def jacobian(self) -> ca.Function:
+        """(z0, z1, u, p) -> (g, dg/d(z0, z1, u))."""
+        return self.cache.get(self.key + "|jacobian", self._build_jacobian)
+
+    def _build_jacobian(self) -> ca.Function:
+        f = self.function
+        w, p = ca.SX.sym("w", 2 * self.nz + self.nu), ca.SX.sym("p", self.np)
+        g, _ = f(w[: self.nz], w[self.nz: 2 * self.nz], w[2 * self.nz:], p)
+        inner = ca.Function("j", [w, p], [g, ca.jacobian(g, w)], {"cse": True})
+        z0, z1 = ca.SX.sym("z0", self.nz), ca.SX.sym("z1", self.nz)
+        u = ca.SX.sym("u", self.nu)
+        return ca.Function(f"jac_{f.name()}", [z0, z1, u, p],
+                           inner(ca.vertcat(z0, z1, u), p))
+
+    def hessian(self) -> ca.Function:
+        """(z0, z1, u, p, sigma, mu) -> triu Hessian of sigma * cost + mu' g w.r.t. (z0, z1, u)."""
+        if self._hessian is None:
+            self._hessian = self.cache.get(self.key + "|hessian", self._build_hessian)
+        return self._hessian
+
+    def _build_hessian(self) -> ca.Function:
+        f = self.function
+        w = ca.SX.sym("w", 2 * self.nz + self.nu)
+        p, sigma = ca.SX.sym("p", self.np), ca.SX.sym("sigma")
+        mu = ca.SX.sym("mu", f.size1_out(0))
+        g, cost = f(w[: self.nz], w[self.nz: 2 * self.nz], w[2 * self.nz:], p)
+        hess = ca.triu(ca.hessian(sigma * cost + ca.dot(mu, g), w)[0])
+        z0, z1 = ca.SX.sym("z0", self.nz), ca.SX.sym("z1", self.nz)
+        u = ca.SX.sym("u", self.nu)
+        inner = ca.Function("h", [w, p, sigma, mu], [hess], {"cse": True})
+        return ca.Function(f"hess_{f.name()}", [z0, z1, u, p, sigma, mu],
+                           [inner(ca.vertcat(z0, z1, u), p, sigma, mu)])
+
+    def _contact_limits(self, lam: ca.SX) -> list[ca.SX]:
+        dims = self.problem.exo.description.dimensions
+        # Inner pyramid, shrunk like the CoP so the friction ratio stays strictly below mu.
+        mu = CONE_SHRINK * float(self.problem.params.friction_coefficient) / np.sqrt(2.0)
+        hx, hy = CONE_SHRINK * dims.sole_length_m / 2, CONE_SHRINK * dims.sole_width_m / 2
+        friction, cop = [], []
+        for i in range(len(self.contacts)):
+            fx, fy, fz, mx, my = (lam[6 * i + j] for j in range(5))
+            friction.append(ca.vertcat(fx - mu * fz, -fx - mu * fz, fy - mu * fz,
+                                       -fy - mu * fz))
+            cop.append(ca.vertcat(mx - hy * fz, -mx - hy * fz, my - hx * fz, -my - hx * fz))
+        return friction + cop
+
+    def rows(self, landing: tuple[bool, ...], walk: bool, planes: NDArray) -> Rows:
+        """Row names and bounds of one interval."""
+        nv, nc = self.problem.exo.model.nv, len(self.contacts)
+        groups = ["integration"] * nv + ["dynamics eq. (2)"] * nv + ["contact"] * (6 * nc)
+        lower = [np.zeros(2 * nv + 6 * nc)]
+        upper = [np.zeros(2 * nv + 6 * nc)]
+        for lands in landing:
+            groups += ["contact"] * 6
+            lower.append(np.zeros(6) if lands else np.full(6, -np.inf))
+            upper.append(np.zeros(6) if lands else np.full(6, np.inf))
+        groups += ["friction cone"] * (4 * nc) + ["centre of pressure in sole"] * (4 * nc)
+        lower.append(np.full(8 * nc, -np.inf))
+        upper.append(np.zeros(8 * nc))
+        used = walk & np.any(planes[:, :2] != 0.0, axis=1)
+        groups += ["CoM in support polygon"] * MAX_PLANES
+        lower.append(np.full(MAX_PLANES, -np.inf))
+        upper.append(np.where(used, 0.0, np.inf))
+        return Rows(tuple(groups), np.concatenate(lower), np.concatenate(upper))
+
+    def parameters(self, stage: Stage, q_ws0: NDArray, q_ws1: NDArray, neutral_x: NDArray,
+                   planes: NDArray) -> NDArray:
+        """Numeric parameter vector of one interval."""
+        refs = [np.concatenate([stage.phase.soles[name].rotation.ravel(order="F"),
+                                stage.phase.soles[name].translation])
+                for name in self.contacts]
+        return np.concatenate([q_ws0, q_ws1, slot_values(stage.terms, self.layout, neutral_x),
+                               *refs, planes.ravel(order="F")])
