@@ -6,25 +6,17 @@ import argparse
 import secrets
 import signal
 import socket
-import subprocess
-import sys
-import threading
 from types import FrameType
-from typing import TYPE_CHECKING
 
 from sqlalchemy import func, select
 
 from server.accounts import create_user
 from server.cli.errors import CommandError
 from server.cli.options import add_data_dir, load_settings, migrated_database
+from server.cli.worker_supervisor import WorkerSupervisor
 from server.db.sessions import Database
 from server.models import Role, User
-from server.settings import Settings
 
-if TYPE_CHECKING:
-    import uvicorn
-
-WORKER_STOP_TIMEOUT_S = 15.0
 FIRST_ADMIN = "admin"
 
 
@@ -62,25 +54,6 @@ def _bind(host: str, port: int) -> socket.socket:
     return sock
 
 
-def _start_worker(settings: Settings, server: uvicorn.Server) -> subprocess.Popen[bytes]:
-    """Start the worker process and report it if it dies while the server runs."""
-    command = [sys.executable, "-m", "server.cli.worker", "--data-dir", str(settings.data_dir)]
-    worker = subprocess.Popen(command)
-
-    def watch() -> None:
-        code = worker.wait()
-        if not server.should_exit:
-            print(
-                f"exo up: the worker exited with code {code}; queued jobs wait for a worker "
-                "(start one with: exo worker)",
-                file=sys.stderr,
-                flush=True,
-            )
-
-    threading.Thread(target=watch, name="worker-watch", daemon=True).start()
-    return worker
-
-
 def _print_welcome(url: str, one_time_password: str | None) -> None:
     print(f"Recupera-Reha service at {url}  (API {url}/api/v1, docs {url}/docs)")
     if one_time_password:
@@ -104,7 +77,10 @@ def run(args: argparse.Namespace) -> int:
     one_time_password = ensure_first_admin(db)
     sock = _bind(args.host, args.port)
     host, port = sock.getsockname()[:2]
-    server = uvicorn.Server(uvicorn.Config(create_app(settings, db), log_level="info"))
+    supervisor = WorkerSupervisor(settings)
+    app = create_app(settings, db)
+    app.state.worker_liveness = supervisor.liveness
+    server = uvicorn.Server(uvicorn.Config(app, log_level="info"))
 
     def on_signal(_signum: int, _frame: FrameType | None) -> None:
         server.should_exit = True
@@ -112,18 +88,13 @@ def run(args: argparse.Namespace) -> int:
     # uvicorn re-raises the signal it caught once it stopped; these handlers absorb it.
     signal.signal(signal.SIGTERM, on_signal)
     signal.signal(signal.SIGINT, on_signal)
-    worker = _start_worker(settings, server)
+    supervisor.start()
     try:
         _print_welcome(
             f"http://{host if ':' not in host else f'[{host}]'}:{port}", one_time_password
         )
         server.run(sockets=[sock])
     finally:
-        worker.terminate()
-        try:
-            worker.wait(WORKER_STOP_TIMEOUT_S)
-        except subprocess.TimeoutExpired:
-            worker.kill()
-            worker.wait()
+        supervisor.stop()
         sock.close()
     return 0

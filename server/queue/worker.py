@@ -14,7 +14,7 @@ import threading
 import time
 from typing import Any
 
-from sqlalchemy.exc import OperationalError
+from sqlalchemy.exc import SQLAlchemyError
 
 from server.db.sessions import Database
 from server.errors import LeaseLost
@@ -35,6 +35,8 @@ from server.storage.series import pack_series
 
 log = logging.getLogger(__name__)
 PROGRESS_KEYS = ("iteration", "cost", "feasibility", "fraction")
+# Longest wait [s] after database errors in a row (the wait doubles from worker_poll_s).
+DB_ERROR_BACKOFF_MAX_S = 5.0
 
 
 def default_worker_id() -> str:
@@ -73,7 +75,7 @@ class Heartbeat:
 
     def _run(self) -> None:
         period_s = min(self._settings.heartbeat_s, self._settings.progress_interval_s)
-        last_beat = 0.0
+        last_beat = last_renewal = time.monotonic()
         while not self._stop.wait(period_s) and not self.lease_lost:
             with self._lock:
                 progress, self._pending = self._pending, None
@@ -92,9 +94,30 @@ class Heartbeat:
             except LeaseLost:
                 log.warning("lost the lease of job %d", self._claim.job_id)
                 self.lease_lost = True
-            except OperationalError as error:  # retried next period, within the lease
-                log.warning("heartbeat of job %d failed: %s", self._claim.job_id, error)
-            last_beat = time.monotonic()
+            except SQLAlchemyError as error:  # retried next period, within the lease
+                self._on_failed_renewal(error, progress, last_renewal)
+            else:
+                last_beat = last_renewal = time.monotonic()
+
+    def _on_failed_renewal(
+        self, error: SQLAlchemyError, progress: dict[str, Any] | None, last_renewal: float
+    ) -> None:
+        """Keep the unsent progress; give the lease up once ``lease_s`` passed unrenewed.
+
+        Past that point another worker may already hold the job, so the runner is stopped
+        (``should_cancel`` turns True) instead of solving on for nothing.
+        """
+        log.warning("heartbeat of job %d failed: %s", self._claim.job_id, error)
+        with self._lock:
+            if self._pending is None:
+                self._pending = progress
+        if time.monotonic() - last_renewal >= self._settings.lease_s:
+            log.warning(
+                "job %d: no renewal for %.1f s (lease_s); giving the lease up",
+                self._claim.job_id,
+                self._settings.lease_s,
+            )
+            self.lease_lost = True
 
 
 class Worker:
@@ -121,8 +144,17 @@ class Worker:
     def run(self, *, max_jobs: int | None = None) -> int:
         """Process jobs until stopped (or ``max_jobs`` were run); return how many were run."""
         done = 0
+        backoff_s = self.settings.worker_poll_s
         while not self._stopping.is_set() and (max_jobs is None or done < max_jobs):
-            if self.run_one():
+            try:
+                ran = self.run_one()
+            except SQLAlchemyError as error:  # e.g. database locked or unreachable: retry
+                log.warning("database error, retrying in %.2f s: %s", backoff_s, error)
+                self._stopping.wait(backoff_s)
+                backoff_s = min(2 * backoff_s, DB_ERROR_BACKOFF_MAX_S)
+                continue
+            backoff_s = self.settings.worker_poll_s
+            if ran:
                 done += 1
             else:
                 self._stopping.wait(self.settings.worker_poll_s)
@@ -161,6 +193,8 @@ class Worker:
                     should_cancel=should_cancel,
                 )
             except Exception as error:  # the job boundary: any runner failure ends the job
+                if beat.lease_lost:  # the job is no longer ours to end: it will be reclaimed
+                    raise LeaseLost(claim.job_id, self.worker_id) from error
                 self._record_stop(claim, error, user_cancelled=beat.cancel_requested)
                 return
         if beat.lease_lost:

@@ -17,12 +17,13 @@ from service_harness import HERE, TEST_RUNNER
 pytestmark = pytest.mark.slow
 
 
-def _env(data_dir: Path) -> dict[str, str]:
+def _env(data_dir: Path, **extra: str) -> dict[str, str]:
     env = {k: v for k, v in os.environ.items() if not k.startswith("EXO_")}
     env.pop("DATABASE_URL", None)
     env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(HERE), env.get("PYTHONPATH")]))
     env["EXO_JOB_RUNNER"] = TEST_RUNNER
     env["EXO_WORKER_POLL_S"] = "0.05"
+    env.update({f"EXO_{key.upper()}": value for key, value in extra.items()})
     return env
 
 
@@ -38,8 +39,9 @@ def _exo(*args: str, data_dir: Path, stdin: str = "") -> subprocess.CompletedPro
 
 
 def _children(pid: int) -> list[int]:
-    path = Path(f"/proc/{pid}/task/{pid}/children")
-    return [int(child) for child in path.read_text().split()]
+    """Child processes of ``pid``, whichever of its threads started them."""
+    tasks = Path(f"/proc/{pid}/task").glob("*/children")
+    return [int(child) for path in tasks for child in path.read_text().split()]
 
 
 def _alive(pid: int) -> bool:
@@ -50,13 +52,13 @@ def _alive(pid: int) -> bool:
     return Path(f"/proc/{pid}/stat").read_text().split()[2] != "Z"
 
 
-def _start_up(data_dir: Path) -> tuple[subprocess.Popen[str], str, str | None]:
+def _start_up(data_dir: Path, **extra_env: str) -> tuple[subprocess.Popen[str], str, str | None]:
     process = subprocess.Popen(
         [sys.executable, "-m", "server.cli", "up", "--port", "0", "--data-dir", str(data_dir)],
         stdout=subprocess.PIPE,
         stderr=subprocess.DEVNULL,
         text=True,
-        env=_env(data_dir),
+        env=_env(data_dir, **extra_env),
         start_new_session=True,
     )
     lines = []
@@ -168,3 +170,49 @@ def test_user_add_reads_the_password_from_stdin(tmp_path: Path) -> None:
     assert again.returncode == 2 and "exists" in again.stderr
     short = _exo("user", "add", "bob", "--role", "admin", data_dir=tmp_path, stdin="short\n")
     assert short.returncode == 2 and "at least 12 characters" in short.stderr
+
+
+def test_up_restarts_a_killed_worker_and_reports_it_in_health(tmp_path: Path) -> None:
+    credentials = {"username": "t.up", "password": "therapist-up-secret"}
+    added = _exo(
+        "user", "add", "t.up", "--role", "therapist", data_dir=tmp_path,
+        stdin=credentials["password"] + "\n",
+    )  # fmt: skip
+    assert added.returncode == 0, added.stderr
+    process, url, _ = _start_up(tmp_path, lease_s="2")
+    try:
+        api = f"{url}/api/v1"
+        assert httpx.get(f"{api}/health").json()["worker"]["alive"] is True
+        token = httpx.post(f"{api}/auth/login", json=credentials).json()["access_token"]
+        auth = {"Authorization": f"Bearer {token}"}
+        patient = httpx.post(
+            f"{api}/patients", headers=auth, json={"code": "UP-2", "height_m": 1.7,
+                                                   "body_mass_kg": 65},
+        ).json()  # fmt: skip
+        body = {"patient_id": patient["id"], "type": "sit", "params": {"steps": 20, "step_s": 0.1}}
+        job_id = httpx.post(f"{api}/motions", headers=auth, json=body).json()["job_id"]
+        deadline = time.monotonic() + 20
+        while httpx.get(f"{api}/jobs/{job_id}", headers=auth).json()["state"] != "running":
+            assert time.monotonic() < deadline, "the worker of exo up did not claim the job"
+            time.sleep(0.05)
+        [worker] = _children(process.pid)
+        os.kill(worker, signal.SIGKILL)
+        deadline = time.monotonic() + 10
+        while (health := httpx.get(f"{api}/health").json())["worker"]["restarts"] < 1:
+            assert time.monotonic() < deadline, f"exo up did not restart its worker: {health}"
+            time.sleep(0.05)
+        assert health["worker"]["last_exit_code"] == -signal.SIGKILL
+        deadline = time.monotonic() + 30
+        while (job := httpx.get(f"{api}/jobs/{job_id}", headers=auth).json())["state"] != (
+            "succeeded"
+        ):
+            assert time.monotonic() < deadline, f"the killed worker's job was not rerun: {job}"
+            time.sleep(0.1)
+        assert job["attempts"] == 2
+        health = httpx.get(f"{api}/health").json()
+        assert health["status"] == "ok" and health["worker"]["alive"] is True
+        [restarted] = _children(process.pid)
+        assert restarted != worker
+    finally:
+        process.send_signal(signal.SIGTERM)
+        assert process.wait(20) == 0

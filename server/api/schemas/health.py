@@ -8,12 +8,26 @@ from typing import Any, Literal
 from pydantic import BaseModel
 
 
-class HealthPublic(BaseModel):
-    """Liveness of the API and its database."""
+class WorkerLivenessPublic(BaseModel):
+    """The worker process ``exo up`` supervises."""
 
-    status: Literal["ok"]
+    alive: bool
+    restarts: int
+    last_exit_code: int | None
+
+
+class HealthPublic(BaseModel):
+    """Liveness of the API, its database and (under ``exo up``) its worker.
+
+    ``status`` is ``degraded`` while the supervised worker is down (it is being restarted);
+    ``worker`` is null when the API runs without a supervised worker (``exo worker``
+    processes elsewhere).
+    """
+
+    status: Literal["ok", "degraded"]
     database: str
     version: str
+    worker: WorkerLivenessPublic | None = None
 
 
 class AuditEntryPublic(BaseModel):
