@@ -51,9 +51,14 @@ def get_job(job_id: PathId, user: TherapistOrEngineer, session: ReadSession) -> 
     return job_public(access.job_for(session, user, job_id))
 
 
-def _visible_job_id(job_id: PathId, user: TherapistOrEngineer, session: ReadSession) -> int:
-    """Authorise the stream before it starts (404/403 cannot be sent mid-stream)."""
-    return access.job_for(session, user, job_id).id
+def _visible_job_id(job_id: PathId, user: TherapistOrEngineer, db: DatabaseDep) -> int:
+    """Authorise the stream before it starts (404/403 cannot be sent mid-stream).
+
+    Its own short session: a request-scoped one would hold a pooled connection and, on
+    SQLite, a read snapshot (which stops WAL checkpoints) for the stream's whole life.
+    """
+    with db.session("read") as session:
+        return access.job_for(session, user, job_id).id
 
 
 VisibleJobId = Annotated[int, Depends(_visible_job_id)]
