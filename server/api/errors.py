@@ -5,6 +5,7 @@ from __future__ import annotations
 from http import HTTPStatus
 
 from fastapi import FastAPI, Request
+from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
 from starlette.exceptions import HTTPException
 
@@ -36,7 +37,19 @@ async def _http_error(_request: Request, error: Exception) -> JSONResponse:
     )
 
 
+async def _validation_error(_request: Request, error: Exception) -> JSONResponse:
+    """422 with each error's field and reason, never the input: it may be a password or a
+    token, or a value JSON cannot carry (NaN)."""
+    assert isinstance(error, RequestValidationError)
+    detail = [
+        {"loc": list(item["loc"]), "msg": item["msg"], "type": item["type"]}
+        for item in error.errors()
+    ]
+    return JSONResponse({"detail": detail}, status_code=422)
+
+
 def install_error_handlers(app: FastAPI) -> None:
     """Answer every ``ServiceError`` and HTTP error with its status and an ``ErrorPublic``."""
     app.add_exception_handler(ServiceError, _service_error)
     app.add_exception_handler(HTTPException, _http_error)
+    app.add_exception_handler(RequestValidationError, _validation_error)

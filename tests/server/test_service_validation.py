@@ -168,3 +168,66 @@ def test_a_changed_trajectory_is_no_longer_approved(
     assert changed["approved"] is False and changed["content_hash"] != trajectory["content_hash"]
     refused = client.post("/sessions", json={"trajectory_id": trajectory["id"]})
     assert refused.status_code == 409 and "not approved" in refused.json()["detail"]
+
+
+def _raw_post(client: httpx.Client, path: str, body: str, *, auth: bool = True) -> httpx.Response:
+    headers = {"content-type": "application/json"}
+    if not auth:
+        headers["Authorization"] = ""
+    return client.post(path, content=body, headers=headers)
+
+
+@pytest.mark.parametrize(
+    "path, body, field",
+    [
+        ("/auth/login", '{"username": "a", "password": NaN}', "password"),
+        ("/auth/login", '{"username": "a", "password": "x", "z": Infinity}', "z"),
+        ("/auth/login", '{"username": "a\\u0000b", "password": "x"}', "username"),
+        ("/patients", '{"code": "P-9", "height_m": NaN, "body_mass_kg": 70}', "height_m"),
+        ("/motions", '{"patient_id": 1, "type": "stand", "params": {"x": NaN}}', "params"),
+        ("/motions", '{"patient_id": 1, "type": "stand", "params": {"x": -Infinity}}', "params"),
+        ("/motions", '{"patient_id": 1, "type": "stand", "params": {"t": "a\\u0000"}}', "params"),
+        ("/sessions", '{"trajectory_id": 1, "scheduled_for": NaN}', "scheduled_for"),
+        (
+            "/sessions",
+            '{"trajectory_id": 1, "scheduled_for": "2030-01-01T10:00:00"}',
+            "scheduled_for",
+        ),
+        (
+            "/sessions",
+            '{"trajectory_id": 1, "scheduled_for": "9999-12-31T23:59:59-05:00"}',
+            "scheduled_for",
+        ),
+        (
+            "/sessions",
+            '{"trajectory_id": 1, "scheduled_for": "0001-01-01T00:00:00+01:00"}',
+            "scheduled_for",
+        ),
+    ],
+)
+def test_non_finite_nul_and_unstorable_datetimes_get_422_naming_the_field(
+    client: httpx.Client, path: str, body: str, field: str
+) -> None:
+    answer = _raw_post(client, path, body, auth=path != "/auth/login")
+    assert answer.status_code == 422, answer.text
+    assert field in [str(part) for item in answer.json()["detail"] for part in item["loc"]]
+
+
+def test_validation_errors_never_echo_the_input(client: httpx.Client) -> None:
+    secret = "my-secret-password-" + "x" * 300  # too long: refused
+    answer = client.post("/auth/login", json={"username": "ther_a", "password": secret})
+    assert answer.status_code == 422
+    assert "my-secret-password" not in answer.text
+    assert all("input" not in item for item in answer.json()["detail"])
+
+
+def test_an_aware_scheduled_time_is_stored_in_utc(
+    service: Service, client: httpx.Client, patient_id: int
+) -> None:
+    trajectory = _solved_trajectory(service, client, patient_id)
+    approval = {"content_hash": trajectory["content_hash"]}
+    client.post(f"/trajectories/{trajectory['id']}/approval", json=approval).raise_for_status()
+    body = {"trajectory_id": trajectory["id"], "scheduled_for": "2030-01-01T10:00:00+02:00"}
+    answer = client.post("/sessions", json=body)
+    assert answer.status_code == 201, answer.text
+    assert answer.json()["scheduled_for"].startswith("2030-01-01T08:00:00")

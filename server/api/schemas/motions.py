@@ -10,7 +10,8 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator
 from server.api.schemas.common import ObjectId, StrictModel
 from server.models import JobState, MotionType
 
-ParamValue = Annotated[str, Field(max_length=200)] | float | int | bool
+FiniteFloat = Annotated[float, Field(allow_inf_nan=False)]
+ParamValue = Annotated[str, Field(max_length=200)] | FiniteFloat | int | bool
 # Safety limits and approval state are never request parameters (OWASP API3).
 FORBIDDEN_PARAMS = frozenset({"approved", "limits", "joint_limits", "validation"})
 

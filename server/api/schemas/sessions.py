@@ -6,7 +6,7 @@ from datetime import datetime
 
 from pydantic import BaseModel, ConfigDict, Field
 
-from server.api.schemas.common import ObjectId, StrictModel
+from server.api.schemas.common import ObjectId, RequestDatetime, StrictModel
 from server.models import SessionState
 
 
@@ -19,7 +19,7 @@ class SessionCreate(StrictModel):
     )
 
     trajectory_id: ObjectId
-    scheduled_for: datetime | None = None
+    scheduled_for: RequestDatetime | None = None
     notes: str = Field("", max_length=500)
 
 
