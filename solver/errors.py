@@ -41,6 +41,15 @@ class UnknownBackend(SolverError):
         super().__init__(f"unknown backend {name!r}; known backends: {', '.join(known)}")
 
 
+class SolverFailed(SolverError):
+    """The backend diverged (non-finite states, torques or forces): no trajectory to keep."""
+
+    def __init__(self, backend: str, detail: str):
+        self.backend = backend
+        self.detail = detail
+        super().__init__(f"{backend} solver failed: {detail}")
+
+
 class JobCancelled(SolverError):
     """The caller asked to stop the solve (``should_cancel()`` returned True)."""
 

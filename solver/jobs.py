@@ -9,7 +9,8 @@ kind in {"sit", "stand", "walk"}; ``params`` are the motion parameters of
 ``wearer`` is {"height_m", "body_mass_kg"} or None. ``on_progress`` receives
 {"iteration", "cost", "feasibility", "fraction"} per solver iteration; ``should_cancel`` is
 polled each iteration and True raises :class:`JobCancelled`. Bad parameters raise
-InvalidParameters(field, reason); an unreachable motion raises Infeasible(limit, detail).
+InvalidParameters(field, reason); an unreachable motion raises Infeasible(limit, detail); a
+diverged solve raises SolverFailed(backend, detail). All derive from SolverError.
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from solver.errors import Infeasible, InvalidParameters, JobCancelled, SolverError
+from solver.errors import Infeasible, InvalidParameters, JobCancelled, SolverError, SolverFailed
 from solver.model import ModelError, Wearer, build_model
 from solver.ocp import BACKENDS, build_problem, parse_params, solve
 from solver.trajectory import to_bytes
@@ -31,7 +32,7 @@ from solver.trajectory.plots import downsample
 DEFAULT_CASADI_CACHE_DIR = Path.home() / ".cache" / "recupera-exo" / "casadi"
 
 __all__ = ["Infeasible", "InvalidParameters", "JobCancelled", "MotionResult", "SolverError",
-           "run_motion"]
+           "SolverFailed", "run_motion"]
 
 
 @dataclass(frozen=True)

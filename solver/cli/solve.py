@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from server.cli.errors import CommandError
-from solver.errors import Infeasible, InvalidParameters
+from solver.errors import Infeasible, InvalidParameters, SolverFailed
 from solver.jobs import DEFAULT_CASADI_CACHE_DIR, parse_wearer
 from solver.model import build_model
 from solver.ocp import BACKENDS, Progress, build_problem, parse_params, solve
@@ -108,9 +108,12 @@ def run(args: argparse.Namespace) -> int:
         else:
             print(f"exo solve: {error}", file=sys.stderr)
         return INFEASIBLE_EXIT
-    trajectory = solve(problem, args.backend,
-                       on_iteration=None if args.json else _print_progress,
-                       casadi_cache_dir=args.casadi_cache)
+    try:
+        trajectory = solve(problem, args.backend,
+                           on_iteration=None if args.json else _print_progress,
+                           casadi_cache_dir=args.casadi_cache)
+    except SolverFailed as error:
+        raise CommandError(str(error)) from error
     save(trajectory, out)
     plots: list[Path] = []
     if not args.no_plots:

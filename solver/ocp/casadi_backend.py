@@ -37,7 +37,8 @@ from solver.trajectory import Trajectory
 MAX_ITERATIONS = 300
 IPOPT_OPTIONS = {"tol": 1e-6, "acceptable_tol": 1e-4, "mu_init": 1e-4, "max_iter": MAX_ITERATIONS,
                  "print_level": 0, "bound_push": 1e-8, "bound_frac": 1e-8,
-                 "mu_strategy": "adaptive", "linear_solver": "mumps"}
+                 "mu_strategy": "adaptive", "linear_solver": "mumps",
+                 "sb": "yes"}  # sb: no banner on stdout (it would break `exo solve --json`)
 
 
 class _IterationCallback(ca.Callback):

@@ -5,7 +5,9 @@ from __future__ import annotations
 from collections.abc import Callable
 from pathlib import Path
 
-from solver.errors import UnknownBackend
+import numpy as np
+
+from solver.errors import SolverFailed, UnknownBackend
 from solver.ocp.assemble import assemble_trajectory
 from solver.ocp.problem import Problem
 from solver.ocp.progress import Progress
@@ -45,11 +47,16 @@ def solve(problem: Problem, backend: str = "fddp",
 
     backend: "fddp" (Crocoddyl Box-FDDP, the paper's) or "casadi" (direct multiple shooting
     with hard constraints, IPOPT). on_iteration receives a Progress per solver iteration;
-    should_cancel is polled each iteration and True raises JobCancelled. casadi_cache_dir
+    should_cancel is polled each iteration and True raises JobCancelled; a diverged solve
+    raises SolverFailed. casadi_cache_dir
     keeps the casadi backend's compiled-once stage derivatives between solves.
     """
     if backend not in BACKENDS:
         raise UnknownBackend(backend, BACKENDS)
     run = _solve_fddp if backend == "fddp" else _solve_casadi
     trajectory = run(problem, on_iteration, should_cancel, casadi_cache_dir)
+    arrays = (trajectory.q, trajectory.v, trajectory.tau, trajectory.contact_wrench)
+    if not all(np.isfinite(array).all() for array in arrays):
+        raise SolverFailed(backend, f"diverged after {trajectory.stats.iterations} iterations "
+                           "(non-finite states, torques or contact forces)")
     return trajectory.with_validation(validate(problem.exo, trajectory))

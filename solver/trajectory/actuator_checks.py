@@ -53,6 +53,10 @@ def _violations(hybrid: Any, exo: ExoModel, traj: Trajectory, errors: tuple[type
         y, yd, ydd = traj.q[k, 7:], traj.v[k, 6:], traj.a[k, 6:]
         try:
             position = np.asarray(hybrid.actuator_positions(y), dtype=float)
+            velocity = np.asarray(hybrid.actuator_velocities(y, yd), dtype=float)
+            force = np.asarray(hybrid.actuation_inverse_dynamics(
+                traj.q[k, :7], traj.v[k, :6], traj.a[k, :6], y, yd, ydd,
+                sole_wrenches_local(exo, traj, k)), dtype=float)
         except errors[0] as error:  # ActuatorOutOfRange: the excess is the violation
             excess = max(error.value - error.upper, error.lower - error.value)
             worst["actuator_range_violation"] = max(worst["actuator_range_violation"], excess)
@@ -60,10 +64,6 @@ def _violations(hybrid: Any, exo: ExoModel, traj: Trajectory, errors: tuple[type
         except errors[1]:  # any other HybridModelError: the knot could not be resolved
             worst["actuator_unresolved_knots"] += 1.0
             continue
-        velocity = np.asarray(hybrid.actuator_velocities(y, yd), dtype=float)
-        force = np.asarray(hybrid.actuation_inverse_dynamics(
-            traj.q[k, :7], traj.v[k, :6], traj.a[k, :6], y, yd, ydd,
-            sole_wrenches_local(exo, traj, k)), dtype=float)
         for name, value in (("actuator_range_violation",
                              np.maximum(position - upper, lower - position).max()),
                             ("actuator_velocity_violation", (np.abs(velocity) - speed).max()),

@@ -148,6 +148,12 @@ def validate(exo: ExoModel, traj: Trajectory) -> dict[str, Any]:
     if exo.identity != traj.model_identity:
         raise ValueError("trajectory was made for another model (identity mismatch)")
     mu = float(traj.params.get("friction_coefficient", 0.7))
+    arrays = (traj.q, traj.v, traj.a, traj.tau, traj.contact_wrench)
+    non_finite = sum(int(np.size(a) - np.isfinite(a).sum()) for a in arrays)
+    if non_finite:  # a diverged solve: nothing else can be evaluated meaningfully
+        return {"passed": False,
+                "checks": {"non_finite_values": check(non_finite, 0.0)},
+                "unavailable": {"all_other_checks": "the trajectory holds NaN or inf"}}
     checks = {**_joint_checks(exo, traj),
               "dynamics_residual": check(dynamics_residual(exo, traj).max(),
                                          DYNAMICS_TOLERANCE_N),

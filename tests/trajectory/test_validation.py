@@ -55,3 +55,11 @@ def test_unavailable_actuator_checks_are_not_reported_as_passed() -> None:
     hybrid = {"actuator_range_violation", "actuator_velocity_violation",
               "actuator_force_violation"}
     assert bool(report["unavailable"]) != hybrid.issubset(report["checks"])
+
+
+def test_non_finite_trajectory_fails_without_crashing() -> None:
+    q = solved("sit").q.copy()
+    q[5, 10] = np.nan
+    report = validate(exo(), _broken(q=q))
+    assert not report["passed"]
+    assert report["checks"]["non_finite_values"]["value"] == 1.0
