@@ -3,10 +3,9 @@
 from __future__ import annotations
 
 import secrets
-from datetime import timedelta
 
 from fastapi import APIRouter, Response
-from sqlalchemy import delete, func, select
+from sqlalchemy import select
 
 from server.api.deps import (
     CSRF_COOKIE,
@@ -21,8 +20,9 @@ from server.api.schemas.common import ERROR_RESPONSES, ErrorPublic
 from server.api.schemas.users import UserPublic
 from server.audit import chain
 from server.db.types import utc_now
-from server.errors import Forbidden, NotAuthenticated, TooManyAttempts
-from server.models import AuthSession, LoginFailure, User
+from server.errors import Forbidden, NotAuthenticated
+from server.models import AuthSession, User
+from server.security import login_throttle
 from server.security.passwords import hash_password, verify_password
 from server.security.tokens import new_token, token_digest
 
@@ -40,25 +40,18 @@ def login(
     After ``login_max_failures`` failures for one name within ``login_window_s`` [s],
     further attempts answer 429 until the window has passed.
     """
-    window_start = utc_now() - timedelta(seconds=settings.login_window_s)
+    with db.transaction("write") as session:
+        login_throttle.reserve_attempt(session, body.username, settings)
     with db.session("read") as session:
-        failures = session.scalar(
-            select(func.count()).where(
-                LoginFailure.username == body.username, LoginFailure.at > window_start
-            )
-        )
-        if failures >= settings.login_max_failures:
-            raise TooManyAttempts(settings.login_window_s)
         user = session.scalars(select(User).where(User.username == body.username)).first()
     password_ok = verify_password(user.password_hash if user else None, body.password)
     if user is None or not password_ok or not user.active:
         with db.transaction("durable") as session:
-            session.add(LoginFailure(username=body.username))
             chain.append(session, "login.failed", actor=None, target=body.username[:128])
         raise NotAuthenticated("wrong user name or password")
     token, csrf = new_token(), secrets.token_hex(16)
     with db.transaction("durable") as session:
-        session.execute(delete(LoginFailure).where(LoginFailure.username == user.username))
+        login_throttle.clear_failures(session, user.username)
         session.add(AuthSession(user_id=user.id, token_sha256=token_digest(token), csrf_token=csrf))
         chain.append(session, "login", actor=user, target=f"user:{user.id}")
     max_age = int(settings.session_inactivity_timeout_s)
