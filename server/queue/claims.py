@@ -179,11 +179,27 @@ def release(session: Session, claim: Claim, worker_id: str) -> None:
 def request_cancel(session: Session, job: Job) -> None:
     """Cancel a queued job at once; ask a running one's worker to stop.
 
-    Raises :class:`Conflict` for a job that has already finished.
+    Both are conditional updates on the job's current state, not on ``job`` as read
+    earlier: a worker that claimed or finished the job meanwhile wins, and ``job`` is
+    refreshed to what the database holds. Raises :class:`Conflict` for a finished job.
     """
-    if job.state.terminal:
+    cancelled = session.execute(
+        update(Job)
+        .where(Job.id == job.id, Job.state == JobState.QUEUED)
+        .values(
+            state=JobState.CANCELLED,
+            lease_owner=None,
+            lease_token=None,
+            lease_expires_at=None,
+            finished_at=utc_now(),
+        )
+    )
+    if cancelled.rowcount == 0:
+        session.execute(
+            update(Job)
+            .where(Job.id == job.id, Job.state == JobState.RUNNING)
+            .values(cancel_requested=True)
+        )
+    session.refresh(job)
+    if cancelled.rowcount == 0 and job.state.terminal:
         raise Conflict(f"job {job.id} is already {job.state.value}")
-    if job.state == JobState.QUEUED:
-        _finish(job, JobState.CANCELLED, None)
-    elif job.state == JobState.RUNNING:
-        job.cancel_requested = True

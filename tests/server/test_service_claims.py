@@ -14,7 +14,7 @@ from server.db.engine import make_engine
 from server.db.migrate import upgrade
 from server.db.sessions import Database
 from server.db.types import utc_now
-from server.errors import LeaseLost
+from server.errors import Conflict, LeaseLost
 from server.models import Job, JobState, MotionRequest, MotionType, Patient, Trajectory
 from server.queue import claims
 from server.settings import Settings
@@ -134,3 +134,23 @@ def test_postgres_claims_skip_rows_locked_by_another_claim(tmp_path: Path) -> No
                 assert (one.job_id, two.job_id) == (1, 2)
                 first.commit()
                 second.commit()
+
+
+@pytest.mark.postgres
+def test_a_cancel_decided_on_a_stale_read_cannot_undo_a_success(tmp_path: Path) -> None:
+    require_postgres()
+    with postgres_database() as url:
+        for database in _seeded(Settings(data_dir=tmp_path, database_url=url)):
+            api = database.session("write")
+            with api.begin():
+                job = api.get(Job, 1)  # the API read the job while it was queued
+                assert job.state == JobState.QUEUED
+                with database.transaction() as worker:  # meanwhile a worker claims it
+                    claim = claims.claim_next(worker, "w1", lease_s=LEASE_S, max_attempts=3)
+                with database.transaction() as worker:  # ... and completes it
+                    claims.complete(worker, claim, "w1", _trajectory(claim))
+                with pytest.raises(Conflict, match="already succeeded"):
+                    claims.request_cancel(api, job)
+            api.close()
+            with database.session() as session:
+                assert session.get(Job, 1).state == JobState.SUCCEEDED
