@@ -15,10 +15,12 @@ from solver.hybrid.actuation_dynamics import (
 )
 from solver.hybrid.errors import (
     ActuatorOutOfRange,
+    AssemblyModeError,
     CompilationError,
     HybridModelError,
     InvalidInput,
     LoopClosureError,
+    NearSingularity,
     OutOfRange,
     UnknownFrame,
 )
@@ -29,11 +31,13 @@ from solver.hybrid.reachability import reachable_share, sample_reachable
 __all__ = [
     "ActuationForces",
     "ActuatorOutOfRange",
+    "AssemblyModeError",
     "CompilationError",
     "HybridModel",
     "HybridModelError",
     "InvalidInput",
     "LoopClosureError",
+    "NearSingularity",
     "OutOfRange",
     "Resolution",
     "UnknownFrame",

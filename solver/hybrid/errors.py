@@ -75,3 +75,36 @@ class CompilationError(HybridModelError):
         self.command = command
         self.stderr = stderr
         super().__init__(f"compiling the hybrid model failed: {command}\n{stderr}")
+
+
+class AssemblyModeError(HybridModelError):
+    """A configuration lies in another assembly mode than the mechanism is built in.
+
+    ``determinant``: det of the twist Jacobian there; ``design_sign``: its sign at the design
+    pose. Both modes give the same actuator positions, only the design one is the real robot.
+    """
+
+    def __init__(self, submechanism: str, determinant: float, design_sign: float):
+        self.submechanism = submechanism
+        self.determinant = determinant
+        self.design_sign = design_sign
+        super().__init__(
+            f"{submechanism} is in another assembly mode: det of its twist Jacobian is "
+            f"{determinant:.3e}, the design mode has sign {design_sign:+.0f}"
+        )
+
+
+class NearSingularity(HybridModelError):
+    """A configuration is too close to a singularity of a parallel mechanism.
+
+    ``condition``: the Frobenius condition number of the twist Jacobian, above ``limit``.
+    """
+
+    def __init__(self, submechanism: str, condition: float, limit: float):
+        self.submechanism = submechanism
+        self.condition = condition
+        self.limit = limit
+        super().__init__(
+            f"{submechanism} is near a singularity: twist-Jacobian condition number "
+            f"{condition:.4g} is above the limit {limit:g}"
+        )

@@ -1,14 +1,17 @@
 """CasADi functions of the whole hybrid model, stacked as in paper eqs. (1)-(3).
 
 - ``resolve_cycle(y, yd, ydd, q_warm, y_warm, G_warm) -> q, qd, qdd, residual, G, act,
-  act_d, P``: one real-time cycle of all seven submechanisms, the spine analytic
+  act_d, P, spine_mode``: one real-time cycle of all seven submechanisms, the spine analytic
   (gamma_1,a), the others with ``NEWTON_STEPS`` Newton steps (gamma_i,n) from the
   first-order prediction q_warm + G_warm (y - y_warm) of the previous cycle's solution
   (pass G_warm = 0 for a plain warm start). ``residual`` holds
   ||phi_i(q)|| per submechanism (m), ``act`` the 20 actuator positions (Table I order) and
-  ``P = G_a^-T G^T`` the map from spanning-tree joint forces to actuator forces (u = P tau).
+  ``P = G_a^-T G^T`` the map from spanning-tree joint forces to actuator forces (u = P tau),
+  ``spine_mode`` det J and the Frobenius condition number of the spine's twist Jacobian
+  (`spine_stewart.assembly_measures`).
 - ``forward_step(act, q_warm) -> q, residual``: Newton steps with the actuated joints fixed
-  (forward kinematics of the parallel mechanisms, the spine included).
+  (forward kinematics of the parallel mechanisms, the spine included), each limited to
+  ``FORWARD_MAX_STEP`` per joint.
 - ``implicit(q, qd) -> phi, K, k``: the stacked implicit constraints, for checks.
 
 Vectors over spanning-tree joints use the joint order of spanning_tree.urdf (Pinocchio's);
@@ -24,10 +27,11 @@ import casadi as ca
 
 from solver.hybrid.loop_closure import LINEAR_SOLVER, LoopClosure
 from solver.hybrid.spanning_tree import SpanningTree
-from solver.hybrid.spine_stewart import StewartLayout, gamma_sx
+from solver.hybrid.spine_stewart import StewartLayout, gamma_sx, twist_jacobian_sx
 
 NEWTON_STEPS = 1
-GENERATOR_VERSION = "explicit-model-4"
+FORWARD_MAX_STEP = 0.05  # m or rad per forward-kinematics Newton step
+GENERATOR_VERSION = "explicit-model-5"
 
 
 def geometry_key(tree: SpanningTree) -> str:
@@ -38,13 +42,14 @@ def geometry_key(tree: SpanningTree) -> str:
 
 
 def _spine_function(spine: StewartLayout) -> ca.Function:
-    """Closed-form q, qd, qdd and G of the spine (exact derivatives of the closed form)."""
+    """Closed-form q, qd, qdd, G of the spine (exact derivatives), twist Jacobian J, det J."""
     y, yd, ydd = (ca.SX.sym(s, 6) for s in ("y", "yd", "ydd"))
     q = gamma_sx(spine, y)
     G = ca.jacobian(q, y)
     qd = G @ yd
     qdd = G @ ydd + ca.jtimes(qd, y, yd)
-    return ca.Function("S1_spine_gamma", [y, yd, ydd], [q, qd, qdd, G])
+    J = twist_jacobian_sx(spine, y)
+    return ca.Function("S1_spine_gamma", [y, yd, ydd], [q, qd, qdd, G, J, ca.det(J)])
 
 
 def build_functions(tree: SpanningTree, joint_order: tuple[str, ...],
@@ -59,7 +64,8 @@ def build_functions(tree: SpanningTree, joint_order: tuple[str, ...],
     y_warm, G_warm = ca.MX.sym("y_warm", 20), ca.MX.sym("G_warm", n, 20)
     predicted = q_warm + G_warm @ (y - y_warm)
     parts: dict[str, list[ca.MX]] = {key: [] for key in (
-        "q", "qd", "qdd", "res", "G", "act", "act_d", "P", "fk", "fk_res", "phi", "K", "k")}
+        "q", "qd", "qdd", "res", "G", "act", "act_d", "P", "fk", "fk_res", "phi", "K", "k",
+        "spine_mode")}
     spine_gamma = _spine_function(spine)
     y_start = 0
     for sub in tree.submechanisms:
@@ -71,7 +77,9 @@ def build_functions(tree: SpanningTree, joint_order: tuple[str, ...],
         warm, predicted_l = q_warm[local], predicted[local]
         inverse = LoopClosure(sub, sub.independent)
         if sub.kind == "6UPS":
-            q_l, qd_l, qdd_l, G_l = spine_gamma(y_l, yd_l, ydd_l)
+            q_l, qd_l, qdd_l, G_l, J, det_J = spine_gamma(y_l, yd_l, ydd_l)
+            J_inverse = ca.solve(J, ca.MX.eye(6), LINEAR_SOLVER)
+            parts["spine_mode"] = [det_J, ca.norm_fro(J) * ca.norm_fro(J_inverse)]
         else:
             u = predicted_l[list(inverse.free)]
             for _ in range(NEWTON_STEPS):
@@ -92,7 +100,7 @@ def build_functions(tree: SpanningTree, joint_order: tuple[str, ...],
         forward = LoopClosure(sub, sub.actuated, "forward")
         u_f = warm[list(forward.free)]
         for _ in range(NEWTON_STEPS):
-            u_f = forward.newton_step(a_l, u_f)
+            u_f = forward.newton_step(a_l, u_f, FORWARD_MAX_STEP)
         parts["fk"].append(forward.join(a_l, u_f))
         parts["fk_res"].append(forward.residual(a_l, u_f))
         q_sub, qd_sub = q_in[local], qd_in[local]
@@ -108,9 +116,9 @@ def build_functions(tree: SpanningTree, joint_order: tuple[str, ...],
         "resolve_cycle", [y, yd, ydd, q_warm, y_warm, G_warm],
         [dense(stack("q")), dense(stack("qd")), dense(stack("qdd")),
          dense(ca.vertcat(*parts["res"])), dense(G), dense(ca.vertcat(*parts["act"])),
-         dense(ca.vertcat(*parts["act_d"])), dense(P)],
+         dense(ca.vertcat(*parts["act_d"])), dense(P), dense(ca.vertcat(*parts["spine_mode"]))],
         ["y", "yd", "ydd", "q_warm", "y_warm", "G_warm"],
-        ["q", "qd", "qdd", "residual", "G", "act", "act_d", "P"])
+        ["q", "qd", "qdd", "residual", "G", "act", "act_d", "P", "spine_mode"])
     forward = ca.Function("forward_step", [act_in, q_warm],
                           [dense(stack("fk")), dense(ca.vertcat(*parts["fk_res"]))],
                           ["act", "q_warm"], ["q", "residual"])

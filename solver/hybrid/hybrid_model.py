@@ -18,15 +18,17 @@ from solver.hybrid.assembly import assemble
 from solver.hybrid.compiled import CompiledFunction, compile_library, load
 from solver.hybrid.errors import (
     ActuatorOutOfRange,
+    AssemblyModeError,
     InvalidInput,
     LoopClosureError,
+    NearSingularity,
     OutOfRange,
     UnknownFrame,
 )
 from solver.hybrid.explicit_model import build_functions, geometry_key
 from solver.hybrid.mass_distribution import match_tree_abstraction
 from solver.hybrid.spanning_tree import SpanningTree, to_pinocchio, to_urdf
-from solver.hybrid.spine_stewart import StewartGeometry, layout
+from solver.hybrid.spine_stewart import SPINE_MAX_CONDITION, StewartGeometry, layout
 from solver.model import ExoModel, build_model
 from solver.model.limits import actuators, independent_joint_names, joint_range
 
@@ -96,8 +98,9 @@ class HybridModel:
         self._motion = (np.zeros(self.model.nq), np.zeros(self.model.nv), np.zeros(self.model.nv))
         self._q_design = np.zeros(len(self.joint_names))
         self.last_iterations = 0  # resolve_cycle calls (Newton steps) of the last resolution
-        self._q_design = self._solve(np.zeros(20), np.zeros(20), np.zeros(20),
-                                     self._q_design, False)[0].copy()
+        design = self._solve(_ZERO, _ZERO, _ZERO, self._q_design, False)
+        self._q_design = design[0].copy()
+        self._spine_mode = float(np.sign(design[8][0]))  # sign(det J) of the built platform
 
     # -- counts -------------------------------------------------------------------------
     @property
@@ -175,13 +178,30 @@ class HybridModel:
         np.copyto(inputs[5], f.outputs[4])
         return f.outputs
 
-    def _cycle(self, y: np.ndarray, yd: np.ndarray, ydd: np.ndarray) -> list[np.ndarray]:
-        """Warm-started resolution from the last solution (or the design configuration)."""
+    def _cycle(self, y: np.ndarray, yd: np.ndarray, ydd: np.ndarray,
+               check_actuators: bool = False, check_mode: bool = True) -> list[np.ndarray]:
+        """Warm-started resolution from the last solution (or the design configuration).
+
+        ``check_actuators``: raise ActuatorOutOfRange outside Table I (tested first);
+        ``check_mode``: raise AssemblyModeError / NearSingularity if the spine pose is in
+        another assembly mode or its twist-Jacobian condition is above SPINE_MAX_CONDITION.
+        """
         f = self._resolve
         if np.abs(y - f.inputs[4]).max() <= WARM_START_RADIUS:
-            return self._solve(y, yd, ydd, f.inputs[3], True)
-        f.inputs[5][:] = 0.0
-        return self._solve(y, yd, ydd, self._q_design, False)
+            out = self._solve(y, yd, ydd, f.inputs[3], True)
+        else:
+            f.inputs[5][:] = 0.0
+            out = self._solve(y, yd, ydd, self._q_design, False)
+        if check_actuators:
+            self.check_actuators(out[5])
+        determinant, condition = out[8]
+        if check_mode and not (determinant * self._spine_mode > 0.0
+                               and condition <= SPINE_MAX_CONDITION):
+            spine = self.submechanisms[0].name
+            if not determinant * self._spine_mode > 0.0:
+                raise AssemblyModeError(spine, float(determinant), self._spine_mode)
+            raise NearSingularity(spine, float(condition), SPINE_MAX_CONDITION)
+        return out
 
     def resolve(self, y: object, yd: object | None = None, ydd: object | None = None,
                 check_actuators: bool = True) -> Resolution:
@@ -189,15 +209,15 @@ class HybridModel:
 
         ``y``, ``yd``, ``ydd``: the 20 independent joints in tree-abstraction order (m, rad and
         their rates); q in the joint order of spanning_tree.urdf. Raises OutOfRange outside
-        Table II, ActuatorOutOfRange if an actuator would leave Table I, LoopClosureError if
-        a loop cannot be closed.
+        Table II, ActuatorOutOfRange if an actuator would leave Table I, AssemblyModeError or
+        NearSingularity for a spine pose the built platform cannot take (another assembly
+        mode, or a twist-Jacobian condition above SPINE_MAX_CONDITION), LoopClosureError if a
+        loop cannot be closed.
         """
         y = self.check_independent(y)
         yd = _ZERO if yd is None else _vector("yd", yd, 20)
         ydd = _ZERO if ydd is None else _vector("ydd", ydd, 20)
-        out = self._cycle(y, yd, ydd)
-        if check_actuators:
-            self.check_actuators(out[5])
+        out = self._cycle(y, yd, ydd, check_actuators)
         return Resolution(out[0].copy(), out[1].copy(), out[2].copy())
 
     def explicit_constraints(self, y: object, yd: object | None = None
@@ -238,17 +258,19 @@ class HybridModel:
                                    y_guess: object | None = None) -> np.ndarray:
         """Forward kinematics: the 20 independent joints from measured actuator positions.
 
-        Newton on phi(q) = 0 with the actuated joints fixed, from ``y_guess`` (the last
-        measured state, one or two iterations) or, without a guess, by continuation in
-        actuator space from the design configuration (which may reach another assembly mode of
-        the spine far from it, docs/hybrid-model.md). Raises ActuatorOutOfRange outside
-        Table I, LoopClosureError when the mechanism cannot be assembled and OutOfRange if
-        the result leaves Table II.
+        Newton on phi(q) = 0 with the actuated joints fixed and each step limited to
+        FORWARD_MAX_STEP per joint, from ``y_guess`` (the last measured state, one or two
+        iterations) or, without a guess, by continuation in actuator space from the design
+        configuration. Raises ActuatorOutOfRange outside Table I, LoopClosureError when the
+        mechanism cannot be assembled, OutOfRange if the result leaves Table II, and
+        AssemblyModeError or NearSingularity if Newton landed in another assembly mode of the
+        spine or next to a singularity (where the answer cannot be trusted).
         """
         act = _vector("actuator_positions", actuator_positions, 20)
         self.check_actuators(act)
         if y_guess is not None:
-            start = self.resolve(y_guess, check_actuators=False).q
+            guess = self.check_independent(y_guess, "y_guess")
+            start = self._cycle(guess, _ZERO, _ZERO, check_mode=False)[0].copy()
             q = self._forward_solve(act, start)
         else:
             # continuation from the design configuration keeps the assembly mode of every
@@ -257,8 +279,10 @@ class HybridModel:
             design_act = self._q_design[self.actuated_index]
             for fraction in np.linspace(0.0, 1.0, CONTINUATION_STEPS + 1)[1:]:
                 q = self._forward_solve(design_act + fraction * (act - design_act), q)
-        y = q[self.independent_index].copy()
-        return self.check_independent(y, "independent joints from actuators")
+        y = self.check_independent(q[self.independent_index].copy(),
+                                   "independent joints from actuators")
+        self._cycle(y, _ZERO, _ZERO)  # the spine's assembly-mode and conditioning test
+        return y
 
     def _forward_solve(self, act: np.ndarray, q_start: np.ndarray) -> np.ndarray:
         """Newton with the actuated joints fixed at ``act`` from ``q_start``; returns q."""
@@ -266,7 +290,7 @@ class HybridModel:
         f.inputs[0][:], f.inputs[1][:] = act, q_start
         f()
         iterations = 1
-        while f.outputs[1].max() > RESIDUAL_TOLERANCE_M:
+        while not f.outputs[1].max() <= RESIDUAL_TOLERANCE_M:  # NaN stays in the loop
             if iterations >= MAX_ITERATIONS or not np.all(np.isfinite(f.outputs[1])):
                 worst = int(np.nanargmax(np.nan_to_num(f.outputs[1], nan=np.inf)))
                 raise LoopClosureError(self.submechanisms[worst].name,
@@ -321,8 +345,7 @@ class HybridModel:
         the fixed, upright pelvis. The arrays are overwritten by the next call.
         """
         y = self.check_independent(y)
-        out = self._cycle(y, _vector("yd", yd, 20), _vector("ydd", ydd, 20))
-        self.check_actuators(out[5])
+        out = self._cycle(y, _vector("yd", yd, 20), _vector("ydd", ydd, 20), True)
         q, v, a = self._motion
         for buffer, base_part, tree_part in zip(self._motion, base or self._fixed_base, out[:3],
                                                 strict=True):

@@ -71,11 +71,18 @@ class LoopClosure:
         """Local joint vector q from the fixed part y and the dependent part u."""
         return ca.vertcat(y, u)[self.to_local]
 
-    def newton_step(self, y: ca.MX, u: ca.MX) -> ca.MX:
-        """u after one Newton step, u - K_u^-1 phi(q)."""
+    def newton_step(self, y: ca.MX, u: ca.MX, max_step: float | None = None) -> ca.MX:
+        """u after one Newton step, u - K_u^-1 phi(q).
+
+        ``max_step`` (m or rad) scales the step down so that no joint moves farther: far
+        from the solution (a poor guess) Newton then creeps instead of diverging.
+        """
         q = self.join(y, u)
         K_u, _ = self.split_K(q)
-        return u - ca.solve(K_u, self.phi(q), LINEAR_SOLVER)
+        step = ca.solve(K_u, self.phi(q), LINEAR_SOLVER)
+        if max_step is not None:
+            step = step * ca.fmin(1.0, max_step / ca.fmax(ca.norm_inf(step), 1e-300))
+        return u - step
 
     def residual(self, y: ca.MX, u: ca.MX) -> ca.MX:
         """||phi(q)||_2 in m."""

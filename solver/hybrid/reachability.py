@@ -43,17 +43,24 @@ def actuator_image(exo: ExoModel, sub: str, y: np.ndarray) -> np.ndarray:
     return rotary_3rus.motor_angles(lay, rotary_3rus.rotations(kind, side, y))
 
 
-def _spine_condition(exo: ExoModel, y: np.ndarray) -> np.ndarray:
-    lay = spine_stewart.layout(spine_stewart.StewartGeometry(),
-                               exo.description.dimensions.spine_origin_m)
-    return spine_stewart.jacobian_condition(lay, y)
+def reachable_mask(exo: ExoModel, sub: str, y: np.ndarray, margin: float = 0.0) -> np.ndarray:
+    """Which rows of ``y`` (N x k, one submechanism) the built robot can take.
 
-
-def _inside(sub: str, act: np.ndarray) -> np.ndarray:
+    Every actuator inside Table I shrunk by ``margin`` (m or rad), and for the spine the test
+    `HybridModel.resolve` applies: the design assembly mode and a twist-Jacobian condition
+    at most SPINE_MAX_CONDITION (`spine_stewart.in_design_mode`).
+    """
     specs = [a for a in actuators() if a.submechanism == sub]
-    lower, upper = np.array([s.lower for s in specs]), np.array([s.upper for s in specs])
+    lower = np.array([s.lower for s in specs]) + margin
+    upper = np.array([s.upper for s in specs]) - margin
+    act = actuator_image(exo, sub, y)
     with np.errstate(invalid="ignore"):
-        return np.all((act >= lower) & (act <= upper), axis=1)
+        keep = np.all((act >= lower) & (act <= upper), axis=1)
+    if sub == "S1_spine":
+        lay = spine_stewart.layout(spine_stewart.StewartGeometry(),
+                                   exo.description.dimensions.spine_origin_m)
+        keep &= spine_stewart.in_design_mode(lay, y)
+    return keep
 
 
 def _box(indices: list[int]) -> tuple[np.ndarray, np.ndarray]:
@@ -63,48 +70,45 @@ def _box(indices: list[int]) -> tuple[np.ndarray, np.ndarray]:
 
 
 def reachable_share(exo: ExoModel, samples: int = 200_000, seed: int = 0) -> dict[str, float]:
-    """Monte-Carlo share of each submechanism's Table II box inside Table I, and the total."""
+    """Monte-Carlo share of each submechanism's Table II box it reaches, and the total.
+
+    Reached means `reachable_mask`: actuators inside Table I and, for the spine, the design
+    assembly mode away from singularities. ``S1_spine_strokes_only`` is the spine share by
+    actuator ranges alone, for comparison.
+    """
     rng = np.random.default_rng(seed)
     shares: dict[str, float] = {}
     for sub, idx in _blocks():
         lower, upper = _box(idx)
         y = rng.uniform(lower, upper, size=(samples, len(idx)))
-        shares[sub] = float(np.mean(_inside(sub, actuator_image(exo, sub, y))))
+        shares[sub] = float(np.mean(reachable_mask(exo, sub, y)))
         if sub == "S1_spine":
-            inside = _inside(sub, actuator_image(exo, sub, y))
-            well = _spine_condition(exo, y) < SPINE_MAX_CONDITION
-            shares["S1_spine_well_conditioned"] = float(np.mean(inside & well))
-    shares["total"] = float(np.prod([v for k, v in shares.items() if k.startswith("S")
-                                     and not k.endswith("conditioned")]))
+            specs = [a for a in actuators() if a.submechanism == sub]
+            act = actuator_image(exo, sub, y)
+            with np.errstate(invalid="ignore"):
+                strokes = np.all((act >= [s.lower for s in specs])
+                                 & (act <= [s.upper for s in specs]), axis=1)
+            shares["S1_spine_strokes_only"] = float(np.mean(strokes))
+    shares["total"] = float(np.prod([shares[sub] for sub in _SUBS]))
     return shares
 
 
-SPINE_MAX_CONDITION = 200.0  # twist-Jacobian condition number a real platform works within
-
-
-def sample_reachable(exo: ExoModel, count: int, seed: int = 0, margin: float = 0.0,
-                     spine_max_condition: float | None = SPINE_MAX_CONDITION) -> np.ndarray:
+def sample_reachable(exo: ExoModel, count: int, seed: int = 0, margin: float = 0.0
+                     ) -> np.ndarray:
     """``count`` uniform samples (count x 20) of the reachable part of the Table II box.
 
-    ``margin`` shrinks the actuator ranges (m or rad) so samples stay strictly inside;
-    ``spine_max_condition`` leaves out spine poses near a singularity (None keeps them).
+    Reachable as in `reachable_mask`; ``margin`` shrinks the actuator ranges (m or rad) so
+    samples stay strictly inside.
     """
     rng = np.random.default_rng(seed)
     out = np.empty((count, 20))
     for sub, idx in _blocks():
         lower, upper = _box(idx)
-        specs = [a for a in actuators() if a.submechanism == sub]
-        a_lo = np.array([s.lower for s in specs]) + margin
-        a_hi = np.array([s.upper for s in specs]) - margin
         found: list[np.ndarray] = []
         total = 0
         while total < count:
             y = rng.uniform(lower, upper, size=(max(4 * count, 10_000), len(idx)))
-            act = actuator_image(exo, sub, y)
-            with np.errstate(invalid="ignore"):
-                keep = np.all((act >= a_lo) & (act <= a_hi), axis=1)
-            if sub == "S1_spine" and spine_max_condition is not None:
-                keep &= _spine_condition(exo, y) < spine_max_condition
+            keep = reachable_mask(exo, sub, y, margin)
             found.append(y[keep])
             total += int(keep.sum())
         out[:, idx] = np.concatenate(found)[:count]

@@ -154,13 +154,55 @@ def strokes(lay: StewartLayout, y: np.ndarray) -> np.ndarray:
     return np.linalg.norm(tips - lay.base[None], axis=2) - lay.min_length[None]
 
 
-def jacobian_condition(lay: StewartLayout, y: np.ndarray) -> np.ndarray:
-    """Condition number of the twist Jacobian [n_k, (R b_k) x n_k] for a batch of poses.
+SPINE_MAX_CONDITION = 1000.0  # Frobenius condition number of the twist Jacobian, at most
 
-    Large values mean a pose near a singularity, where the platform cannot hold a load.
+
+def twist_jacobian(lay: StewartLayout, y: np.ndarray) -> np.ndarray:
+    """Twist Jacobian J (N x 6 x 6) with rows [n_k, (R b_k) x n_k] for a batch of poses.
+
+    ``J`` maps the platform twist (linear, angular; pelvis frame) to the leg rates; sign(det J)
+    tells the assembly mode, det J = 0 is a singularity.
     """
     R = np.array(_rotation_xyz(y[:, 3], y[:, 4], y[:, 5], lib=np)).transpose(2, 0, 1)
     arms = np.einsum("nij,kj->nki", R, lay.platform)
     legs = lay.origin + y[:, None, :3] + arms - lay.base[None]
     n = legs / np.linalg.norm(legs, axis=2)[..., None]
-    return np.linalg.cond(np.concatenate([n, np.cross(arms, n)], axis=2))
+    return np.concatenate([n, np.cross(arms, n)], axis=2)
+
+
+def twist_jacobian_sx(lay: StewartLayout, y: ca.SX) -> ca.SX:
+    """`twist_jacobian` of one pose as a CasADi expression (6 x 6)."""
+    R = _rotation_xyz(y[3], y[4], y[5])
+    R = ca.vertcat(*(ca.horzcat(*row) for row in R))
+    rows = []
+    for k in range(6):
+        arm = R @ ca.DM(lay.platform[k])
+        leg = ca.DM(lay.origin) + y[0:3] + arm - ca.DM(lay.base[k])
+        n = leg / ca.norm_2(leg)
+        rows.append(ca.horzcat(n.T, ca.cross(arm, n).T))
+    return ca.vertcat(*rows)
+
+
+def design_mode(lay: StewartLayout) -> float:
+    """sign(det J) at the design pose y = 0: the assembly mode the platform is built in."""
+    return float(np.sign(np.linalg.det(twist_jacobian(lay, np.zeros((1, 6)))[0])))
+
+
+def assembly_measures(lay: StewartLayout, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """det J and the Frobenius condition number ||J||_F ||J^-1||_F for a batch of poses.
+
+    The same two numbers the compiled resolution returns (`explicit_model`), so that
+    reachability, sampling and resolution apply one test: sign(det J) equal to
+    `design_mode` and condition at most `SPINE_MAX_CONDITION`.
+    """
+    J = twist_jacobian(lay, y)
+    det = np.linalg.det(J)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        condition = np.linalg.cond(J, "fro")
+    return det, np.where(np.isfinite(condition), condition, np.inf)
+
+
+def in_design_mode(lay: StewartLayout, y: np.ndarray) -> np.ndarray:
+    """Mask of poses in the design assembly mode and away from singularities."""
+    det, condition = assembly_measures(lay, y)
+    return (np.sign(det) == design_mode(lay)) & (condition <= SPINE_MAX_CONDITION)

@@ -74,7 +74,7 @@ def test_fixed_base_gravity_load_is_plausible(hybrid: HybridModel) -> None:
 
 def test_cold_start_forward_kinematics_near_design(hybrid: HybridModel,
                                                   samples: np.ndarray) -> None:
-    """Without a guess: continuation from the design configuration."""
-    for y in samples[:100] * 0.3:
+    """Without a guess: continuation from the design configuration, over the reachable set."""
+    for y in samples[:200]:
         act = hybrid.actuator_positions(y)
         assert np.abs(hybrid.independent_from_actuators(act) - y).max() < 1e-9
