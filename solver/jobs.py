@@ -21,6 +21,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from solver.cache import cache_dir
 from solver.errors import Infeasible, InvalidParameters, JobCancelled, SolverError, SolverFailed
 from solver.model import ModelError, Wearer, build_model
 from solver.ocp import BACKENDS, build_problem, parse_params, solve
@@ -29,7 +30,7 @@ from solver.trajectory.plots import downsample
 
 # The casadi backend's stage derivatives take tens of seconds to build and depend only on the
 # model and the transcription; the worker keeps them here between jobs.
-DEFAULT_CASADI_CACHE_DIR = Path.home() / ".cache" / "recupera-exo" / "casadi"
+DEFAULT_CASADI_CACHE_DIR = cache_dir("casadi")
 
 __all__ = ["Infeasible", "InvalidParameters", "JobCancelled", "MotionResult", "SolverError",
            "SolverFailed", "run_motion"]
