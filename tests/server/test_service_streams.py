@@ -62,3 +62,54 @@ def test_open_streams_leave_the_connection_pool_and_the_wal_free(
         assert (busy, frames) == (0, done), "an open stream pins an old WAL snapshot"
     finally:
         con.close()
+
+
+def _follow_until_end(client: httpx.Client, job_id: int) -> tuple[threading.Event, threading.Event]:
+    """Follow a stream on a thread: (first event arrived, stream ended cleanly by the server).
+
+    A server error mid-stream aborts the chunked body, which httpx raises as a protocol
+    error: then ``ended`` is never set.
+    """
+    first, ended = threading.Event(), threading.Event()
+
+    def follow() -> None:
+        with client.stream("GET", f"/jobs/{job_id}/events", timeout=30) as answer:
+            for line in answer.iter_lines():
+                if line.startswith("data:"):
+                    first.set()
+        ended.set()
+
+    threading.Thread(target=follow, daemon=True).start()
+    return first, ended
+
+
+def _new_queued_job(service: Service, client: httpx.Client, code: str) -> tuple[int, int]:
+    patient = client.post("/patients", json={"code": code, "height_m": 1.7, "body_mass_kg": 70})
+    patient_id = patient.raise_for_status().json()["id"]
+    return patient_id, submit(client, patient_id, {"tag": code})
+
+
+@pytest.mark.parametrize("how", ["logout", "revocation"])
+def test_a_stream_ends_when_its_login_ends(service: Service, how: str) -> None:
+    client = service.login("ther_b")
+    _, job_id = _new_queued_job(service, client, f"S-{how[:3].upper()}")
+    first, ended = _follow_until_end(client, job_id)
+    assert first.wait(10)
+    if how == "logout":
+        assert client.post("/auth/logout").status_code == 204
+    else:
+        with service.login("admin") as admin:
+            [user] = [u for u in admin.get("/users").json() if u["username"] == "ther_b"]
+            admin.post(f"/users/{user['id']}/revoke-sessions").raise_for_status()
+    assert ended.wait(5), f"the stream outlived the {how}"
+
+
+def test_a_stream_ends_cleanly_when_its_patient_is_deleted(service: Service) -> None:
+    client = service.login("ther_a")
+    patient_id, job_id = _new_queued_job(service, client, "S-DEL")
+    first, ended = _follow_until_end(client, job_id)
+    assert first.wait(10)
+    assert client.delete(f"/patients/{patient_id}").status_code == 204
+    assert ended.wait(5), "the stream did not end after its job was deleted"
+    time.sleep(0.5)  # an error in the stream is logged just after the body ends
+    assert "Traceback" not in (service.data_dir / "server.log").read_text()

@@ -12,11 +12,18 @@ from fastapi.sse import EventSourceResponse, ServerSentEvent
 from sqlalchemy import select
 
 from server.api import access
-from server.api.deps import DatabaseDep, ReadSession, SettingsDep, TherapistOrEngineer
+from server.api.deps import (
+    AuthSessionDep,
+    DatabaseDep,
+    ReadSession,
+    SettingsDep,
+    TherapistOrEngineer,
+)
 from server.api.schemas.common import ERROR_RESPONSES, PathId
 from server.api.schemas.jobs import JobPublic
 from server.db.sessions import Database
-from server.models import Job, JobState, MotionRequest, Role
+from server.errors import NotFound
+from server.models import AuthSession, Job, JobState, MotionRequest, Role
 from server.queue import claims
 
 router = APIRouter(prefix="/jobs", tags=["jobs"], responses=ERROR_RESPONSES)
@@ -64,9 +71,17 @@ def _visible_job_id(job_id: PathId, user: TherapistOrEngineer, db: DatabaseDep) 
 VisibleJobId = Annotated[int, Depends(_visible_job_id)]
 
 
-def _read_job(db: Database, job_id: int) -> tuple[JobPublic, int]:
+def _read_job(db: Database, job_id: int, auth_id: int) -> tuple[JobPublic, int] | None:
+    """The job and its progress sequence number, or None once the stream must end: the
+    login was revoked (logout, admin, deactivation) or the job is gone or out of reach."""
     with db.session("read") as session:
-        job = session.get(Job, job_id)
+        auth = session.get(AuthSession, auth_id)
+        if auth is None or auth.revoked_at is not None or not auth.user.active:
+            return None
+        try:
+            job = access.job_for(session, auth.user, job_id)
+        except NotFound:
+            return None
         return job_public(job), job.progress_seq
 
 
@@ -82,11 +97,12 @@ _JSON_ERRORS = {
 
 @router.get("/{job_id}/events", response_class=EventSourceResponse, responses=_JSON_ERRORS)
 async def job_events(
-    visible_id: VisibleJobId, db: DatabaseDep, settings: SettingsDep
+    visible_id: VisibleJobId, auth: AuthSessionDep, db: DatabaseDep, settings: SettingsDep
 ) -> AsyncIterator[ServerSentEvent]:
     """Server-sent events: ``state`` on each state change, ``progress`` on each new
-    iteration report; the stream ends after a terminal state (or after ``sse_max_s`` [s],
-    when the client reconnects).
+    iteration report; the stream ends after a terminal state, when the login ends
+    (logout, revocation, deactivation), when the job is deleted or out of reach, or after
+    ``sse_max_s`` [s], when the client reconnects.
 
     Each event's data is the job as ``GET /jobs/{id}`` returns it; its id is the job's
     progress sequence number.
@@ -94,7 +110,10 @@ async def job_events(
     deadline = time.monotonic() + settings.sse_max_s
     last_seq, last_state = -1, None
     while True:
-        job, seq = await anyio.to_thread.run_sync(_read_job, db, visible_id)
+        current = await anyio.to_thread.run_sync(_read_job, db, visible_id, auth.id)
+        if current is None:
+            return
+        job, seq = current
         if job.state != last_state or seq != last_seq:
             event = "state" if job.state != last_state else "progress"
             yield ServerSentEvent(event=event, data=job.model_dump(mode="json"), id=str(seq))
