@@ -1,14 +1,16 @@
 """C code generation of CasADi functions, compilation with gcc, and a ctypes caller.
 
 The shared library is cached under a build directory, keyed by a hash of the kinematic
-geometry and of this code generator's version, and rebuilt automatically when missing, so a
-fresh clone works offline. Calls go straight to the generated C entry points through ctypes
-with preallocated buffers: no CasADi or numpy allocation per call.
+geometry and of this code generator's version, verified against a sha256 sidecar before it
+is loaded and rebuilt automatically when missing or corrupt, so a fresh clone works offline.
+Calls go straight to the generated C entry points through ctypes with preallocated buffers:
+no CasADi or numpy allocation per call.
 """
 
 from __future__ import annotations
 
 import ctypes
+import hashlib
 import os
 import shutil
 import subprocess
@@ -60,10 +62,66 @@ class CompiledFunction:
         return self.outputs[index].reshape((cols, rows)).T
 
 
+def _sidecar(target: Path) -> Path:
+    """The sha256 file next to a cached library."""
+    return target.with_name(target.name + ".sha256")
+
+
+def _digest(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def _remove(target: Path) -> None:
+    """Delete a cached library and its sidecar (missing files are fine)."""
+    for path in (target, _sidecar(target)):
+        path.unlink(missing_ok=True)
+
+
+def verified(target: Path) -> bool:
+    """True if ``target`` exists and matches its sha256 sidecar; deletes a bad pair.
+
+    A library without a sidecar, with a mismatching one (truncated or zero-length by a crash
+    or a full disk) or unreadable is removed, so that the caller rebuilds it: loading a
+    corrupt shared object can kill the process (SIGBUS in the dynamic loader).
+    """
+    if not target.exists():
+        return False  # a concurrent builder may have written the sidecar but not the library
+    try:
+        good = _sidecar(target).read_text().strip() == _digest(target)
+    except OSError:
+        good = False
+    if not good:
+        _remove(target)
+    return good
+
+
+def _write_durably(path: Path, data: bytes | None = None) -> None:
+    """Write ``data`` to ``path`` (or keep its content) and fsync it."""
+    with open(path, "wb" if data is not None else "rb+") as stream:
+        if data is not None:
+            stream.write(data)
+        stream.flush()
+        os.fsync(stream.fileno())
+
+
+def _fsync_directory(directory: Path) -> None:
+    descriptor = os.open(directory, os.O_RDONLY)
+    try:
+        os.fsync(descriptor)
+    finally:
+        os.close(descriptor)
+
+
 def compile_library(functions: list[ca.Function], build_dir: Path, key: str) -> Path:
-    """Path of the compiled library for ``functions``, generating and compiling it if missing."""
+    """Path of the compiled library for ``functions``, generating and compiling it if missing.
+
+    A cached library is used only if its sha256 sidecar matches (`verified`). A new one is
+    compiled in a scratch folder, fsynced, and renamed into place after its sidecar (both
+    atomic), then the folder is fsynced: a crash or a concurrent builder never leaves a
+    library that passes the check but is incomplete.
+    """
     target = build_dir / f"libhybrid_{key}.so"
-    if target.exists():
+    if verified(target):
         return target
     compiler = shutil.which("gcc") or shutil.which("cc")
     if compiler is None:
@@ -80,7 +138,12 @@ def compile_library(functions: list[ca.Function], build_dir: Path, key: str) -> 
         result = subprocess.run(command, capture_output=True, text=True, check=False)
         if result.returncode != 0:
             raise CompilationError(" ".join(command), result.stderr)
-        os.replace(partial, target)  # atomic: concurrent builders never see a partial file
+        _write_durably(partial)
+        sidecar = Path(scratch) / _sidecar(target).name
+        _write_durably(sidecar, (_digest(partial) + "\n").encode())
+        os.replace(sidecar, _sidecar(target))
+        os.replace(partial, target)
+        _fsync_directory(build_dir)
     return target
 
 
@@ -88,3 +151,21 @@ def load(path: Path, functions: list[ca.Function]) -> dict[str, CompiledFunction
     """Callers for ``functions`` from the compiled library at ``path``."""
     library = ctypes.CDLL(str(path))
     return {f.name(): CompiledFunction(library, f) for f in functions}
+
+
+def load_or_rebuild(functions: list[ca.Function], build_dir: Path, key: str
+                    ) -> tuple[Path, dict[str, CompiledFunction]]:
+    """Compile if needed and load; a library the loader rejects is deleted and rebuilt once.
+
+    Raises CompilationError if the rebuilt library cannot be loaded either.
+    """
+    path = compile_library(functions, build_dir, key)
+    try:
+        return path, load(path, functions)
+    except OSError:
+        _remove(path)
+    path = compile_library(functions, build_dir, key)
+    try:
+        return path, load(path, functions)
+    except OSError as error:
+        raise CompilationError(f"load {path}", str(error)) from error

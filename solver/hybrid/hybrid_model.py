@@ -15,7 +15,7 @@ import pinocchio as pin
 
 from solver.cache import cache_dir
 from solver.hybrid.assembly import assemble
-from solver.hybrid.compiled import CompiledFunction, compile_library, load
+from solver.hybrid.compiled import CompiledFunction, load, load_or_rebuild
 from solver.hybrid.errors import (
     ActuatorOutOfRange,
     AssemblyModeError,
@@ -388,7 +388,8 @@ def build_hybrid_model(exo: ExoModel | None = None, build_dir: Path | None = Non
     joint_order = tuple(to_pinocchio(to_urdf(tree)).names[2:])
     spine = layout(StewartGeometry(), exo.description.dimensions.spine_origin_m)
     functions = build_functions(tree, joint_order, spine)
-    library = compile_library(functions, build_dir or cache_dir("hybrid"), geometry_key(tree))
-    first = HybridModel(exo, tree, load(library, functions), library)
+    library, compiled = load_or_rebuild(functions, build_dir or cache_dir("hybrid"),
+                                        geometry_key(tree))
+    first = HybridModel(exo, tree, compiled, library)
     matched = match_tree_abstraction(first)
     return HybridModel(exo, matched, load(library, functions), library)

@@ -45,5 +45,7 @@ def test_fresh_build_directory_compiles_the_library(tmp_path: Path) -> None:
 
     hybrid = build_hybrid_model(build_dir=tmp_path)
     assert hybrid.library.parent == tmp_path and hybrid.library.exists()
-    assert [p.suffix for p in tmp_path.iterdir()] == [".so"]  # no scratch files left
+    # the library and its sha256 sidecar, no scratch files left
+    assert sorted(p.name for p in tmp_path.iterdir()) == [hybrid.library.name,
+                                                          hybrid.library.name + ".sha256"]
     assert hybrid.counts()["constraints"] == 102
