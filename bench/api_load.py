@@ -58,6 +58,10 @@ class BenchResult:
     series: dict[str, list[float]]
 
 
+def check_params(_kind: str, _params: dict[str, Any]) -> None:
+    """``POST /motions``'s parameter check for :func:`run_motion`: any params are fine."""
+
+
 def run_motion(
     kind: str,
     params: dict[str, Any],
@@ -137,6 +141,8 @@ class Bench:
                 ),
             }
         )
+        if runner.startswith("api_load:"):  # its params are not the solver's
+            self.env["EXO_PARAMS_CHECKER"] = "api_load:check_params"
         self.data_dir = data_dir
         self.password = secrets.token_urlsafe(16)
         db = Database(make_engine(Settings(data_dir=data_dir)))

@@ -12,6 +12,7 @@ from pydantic import AliasChoices, Field, field_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
 DEFAULT_JOB_RUNNER = "solver.jobs:run_motion"
+DEFAULT_PARAMS_CHECKER = "server.motion_params:check_with_solver"
 
 
 class Settings(BaseSettings):
@@ -30,6 +31,10 @@ class Settings(BaseSettings):
     max_attempts: int = Field(3, ge=1, description="Claims of one job before it is failed.")
     payload_limit_bytes: int = Field(1_048_576, ge=1024)
     job_runner: str = Field(DEFAULT_JOB_RUNNER, description="`module:function` of the solver.")
+    params_checker: str = Field(
+        DEFAULT_PARAMS_CHECKER,
+        description="`module:function(kind, params)` checking motion params at POST /motions.",
+    )
     worker_poll_s: float = Field(0.5, gt=0, description="Idle wait between queue polls.")
     progress_interval_s: float = Field(0.25, gt=0, description="Min. period of progress writes.")
     sse_poll_s: float = Field(0.2, gt=0, description="Period of the progress stream's reads.")
@@ -41,12 +46,12 @@ class Settings(BaseSettings):
         None, description="Static console files served at /console; default: console/static."
     )
 
-    @field_validator("job_runner")
+    @field_validator("job_runner", "params_checker")
     @classmethod
     def _check_import_path(cls, value: str) -> str:
         module, sep, attribute = value.partition(":")
         if not sep or not module or not attribute:
-            raise ValueError(f"job_runner must read 'module:function', got {value!r}")
+            raise ValueError(f"must read 'module:function', got {value!r}")
         return value
 
     @property

@@ -25,6 +25,7 @@ from server.api.routes import (
 )
 from server.db.engine import make_engine
 from server.db.sessions import Database
+from server.motion_params import resolve_params_checker
 from server.settings import Settings
 
 
@@ -52,6 +53,7 @@ def create_app(settings: Settings, database: Database | None = None) -> FastAPI:
     )
     app.state.settings = settings
     app.state.database = db
+    app.state.params_checker = resolve_params_checker(settings.params_checker)
     install_error_handlers(app)
     app.add_middleware(PayloadLimitMiddleware, limit_bytes=settings.payload_limit_bytes)
     api = APIRouter(prefix=API_PREFIX)

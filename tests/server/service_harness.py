@@ -29,6 +29,7 @@ from server.settings import Settings
 HERE = Path(__file__).resolve().parent
 PG_DSN = "host=127.0.0.1 port=5432 user=postgres dbname=postgres connect_timeout=3"
 TEST_RUNNER = "service_runner:run_motion"
+TEST_PARAMS_CHECKER = "service_runner:check_params"
 USERS = {
     "admin": Role.ADMIN,
     "engineer": Role.ENGINEER,
@@ -208,6 +209,7 @@ def prepare_service(data_dir: Path, database_url: str | None = None, **settings:
     env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(HERE), env.get("PYTHONPATH")]))
     env["EXO_DATA_DIR"] = str(data_dir)
     env["EXO_JOB_RUNNER"] = TEST_RUNNER
+    env["EXO_PARAMS_CHECKER"] = TEST_PARAMS_CHECKER
     env["EXO_TEST_LEDGER"] = str(data_dir / "ledger.txt")
     defaults = {
         "lease_s": "2",

@@ -51,6 +51,12 @@ def _ledger(event: str, tag: str) -> None:
         os.fsync(ledger.fileno())
 
 
+def check_params(kind: str, params: dict[str, Any]) -> None:
+    """The synchronous check of ``POST /motions``: ``reject`` names a field to refuse."""
+    if params.get("reject"):
+        raise InvalidParameters(str(params["reject"]), f"rejected for {kind} by the test checker")
+
+
 def run_motion(
     kind: str,
     params: dict[str, Any],

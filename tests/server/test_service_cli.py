@@ -12,7 +12,7 @@ from pathlib import Path
 
 import httpx
 import pytest
-from service_harness import HERE, TEST_RUNNER
+from service_harness import HERE, TEST_PARAMS_CHECKER, TEST_RUNNER
 
 pytestmark = pytest.mark.slow
 
@@ -22,6 +22,7 @@ def _env(data_dir: Path, **extra: str) -> dict[str, str]:
     env.pop("DATABASE_URL", None)
     env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(HERE), env.get("PYTHONPATH")]))
     env["EXO_JOB_RUNNER"] = TEST_RUNNER
+    env["EXO_PARAMS_CHECKER"] = TEST_PARAMS_CHECKER
     env["EXO_WORKER_POLL_S"] = "0.05"
     env.update({f"EXO_{key.upper()}": value for key, value in extra.items()})
     return env

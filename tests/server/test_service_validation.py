@@ -9,11 +9,12 @@ from collections.abc import Iterator
 import httpx
 import pytest
 import service_runner
-from service_harness import Service
+from service_harness import Service, prepare_service
 from sqlalchemy import func, select
 
 from server.models import Approval, Job, MotionRequest, Patient
 from server.queue.worker import Worker
+from server.settings import DEFAULT_PARAMS_CHECKER as DEFAULT_CHECKER
 
 
 @pytest.fixture(scope="module")
@@ -231,3 +232,54 @@ def test_an_aware_scheduled_time_is_stored_in_utc(
     answer = client.post("/sessions", json=body)
     assert answer.status_code == 201, answer.text
     assert answer.json()["scheduled_for"].startswith("2030-01-01T08:00:00")
+
+
+def test_params_the_checker_refuses_get_422_at_once_and_queue_nothing(
+    service: Service, client: httpx.Client, patient_id: int
+) -> None:
+    jobs_before = _count(service, Job)
+    body = {"patient_id": patient_id, "type": "walk", "params": {"reject": "step_length_m"}}
+    answer = client.post("/motions", json=body)
+    assert answer.status_code == 422, answer.text
+    [error] = answer.json()["detail"]
+    assert error["loc"] == ["body", "params", "step_length_m"]
+    assert "rejected for walk" in error["msg"]
+    assert _count(service, Job) == jobs_before
+
+
+@pytest.fixture(scope="module")
+def solver_checked(tmp_path_factory: pytest.TempPathFactory) -> Iterator[httpx.Client]:
+    """A server checking motion params with the default checker, the solver's parser."""
+    pytest.importorskip("solver.ocp", reason="solver not available")
+    svc = prepare_service(tmp_path_factory.mktemp("solver-checked"), params_checker=DEFAULT_CHECKER)
+    svc.start_server()
+    with svc.login("ther_a") as therapist:
+        yield therapist
+    svc.stop()
+
+
+@pytest.mark.parametrize(
+    "params, field, reason",
+    [
+        ({"duration_s": -1}, "duration_s", "outside"),
+        ({"no_such_param": 1}, "no_such_param", "unknown parameter"),
+    ],
+)
+def test_the_default_checker_is_the_solvers_parser(
+    solver_checked: httpx.Client, params: dict, field: str, reason: str
+) -> None:
+    body = {"code": "VAL-S", "height_m": 1.7, "body_mass_kg": 70}
+    patient = solver_checked.post("/patients", json=body)
+    patient_id = (
+        patient.json()["id"]
+        if patient.status_code == 201
+        else solver_checked.get("/patients").json()[0]["id"]
+    )
+    answer = solver_checked.post(
+        "/motions", json={"patient_id": patient_id, "type": "stand", "params": params}
+    )
+    assert answer.status_code == 422, answer.text
+    [error] = answer.json()["detail"]
+    assert error["loc"] == ["body", "params", field] and reason in error["msg"]
+    good = {"patient_id": patient_id, "type": "stand", "params": {"duration_s": 2.0}}
+    assert solver_checked.post("/motions", json=good).status_code == 201

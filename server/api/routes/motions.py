@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from fastapi import APIRouter, Query
+from fastapi import APIRouter, Query, Request
+from fastapi.exceptions import RequestValidationError
 from sqlalchemy import select
 from sqlalchemy.orm import Session, contains_eager
 
@@ -13,6 +14,7 @@ from server.api.schemas.common import ERROR_RESPONSES, MAX_ID, PathId
 from server.api.schemas.jobs import JobPublic
 from server.api.schemas.motions import MotionCreate, MotionPublic
 from server.models import Job, MotionRequest
+from server.motion_params import invalid_field
 from server.queue import claims
 
 router = APIRouter(prefix="/motions", tags=["motions"], responses=ERROR_RESPONSES)
@@ -36,9 +38,29 @@ def _public(job: Job) -> MotionPublic:
     )
 
 
+def _check_params(request: Request, body: MotionCreate) -> None:
+    try:
+        request.app.state.params_checker(body.type.value, dict(body.params))
+    except Exception as error:  # the checker's own error type: read by its attributes
+        bad = invalid_field(error)
+        if bad is None:
+            raise
+        field, reason = bad
+        raise RequestValidationError(
+            [{"loc": ("body", "params", field), "msg": reason, "type": "invalid_parameter"}]
+        ) from error
+
+
 @router.post("", status_code=201)
-def create_motion(body: MotionCreate, user: Therapist, db: DatabaseDep) -> MotionPublic:
-    """Request a motion for one of the caller's patients; its job is queued at once."""
+def create_motion(
+    body: MotionCreate, user: Therapist, db: DatabaseDep, request: Request
+) -> MotionPublic:
+    """Request a motion for one of the caller's patients; its job is queued at once.
+
+    ``params`` are checked first by the solver's own parser (``Settings.params_checker``):
+    bad ones answer 422 naming the parameter, and nothing is queued.
+    """
+    _check_params(request, body)
     with db.transaction("write") as session:
         access.patient_for(session, user, body.patient_id)
         motion = MotionRequest(
