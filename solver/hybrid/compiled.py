@@ -1,7 +1,7 @@
 """C code generation of CasADi functions, compilation with gcc, and a ctypes caller.
 
-The shared library is cached under a build directory, keyed by a hash of the kinematic
-geometry and of this code generator's version, verified against a sha256 sidecar before it
+The shared library is cached under a build directory, keyed by a hash of the generated C
+source, the compiler, its flags and the CasADi version, verified against a sha256 sidecar before it
 is loaded and rebuilt automatically when missing or corrupt, so a fresh clone works offline.
 Calls go straight to the generated C entry points through ctypes with preallocated buffers:
 no CasADi or numpy allocation per call.
@@ -23,6 +23,7 @@ import numpy as np
 from solver.hybrid.errors import CompilationError
 
 CC_FLAGS = ("-O2", "-fPIC", "-shared")
+SOURCE_NAME = "hybrid.c"
 
 
 class CompiledFunction:
@@ -112,29 +113,50 @@ def _fsync_directory(directory: Path) -> None:
         os.close(descriptor)
 
 
-def compile_library(functions: list[ca.Function], build_dir: Path, key: str) -> Path:
-    """Path of the compiled library for ``functions``, generating and compiling it if missing.
+def generate_source(functions: list[ca.Function]) -> str:
+    """The C source CasADi generates for ``functions`` (one file, no header)."""
+    generator = ca.CodeGenerator(SOURCE_NAME, {"with_header": False})
+    for function in functions:
+        generator.add(function)
+    return generator.dump()
 
-    A cached library is used only if its sha256 sidecar matches (`verified`). A new one is
-    compiled in a scratch folder, fsynced, and renamed into place after its sidecar (both
-    atomic), then the folder is fsynced: a crash or a concurrent builder never leaves a
-    library that passes the check but is incomplete.
+
+def library_key(source: str, compiler: str, flags: tuple[str, ...] = CC_FLAGS) -> str:
+    """Cache key: sha256 of the generated C source, the compiler, its flags and CasADi.
+
+    Any change to the geometry or to the code that generates the functions changes the
+    source, so a stale library can never be picked up.
     """
-    target = build_dir / f"libhybrid_{key}.so"
-    if verified(target):
-        return target
+    text = "\0".join([source, Path(compiler).name, *flags, ca.__version__])
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def _compiler() -> str:
     compiler = shutil.which("gcc") or shutil.which("cc")
     if compiler is None:
         raise CompilationError("gcc", "no C compiler (gcc or cc) on PATH")
+    return compiler
+
+
+def compile_library(functions: list[ca.Function], build_dir: Path) -> Path:
+    """Path of the compiled library for ``functions``, generating and compiling it if missing.
+
+    Keyed by `library_key`. A cached library is used only if its sha256 sidecar matches
+    (`verified`). A new one is compiled in a scratch folder, fsynced, and renamed into place
+    after its sidecar (both atomic), then the folder is fsynced: a crash or a concurrent
+    builder never leaves a library that passes the check but is incomplete.
+    """
+    compiler = _compiler()
+    source_text = generate_source(functions)
+    target = build_dir / f"libhybrid_{library_key(source_text, compiler)}.so"
+    if verified(target):
+        return target
     build_dir.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(dir=build_dir) as scratch:
-        source = f"hybrid_{key}.c"
-        generator = ca.CodeGenerator(source, {"with_header": False})
-        for function in functions:
-            generator.add(function)
-        generator.generate(scratch + os.sep)
+        source = Path(scratch) / SOURCE_NAME
+        source.write_text(source_text)
         partial = Path(scratch) / target.name
-        command = [compiler, *CC_FLAGS, str(Path(scratch) / source), "-o", str(partial), "-lm"]
+        command = [compiler, *CC_FLAGS, str(source), "-o", str(partial), "-lm"]
         result = subprocess.run(command, capture_output=True, text=True, check=False)
         if result.returncode != 0:
             raise CompilationError(" ".join(command), result.stderr)
@@ -153,18 +175,18 @@ def load(path: Path, functions: list[ca.Function]) -> dict[str, CompiledFunction
     return {f.name(): CompiledFunction(library, f) for f in functions}
 
 
-def load_or_rebuild(functions: list[ca.Function], build_dir: Path, key: str
+def load_or_rebuild(functions: list[ca.Function], build_dir: Path
                     ) -> tuple[Path, dict[str, CompiledFunction]]:
     """Compile if needed and load; a library the loader rejects is deleted and rebuilt once.
 
     Raises CompilationError if the rebuilt library cannot be loaded either.
     """
-    path = compile_library(functions, build_dir, key)
+    path = compile_library(functions, build_dir)
     try:
         return path, load(path, functions)
     except OSError:
         _remove(path)
-    path = compile_library(functions, build_dir, key)
+    path = compile_library(functions, build_dir)
     try:
         return path, load(path, functions)
     except OSError as error:

@@ -21,8 +21,6 @@ contiguous blocks S1..S7, so G and P are block-diagonal up to that joint permuta
 
 from __future__ import annotations
 
-import hashlib
-
 import casadi as ca
 
 from solver.hybrid.loop_closure import LINEAR_SOLVER, LoopClosure
@@ -31,14 +29,6 @@ from solver.hybrid.spine_stewart import StewartLayout, gamma_sx, twist_jacobian_
 
 NEWTON_STEPS = 1
 FORWARD_MAX_STEP = 0.05  # m or rad per forward-kinematics Newton step
-GENERATOR_VERSION = "explicit-model-5"
-
-
-def geometry_key(tree: SpanningTree) -> str:
-    """Hash of everything the kinematic functions depend on (not the masses)."""
-    text = repr([(s.joints, s.frames, s.cuts, s.independent, s.actuated)
-                 for s in tree.submechanisms]) + GENERATOR_VERSION + str(NEWTON_STEPS)
-    return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
 def _spine_function(spine: StewartLayout) -> ca.Function:

@@ -25,7 +25,7 @@ from solver.hybrid.errors import (
     OutOfRange,
     UnknownFrame,
 )
-from solver.hybrid.explicit_model import build_functions, geometry_key
+from solver.hybrid.explicit_model import build_functions
 from solver.hybrid.mass_distribution import match_tree_abstraction
 from solver.hybrid.spanning_tree import SpanningTree, to_pinocchio, to_urdf
 from solver.hybrid.spine_stewart import SPINE_MAX_CONDITION, StewartGeometry, layout
@@ -382,14 +382,13 @@ class HybridModel:
 
 def build_hybrid_model(exo: ExoModel | None = None, build_dir: Path | None = None
                        ) -> HybridModel:
-    """Assemble, compile (once per geometry, cached in ``build_dir``) and load the model."""
+    """Assemble, compile (once per generated source, cached in ``build_dir``) and load it."""
     exo = exo or build_model()
     tree = assemble(exo)
     joint_order = tuple(to_pinocchio(to_urdf(tree)).names[2:])
     spine = layout(StewartGeometry(), exo.description.dimensions.spine_origin_m)
     functions = build_functions(tree, joint_order, spine)
-    library, compiled = load_or_rebuild(functions, build_dir or cache_dir("hybrid"),
-                                        geometry_key(tree))
+    library, compiled = load_or_rebuild(functions, build_dir or cache_dir("hybrid"))
     first = HybridModel(exo, tree, compiled, library)
     matched = match_tree_abstraction(first)
     return HybridModel(exo, matched, load(library, functions), library)

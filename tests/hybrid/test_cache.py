@@ -1,7 +1,8 @@
-"""The compiled-library cache survives corrupt files (review finding 3, /tmp/rev/cache_*).
+"""The compiled-library cache survives corrupt files and never serves a stale library.
 
-A truncated library used to kill the process in the dynamic loader (SIGBUS, exit 135) and a
-zero-length one raised a raw OSError. Loading that could crash runs in a subprocess.
+Review findings 3 and 4 (/tmp/rev/cache*.py). A truncated library used to kill the process
+in the dynamic loader (SIGBUS, exit 135) and a zero-length one raised a raw OSError; loading
+that could crash runs in a subprocess.
 """
 
 from __future__ import annotations
@@ -14,10 +15,15 @@ import sys
 from collections.abc import Callable
 from pathlib import Path
 
+import casadi
 import pytest
 
-from solver.hybrid import HybridModel
-from solver.hybrid.compiled import verified
+from solver.hybrid import HybridModel, explicit_model
+from solver.hybrid.assembly import assemble
+from solver.hybrid.compiled import generate_source, library_key, verified
+from solver.hybrid.explicit_model import build_functions
+from solver.hybrid.spanning_tree import to_pinocchio, to_urdf
+from solver.hybrid.spine_stewart import StewartGeometry, layout
 
 ROOT = Path(__file__).resolve().parents[2]
 LOAD = ("import sys; from pathlib import Path; from solver.hybrid import build_hybrid_model; "
@@ -86,3 +92,33 @@ def test_library_the_loader_rejects_is_rebuilt(hybrid: HybridModel, tmp_path: Pa
     result = _load_in_subprocess(tmp_path)
     assert result.returncode == 0, result.stderr
     assert verified(target) and target.stat().st_size > 0
+
+
+def _key_of_current_generator(hybrid: HybridModel) -> str:
+    """The cache key build_hybrid_model computes, from freshly generated functions."""
+    exo = hybrid.exo
+    tree = assemble(exo)
+    order = tuple(to_pinocchio(to_urdf(tree)).names[2:])
+    spine = layout(StewartGeometry(), exo.description.dimensions.spine_origin_m)
+    source = generate_source(build_functions(tree, order, spine))
+    return library_key(source, shutil.which("gcc") or shutil.which("cc") or "cc")
+
+
+def test_key_is_the_hash_of_the_generated_source(hybrid: HybridModel,
+                                                 monkeypatch: pytest.MonkeyPatch) -> None:
+    """Review finding 4: changing gamma_sx (generator code) left the key unchanged."""
+    key = _key_of_current_generator(hybrid)
+    assert hybrid.library.name == f"libhybrid_{key}.so"
+    original = explicit_model.gamma_sx
+    monkeypatch.setattr(explicit_model, "gamma_sx", lambda lay, y: original(lay, y) * 2)
+    assert _key_of_current_generator(hybrid) != key
+
+
+def test_key_covers_compiler_flags_and_casadi_version(monkeypatch: pytest.MonkeyPatch) -> None:
+    key = library_key("int f(void);", "/usr/bin/gcc")
+    assert library_key("int f(void);", "/usr/bin/gcc") == key
+    assert library_key("int f(void); ", "/usr/bin/gcc") != key
+    assert library_key("int f(void);", "/usr/bin/clang") != key
+    assert library_key("int f(void);", "/usr/bin/gcc", ("-O3", "-fPIC", "-shared")) != key
+    monkeypatch.setattr(casadi, "__version__", "0.0.0")
+    assert library_key("int f(void);", "/usr/bin/gcc") != key
