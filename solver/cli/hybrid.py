@@ -51,7 +51,10 @@ def hybrid_check(hybrid: HybridModel, samples: int, seed: int) -> dict[str, Any]
         worst["virtual_power_relative"] = max(worst["virtual_power_relative"],
                                               abs(act_power - power) / max(abs(power), 1e-9))
         act = hybrid.actuator_positions(y)
-        y_back = hybrid.independent_from_actuators(act, y_guess=y)
+        # from a guess 0.002 (m or rad, rms) off, as the supervisor's last state would be:
+        # starting at y itself, Newton would have nothing to do and could not fail
+        guess = np.clip(y + rng.normal(scale=0.002, size=20), *hybrid.independent_limits)
+        y_back = hybrid.independent_from_actuators(act, y_guess=guess)
         worst["round_trip"] = max(worst["round_trip"], float(np.abs(y_back - y).max()))
         q_tree = pin.neutral(hybrid.exo.model)
         q_tree[7:] = y

@@ -5,9 +5,11 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from server.cli.main import main
+from solver.hybrid import HybridModel
 
 
 def test_info_json(capsys: pytest.CaptureFixture[str]) -> None:
@@ -49,3 +51,22 @@ def test_fresh_build_directory_compiles_the_library(tmp_path: Path) -> None:
     assert sorted(p.name for p in tmp_path.iterdir()) == [hybrid.library.name,
                                                           hybrid.library.name + ".sha256"]
     assert hybrid.counts()["constraints"] == 102
+
+
+def test_check_round_trip_starts_from_a_perturbed_guess(hybrid: HybridModel,
+                                                        monkeypatch: pytest.MonkeyPatch) -> None:
+    """Review finding 5: from y_guess = y the round trip had nothing to do and could not fail."""
+    from solver.cli.hybrid import hybrid_check
+
+    calls: list[float] = []
+    original = HybridModel.independent_from_actuators
+
+    def spy(self: HybridModel, act: object, y_guess: object = None) -> np.ndarray:
+        y_back = original(self, act, y_guess=y_guess)
+        calls.append(float(np.abs(np.asarray(y_guess) - y_back).max()))
+        return y_back
+
+    monkeypatch.setattr(HybridModel, "independent_from_actuators", spy)
+    report = hybrid_check(hybrid, 5, seed=1)
+    assert len(calls) == 5 and min(calls) > 1e-4
+    assert report["worst"]["round_trip"] < 1e-9
