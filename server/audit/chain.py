@@ -2,7 +2,8 @@
 
 ``entry_hash[i] = SHA-256(prev_hash[i] || canonical_json(body[i]))`` with
 ``prev_hash[i] = entry_hash[i-1]`` and ``prev_hash[0] = GENESIS``. Changing, inserting or
-deleting any row breaks the equation at that row or the next.
+deleting any row breaks the equation at that row or the next; removing the newest rows is
+caught by the head anchored outside the database (:mod:`server.audit.anchor`).
 """
 
 from __future__ import annotations
@@ -15,12 +16,15 @@ from typing import Any
 from sqlalchemy import select, text
 from sqlalchemy.orm import Session
 
+from server.audit.anchor import ChainHead
 from server.db.types import utc_now
 from server.models import AuditEntry, User
 
 GENESIS = "0" * 64
 # Any constant works: it names the lock that serialises appends on PostgreSQL.
 _PG_AUDIT_LOCK_KEY = 0x45584F41
+# session.info key: the heads appended in the open transaction, anchored after its commit.
+PENDING_HEADS = "exo_audit_pending_heads"
 
 
 def _entry_body(entry: AuditEntry) -> bytes:
@@ -69,6 +73,7 @@ def append(
     entry.entry_hash = entry_hash(prev_hash, entry)
     session.add(entry)
     session.flush()
+    session.info.setdefault(PENDING_HEADS, []).append(ChainHead(entry.id, entry.entry_hash))
     return entry
 
 
@@ -86,8 +91,28 @@ class ChainReport:
         return self.first_bad_id is None
 
 
-def verify(session: Session) -> ChainReport:
-    """Recompute the chain in id order and report the first entry that does not match."""
+def verify(session: Session, head: ChainHead | None = None) -> ChainReport:
+    """Recompute the chain in id order and report the first entry that does not match.
+
+    With ``head`` (the anchored newest entry), that entry must be present and unchanged,
+    so removing entries from the end is reported too.
+    """
+    report = _verify_links(session)
+    if not report.ok or head is None:
+        return report
+    anchored = session.get(AuditEntry, head.id)
+    if anchored is None:
+        return ChainReport(
+            report.entries, head.id, f"entry {head.id}, the anchored chain head, is missing"
+        )
+    if anchored.entry_hash != head.entry_hash:
+        return ChainReport(
+            report.entries, head.id, f"entry {head.id} differs from the anchored chain head"
+        )
+    return report
+
+
+def _verify_links(session: Session) -> ChainReport:
     prev_hash = GENESIS
     expected_id = 1
     count = 0

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from server.audit import chain
+from server.audit import anchor, chain
 from server.cli.errors import CommandError
 from server.cli.options import add_data_dir, load_settings, migrated_database
 
@@ -20,9 +20,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def run_verify(args: argparse.Namespace) -> int:
     """Exit 0 when the chain is intact; raise with the first altered entry otherwise."""
-    db = migrated_database(load_settings(args))
+    settings = load_settings(args)
+    db = migrated_database(settings)
+    try:
+        head = anchor.read_head(anchor.head_path(settings.data_dir))
+    except anchor.AnchorUnreadable as error:
+        raise CommandError(str(error)) from error
     with db.session("read") as session:
-        report = chain.verify(session)
+        report = chain.verify(session, head)
     db.dispose()
     if not report.ok:
         raise CommandError(f"audit entry {report.first_bad_id}: {report.reason}")

@@ -5,16 +5,26 @@ from __future__ import annotations
 import sqlite3
 import subprocess
 import sys
+from collections.abc import Iterator
 from pathlib import Path
 
 import httpx
 import pytest
-from service_harness import Service, password_of
+from service_harness import (
+    Service,
+    password_of,
+    postgres_database,
+    prepare_service,
+    require_postgres,
+)
 from sqlalchemy.exc import DatabaseError
 
+from server.accounts import create_user
 from server.audit import chain
 from server.db.engine import make_engine
+from server.db.migrate import upgrade
 from server.db.sessions import Database
+from server.models import Role
 from server.settings import Settings
 
 
@@ -103,3 +113,50 @@ def test_the_api_reports_a_tampered_chain(audited: Service) -> None:
         "first_bad_id": 1,
         "reason": "entry_hash does not match the entry's content",
     }
+
+
+@pytest.fixture
+def fresh(tmp_path: Path) -> Iterator[Service]:
+    """A server of its own: these tests remove audit rows."""
+    svc = prepare_service(tmp_path)
+    svc.start_server()
+    yield svc
+    svc.stop()
+
+
+@pytest.mark.parametrize(
+    "removal",
+    ["DELETE FROM audit_log WHERE id = (SELECT max(id) FROM audit_log)", "DELETE FROM audit_log"],
+    ids=["newest", "all"],
+)
+def test_removing_the_newest_entries_is_detected(fresh: Service, removal: str) -> None:
+    with fresh.login("admin") as admin:
+        newest = admin.get("/audit", params={"limit": 1000}).json()[-1]["id"]
+        assert admin.get("/audit/verify").json()["ok"] is True
+        with sqlite3.connect(_db_file(fresh)) as conn:
+            conn.execute("DROP TRIGGER audit_log_no_delete")  # an attacker with the file can
+            conn.execute(removal)
+        report = admin.get("/audit/verify").json()
+    assert report["ok"] is False and report["first_bad_id"] == newest, report
+    assert "anchored chain head" in report["reason"]
+    cli = subprocess.run(
+        [sys.executable, "-m", "server.cli", "audit", "verify"],
+        env=fresh.env,
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert cli.returncode == 2 and f"audit entry {newest}" in cli.stderr, cli.stderr
+
+
+@pytest.mark.postgres
+def test_truncate_is_refused_on_postgresql(tmp_path: Path) -> None:
+    require_postgres()
+    with postgres_database() as url:
+        db = Database(make_engine(Settings(data_dir=tmp_path, database_url=url)))
+        upgrade(db.engine)
+        with db.transaction("durable") as session:
+            create_user(session, "someone", password_of("someone"), Role.ADMIN, actor=None)
+        with pytest.raises(DatabaseError, match="append-only"), db.transaction() as session:
+            session.connection().exec_driver_sql("TRUNCATE audit_log")
+        db.dispose()

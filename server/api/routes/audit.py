@@ -5,10 +5,10 @@ from __future__ import annotations
 from fastapi import APIRouter, Query
 from sqlalchemy import select
 
-from server.api.deps import Admin, ReadSession
+from server.api.deps import Admin, ReadSession, SettingsDep
 from server.api.schemas.common import ERROR_RESPONSES, MAX_ID
 from server.api.schemas.health import AuditEntryPublic, AuditVerifyPublic
-from server.audit import chain
+from server.audit import anchor, chain
 from server.models import AuditEntry
 
 router = APIRouter(prefix="/audit", tags=["audit"], responses=ERROR_RESPONSES)
@@ -40,9 +40,14 @@ def list_entries(
 
 
 @router.get("/verify")
-def verify(_admin: Admin, session: ReadSession) -> AuditVerifyPublic:
-    """Recompute the hash chain; ``first_bad_id`` names the first altered entry."""
-    report = chain.verify(session)
+def verify(_admin: Admin, session: ReadSession, settings: SettingsDep) -> AuditVerifyPublic:
+    """Recompute the hash chain and check the head anchored outside the database;
+    ``first_bad_id`` names the first altered (or missing anchored) entry."""
+    try:
+        head = anchor.read_head(anchor.head_path(settings.data_dir))
+    except anchor.AnchorUnreadable as error:
+        return AuditVerifyPublic(ok=False, entries=0, first_bad_id=None, reason=str(error))
+    report = chain.verify(session, head)
     return AuditVerifyPublic(
         ok=report.ok,
         entries=report.entries,
