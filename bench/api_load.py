@@ -136,6 +136,10 @@ class Bench:
                 "EXO_DATA_DIR": str(data_dir),
                 "EXO_JOB_RUNNER": runner,
                 "EXO_WORKER_POLL_S": "0.05",
+                # One loopback client plays many users: lift the per-client allowances.
+                "EXO_LOGIN_BURST": "100000",
+                "EXO_LOGIN_RATE_PER_S": "100000",
+                "EXO_MAX_ACTIVE_JOBS_PER_USER": "100000",
                 "PYTHONPATH": os.pathsep.join(
                     filter(None, [str(HERE), os.environ.get("PYTHONPATH")])
                 ),

@@ -56,14 +56,31 @@ class Conflict(ServiceError):
 
 
 class TooManyAttempts(ServiceError):
-    """Failed logins for one name exceeded the allowance; retry after ``retry_after_s``."""
+    """Logins exceeded an allowance (failures of a name, a client's rate, concurrent
+    password checks); retry after ``retry_after_s`` [s]."""
 
     status_code = 429
     code = "too_many_attempts"
 
-    def __init__(self, retry_after_s: float) -> None:
-        super().__init__(f"too many failed logins; retry in {retry_after_s:.0f} s")
+    def __init__(self, retry_after_s: float, reason: str = "too many failed logins") -> None:
+        super().__init__(f"{reason}; retry in {max(retry_after_s, 1):.0f} s")
         self.retry_after_s = retry_after_s
+
+
+class TooManyJobs(ServiceError):
+    """A user has ``limit`` jobs queued or running already."""
+
+    status_code = 429
+    code = "too_many_jobs"
+
+    def __init__(self, active: int, limit: int) -> None:
+        super().__init__(
+            f"you have {active} jobs queued or running (limit {limit}); "
+            "wait for one to finish or cancel one",
+            field="patient_id",
+        )
+        self.active = active
+        self.limit = limit
 
 
 class LeaseLost(ServiceError):

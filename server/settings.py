@@ -42,6 +42,17 @@ class Settings(BaseSettings):
     sqlite_busy_timeout_ms: int = Field(10_000, ge=0)
     login_max_failures: int = Field(5, ge=1, description="Failed logins per name and window.")
     login_window_s: float = Field(60.0, gt=0)
+    login_burst: int = Field(20, ge=1, description="Logins one client address may make at once.")
+    login_rate_per_s: float = Field(2.0, gt=0, description="Sustained logins per client address.")
+    password_checks_max: int = Field(
+        4, ge=1, description="Concurrent Argon2 verifications (64 MiB each) per API process."
+    )
+    password_check_wait_s: float = Field(
+        5.0, gt=0, description="Longest wait for a verification slot before a 429."
+    )
+    max_active_jobs_per_user: int = Field(
+        20, ge=1, description="Queued plus running jobs one user may have (429 beyond)."
+    )
     console_dir: Path | None = Field(
         None, description="Static console files served at /console; default: console/static."
     )

@@ -27,6 +27,7 @@ from server.audit.anchor import head_path
 from server.db.engine import make_engine
 from server.db.sessions import Database
 from server.motion_params import resolve_params_checker
+from server.security.login_guard import LoginGuard
 from server.settings import Settings
 
 
@@ -55,6 +56,7 @@ def create_app(settings: Settings, database: Database | None = None) -> FastAPI:
     app.state.settings = settings
     app.state.database = db
     app.state.params_checker = resolve_params_checker(settings.params_checker)
+    app.state.login_guard = LoginGuard(settings)
     install_error_handlers(app)
     app.add_middleware(PayloadLimitMiddleware, limit_bytes=settings.payload_limit_bytes)
     api = APIRouter(prefix=API_PREFIX)

@@ -216,6 +216,11 @@ def prepare_service(data_dir: Path, database_url: str | None = None, **settings:
         "worker_poll_s": "0.05",
         "sse_poll_s": "0.05",
         "progress_interval_s": "0.05",
+        # Every test client logs in from 127.0.0.1: lift the per-address and per-user
+        # allowances (test_service_throttle.py checks them with their defaults' shape).
+        "login_burst": "100000",
+        "login_rate_per_s": "100000",
+        "max_active_jobs_per_user": "100000",
     }
     for key, value in {**defaults, **settings}.items():
         env[f"EXO_{key.upper()}"] = str(value)

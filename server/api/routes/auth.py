@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import secrets
 
-from fastapi import APIRouter, Response
+from fastapi import APIRouter, Request, Response
 from sqlalchemy import select
 
 from server.api.deps import (
@@ -23,6 +23,7 @@ from server.db.types import utc_now
 from server.errors import Forbidden, NotAuthenticated
 from server.models import AuthSession, User
 from server.security import login_throttle
+from server.security.login_guard import LoginGuard
 from server.security.passwords import hash_password, verify_password
 from server.security.tokens import new_token, token_digest
 
@@ -33,18 +34,27 @@ router = APIRouter(prefix="/auth", tags=["auth"], responses=ERROR_RESPONSES)
     "/login", responses={429: {"model": ErrorPublic, "description": "Too many failed logins"}}
 )
 def login(
-    body: LoginCreate, response: Response, db: DatabaseDep, settings: SettingsDep
+    body: LoginCreate,
+    request: Request,
+    response: Response,
+    db: DatabaseDep,
+    settings: SettingsDep,
 ) -> LoginPublic:
     """Exchange credentials for a bearer token (and the console's cookie session).
 
     After ``login_max_failures`` failures for one name within ``login_window_s`` [s],
-    further attempts answer 429 until the window has passed.
+    further attempts answer 429 until the window has passed; so do logins beyond a client
+    address's rate (``login_burst``, ``login_rate_per_s``) and, after
+    ``password_check_wait_s``, beyond ``password_checks_max`` concurrent verifications.
     """
-    with db.transaction("write") as session:
-        login_throttle.reserve_attempt(session, body.username, settings)
-    with db.session("read") as session:
-        user = session.scalars(select(User).where(User.username == body.username)).first()
-    password_ok = verify_password(user.password_hash if user else None, body.password)
+    guard: LoginGuard = request.app.state.login_guard
+    guard.admit(request.client.host if request.client else "")
+    with guard.password_slot():
+        with db.transaction("write") as session:
+            login_throttle.reserve_attempt(session, body.username, settings)
+        with db.session("read") as session:
+            user = session.scalars(select(User).where(User.username == body.username)).first()
+        password_ok = verify_password(user.password_hash if user else None, body.password)
     if user is None or not password_ok or not user.active:
         with db.transaction("durable") as session:
             chain.append(session, "login.failed", actor=None, target=body.username[:128])

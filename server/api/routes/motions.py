@@ -4,18 +4,22 @@ from __future__ import annotations
 
 from fastapi import APIRouter, Query, Request
 from fastapi.exceptions import RequestValidationError
-from sqlalchemy import select
+from sqlalchemy import func, select, text
 from sqlalchemy.orm import Session, contains_eager
 
 from server.api import access
-from server.api.deps import DatabaseDep, ReadSession, Therapist
+from server.api.deps import DatabaseDep, ReadSession, SettingsDep, Therapist
 from server.api.routes.jobs import job_public
-from server.api.schemas.common import ERROR_RESPONSES, MAX_ID, PathId
+from server.api.schemas.common import ERROR_RESPONSES, MAX_ID, ErrorPublic, PathId
 from server.api.schemas.jobs import JobPublic
 from server.api.schemas.motions import MotionCreate, MotionPublic
-from server.models import Job, MotionRequest
+from server.errors import TooManyJobs
+from server.models import Job, JobState, MotionRequest, User
 from server.motion_params import invalid_field
 from server.queue import claims
+
+# Namespace of the per-user advisory locks of the job quota (any constant).
+_PG_QUOTA_LOCK_SPACE = 0x4A4F42
 
 router = APIRouter(prefix="/motions", tags=["motions"], responses=ERROR_RESPONSES)
 
@@ -51,18 +55,44 @@ def _check_params(request: Request, body: MotionCreate) -> None:
         ) from error
 
 
-@router.post("", status_code=201)
+def _check_job_quota(session: Session, user: User, limit: int) -> None:
+    """Refuse a job beyond ``limit`` queued or running ones of ``user`` (OWASP API4)."""
+    if session.get_bind().dialect.name == "postgresql":  # SQLite: BEGIN IMMEDIATE serialises
+        session.execute(
+            text("SELECT pg_advisory_xact_lock(:space, :user)"),
+            {"space": _PG_QUOTA_LOCK_SPACE, "user": user.id},
+        )
+    active = session.scalar(
+        select(func.count())
+        .select_from(Job)
+        .join(Job.motion_request)
+        .where(
+            MotionRequest.requested_by_id == user.id,
+            Job.state.in_([JobState.QUEUED, JobState.RUNNING]),
+        )
+    )
+    if active >= limit:
+        raise TooManyJobs(active, limit)
+
+
+@router.post(
+    "",
+    status_code=201,
+    responses={429: {"model": ErrorPublic, "description": "Too many queued or running jobs"}},
+)
 def create_motion(
-    body: MotionCreate, user: Therapist, db: DatabaseDep, request: Request
+    body: MotionCreate, user: Therapist, db: DatabaseDep, settings: SettingsDep, request: Request
 ) -> MotionPublic:
     """Request a motion for one of the caller's patients; its job is queued at once.
 
     ``params`` are checked first by the solver's own parser (``Settings.params_checker``):
-    bad ones answer 422 naming the parameter, and nothing is queued.
+    bad ones answer 422 naming the parameter, and nothing is queued. A user with
+    ``max_active_jobs_per_user`` jobs queued or running gets 429.
     """
     _check_params(request, body)
     with db.transaction("write") as session:
         access.patient_for(session, user, body.patient_id)
+        _check_job_quota(session, user, settings.max_active_jobs_per_user)
         motion = MotionRequest(
             patient_id=body.patient_id, type=body.type, params=body.params, requested_by_id=user.id
         )
