@@ -4,7 +4,8 @@ One cycle = position, velocity and acceleration resolution of all 7 submechanism
 (warm-started along a 1 kHz trajectory) + inverse dynamics in actuation space (fixed base:
 the 1 kHz loop; floating base with two sole wrenches: the OCP check). Also times a
 monolithic resolution (all 102 constraints in one Newton system with dense LU, as a generic
-closed-loop solver would) and prints the ratio. Run: python bench/hybrid_cycle.py [--cycles N]
+closed-loop solver would, one factorisation per Newton step and one at the solution) and
+prints the ratio. Run: python bench/hybrid_cycle.py [--cycles N]
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ import time  # noqa: E402
 from collections.abc import Callable  # noqa: E402
 
 import numpy as np  # noqa: E402
+from scipy.linalg import lu_factor, lu_solve  # noqa: E402
 
 from solver.hybrid import HybridModel, build_hybrid_model, sample_reachable  # noqa: E402
 
@@ -69,7 +71,11 @@ def monolithic_resolution(
     ydd: np.ndarray,
     state: dict[str, np.ndarray],
 ) -> np.ndarray:
-    """q, qd, qdd from Newton on all 102 constraints at once (dense K_u, LAPACK LU)."""
+    """q, qd, qdd from Newton on all 102 constraints at once (dense K_u, LAPACK LU).
+
+    As fair as the modular path: the same first-order predictor, one LU factorisation per
+    Newton step and one at the solution, reused for both G = -K_u^-1 K_y and g = K_u^-1 k.
+    """
     free, fixed = state["free"], state["fixed"]
     q = state["q"].copy()
     q[free] += state["G_u"] @ (y - state["y"])  # the same first-order predictor
@@ -78,14 +84,14 @@ def monolithic_resolution(
         phi, K, _ = hybrid.implicit_constraints(q)
         if np.linalg.norm(phi) < 1e-12:
             break
-        q[free] -= np.linalg.solve(K[:, free], phi)
-    K_u, K_y = K[:, free], K[:, fixed]
-    G_u = -np.linalg.solve(K_u, K_y)
+        q[free] -= lu_solve(lu_factor(K[:, free], check_finite=False), phi, check_finite=False)
+    factors = lu_factor(K[:, free], check_finite=False)  # K at the solution, factorised once
+    G_u = -lu_solve(factors, K[:, fixed], check_finite=False)
     qd = np.empty_like(q)
     qd[fixed], qd[free] = yd, G_u @ yd
     _, _, k = hybrid.implicit_constraints(q, qd)
     qdd = np.empty_like(q)
-    qdd[fixed], qdd[free] = ydd, G_u @ ydd + np.linalg.solve(K_u, k)
+    qdd[fixed], qdd[free] = ydd, G_u @ ydd + lu_solve(factors, k, check_finite=False)
     state.update(q=q, y=y, G_u=G_u)
     return qdd
 

@@ -20,7 +20,8 @@ import numpy as np
 import pinocchio as pin
 
 from solver.hybrid.errors import InvalidInput
-from solver.hybrid.hybrid_model import HybridModel, _vector
+from solver.hybrid.hybrid_model import HybridModel
+from solver.hybrid.input_checks import real_vector as _vector
 
 
 @dataclass(frozen=True)

@@ -7,6 +7,7 @@ and returns a `HybridModel`. Units: m and rad for positions, N and Nm for forces
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -26,6 +27,7 @@ from solver.hybrid.errors import (
     UnknownFrame,
 )
 from solver.hybrid.explicit_model import build_functions
+from solver.hybrid.input_checks import real_vector as _vector
 from solver.hybrid.mass_distribution import match_tree_abstraction
 from solver.hybrid.spanning_tree import SpanningTree, to_pinocchio, to_urdf
 from solver.hybrid.spine_stewart import SPINE_MAX_CONDITION, StewartGeometry, layout
@@ -49,15 +51,6 @@ class Resolution:
 
 _ZERO = np.zeros(20)
 _ZERO.flags.writeable = False
-
-
-def _vector(name: str, value: object, size: int) -> np.ndarray:
-    array = np.asarray(value, dtype=float).reshape(-1)
-    if array.shape != (size,):
-        raise InvalidInput(name, f"expected {size} values, got shape {np.shape(value)}")
-    if not np.isfinite(array).all():
-        raise InvalidInput(name, "holds NaN or infinite values")
-    return array
 
 
 class HybridModel:
@@ -122,11 +115,13 @@ class HybridModel:
     # -- input checks -------------------------------------------------------------------
     def check_independent(self, y: object, name: str = "y") -> np.ndarray:
         """``y`` as an array of 20, raising OutOfRange outside Table II."""
-        y = np.asarray(y, dtype=float).reshape(-1)
         # one vectorised test on the fast path; NaN fails it too and is diagnosed below
-        if y.shape == (20,) and ((y >= self._y_lower) & (y <= self._y_upper)).all():
+        if (isinstance(y, np.ndarray) and y.dtype == np.float64 and y.shape == (20,)
+                and ((y >= self._y_lower) & (y <= self._y_upper)).all()):
             return y
         y = _vector(name, y, 20)
+        if ((y >= self._y_lower) & (y <= self._y_upper)).all():
+            return y
         i = int(np.flatnonzero((y < self._y_lower) | (y > self._y_upper))[0])
         raise OutOfRange(self.independent_names[i], float(y[i]), float(self._y_lower[i]),
                          float(self._y_upper[i]))
@@ -326,7 +321,12 @@ class HybridModel:
         for joint in self._fext_touched:
             fext[joint] = pin.Force.Zero()
         self._fext_touched.clear()
+        if wrenches is not None and not isinstance(wrenches, Mapping):
+            raise InvalidInput("contact_wrenches", "expected a mapping of frame name -> wrench, "
+                               f"got {type(wrenches).__name__}")
         for name, wrench in (wrenches or {}).items():
+            if not isinstance(name, str):
+                raise InvalidInput("contact_wrenches", f"frame names must be strings, got {name!r}")
             if not self.model.existFrame(name):
                 raise UnknownFrame(name)
             frame = self.model.frames[self.model.getFrameId(name)]

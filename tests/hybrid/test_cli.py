@@ -26,6 +26,11 @@ def test_resolve_json_and_error(capsys: pytest.CaptureFixture[str]) -> None:
     assert len(out["q"]) == len(out["joints"]) == 122
     assert main(["hybrid", "resolve", "--y", json.dumps([0.0] * 9 + [0.2] + [0.0] * 10)]) == 2
     assert "right_knee = 0.2 is outside its Table II range" in capsys.readouterr().err
+    # review: non-numeric input printed a traceback and exited 1
+    assert main(["hybrid", "resolve", "--y", json.dumps(["a"] * 20)]) == 2
+    assert "y: expected 20 real numbers, got text" in capsys.readouterr().err
+    assert main(["hybrid", "resolve", "--y", "5"]) == 2
+    assert "y: expected 20 values, got shape ()" in capsys.readouterr().err
 
 
 def test_check_json(capsys: pytest.CaptureFixture[str]) -> None:

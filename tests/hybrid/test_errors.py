@@ -58,11 +58,12 @@ def test_actuator_positions_outside_table_i(hybrid: HybridModel) -> None:
 def test_mechanism_that_cannot_be_assembled(hybrid: HybridModel) -> None:
     act = hybrid.actuator_positions(np.zeros(20))
     act[:6] = [0.0, 0.11, 0.0, 0.11, 0.0, 0.11]
-    with pytest.raises((LoopClosureError, OutOfRange)) as caught:
+    with pytest.raises(LoopClosureError, match=r"^loop closure of S1_spine failed: residual "
+                                               r"[0-9.]+e-0[1-3] m after 30 iterations "
+                                               r"\(tolerance 1\.0e-12 m\)$") as caught:
         hybrid.independent_from_actuators(act, y_guess=np.zeros(20))
-    if isinstance(caught.value, LoopClosureError):
-        assert caught.value.submechanism == "S1_spine"
-        assert "loop closure of S1_spine failed: residual" in str(caught.value)
+    assert caught.value.submechanism == "S1_spine"
+    assert caught.value.residual > 1e-3 and caught.value.iterations == 30
 
 
 def test_loop_closure_error_message() -> None:
@@ -76,3 +77,49 @@ def test_unknown_contact_frame(hybrid: HybridModel) -> None:
     with pytest.raises(UnknownFrame, match=r"^no frame 'right_toe' in the spanning-tree model$"):
         hybrid.actuation_inverse_dynamics(base, np.zeros(6), np.zeros(6), np.zeros(20),
                                           np.zeros(20), np.zeros(20), {"right_toe": np.zeros(6)})
+
+
+@pytest.mark.parametrize(("value", "message"), [
+    (["a"] * 20, r"^y: expected 20 real numbers, got text$"),
+    (np.ones(20) * 1j, r"^y: expected 20 real numbers, got complex numbers$"),
+    ([None] * 20, r"^y: expected 20 real numbers, got non-numeric values$"),
+    (np.zeros((4, 5)), r"^y: expected 20 values, got shape \(4, 5\)$"),
+    ([np.zeros(20)], r"^y: expected 20 values, got shape \(1, 20\)$"),
+])
+def test_non_numeric_or_wrongly_shaped_input(hybrid: HybridModel, value: object,
+                                             message: str) -> None:
+    """Review: these raised ValueError/TypeError, and reshape(-1) let a (4, 5) array in."""
+    with pytest.raises(InvalidInput, match=message):
+        hybrid.resolve(value)
+
+
+def test_wrench_keys_must_be_frame_names(hybrid: HybridModel) -> None:
+    base = [0, 0, 0, 0, 0, 0, 1.0]
+    with pytest.raises(InvalidInput, match=r"^contact_wrenches: frame names must be strings, "
+                                           r"got 3$"):
+        hybrid.actuation_inverse_dynamics(base, np.zeros(6), np.zeros(6), np.zeros(20),
+                                          np.zeros(20), np.zeros(20), {3: np.zeros(6)})
+    with pytest.raises(InvalidInput, match=r"^contact_wrenches: expected a mapping"):
+        hybrid.actuation_inverse_dynamics(base, np.zeros(6), np.zeros(6), np.zeros(20),
+                                          np.zeros(20), np.zeros(20), [np.zeros(6)])
+
+
+class _NaNForward:
+    """Stands in for the compiled forward step: its residual comes out NaN."""
+
+    def __init__(self, real: object) -> None:
+        self.inputs = real.inputs
+        self.outputs = [real.outputs[0].copy(), np.full_like(real.outputs[1], np.nan)]
+
+    def __call__(self) -> None:
+        return None
+
+
+def test_nan_in_forward_kinematics_is_a_loop_closure_error(
+        hybrid: HybridModel, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Review: NaN > tol is False, so a NaN step left the loop and surfaced as InvalidInput."""
+    act = hybrid.actuator_positions(np.zeros(20))
+    monkeypatch.setattr(hybrid, "_forward", _NaNForward(hybrid._forward))
+    with pytest.raises(LoopClosureError, match=r"^loop closure of S1_spine failed: residual "
+                                               r"nan m after 1 iterations"):
+        hybrid.independent_from_actuators(act, y_guess=np.zeros(20))
