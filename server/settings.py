@@ -53,6 +53,11 @@ class Settings(BaseSettings):
     max_active_jobs_per_user: int = Field(
         20, ge=1, description="Queued plus running jobs one user may have (429 beyond)."
     )
+    cookie_secure: bool | None = Field(
+        None,
+        description="Secure attribute of the session cookies; unset: on unless the API is "
+        "reached by a loopback address.",
+    )
     console_dir: Path | None = Field(
         None, description="Static console files served at /console; default: console/static."
     )

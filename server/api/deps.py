@@ -2,15 +2,17 @@
 
 from __future__ import annotations
 
+import hmac
 from collections.abc import Awaitable, Callable, Iterator
 from datetime import timedelta
 from typing import Annotated
 
-from fastapi import Depends, Request
+from fastapi import Depends, Request, Response
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 from sqlalchemy import select
 from sqlalchemy.orm import Session
 
+from server.api.cookies import SESSION_COOKIE, set_session_cookies
 from server.db.sessions import Database
 from server.db.types import utc_now
 from server.errors import Forbidden, NotAuthenticated
@@ -19,8 +21,6 @@ from server.security.tokens import token_digest
 from server.settings import Settings
 
 API_PREFIX = "/api/v1"
-SESSION_COOKIE = "exo_session"
-CSRF_COOKIE = "exo_csrf"
 CSRF_HEADER = "X-CSRF-Token"
 _SAFE_METHODS = frozenset({"GET", "HEAD", "OPTIONS"})
 # Paths a user whose password must change may still use.
@@ -58,14 +58,16 @@ ReadSession = Annotated[Session, Depends(get_read_session)]
 
 def get_auth_session(
     request: Request,
+    response: Response,
     db: DatabaseDep,
     settings: SettingsDep,
     credentials: Annotated[HTTPAuthorizationCredentials | None, Depends(_bearer)],
 ) -> AuthSession:
     """The caller's live login session, from the bearer token or the console's cookie.
 
-    Cookie-carried sessions must echo the CSRF token in ``X-CSRF-Token`` on unsafe methods.
-    Activity older than a twentieth of the inactivity timeout is refreshed.
+    Cookie-carried sessions must echo the CSRF token in ``X-CSRF-Token`` on unsafe methods
+    (compared in constant time) and get their cookies' ``Max-Age`` renewed. Activity older
+    than a twentieth of the inactivity timeout is refreshed.
     """
     token = credentials.credentials if credentials else request.cookies.get(SESSION_COOKIE)
     if not token:
@@ -80,14 +82,20 @@ def get_auth_session(
         raise NotAuthenticated("session is unknown or revoked")
     if now - auth.last_seen_at > timeout:
         raise NotAuthenticated("session expired after inactivity")
-    cookie_session = credentials is None and request.method not in _SAFE_METHODS
-    if cookie_session and request.headers.get(CSRF_HEADER) != auth.csrf_token:
+    sent_csrf = request.headers.get(CSRF_HEADER, "").encode()
+    if (
+        credentials is None
+        and request.method not in _SAFE_METHODS
+        and not hmac.compare_digest(sent_csrf, auth.csrf_token.encode())
+    ):
         raise Forbidden(f"cookie sessions must send the {CSRF_HEADER} header")
     if auth.user.must_change_password and request.url.path not in _PASSWORD_CHANGE_PATHS:
         raise Forbidden("change the one-time password first: POST /api/v1/auth/password")
     if now - auth.last_seen_at > timeout / 20:
         with db.transaction("write") as session:
             session.get(AuthSession, auth.id).last_seen_at = now
+    if credentials is None:
+        set_session_cookies(request, response, settings, token, auth.csrf_token)
     return auth
 
 

@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 from datetime import timedelta
+from pathlib import Path
 
 import httpx
 import pytest
-from service_harness import Service, password_of
+from service_harness import Service, password_of, prepare_service
 from sqlalchemy import select, update
 
 from server.accounts import create_user
@@ -162,3 +163,35 @@ def test_the_last_active_admin_cannot_be_deactivated_or_demoted(service: Service
             refused = admin.patch(f"/users/{me['id']}", json=change)
             assert refused.status_code == 409 and "last active admin" in refused.json()["detail"]
         assert admin.patch(f"/users/{me['id']}", json={"role": "admin"}).status_code == 200
+
+
+def _set_cookies(answer: httpx.Response) -> dict[str, str]:
+    """Set-Cookie headers of ``answer`` by cookie name."""
+    return {h.split("=", 1)[0]: h for h in answer.headers.get_list("set-cookie")}
+
+
+def test_cookie_sessions_are_renewed_on_use_and_refuse_a_wrong_csrf(service: Service) -> None:
+    with httpx.Client(base_url=f"{service.url}/api/v1") as browser:
+        credentials = {"username": "ther_b", "password": password_of("ther_b")}
+        login = browser.post("/auth/login", json=credentials)
+        timeout = int(service.settings.session_inactivity_timeout_s)
+        for answer in (login, browser.get("/auth/me")):
+            cookies = _set_cookies(answer)
+            assert f"Max-Age={timeout}" in cookies["exo_session"], cookies
+            assert f"Max-Age={timeout}" in cookies["exo_csrf"]
+            assert "secure" not in cookies["exo_session"].lower()  # loopback, plain HTTP
+        body = {"code": "CSRF-2", "height_m": 1.7, "body_mass_kg": 60.0}
+        wrong = browser.post("/patients", json=body, headers={"X-CSRF-Token": "0" * 32})
+        assert wrong.status_code == 403
+
+
+def test_cookies_are_secure_when_the_setting_says_so(tmp_path: Path) -> None:
+    svc = prepare_service(tmp_path, cookie_secure="true")
+    svc.start_server()
+    try:
+        credentials = {"username": "ther_a", "password": password_of("ther_a")}
+        login = httpx.post(f"{svc.url}/api/v1/auth/login", json=credentials)
+        cookies = _set_cookies(login)
+        assert all("secure" in cookies[name].lower() for name in ("exo_session", "exo_csrf"))
+    finally:
+        svc.stop()

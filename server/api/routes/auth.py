@@ -7,9 +7,8 @@ import secrets
 from fastapi import APIRouter, Request, Response
 from sqlalchemy import select
 
+from server.api.cookies import clear_session_cookies, set_session_cookies
 from server.api.deps import (
-    CSRF_COOKIE,
-    SESSION_COOKIE,
     AuthSessionDep,
     CurrentUser,
     DatabaseDep,
@@ -64,9 +63,7 @@ def login(
         login_throttle.clear_failures(session, user.username)
         session.add(AuthSession(user_id=user.id, token_sha256=token_digest(token), csrf_token=csrf))
         chain.append(session, "login", actor=user, target=f"user:{user.id}")
-    max_age = int(settings.session_inactivity_timeout_s)
-    response.set_cookie(SESSION_COOKIE, token, httponly=True, samesite="strict", max_age=max_age)
-    response.set_cookie(CSRF_COOKIE, csrf, samesite="strict", max_age=max_age)
+    set_session_cookies(request, response, settings, token, csrf)
     return LoginPublic(
         access_token=token,
         inactivity_timeout_s=settings.session_inactivity_timeout_s,
@@ -81,8 +78,7 @@ def logout(auth: AuthSessionDep, response: Response, db: DatabaseDep) -> None:
     with db.transaction("durable") as session:
         session.get(AuthSession, auth.id).revoked_at = utc_now()
         chain.append(session, "logout", actor=auth.user, target=f"user:{auth.user.id}")
-    response.delete_cookie(SESSION_COOKIE)
-    response.delete_cookie(CSRF_COOKIE)
+    clear_session_cookies(response)
 
 
 @router.get("/me")
