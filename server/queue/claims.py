@@ -5,21 +5,34 @@ died). On PostgreSQL the candidate row is locked with ``FOR UPDATE SKIP LOCKED``
 workers on many machines never wait on each other; on SQLite ``BEGIN IMMEDIATE`` makes
 the whole claim one serialised write. Every later write by the worker names its
 ``lease_token`` and changes nothing once the token is no longer the job's.
+
+Lease times come from the database's clock (:func:`lease_clock`), not the worker's: workers
+on several machines agree on when a lease expired even if their clocks drift.
 """
 
 from __future__ import annotations
 
 import secrets
 from dataclasses import dataclass
-from datetime import timedelta
+from datetime import UTC, datetime, timedelta
 from typing import Any
 
-from sqlalchemy import or_, select, update
+from sqlalchemy import func, or_, select, update
 from sqlalchemy.orm import Session
 
 from server.db.types import utc_now
 from server.errors import Conflict, LeaseLost
 from server.models import Job, JobState, MotionRequest, Patient, Trajectory
+
+
+def lease_clock(session: Session) -> datetime:
+    """Now, by the database's clock on PostgreSQL (shared by all machines), else this one's.
+
+    SQLite is a local file: every worker of it runs on this machine, under one clock.
+    """
+    if session.get_bind().dialect.name == "postgresql":
+        return session.scalar(select(func.statement_timestamp())).astimezone(UTC)
+    return utc_now()
 
 
 @dataclass(frozen=True)
@@ -44,7 +57,7 @@ def claim_next(
     cancellation was asked) on the way, with their reason.
     """
     while True:
-        now = utc_now()
+        now = lease_clock(session)
         job = session.scalars(
             select(Job)
             .where(
@@ -130,7 +143,9 @@ def heartbeat(
 
     Raises :class:`LeaseLost` when the job is no longer this claim's.
     """
-    values: dict[str, Any] = {"lease_expires_at": utc_now() + timedelta(seconds=lease_s)}
+    values: dict[str, Any] = {
+        "lease_expires_at": lease_clock(session) + timedelta(seconds=lease_s)
+    }
     if progress is not None:
         values["progress"] = progress
         values["progress_seq"] = Job.progress_seq + 1

@@ -154,3 +154,21 @@ def test_a_cancel_decided_on_a_stale_read_cannot_undo_a_success(tmp_path: Path) 
             api.close()
             with database.session() as session:
                 assert session.get(Job, 1).state == JobState.SUCCEEDED
+
+
+@pytest.mark.postgres
+def test_leases_run_on_the_database_clock_not_the_workers(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    require_postgres()
+    with postgres_database() as url:
+        for database in _seeded(Settings(data_dir=tmp_path, database_url=url)):
+            first = _claim(database, "w1")
+            ahead = utc_now() + timedelta(hours=1)  # a worker whose clock runs an hour fast
+            monkeypatch.setattr(claims, "utc_now", lambda ahead=ahead: ahead)
+            second = _claim(database, "w-fast")
+            assert second is not None and second.job_id != first.job_id, "lease stolen"
+            assert _claim(database, "w-fast") is None  # both leases are live by the database
+            with database.session() as session:
+                expiry = session.get(Job, second.job_id).lease_expires_at
+            assert expiry < utc_now() + timedelta(seconds=LEASE_S + 60) < ahead
