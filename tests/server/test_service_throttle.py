@@ -1,4 +1,4 @@
-"""Login throttling under concurrency, on SQLite and on PostgreSQL."""
+"""Login throttling and admission (under concurrency), input PostgreSQL cannot store."""
 
 from __future__ import annotations
 
@@ -113,3 +113,20 @@ def test_a_user_beyond_the_active_job_cap_gets_429(tight: Service) -> None:
     client.post(f"/jobs/{first}/cancel").raise_for_status()
     submit(client, patient_id, {})
     client.close()
+
+
+def test_nul_and_non_finite_input_is_refused_on_both_backends(queue_server: Service) -> None:
+    login = httpx.post(
+        f"{queue_server.url}/api/v1/auth/login",
+        json={"username": "a\u0000b", "password": "x"},
+    )
+    assert login.status_code == 422, login.text
+    with queue_server.login("ther_a") as client:
+        patient = client.post(
+            "/patients", json={"code": "NUL-1", "height_m": 1.7, "body_mass_kg": 70}
+        ).json()
+        body = f'{{"patient_id": {patient["id"]}, "type": "sit", "params": {{"x": Infinity}}}}'
+        answer = client.post(
+            "/motions", content=body, headers={"content-type": "application/json"}
+        )
+    assert answer.status_code == 422, answer.text
