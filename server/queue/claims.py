@@ -143,9 +143,7 @@ def heartbeat(
 
     Raises :class:`LeaseLost` when the job is no longer this claim's.
     """
-    values: dict[str, Any] = {
-        "lease_expires_at": lease_clock(session) + timedelta(seconds=lease_s)
-    }
+    values: dict[str, Any] = {"lease_expires_at": lease_clock(session) + timedelta(seconds=lease_s)}
     if progress is not None:
         values["progress"] = progress
         values["progress_seq"] = Job.progress_seq + 1

@@ -126,7 +126,5 @@ def test_nul_and_non_finite_input_is_refused_on_both_backends(queue_server: Serv
             "/patients", json={"code": "NUL-1", "height_m": 1.7, "body_mass_kg": 70}
         ).json()
         body = f'{{"patient_id": {patient["id"]}, "type": "sit", "params": {{"x": Infinity}}}}'
-        answer = client.post(
-            "/motions", content=body, headers={"content-type": "application/json"}
-        )
+        answer = client.post("/motions", content=body, headers={"content-type": "application/json"})
     assert answer.status_code == 422, answer.text
