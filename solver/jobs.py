@@ -42,9 +42,10 @@ class MotionResult:
 
     trajectory_file: the versioned trajectory file (docs/trajectory-format.md);
     content_hash: sha256 hex of those bytes; summary: converged, iterations, solve_time_s,
-    cost, paper_cost, backend; validation: {"passed", "checks": {NAME: {"value", "limit",
-    "passed"}}, "unavailable"}; series: "t" [s] and knee/hip/ankle positions [m, rad],
-    downsampled for plots.
+    cost, paper_cost, backend, validation_passed (False when a hard-limit or target check
+    failed: the job finished but the motion must not be played); validation: {"passed",
+    "checks": {NAME: {"value", "limit", "passed"}}, "unavailable"}; series: "t" [s] and
+    knee/hip/ankle positions [m, rad], downsampled for plots.
     """
 
     trajectory_file: bytes
@@ -105,6 +106,7 @@ def run_motion(kind: str, params: dict[str, Any], *, wearer: dict[str, Any] | No
     stats = trajectory.stats
     summary = {"converged": stats.converged, "iterations": stats.iterations,
                "solve_time_s": stats.solve_time_s, "cost": stats.cost,
-               "paper_cost": stats.paper_cost, "backend": stats.backend}
+               "paper_cost": stats.paper_cost, "backend": stats.backend,
+               "validation_passed": bool((trajectory.validation or {}).get("passed", False))}
     return MotionResult(payload, hashlib.sha256(payload).hexdigest(), summary,
                         trajectory.validation or {}, downsample(trajectory))

@@ -1,8 +1,11 @@
 """`exo solve {sit,stand,walk}`: solve a motion, write its trajectory file and plots.
 
 Prints a summary (or, with --json, {converged, iterations, solve_time_s, cost, paper_cost,
-backend, out, plots, validation{passed, checks{NAME{value, limit, passed}}}}). Infeasible
-motions print the violated limit and exit with status 3.
+backend, out, plots, validation{passed, checks{NAME{value, limit, passed}}}}). Exit status:
+0 when the solve converged and passed validation; 4 when a trajectory was written but the
+solve did not converge or a validation check failed (the summary says which); 3 for an
+infeasible motion (the violated limit is printed, as JSON with --json); 2 for bad parameters
+or a failed solver.
 """
 
 from __future__ import annotations
@@ -25,6 +28,7 @@ from solver.trajectory.actuator_checks import actuator_positions
 from solver.trajectory.plots import actuator_space_plots, joint_space_plots
 
 INFEASIBLE_EXIT = 3
+NOT_VALIDATED_EXIT = 4
 
 
 def _add_param_options(parser: argparse.ArgumentParser, kind: str) -> None:
@@ -88,8 +92,18 @@ def _print_text(result: dict[str, Any]) -> None:
         print(f"  {mark} {name:32s} {item['value']:12.5g}  (limit {item['limit']:g})")
     for name, reason in validation.get("unavailable", {}).items():
         print(f"  n/a  {name}: {reason}")
+    if not result["converged"]:
+        print("the solver did NOT converge")
     print(f"validation {'passed' if validation['passed'] else 'FAILED'}; "
           f"trajectory written to {result['out']}")
+
+
+def _report_infeasible(error: Infeasible, as_json: bool) -> int:
+    if as_json:
+        print(json.dumps({"infeasible": {"limit": error.limit, "detail": error.detail}}))
+    else:
+        print(f"exo solve: {error}", file=sys.stderr)
+    return INFEASIBLE_EXIT
 
 
 def run(args: argparse.Namespace) -> int:
@@ -103,15 +117,13 @@ def run(args: argparse.Namespace) -> int:
     except InvalidParameters as error:
         raise CommandError(str(error)) from error
     except Infeasible as error:
-        if args.json:
-            print(json.dumps({"infeasible": {"limit": error.limit, "detail": error.detail}}))
-        else:
-            print(f"exo solve: {error}", file=sys.stderr)
-        return INFEASIBLE_EXIT
+        return _report_infeasible(error, args.json)
     try:
         trajectory = solve(problem, args.backend,
                            on_iteration=None if args.json else _print_progress,
                            casadi_cache_dir=args.casadi_cache)
+    except Infeasible as error:  # the casadi backend proves it with IPOPT
+        return _report_infeasible(error, args.json)
     except SolverFailed as error:
         raise CommandError(str(error)) from error
     save(trajectory, out)
@@ -127,4 +139,4 @@ def run(args: argparse.Namespace) -> int:
         print(json.dumps(result, indent=1))
     else:
         _print_text(result)
-    return 0
+    return 0 if result["converged"] and result["validation"]["passed"] else NOT_VALIDATED_EXIT

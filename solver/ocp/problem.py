@@ -192,12 +192,28 @@ def build_walk_problem(exo: ExoModel, params: WalkParams) -> Problem:
             com = np.array([centre[0] + offset_x, centre[1], com0[2]])
         nominal = _shifted(q0, soles, initial_x)
         q_ref = solve_posture(exo, PostureTarget(soles, com, nominal, WALK_JOINT_WEIGHTS), what)
+        if spec.swing_frame is not None:
+            _check_swing_apex(exo, spec, soles, com, q_ref, start, params.step_height_m, what)
         phases.append(Phase(spec, com, q_ref, dict(soles), path))
     expected = {name: (soles[name].translation - p.translation).tolist()
                 for name, p in _soles(exo, q0).items()}
     return Problem("walk", exo, params, _state(exo, q0), tuple(phases),
                    extra_targets={"sole_advance_m": expected,
                                   "com_margin_m": params.com_margin_m})
+
+
+def _check_swing_apex(exo: ExoModel, spec: PhaseSpec, soles: dict[str, pin.SE3],
+                      com_m: NDArray, nominal: NDArray, start: pin.SE3, height_m: float,
+                      what: str) -> None:
+    """Raise Infeasible if the mid-swing posture (swing sole at the apex of its reference,
+    halfway between lift-off and landing, ``height_m`` up; CoM over the stance sole) violates
+    a Table II range or a Table I actuator stroke."""
+    landing = soles[spec.swing_frame]
+    apex = pin.SE3(start.rotation, (start.translation + landing.translation) / 2
+                   + np.array([0.0, 0.0, height_m]))
+    apex_soles = {spec.stance_frame: soles[spec.stance_frame], spec.swing_frame: apex}
+    solve_posture(exo, PostureTarget(apex_soles, com_m, nominal, WALK_JOINT_WEIGHTS),
+                  f"{what}, step height {height_m:g} m at mid-swing")
 
 
 def _shifted(q_standing: NDArray, soles: dict[str, pin.SE3], initial_x_m: float) -> NDArray:

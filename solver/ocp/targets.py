@@ -19,6 +19,7 @@ from scipy.optimize import OptimizeResult, least_squares
 
 from solver.errors import Infeasible
 from solver.model import ExoModel, joint_range
+from solver.ocp.actuator_reach import check_actuator_reach
 
 CONTACT_WEIGHT = 1e3  # per m (translation) and rad (rotation) of sole placement error
 COM_WEIGHT = 1e3  # per m of CoM error
@@ -67,6 +68,9 @@ def _weights(exo: ExoModel, target: PostureTarget) -> NDArray[np.float64]:
 def solve_posture(exo: ExoModel, target: PostureTarget, what: str) -> NDArray[np.float64]:
     """Reference posture q (nq) meeting ``target``; raises Infeasible naming the binding limit.
 
+    The limit is a Table II joint range the IK presses against, or the Table I actuator the
+    hybrid model finds out of its stroke at the posture.
+
     ``what`` describes the requested motion for the error message (e.g. "CoM drop 0.30 m").
     """
     model, data = exo.model, exo.model.createData()
@@ -92,6 +96,7 @@ def solve_posture(exo: ExoModel, target: PostureTarget, what: str) -> NDArray[np
                            xtol=1e-12, ftol=1e-12, gtol=1e-10, max_nfev=400)
     q = configuration(result.x)
     _check_reached(exo, q, target, result, what)
+    check_actuator_reach(exo, q, what)
     return q
 
 
