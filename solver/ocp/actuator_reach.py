@@ -9,25 +9,12 @@ becomes :class:`~solver.errors.Infeasible` naming the actuator.
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
 from numpy.typing import NDArray
 
 from solver.errors import Infeasible
 from solver.model import ExoModel
-
-# build_hybrid_model takes seconds (assembly, compiled-library load): one per model identity.
-_HYBRID_OF: dict[str, Any] = {}
-
-
-def hybrid_model(exo: ExoModel) -> Any:
-    """The hybrid model of ``exo``, built once per model identity."""
-    if exo.identity not in _HYBRID_OF:
-        from solver.hybrid import build_hybrid_model
-
-        _HYBRID_OF[exo.identity] = build_hybrid_model(exo)
-    return _HYBRID_OF[exo.identity]
+from solver.trajectory.actuator_checks import hybrid_model
 
 
 def check_actuator_reach(exo: ExoModel, q: NDArray[np.float64], what: str) -> None:

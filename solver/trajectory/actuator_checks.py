@@ -20,6 +20,16 @@ from solver.model import ExoModel, actuators
 from solver.trajectory.trajectory import Trajectory
 
 HYBRID_MODULE = "solver.hybrid"
+# build_hybrid_model takes seconds (assembly, compiled-library load): one per model identity.
+_HYBRID_OF: dict[str, Any] = {}
+
+
+def hybrid_model(exo: ExoModel) -> Any:
+    """``solver.hybrid.build_hybrid_model(exo)``, built once per model identity and process."""
+    if exo.identity not in _HYBRID_OF:
+        module = importlib.import_module(HYBRID_MODULE)
+        _HYBRID_OF[exo.identity] = module.build_hybrid_model(exo)
+    return _HYBRID_OF[exo.identity]
 
 
 def _limits() -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -82,7 +92,7 @@ def actuator_checks(exo: ExoModel, traj: Trajectory) -> tuple[dict[str, Any], di
     if missing:
         return {}, {"actuator_space": f"{HYBRID_MODULE} lacks {', '.join(missing)}"}
     errors = (module.ActuatorOutOfRange, module.HybridModelError)
-    violations = _violations(module.build_hybrid_model(exo), exo, traj, errors)
+    violations = _violations(hybrid_model(exo), exo, traj, errors)
     tolerance = {"actuator_range_violation": 1e-4, "actuator_velocity_violation": 1e-3,
                  "actuator_force_violation": 1e-3, "actuator_unresolved_knots": 0.0}
     return ({name: {"value": value, "limit": tolerance[name],
@@ -97,7 +107,7 @@ def actuator_positions(exo: ExoModel, traj: Trajectory
     if importlib.util.find_spec(HYBRID_MODULE) is None:
         return None
     module = importlib.import_module(HYBRID_MODULE)
-    hybrid = module.build_hybrid_model(exo)
+    hybrid = hybrid_model(exo)
     positions = np.full((traj.q.shape[0], len(actuators())), np.nan)
     for k, q in enumerate(traj.q):
         try:

@@ -24,6 +24,8 @@ RANGE_TOLERANCE = 1e-4  # joint range overshoot [m or rad]
 VELOCITY_TOLERANCE = 1e-3  # joint velocity overshoot [m/s or rad/s]
 TORQUE_TOLERANCE = 1e-6  # joint effort overshoot [N or Nm]
 DYNAMICS_TOLERANCE_N = 0.5  # eq. (2) residual [N or Nm], ~0.15 % of the weight
+INTEGRATION_TOLERANCE = 1e-6  # q[k+1] vs q[k] (+) v[k+1] dt [m or rad]
+ACCELERATION_TOLERANCE = 1e-6  # a[k] vs (v[k+1] - v[k]) / dt [m/s^2 or rad/s^2]
 DRIFT_TOLERANCE_M = 2e-3  # sole motion while in contact [m]
 FINAL_SPEED_TOLERANCE = 0.05  # |v_N| at the end of the motion [m/s or rad/s]
 # The CoP of a sole is only defined while it carries weight; below this share of the total
@@ -73,6 +75,32 @@ def dynamics_residual(exo: ExoModel, traj: Trajectory) -> NDArray[np.float64]:
                 generalized -= jac.T @ traj.contact_wrench[k, index]
         residual[k] = np.abs(generalized).max()
     return residual
+
+
+def integration_residual(exo: ExoModel, traj: Trajectory) -> NDArray[np.float64]:
+    """Per interval, max |q[k+1] (-) (q[k] (+) v[k+1] dt_k)| in [m or rad].
+
+    The semi-implicit Euler step both backends integrate (docs/trajectory-format.md), with
+    dt_k = time_s[k+1] - time_s[k]; (+) and (-) are Pinocchio's integrate and difference.
+    """
+    model = exo.model
+    dt = np.diff(traj.time_s)
+    return np.array([np.abs(pin.difference(model, pin.integrate(model, traj.q[k],
+                                                                traj.v[k + 1] * dt[k]),
+                                           traj.q[k + 1])).max()
+                     for k in range(traj.knots)])
+
+
+def acceleration_residual(traj: Trajectory) -> float:
+    """max |a[k] - (v[k+1] - v[k]) / dt_k| over the intervals, in [m/s^2 or rad/s^2]."""
+    dt = np.diff(traj.time_s)[:, None]
+    return float(np.abs(traj.a - np.diff(traj.v, axis=0) / dt).max())
+
+
+def _consistency_checks(exo: ExoModel, traj: Trajectory) -> dict[str, Check]:
+    return {"integration_residual": check(integration_residual(exo, traj).max(),
+                                          INTEGRATION_TOLERANCE),
+            "acceleration_residual": check(acceleration_residual(traj), ACCELERATION_TOLERANCE)}
 
 
 def _contact_checks(exo: ExoModel, traj: Trajectory, mu: float) -> dict[str, Check]:
@@ -154,7 +182,7 @@ def validate(exo: ExoModel, traj: Trajectory) -> dict[str, Any]:
         return {"passed": False,
                 "checks": {"non_finite_values": check(non_finite, 0.0)},
                 "unavailable": {"all_other_checks": "the trajectory holds NaN or inf"}}
-    checks = {**_joint_checks(exo, traj),
+    checks = {**_joint_checks(exo, traj), **_consistency_checks(exo, traj),
               "dynamics_residual": check(dynamics_residual(exo, traj).max(),
                                          DYNAMICS_TOLERANCE_N),
               **_contact_checks(exo, traj, mu), **_target_checks(exo, traj)}

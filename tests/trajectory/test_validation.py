@@ -63,3 +63,25 @@ def test_non_finite_trajectory_fails_without_crashing() -> None:
     report = validate(exo(), _broken(q=q))
     assert not report["passed"]
     assert report["checks"]["non_finite_values"]["value"] == 1.0
+
+
+def test_a_jump_in_q_not_explained_by_v_fails_the_integration_check() -> None:
+    q = solved("sit").q.copy()
+    q[30, 7 + solved("sit").joint_names.index("left_ankle_pitch")] += 0.1  # v, a unchanged
+    report = validate(exo(), _broken(q=q))
+    check = report["checks"]["integration_residual"]
+    assert check["value"] == pytest.approx(0.1, rel=1e-6) and not check["passed"]
+    assert not report["passed"]
+
+
+def test_a_not_matching_the_velocity_difference_fails() -> None:
+    a = solved("sit").a.copy()
+    a[12, 8] += 2.0  # v (and q) unchanged: a no longer is (v[k+1] - v[k]) / dt
+    check = validate(exo(), _broken(a=a))["checks"]["acceleration_residual"]
+    assert check["value"] == pytest.approx(2.0) and not check["passed"]
+
+
+def test_consistent_q_v_a_pass_the_consistency_checks() -> None:
+    checks = validate(exo(), solved("sit"))["checks"]
+    assert checks["integration_residual"]["value"] < 1e-9
+    assert checks["acceleration_residual"]["value"] < 1e-9
