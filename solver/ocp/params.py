@@ -19,10 +19,13 @@ from solver.errors import InvalidParameters
 MotionKind = Literal["sit", "stand", "walk"]
 Foot = Literal["right", "left"]
 
-# field -> (lower, upper, unit); bounds inclusive.
+# field -> (lower, upper, unit); bounds inclusive. The time step's upper bound keeps fddp's
+# Baumgarte contact loop stable (fddp_backend.CONTACT_GAINS: spectral radius 0.64 at 0.05 s,
+# 1.32 at 0.06 s; docs/ocp.md), so with the shortest phase (0.2 s) every phase has >= 4 knots.
+MAX_TIME_STEP_S = 0.05
 _RANGES: dict[str, tuple[float, float, str]] = {
     "duration_s": (0.5, 10.0, "s"),
-    "time_step_s": (0.005, 0.1, "s"),
+    "time_step_s": (0.005, MAX_TIME_STEP_S, "s"),
     "com_drop_m": (0.005, 0.5, "m"),
     "com_rise_m": (0.005, 0.5, "m"),
     "steps": (1, 20, "steps"),
@@ -34,6 +37,9 @@ _RANGES: dict[str, tuple[float, float, str]] = {
     "com_margin_m": (0.0, 0.05, "m"),
 }
 MIN_KNOTS_PER_PHASE = 4
+# Memory grows linearly with the knots (about 1.6 MB per knot in Crocoddyl, more in the casadi
+# transcription); 600 knots is 3x the default walk and stays below 1 GB.
+MAX_KNOTS = 600
 
 
 def knots_of(duration_s: float, time_step_s: float) -> int:
@@ -68,6 +74,12 @@ class _Validated:
                                     f"{self.time_step_s:g} s; need at least "  # type: ignore[attr-defined]
                                     f"{MIN_KNOTS_PER_PHASE}")
 
+    def _check_total_knots(self, name: str, knots: int, how: str) -> None:
+        if knots > MAX_KNOTS:
+            raise InvalidParameters(name, f"the motion would have {knots} time steps ({how}); "
+                                    f"at most {MAX_KNOTS} are allowed, use a longer "
+                                    "time_step_s or a shorter motion")
+
     def to_dict(self) -> dict[str, Any]:
         """Plain mapping of the parameters (JSON-ready)."""
         return {item.name: getattr(self, item.name) for item in fields(self)}  # type: ignore[arg-type]
@@ -91,6 +103,8 @@ class SitParams(_Validated):
     def __post_init__(self) -> None:
         super().__post_init__()
         self._check_knots("duration_s", self.duration_s)
+        self._check_total_knots("duration_s", knots_of(self.duration_s, self.time_step_s),
+                                f"{self.duration_s:g} s / {self.time_step_s:g} s")
 
 
 @dataclass(frozen=True)
@@ -110,6 +124,8 @@ class StandParams(_Validated):
     def __post_init__(self) -> None:
         super().__post_init__()
         self._check_knots("duration_s", self.duration_s)
+        self._check_total_knots("duration_s", knots_of(self.duration_s, self.time_step_s),
+                                f"{self.duration_s:g} s / {self.time_step_s:g} s")
 
 
 @dataclass(frozen=True)
@@ -142,6 +158,10 @@ class WalkParams(_Validated):
         super().__post_init__()
         self._check_knots("support_duration_s", self.support_duration_s)
         self._check_knots("swing_duration_s", self.swing_duration_s)
+        support = knots_of(self.support_duration_s, self.time_step_s)
+        swing = knots_of(self.swing_duration_s, self.time_step_s)
+        self._check_total_knots("steps", self.steps * (support + swing) + support,
+                                f"{self.steps} x ({support} + {swing}) + {support}")
 
 
 Params = SitParams | StandParams | WalkParams

@@ -2,7 +2,9 @@
 
 Every check is recomputed here from the trajectory arrays with Pinocchio, never taken from
 the solver. A check is ``{"value", "limit", "passed"}``; names ending in ``_margin*`` or
-starting with ``min_`` pass when value >= limit, all others when value <= limit.
+starting with ``min_`` pass when value >= limit, all others when value <= limit, except
+``solver_converged`` (1 when the backend reported convergence, passes at >= 1): a
+non-converged solve is never a validated motion, whatever its other numbers.
 """
 
 from __future__ import annotations
@@ -189,6 +191,8 @@ def validate(exo: ExoModel, traj: Trajectory) -> dict[str, Any]:
     if traj.kind == "walk":
         checks["min_com_support_margin_m"] = check(com_support_margins_m(exo, traj).min(), 0.0,
                                                    at_least=True)
+    checks["solver_converged"] = check(1.0 if traj.stats.converged else 0.0, 1.0,
+                                       at_least=True)
     hybrid, unavailable = actuator_checks(exo, traj)
     checks.update(hybrid)
     return {"passed": all(item["passed"] for item in checks.values()), "checks": checks,

@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 from solver.errors import InvalidParameters
 from solver.ocp import SitParams, WalkParams, parse_params
+from solver.ocp.fddp_backend import CONTACT_GAINS
+from solver.ocp.params import MAX_TIME_STEP_S
 from solver.ocp.schedule import swinging_feet, walk_schedule
 
 
@@ -25,7 +28,7 @@ def test_out_of_range_value_names_field_range_and_unit() -> None:
     with pytest.raises(InvalidParameters) as caught:
         SitParams(time_step_s=0.5)
     assert str(caught.value) == ("invalid parameter 'time_step_s': 0.5 s is outside "
-                                 "[0.005, 0.1] s")
+                                 "[0.005, 0.05] s")
 
 
 @pytest.mark.parametrize("value", ["0.1", float("nan"), True])
@@ -34,9 +37,32 @@ def test_non_numbers_are_refused(value: object) -> None:
         WalkParams(step_length_m=value)  # type: ignore[arg-type]
 
 
-def test_too_few_knots_per_phase() -> None:
-    with pytest.raises(InvalidParameters, match=r"swing_duration_s.*need at least 4"):
-        WalkParams(swing_duration_s=0.2, time_step_s=0.1)
+def test_the_shortest_phase_at_the_coarsest_step_still_has_4_knots() -> None:
+    params = WalkParams(swing_duration_s=0.2, time_step_s=0.05)
+    assert walk_schedule(params)[1].knots == 4
+
+
+def test_time_step_beyond_the_stable_baumgarte_loop_is_refused() -> None:
+    with pytest.raises(InvalidParameters, match=r"'time_step_s': 0.1 s is outside"):
+        WalkParams(time_step_s=0.1)
+
+
+def test_total_knots_are_capped_naming_the_field() -> None:
+    with pytest.raises(InvalidParameters) as caught:
+        parse_params("walk", {"steps": 20, "support_duration_s": 5.0,
+                              "swing_duration_s": 5.0, "time_step_s": 0.005})
+    assert caught.value.field == "steps"
+    assert "41000 time steps" in caught.value.reason and "at most 600" in caught.value.reason
+    with pytest.raises(InvalidParameters, match=r"'duration_s'.*2000 time steps"):
+        SitParams(duration_s=10.0, time_step_s=0.005)
+
+
+def test_baumgarte_contact_loop_is_stable_at_every_allowed_time_step() -> None:
+    kp, kd = CONTACT_GAINS
+    for dt in np.linspace(0.005, MAX_TIME_STEP_S, 46):
+        # semi-implicit Euler of e'' = -kp e - kd e': [e, e'] -> A [e, e']
+        step = np.array([[1 - kp * dt**2, dt * (1 - kd * dt)], [-kp * dt, 1 - kd * dt]])
+        assert np.abs(np.linalg.eigvals(step)).max() < 1.0, dt
 
 
 def test_unknown_motion() -> None:

@@ -85,3 +85,11 @@ def test_consistent_q_v_a_pass_the_consistency_checks() -> None:
     checks = validate(exo(), solved("sit"))["checks"]
     assert checks["integration_residual"]["value"] < 1e-9
     assert checks["acceleration_residual"]["value"] < 1e-9
+
+
+def test_a_solve_that_did_not_converge_fails_validation() -> None:
+    stats = dataclasses.replace(solved("sit").stats, converged=False)
+    report = validate(exo(), _broken(stats=stats))
+    assert report["checks"]["solver_converged"] == {"value": 0.0, "limit": 1.0,
+                                                    "passed": False}
+    assert not report["passed"]
