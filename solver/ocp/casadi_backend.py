@@ -28,6 +28,7 @@ from solver.ocp.assemble import assemble_trajectory
 from solver.ocp.casadi_cache import FunctionCache
 from solver.ocp.casadi_stage import MIN_NORMAL_FORCE_N, StageFunction, support_planes
 from solver.ocp.casadi_terms import SymbolicModel, slot_cost, slot_values, slots
+from solver.ocp.casadi_violations import HARD_TOLERANCE, check_hard_constraints, worst_violations
 from solver.ocp.problem import Problem
 from solver.ocp.progress import Progress
 from solver.ocp.schedule import BOTH_FEET
@@ -36,6 +37,7 @@ from solver.trajectory import Trajectory
 
 MAX_ITERATIONS = 300
 IPOPT_OPTIONS = {"tol": 1e-6, "acceptable_tol": 1e-4, "mu_init": 1e-4, "max_iter": MAX_ITERATIONS,
+                 "constr_viol_tol": HARD_TOLERANCE, "acceptable_constr_viol_tol": HARD_TOLERANCE,
                  "print_level": 0, "bound_push": 1e-8, "bound_frac": 1e-8,
                  "mu_strategy": "adaptive", "linear_solver": "mumps",
                  "sb": "yes"}  # sb: no banner on stdout (it would break `exo solve --json`)
@@ -319,16 +321,6 @@ class _Transcription:
         return np.hstack([q, z[:, nv:]]), tau, wrenches
 
 
-def worst_violations(groups: list[str], values: NDArray, lower: NDArray, upper: NDArray
-                     ) -> dict[str, float]:
-    """Largest bound or constraint violation per named group."""
-    excess = np.maximum(np.maximum(lower - values, values - upper), 0.0)
-    worst: dict[str, float] = {}
-    for group, value in zip(groups, excess, strict=True):
-        worst[group] = max(worst.get(group, 0.0), float(value))
-    return worst
-
-
 def solve_casadi(problem: Problem, on_iteration: Callable[[Progress], None] | None = None,
                  should_cancel: Callable[[], bool] | None = None,
                  warm: Trajectory | None = None, cache_dir: Path | None = None) -> Trajectory:
@@ -338,7 +330,10 @@ def solve_casadi(problem: Problem, on_iteration: Callable[[Progress], None] | No
     (:mod:`solver.ocp.casadi_cache`); None builds them every time.
 
     Raises Infeasible naming the most violated constraint group if IPOPT proves the
-    constrained problem locally infeasible; JobCancelled if asked to stop.
+    constrained problem locally infeasible; SolverFailed naming the constraint group if the
+    returned point violates a hard constraint by more than HARD_TOLERANCE (e.g. after
+    Maximum_Iterations_Exceeded); JobCancelled if asked to stop. A point within the
+    tolerance that IPOPT did not call optimal is returned with converged False.
     """
     if warm is None:
         from solver.ocp.solve import solve as solve_backend
@@ -367,6 +362,7 @@ def solve_casadi(problem: Problem, on_iteration: Callable[[Progress], None] | No
         group = max(worst, key=worst.get)
         raise Infeasible(group, f"IPOPT: {stats['return_status']}; worst violation "
                          f"{worst[group]:.3g} in {group!r}")
+    check_hard_constraints(worst, stats["return_status"])
     xs, us, wrenches = nlp.unpack(x_opt)
     return assemble_trajectory(
         problem, xs, us, wrenches, backend="casadi", converged=bool(stats["success"]),

@@ -1,0 +1,33 @@
+"""The casadi backend never returns a point that breaks a hard constraint."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import pytest
+from solved import problem, solved
+
+from solver.errors import SolverFailed
+from solver.ocp import casadi_backend
+from solver.ocp.casadi_violations import HARD_TOLERANCE, check_hard_constraints
+
+
+def test_ipopt_stops_only_within_the_hard_tolerance() -> None:
+    options = casadi_backend.IPOPT_OPTIONS
+    assert options["constr_viol_tol"] <= HARD_TOLERANCE
+    assert options["acceptable_constr_viol_tol"] <= HARD_TOLERANCE
+
+
+def test_violation_beyond_the_tolerance_names_the_group() -> None:
+    check_hard_constraints({"joint ranges": 0.0, "friction cone": 1e-9}, "Solve_Succeeded")
+    with pytest.raises(SolverFailed, match=r"'friction cone' violated by 0.003"):
+        check_hard_constraints({"joint ranges": 1e-9, "friction cone": 3e-3},
+                               "Maximum_Iterations_Exceeded")
+
+
+@pytest.mark.slow
+def test_iteration_limit_far_from_feasible_is_a_solver_failure(monkeypatch) -> None:
+    monkeypatch.setitem(casadi_backend.IPOPT_OPTIONS, "max_iter", 1)
+    warm = dataclasses.replace(solved("sit"), v=solved("sit").v + 0.3)  # dynamics defects
+    with pytest.raises(SolverFailed, match=r"Maximum_Iterations_Exceeded with '.+' violated"):
+        casadi_backend.solve_casadi(problem("sit"), warm=warm)
