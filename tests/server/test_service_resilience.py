@@ -58,11 +58,11 @@ def test_a_heartbeat_that_cannot_renew_for_a_lease_stops_the_runner(
     svc = locked_db_service
     client = svc.login("ther_a")
     patient = client.post("/patients", json={"code": "R-2", "height_m": 1.7, "body_mass_kg": 70})
-    job_id = submit(client, patient.json()["id"], {"tag": "hb", "steps": 60, "step_s": 0.1})
+    job_id = submit(client, patient.json()["id"], {"tag": "hb", "steps": 80, "step_s": 0.1})
     svc.start_worker("w-hb")
     wait_until(lambda: job_state(client, job_id) == "running", 20, "the claim")
     time.sleep(0.5)
-    _hold_write_lock(svc, 3.0)  # > lease_s = 2: renewals fail for longer than the lease
+    _hold_write_lock(svc, 4.0)  # > lease_s = 2: renewals fail for longer than the lease
     events = [event for event, tag, _ in ledger_events(svc.ledger) if tag == "hb"]
     assert events[:2] == ["start", "cancelled"], events
     wait_until(lambda: job_state(client, job_id) == "succeeded", 30, "the job to be rerun")
