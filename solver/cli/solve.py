@@ -25,6 +25,7 @@ from solver.ocp import BACKENDS, Progress, build_problem, parse_params, solve
 from solver.ocp.params import PARAMS_OF
 from solver.trajectory import save
 from solver.trajectory.actuator_checks import actuator_positions
+from solver.trajectory.meta_schema import finite_json
 from solver.trajectory.plots import actuator_space_plots, joint_space_plots
 
 INFEASIBLE_EXIT = 3
@@ -136,7 +137,7 @@ def run(args: argparse.Namespace) -> int:
             plots += actuator_space_plots(trajectory, mapped[0], mapped[1], out.parent, stem)
     result = summary(trajectory, out, plots)
     if args.json:
-        print(json.dumps(result, indent=1))
+        print(json.dumps(finite_json(result), indent=1, allow_nan=False))
     else:
         _print_text(result)
     return 0 if result["converged"] and result["validation"]["passed"] else NOT_VALIDATED_EXIT

@@ -36,6 +36,7 @@ _RANGES: dict[str, tuple[float, float, str]] = {
     "friction_coefficient": (0.1, 1.5, ""),
     "com_margin_m": (0.0, 0.05, "m"),
 }
+_OPTIONAL = frozenset({"com_rise_m"})  # the only fields that may be None (see StandParams)
 MIN_KNOTS_PER_PHASE = 4
 # Memory grows linearly with the knots (about 1.6 MB per knot in Crocoddyl, more in the casadi
 # transcription); 600 knots is 3x the default walk and stays below 1 GB.
@@ -64,7 +65,7 @@ class _Validated:
     def __post_init__(self) -> None:
         for item in fields(self):  # type: ignore[arg-type]
             value = getattr(self, item.name)
-            if item.name in _RANGES and value is not None:
+            if item.name in _RANGES and not (value is None and item.name in _OPTIONAL):
                 _check_range(item.name, value)
 
     def _check_knots(self, name: str, duration_s: float) -> None:

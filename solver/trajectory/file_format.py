@@ -13,19 +13,26 @@ import hashlib
 import io
 import json
 import zipfile
+import zlib
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from solver.errors import InvalidTrajectoryFile
+from solver.trajectory.meta_schema import check_meta, check_shapes, finite_json
 from solver.trajectory.trajectory import SolverStats, Trajectory
 
 FORMAT_NAME = "recupera-reha-trajectory"
 FORMAT_VERSION = 1
 META_ENTRY = "meta.json"
 _FIXED_TIME = (1980, 1, 1, 0, 0, 0)
-_DTYPES = {"in_contact": np.bool_}
+# What a damaged archive can raise from zipfile/zlib/numpy before our own checks see it:
+# a corrupt deflate stream (zlib.error), a flipped compression method (NotImplementedError),
+# a flipped encryption flag (RuntimeError), a truncated entry (EOFError), a name missing from
+# the directory (KeyError), a malformed .npy header (ValueError), a short read (OSError).
+_DAMAGE = (zipfile.BadZipFile, zipfile.LargeZipFile, zlib.error, NotImplementedError,
+           RuntimeError, EOFError, KeyError, ValueError, OSError)
 
 
 def _npy_bytes(array: np.ndarray) -> bytes:
@@ -63,7 +70,8 @@ def to_bytes(trajectory: Trajectory) -> bytes:
     }
     buffer = io.BytesIO()
     with zipfile.ZipFile(buffer, "w") as archive:
-        _write_entry(archive, META_ENTRY, json.dumps(meta, sort_keys=True, indent=1).encode())
+        _write_entry(archive, META_ENTRY, json.dumps(finite_json(meta), sort_keys=True, indent=1,
+                                                     allow_nan=False).encode())
         for name, payload in arrays.items():
             _write_entry(archive, f"{name}.npy", payload)
     return buffer.getvalue()
@@ -76,11 +84,15 @@ def _read_meta(archive: zipfile.ZipFile) -> dict[str, Any]:
         meta = json.loads(archive.read(META_ENTRY).decode())
     except (UnicodeDecodeError, json.JSONDecodeError) as error:
         raise InvalidTrajectoryFile(f"{META_ENTRY} is not valid JSON: {error}") from error
+    if not isinstance(meta, dict):
+        raise InvalidTrajectoryFile(f"{META_ENTRY} is a {type(meta).__name__}, not an object")
     if meta.get("format") != FORMAT_NAME:
         raise InvalidTrajectoryFile(f"format {meta.get('format')!r} is not {FORMAT_NAME!r}")
-    if meta.get("version") != FORMAT_VERSION:
-        raise InvalidTrajectoryFile(f"file version {meta.get('version')!r} is not supported; "
+    version = meta.get("version")
+    if type(version) is not int or version != FORMAT_VERSION:
+        raise InvalidTrajectoryFile(f"file version {version!r} is not supported; "
                                     f"this reader reads version {FORMAT_VERSION}")
+    check_meta(meta, Trajectory.ARRAYS)
     return meta
 
 
@@ -96,22 +108,22 @@ def _read_array(archive: zipfile.ZipFile, name: str, entry: dict[str, Any]) -> n
 
 
 def from_bytes(payload: bytes) -> Trajectory:
-    """Read a trajectory; raises InvalidTrajectoryFile for another format/version or damage."""
+    """Read a trajectory; raises InvalidTrajectoryFile for another format/version or damage
+    (and for nothing else, whatever the bytes)."""
     try:
         with zipfile.ZipFile(io.BytesIO(payload)) as archive:
             meta = _read_meta(archive)
             arrays = {name: _read_array(archive, name, meta["arrays"][name])
                       for name in Trajectory.ARRAYS}
-    except (zipfile.BadZipFile, zipfile.LargeZipFile, EOFError, KeyError, ValueError,
-            OSError) as error:
-        raise InvalidTrajectoryFile(f"corrupted or truncated file ({error})") from error
-    return Trajectory(
-        kind=meta["kind"], phases=tuple(meta["phases"]), sole_frames=tuple(meta["sole_frames"]),
-        joint_names=tuple(meta["joint_names"]), params=meta["params"],
-        targets=meta["targets"], model_identity=meta["model_identity"],
-        stats=SolverStats.from_dict(meta["stats"]), validation=meta["validation"],
-        **{name: arrays[name].astype(_DTYPES.get(name, np.float64), copy=False)
-           for name in Trajectory.ARRAYS})
+        check_shapes(meta, arrays)
+        return Trajectory(
+            kind=meta["kind"], phases=tuple(meta["phases"]),
+            sole_frames=tuple(meta["sole_frames"]), joint_names=tuple(meta["joint_names"]),
+            params=meta["params"], targets=meta["targets"],
+            model_identity=meta["model_identity"], stats=SolverStats.from_dict(meta["stats"]),
+            validation=meta["validation"], **arrays)
+    except _DAMAGE as error:
+        raise InvalidTrajectoryFile(f"corrupted or truncated file ({error!r})") from error
 
 
 def save(trajectory: Trajectory, path: str | Path) -> bytes:

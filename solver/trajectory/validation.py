@@ -30,9 +30,10 @@ INTEGRATION_TOLERANCE = 1e-6  # q[k+1] vs q[k] (+) v[k+1] dt [m or rad]
 ACCELERATION_TOLERANCE = 1e-6  # a[k] vs (v[k+1] - v[k]) / dt [m/s^2 or rad/s^2]
 DRIFT_TOLERANCE_M = 2e-3  # sole motion while in contact [m]
 FINAL_SPEED_TOLERANCE = 0.05  # |v_N| at the end of the motion [m/s or rad/s]
-# The CoP of a sole is only defined while it carries weight; below this share of the total
-# weight (a foot being unloaded before a swing) it is not checked, the normal force still is.
-COP_MIN_LOAD_FRACTION = 0.05
+# The CoP is checked wherever a sole carries at least the 1 N both backends impose as the
+# minimum normal force (fddp_backend.MIN_NORMAL_FORCE_N, casadi's unilateral constraint);
+# below it the sole is effectively unloaded and only the normal force is checked.
+COP_MIN_FORCE_N = 1.0
 Check = dict[str, Any]
 
 
@@ -110,7 +111,6 @@ def _contact_checks(exo: ExoModel, traj: Trajectory, mu: float) -> dict[str, Che
     half = np.array([dims.sole_length_m / 2, dims.sole_width_m / 2])
     model, data = exo.model, exo.model.createData()
     min_fz, max_ratio, min_cop, drift = np.inf, 0.0, np.inf, 0.0
-    cop_min_force_n = COP_MIN_LOAD_FRACTION * exo.total_mass_kg() * 9.81
     anchors: dict[int, pin.SE3] = {}
     for k in range(traj.knots):
         pin.framesForwardKinematics(model, data, traj.q[k + 1])
@@ -128,13 +128,15 @@ def _contact_checks(exo: ExoModel, traj: Trajectory, mu: float) -> dict[str, Che
                 max_ratio = np.inf
                 continue
             max_ratio = max(max_ratio, np.hypot(force[0], force[1]) / force[2])
-            if force[2] >= cop_min_force_n:
+            if force[2] >= COP_MIN_FORCE_N:
                 cop = np.array([-moment[1], moment[0]]) / force[2]
                 min_cop = min(min_cop, float((half - np.abs(cop)).min()))
     return {
         "min_normal_force_N": check(min_fz, 0.0, at_least=True),
         "max_friction_ratio": check(max_ratio, mu),
-        "min_cop_margin_m": check(min_cop, 0.0, at_least=True),
+        # no knot with a CoP to check is a failure, not a pass: NaN fails (null in JSON)
+        "min_cop_margin_m": check(min_cop if np.isfinite(min_cop) else np.nan, 0.0,
+                                  at_least=True),
         "contact_drift_m": check(drift, DRIFT_TOLERANCE_M),
     }
 

@@ -81,3 +81,12 @@ def test_walk_schedule_alternates_support_and_swing() -> None:
     assert swing.contacts == ("right_sole",) and swing.swing_frame == "left_sole"
     assert phases[0].contacts == ("right_sole", "left_sole")
     assert phases[0].knots == 24 and swing.knots == 16
+
+
+def test_none_is_refused_except_for_the_optional_rise() -> None:
+    with pytest.raises(InvalidParameters, match=r"'com_drop_m': must be a finite number, "
+                                                r"got None"):
+        parse_params("sit", {"com_drop_m": None})
+    with pytest.raises(InvalidParameters, match="step_length_m"):
+        parse_params("walk", {"step_length_m": None})
+    assert parse_params("stand", {"com_rise_m": None}).com_rise_m is None

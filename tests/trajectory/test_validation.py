@@ -93,3 +93,17 @@ def test_a_solve_that_did_not_converge_fails_validation() -> None:
     assert report["checks"]["solver_converged"] == {"value": 0.0, "limit": 1.0,
                                                     "passed": False}
     assert not report["passed"]
+
+
+def test_cop_outside_a_lightly_loaded_sole_fails() -> None:
+    wrench = solved("sit").contact_wrench.copy()
+    wrench[20, 0] = [0.0, 0.0, 5.0, 0.0, 1.0, 0.0]  # 5 N (1.5 % of the weight), CoP 0.2 m back
+    check = validate(exo(), _broken(contact_wrench=wrench))["checks"]["min_cop_margin_m"]
+    assert check["value"] < -0.05 and not check["passed"]
+
+
+def test_cop_check_fails_when_no_sole_carries_1_n() -> None:
+    wrench = solved("sit").contact_wrench.copy()
+    wrench[..., 2] = 0.5
+    check = validate(exo(), _broken(contact_wrench=wrench))["checks"]["min_cop_margin_m"]
+    assert np.isnan(check["value"]) and not check["passed"]
