@@ -12,9 +12,11 @@ import os
 import socket
 import threading
 import time
+from collections.abc import Callable
 from typing import Any
 
 from sqlalchemy.exc import SQLAlchemyError
+from sqlalchemy.orm import Session
 
 from server.db.sessions import Database
 from server.errors import LeaseLost
@@ -204,7 +206,9 @@ class Worker:
         except MalformedResult as error:
             self._record_stop(claim, error, user_cancelled=False)
             return
-        with self.db.transaction("write") as session:
+        series = pack_series(output.series)
+
+        def store(session: Session) -> None:
             trajectory = Trajectory(
                 job_id=claim.job_id,
                 patient_id=claim.patient_id,
@@ -213,18 +217,46 @@ class Worker:
                 summary=output.summary,
                 validation=output.validation,
                 validation_passed=output.validation_passed,
-                series=pack_series(output.series),
+                series=series,
             )
             claims.complete(session, claim, self.worker_id, trajectory)
+
+        self._write_outcome(claim, store)
         log.info("job %d: succeeded", claim.job_id)
+
+    def _write_outcome(self, claim: Claim, write: Callable[[Session], None]) -> None:
+        """Run ``write`` in a write transaction, retried on database errors for ``lease_s``.
+
+        A solved job's result is not thrown away for a briefly locked database; the claim's
+        token still guards the write (:class:`LeaseLost` once another worker took over).
+        """
+        deadline = time.monotonic() + self.settings.lease_s
+        backoff_s = self.settings.worker_poll_s
+        while True:
+            try:
+                with self.db.transaction("write") as session:
+                    write(session)
+                return
+            except SQLAlchemyError as error:
+                if time.monotonic() + backoff_s > deadline:
+                    raise
+                log.warning("job %d: storing the outcome failed, retrying: %s", claim.job_id, error)
+                time.sleep(backoff_s)
+                backoff_s = min(2 * backoff_s, DB_ERROR_BACKOFF_MAX_S)
 
     def _record_stop(self, claim: Claim, error: Exception, *, user_cancelled: bool) -> None:
         """Cancelled by a user, handed back on shutdown, or failed with the error's reason."""
-        with self.db.transaction("write") as session:
-            if user_cancelled:
-                claims.mark_cancelled(session, claim, self.worker_id)
-            elif self._stopping.is_set() and is_cancellation(error):
-                claims.release(session, claim, self.worker_id)
-            else:
-                log.warning("job %d failed: %s", claim.job_id, error)
-                claims.fail(session, claim, self.worker_id, describe_error(error))
+        self._write_outcome(
+            claim, lambda session: self._stop_in(session, claim, error, user_cancelled)
+        )
+
+    def _stop_in(
+        self, session: Session, claim: Claim, error: Exception, user_cancelled: bool
+    ) -> None:
+        if user_cancelled:
+            claims.mark_cancelled(session, claim, self.worker_id)
+        elif self._stopping.is_set() and is_cancellation(error):
+            claims.release(session, claim, self.worker_id)
+        else:
+            log.warning("job %d failed: %s", claim.job_id, error)
+            claims.fail(session, claim, self.worker_id, describe_error(error))

@@ -11,6 +11,8 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import sqlite3
+import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -51,6 +53,26 @@ def _ledger(event: str, tag: str) -> None:
         os.fsync(ledger.fileno())
 
 
+def _lock_database_for(seconds: float) -> None:
+    """Hold the SQLite file's write lock for ``seconds`` [s] from a thread, starting now, so
+    the worker meets a locked database when it stores this result."""
+    locked = threading.Event()
+
+    def hold() -> None:
+        path = os.path.join(os.environ["EXO_DATA_DIR"], "exo.sqlite")
+        con = sqlite3.connect(path, isolation_level=None, timeout=5)
+        try:
+            con.execute("BEGIN IMMEDIATE")
+            locked.set()
+            time.sleep(seconds)
+            con.execute("COMMIT")
+        finally:
+            con.close()
+
+    threading.Thread(target=hold, daemon=True).start()
+    locked.wait(5)
+
+
 def check_params(kind: str, params: dict[str, Any]) -> None:
     """The synchronous check of ``POST /motions``: ``reject`` names a field to refuse."""
     if params.get("reject"):
@@ -88,6 +110,8 @@ def run_motion(
     body = json.dumps({"kind": kind, "params": params, "wearer": wearer}, sort_keys=True)
     data = f"EXOTRAJ 1\n{body}\n".encode()
     _ledger("finish", tag)
+    if params.get("hold_lock_s"):
+        _lock_database_for(float(params["hold_lock_s"]))
     passed = not params.get("fail_validation", False)
     return MotionResult(
         trajectory_file=data,

@@ -68,3 +68,22 @@ def test_a_heartbeat_that_cannot_renew_for_a_lease_stops_the_runner(
     wait_until(lambda: job_state(client, job_id) == "succeeded", 30, "the job to be rerun")
     job = client.get(f"/jobs/{job_id}").json()
     assert job["attempts"] == 2
+
+
+def test_a_result_is_stored_after_a_brief_lock_not_solved_again(
+    locked_db_service: Service,
+) -> None:
+    svc = locked_db_service
+    client = svc.login("ther_a")
+    patient = client.post("/patients", json={"code": "R-3", "height_m": 1.7, "body_mass_kg": 70})
+    job_id = submit(client, patient.json()["id"], {"tag": "lk", "steps": 2, "hold_lock_s": 1.0})
+    svc.start_worker("w-lk")
+    wait_until(
+        lambda: job_state(client, job_id) in ("succeeded", "failed"), 30, "the job to finish"
+    )
+    job = client.get(f"/jobs/{job_id}").json()
+    assert (job["state"], job["attempts"]) == ("succeeded", 1), job
+    assert [event for event, tag, _ in ledger_events(svc.ledger) if tag == "lk"] == [
+        "start",
+        "finish",
+    ]
