@@ -26,9 +26,10 @@ from numpy.typing import NDArray
 from solver.errors import Infeasible, JobCancelled
 from solver.ocp.assemble import assemble_trajectory
 from solver.ocp.casadi_cache import FunctionCache
-from solver.ocp.casadi_stage import MIN_NORMAL_FORCE_N, StageFunction, support_planes
+from solver.ocp.casadi_stage import MIN_NORMAL_FORCE_N, StageFunction, node_support_planes
 from solver.ocp.casadi_terms import SymbolicModel, slot_cost, slot_values, slots
 from solver.ocp.casadi_violations import HARD_TOLERANCE, check_hard_constraints, worst_violations
+from solver.ocp.casadi_warm_start import WARM_START_SHARE, check_cancel, fddp_warm_start
 from solver.ocp.problem import Problem
 from solver.ocp.progress import Progress
 from solver.ocp.schedule import BOTH_FEET
@@ -48,9 +49,10 @@ class _IterationCallback(ca.Callback):
 
     def __init__(self, nx: int, ng: int, lbg: NDArray, ubg: NDArray,
                  on_iteration: Callable[[Progress], None] | None,
-                 should_cancel: Callable[[], bool] | None):
+                 should_cancel: Callable[[], bool] | None, fraction_start: float = 0.0):
         ca.Callback.__init__(self)
         self.nx, self.ng, self.lbg, self.ubg = nx, ng, lbg, ubg
+        self.fraction_start = fraction_start  # share of the job done before IPOPT starts
         self.on_iteration, self.should_cancel = on_iteration, should_cancel
         self.iteration = 0
         self.cancelled = False
@@ -78,8 +80,9 @@ class _IterationCallback(ca.Callback):
         violation = float(np.maximum(np.maximum(self.lbg - g, g - self.ubg), 0.0).max())
         if self.on_iteration is not None:
             cost = float(arg[ca.nlpsol_out().index("f")])
-            self.on_iteration(Progress(self.iteration, cost, violation,
-                                       self.iteration / MAX_ITERATIONS))
+            share = self.iteration / MAX_ITERATIONS
+            self.on_iteration(Progress(self.iteration, cost, violation, self.fraction_start
+                                       + (1.0 - self.fraction_start) * share))
         if self.should_cancel is not None and self.should_cancel():
             self.cancelled = True
             return [1]
@@ -124,7 +127,7 @@ class _Transcription:
             function = self.functions[key]
             params = np.column_stack([function.parameters(
                 self.stages[k], warm.q[k], warm.q[k + 1], neutral_x,
-                support_planes(problem, self.stages[k])) for k in idx])
+                node_support_planes(problem, self.stages, k)) for k in idx])
             g, cost = function.function.map(len(idx))(self.z[:, idx],
                                                       self.z[:, [k + 1 for k in idx]],
                                                       self.u[key], ca.DM(params))
@@ -135,7 +138,7 @@ class _Transcription:
                 previous = self.stages[k - 1].contacts if k > 0 else BOTH_FEET
                 landing = tuple(name not in previous for name in key)
                 self.rows.append(function.rows(landing, problem.kind == "walk",
-                                               support_planes(problem, self.stages[k])))
+                                               node_support_planes(problem, self.stages, k)))
         self.g = ca.vertcat(*constraints)
         self.objective = problem.time_step_s * sum(costs) + self.terminal(self.z[:, -1])
         self.x = ca.vertcat(ca.vec(self.z), *(ca.vec(self.u[key]) for key in keys))
@@ -335,20 +338,23 @@ def solve_casadi(problem: Problem, on_iteration: Callable[[Progress], None] | No
     Maximum_Iterations_Exceeded); JobCancelled if asked to stop. A point within the
     tolerance that IPOPT did not call optimal is returned with converged False.
     """
+    fraction_start = 0.0
     if warm is None:
-        from solver.ocp.solve import solve as solve_backend
-
-        warm = solve_backend(problem, "fddp", should_cancel=should_cancel)
+        warm = fddp_warm_start(problem, on_iteration, should_cancel)
+        fraction_start = WARM_START_SHARE
+    check_cancel(should_cancel)
     build_start = time.perf_counter()
     nlp = _Transcription(problem, warm, FunctionCache(cache_dir))
+    check_cancel(should_cancel)
     lbx, ubx, x0, x_groups = nlp.bounds()
     lbg, ubg, g_groups = nlp.constraint_bounds()
     callback = _IterationCallback(nlp.x.numel(), nlp.g.numel(), lbg, ubg, on_iteration,
-                                  should_cancel)
+                                  should_cancel, fraction_start)
     solver = ca.nlpsol("ocp", "ipopt", {"x": nlp.x, "f": nlp.objective, "g": nlp.g},
                        {"ipopt": IPOPT_OPTIONS, "print_time": False,
                         "iteration_callback": callback, "hess_lag": nlp.hessian_function(),
                         "jac_g": nlp.jacobian_function()})
+    check_cancel(should_cancel)
     start = time.perf_counter()
     result = solver(x0=x0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
     elapsed = time.perf_counter() - start

@@ -15,8 +15,9 @@ import casadi as ca
 import numpy as np
 from numpy.typing import NDArray
 
+from solver import symbolic
 from solver.model.support import convex_hull
-from solver.ocp.casadi_cache import FunctionCache, source_digest
+from solver.ocp.casadi_cache import FunctionCache, package_digest, source_digest
 from solver.ocp.casadi_terms import SymbolicModel, slot_cost, slot_values, slots
 from solver.ocp.problem import Problem
 from solver.ocp.stages import Stage
@@ -57,17 +58,25 @@ def support_planes(problem: Problem, stage: Stage) -> NDArray[np.float64]:
     return planes
 
 
+def node_support_planes(problem: Problem, stages: tuple[Stage, ...], k: int
+                        ) -> NDArray[np.float64]:
+    """Half-planes for node k+1, the node stage k constrains: the smaller polygon of its two
+    neighbouring intervals k and k+1, so the node where a swing starts is held to the
+    stance sole, not to the double-support hull."""
+    if k + 1 < len(stages) and len(stages[k + 1].contacts) < len(stages[k].contacts):
+        return support_planes(problem, stages[k + 1])
+    return support_planes(problem, stages[k])
+
+
 def _cache_key(problem: Problem, contacts: tuple[str, ...]) -> str:
     """Everything a stage function depends on besides its parameters."""
     from solver.ocp import casadi_terms
-    from solver.symbolic import configuration, contact_dynamics, dynamics, kinematics
 
     dims = problem.exo.description.dimensions
     constants = (contacts, problem.time_step_s, float(problem.params.friction_coefficient),
                  dims.sole_length_m, dims.sole_width_m, MIN_NORMAL_FORCE_N, CONE_SHRINK,
                  MAX_PLANES, ca.__version__)
-    code = source_digest(sys.modules[__name__], casadi_terms, configuration,
-                         contact_dynamics, dynamics, kinematics)
+    code = source_digest(sys.modules[__name__], casadi_terms) + package_digest(symbolic)
     return f"{problem.exo.identity}|{constants!r}|{code}"
 
 

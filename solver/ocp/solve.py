@@ -17,6 +17,22 @@ from solver.trajectory.validation import validate
 BACKENDS: tuple[str, ...] = ("fddp", "casadi")
 
 
+def fddp_trajectory(problem: Problem, on_iteration: Callable[[Progress], None] | None = None,
+                    should_cancel: Callable[[], bool] | None = None) -> Trajectory:
+    """The fddp solution as a Trajectory, not validated (the casadi warm start needs no
+    validation); raises SolverFailed if it diverged, JobCancelled if asked to stop."""
+    trajectory = _solve_fddp(problem, on_iteration, should_cancel, None)
+    _check_finite(trajectory, "fddp")
+    return trajectory
+
+
+def _check_finite(trajectory: Trajectory, backend: str) -> None:
+    arrays = (trajectory.q, trajectory.v, trajectory.tau, trajectory.contact_wrench)
+    if not all(np.isfinite(array).all() for array in arrays):
+        raise SolverFailed(backend, f"diverged after {trajectory.stats.iterations} iterations "
+                           "(non-finite states, torques or contact forces)")
+
+
 def _solve_fddp(problem: Problem, on_iteration: Callable[[Progress], None] | None,
                 should_cancel: Callable[[], bool] | None, casadi_cache_dir: Path | None,
                 ) -> Trajectory:
@@ -55,8 +71,5 @@ def solve(problem: Problem, backend: str = "fddp",
         raise UnknownBackend(backend, BACKENDS)
     run = _solve_fddp if backend == "fddp" else _solve_casadi
     trajectory = run(problem, on_iteration, should_cancel, casadi_cache_dir)
-    arrays = (trajectory.q, trajectory.v, trajectory.tau, trajectory.contact_wrench)
-    if not all(np.isfinite(array).all() for array in arrays):
-        raise SolverFailed(backend, f"diverged after {trajectory.stats.iterations} iterations "
-                           "(non-finite states, torques or contact forces)")
+    _check_finite(trajectory, backend)
     return trajectory.with_validation(validate(problem.exo, trajectory))

@@ -141,13 +141,20 @@ def _contact_checks(exo: ExoModel, traj: Trajectory, mu: float) -> dict[str, Che
     }
 
 
+def node_support_frames(traj: Trajectory, node: int) -> list[str]:
+    """Soles supporting node ``node`` (1..N): those in contact over both neighbouring
+    intervals, so the node where a swing starts is held to the stance sole alone."""
+    intervals = [k for k in (node - 1, node) if k < traj.knots]
+    both = np.all(traj.in_contact[intervals], axis=0)
+    return [name for index, name in enumerate(traj.sole_frames) if both[index]]
+
+
 def com_support_margins_m(exo: ExoModel, traj: Trajectory) -> NDArray[np.float64]:
     """CoM ground projection margin in the support polygon at every node 1..N, in [m]."""
     margins = np.zeros(traj.knots)
     for k in range(traj.knots):
         q = traj.q[k + 1]
-        frames = [name for index, name in enumerate(traj.sole_frames)
-                  if traj.in_contact[k, index]]
+        frames = node_support_frames(traj, k + 1)
         margins[k] = margin_in_polygon_m(exo.com_m(q)[:2], support_polygon_m(exo, q, frames))
     return margins
 

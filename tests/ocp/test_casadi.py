@@ -7,7 +7,8 @@ import pytest
 from solved import exo, problem, solved
 
 from solver.errors import JobCancelled
-from solver.ocp.casadi_backend import solve_casadi, support_planes
+from solver.ocp.casadi_backend import solve_casadi
+from solver.ocp.casadi_stage import support_planes
 from solver.ocp.paper_cost import paper_cost
 from solver.ocp.stages import stages
 

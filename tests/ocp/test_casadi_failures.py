@@ -7,9 +7,10 @@ import dataclasses
 import pytest
 from solved import problem, solved
 
-from solver.errors import SolverFailed
+from solver.errors import JobCancelled, SolverFailed
 from solver.ocp import casadi_backend
 from solver.ocp.casadi_violations import HARD_TOLERANCE, check_hard_constraints
+from solver.ocp.casadi_warm_start import WARM_START_SHARE
 
 
 def test_ipopt_stops_only_within_the_hard_tolerance() -> None:
@@ -31,3 +32,18 @@ def test_iteration_limit_far_from_feasible_is_a_solver_failure(monkeypatch) -> N
     warm = dataclasses.replace(solved("sit"), v=solved("sit").v + 0.3)  # dynamics defects
     with pytest.raises(SolverFailed, match=r"Maximum_Iterations_Exceeded with '.+' violated"):
         casadi_backend.solve_casadi(problem("sit"), warm=warm)
+
+
+@pytest.mark.slow
+def test_warm_start_reports_progress_and_cancel_stops_before_the_transcription(
+        monkeypatch) -> None:
+    def no_transcription(*_, **__):
+        pytest.fail("the transcription was built after a cancel request")
+
+    monkeypatch.setattr(casadi_backend, "_Transcription", no_transcription)
+    progress: list = []
+    with pytest.raises(JobCancelled):
+        casadi_backend.solve_casadi(problem("sit"), on_iteration=progress.append,
+                                    should_cancel=lambda: bool(progress))
+    assert progress and progress[0].iteration == 1
+    assert 0.0 < progress[0].fraction <= WARM_START_SHARE
