@@ -54,19 +54,21 @@ def sole_wrenches_local(exo: ExoModel, traj: Trajectory, k: int) -> dict[str, np
 def _violations(hybrid: Any, exo: ExoModel, traj: Trajectory, errors: tuple[type, ...]
                 ) -> dict[str, float]:
     """Worst excess over Table I of actuator range [m, rad], speed [m/s, rad/s] and force
-    [N, Nm] over the knots; a knot the hybrid model refuses as out of its actuator range
+    [N, Nm] over the nodes 0..N (forces over the intervals 0..N-1 only: node N has no
+    acceleration or wrench); a node the hybrid model refuses as out of its actuator range
     counts with that excess."""
     lower, upper, speed, effort = _limits()
     worst = {"actuator_range_violation": 0.0, "actuator_velocity_violation": 0.0,
              "actuator_force_violation": 0.0, "actuator_unresolved_knots": 0.0}
-    for k in range(traj.knots):
-        y, yd, ydd = traj.q[k, 7:], traj.v[k, 6:], traj.a[k, 6:]
+    for k in range(traj.knots + 1):
+        y, yd = traj.q[k, 7:], traj.v[k, 6:]
         try:
             position = np.asarray(hybrid.actuator_positions(y), dtype=float)
             velocity = np.asarray(hybrid.actuator_velocities(y, yd), dtype=float)
-            force = np.asarray(hybrid.actuation_inverse_dynamics(
-                traj.q[k, :7], traj.v[k, :6], traj.a[k, :6], y, yd, ydd,
-                sole_wrenches_local(exo, traj, k)), dtype=float)
+            force = np.zeros_like(effort) if k == traj.knots else np.asarray(
+                hybrid.actuation_inverse_dynamics(
+                    traj.q[k, :7], traj.v[k, :6], traj.a[k, :6], y, yd, traj.a[k, 6:],
+                    sole_wrenches_local(exo, traj, k)), dtype=float)
         except errors[0] as error:  # ActuatorOutOfRange: the excess is the violation
             excess = max(error.value - error.upper, error.lower - error.value)
             worst["actuator_range_violation"] = max(worst["actuator_range_violation"], excess)

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from solved import exo, solved
 
+from solver.model import joint_range, posture
 from solver.trajectory.validation import validate
 
 pytestmark = pytest.mark.slow
@@ -107,3 +108,16 @@ def test_cop_check_fails_when_no_sole_carries_1_n() -> None:
     wrench[..., 2] = 0.5
     check = validate(exo(), _broken(contact_wrench=wrench))["checks"]["min_cop_margin_m"]
     assert np.isnan(check["value"]) and not check["passed"]
+
+
+def test_the_last_node_is_checked_against_the_actuator_strokes() -> None:
+    traj = solved("sit")
+    q = traj.q.copy()
+    q[-1] = posture(exo(), "standing")
+    spine_z = exo().joint_q_index("spine_z")
+    q[-1, spine_z] = joint_range("spine_z").upper  # spine_actuator_1 at 0.1105 > 0.11 m
+    report = validate(exo(), _broken(q=q))
+    if report["unavailable"]:
+        pytest.skip("solver.hybrid is not available")
+    check = report["checks"]["actuator_range_violation"]
+    assert check["value"] == pytest.approx(5.3e-4, abs=1e-4) and not check["passed"]
