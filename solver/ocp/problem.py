@@ -174,6 +174,7 @@ def build_walk_problem(exo: ExoModel, params: WalkParams) -> Problem:
     initial_x = float(np.mean([p.translation[0] for p in soles.values()]))
     offset_x = com0[0] - initial_x
     phases: list[Phase] = []
+    landings: dict[str, dict[str, Any]] = {}
     for spec in walk_schedule(params):
         what = f"{spec.label} with step length {params.step_length_m:g} m"
         if spec.swing_frame is not None:
@@ -181,6 +182,8 @@ def build_walk_problem(exo: ExoModel, params: WalkParams) -> Problem:
             landing = pin.SE3(start.rotation, start.translation
                               + np.array([params.step_length_m, 0.0, 0.0]))
             soles = {**soles, spec.swing_frame: landing}
+            landings[spec.label] = {"frame": spec.swing_frame,
+                                    "position_m": landing.translation.tolist()}
             path = _swing_reference(start.translation, landing.translation,
                                     params.step_height_m, spec.knots)
         else:
@@ -198,7 +201,7 @@ def build_walk_problem(exo: ExoModel, params: WalkParams) -> Problem:
     expected = {name: (soles[name].translation - p.translation).tolist()
                 for name, p in _soles(exo, q0).items()}
     return Problem("walk", exo, params, _state(exo, q0), tuple(phases),
-                   extra_targets={"sole_advance_m": expected,
+                   extra_targets={"sole_advance_m": expected, "landing_m": landings,
                                   "com_margin_m": params.com_margin_m})
 
 

@@ -159,6 +159,17 @@ def com_support_margins_m(exo: ExoModel, traj: Trajectory) -> NDArray[np.float64
     return margins
 
 
+def landing_errors_m(exo: ExoModel, traj: Trajectory) -> NDArray[np.float64]:
+    """Per step, distance in [m] of the swing sole at the end of its swing phase (the node
+    after the phase's last interval) from its landing target ``targets["landing_m"]``."""
+    errors = []
+    for label, landing in traj.targets["landing_m"].items():
+        node = max(k for k, phase in enumerate(traj.phases) if phase == label) + 1
+        position = exo.frame_placement(traj.q[node], landing["frame"]).translation
+        errors.append(float(np.linalg.norm(position - np.array(landing["position_m"]))))
+    return np.array(errors)
+
+
 def _target_checks(exo: ExoModel, traj: Trajectory) -> dict[str, Check]:
     targets = traj.targets
     com = np.array([exo.com_m(q) for q in (traj.q[0], traj.q[-1])])
@@ -172,6 +183,9 @@ def _target_checks(exo: ExoModel, traj: Trajectory) -> dict[str, Check]:
     if "posture_final" in targets:
         error = pin.difference(exo.model, np.array(targets["posture_final"]), traj.q[-1])
         checks["posture_final_error"] = check(np.abs(error).max(), POSTURE_TOLERANCE)
+    if targets.get("landing_m"):
+        checks["max_landing_error_m"] = check(landing_errors_m(exo, traj).max(),
+                                              TARGET_TOLERANCE_M)
     for name, expected in targets.get("sole_advance_m", {}).items():
         start, end = (exo.frame_placement(traj.q[i], name).translation for i in (0, -1))
         checks[f"{name}_advance_error_m"] = check(np.linalg.norm(end - start - expected),

@@ -121,3 +121,15 @@ def test_the_last_node_is_checked_against_the_actuator_strokes() -> None:
         pytest.skip("solver.hybrid is not available")
     check = report["checks"]["actuator_range_violation"]
     assert check["value"] == pytest.approx(5.3e-4, abs=1e-4) and not check["passed"]
+
+
+def test_each_step_landing_is_checked_not_only_the_total_advance() -> None:
+    walk = solved("walk")
+    assert validate(exo(), walk)["checks"]["max_landing_error_m"]["value"] < 1e-3
+    landings = {label: dict(item) for label, item in walk.targets["landing_m"].items()}
+    x, y, z = landings["swing_2"]["position_m"]
+    landings["swing_2"]["position_m"] = [x - 0.02, y, z]  # the second step 2 cm shorter
+    moved = dataclasses.replace(walk, validation=None,
+                                targets={**walk.targets, "landing_m": landings})
+    check = validate(exo(), moved)["checks"]["max_landing_error_m"]
+    assert check["value"] == pytest.approx(0.02, abs=1e-3) and not check["passed"]
