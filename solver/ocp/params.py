@@ -86,8 +86,21 @@ class _Validated:
         return {item.name: getattr(self, item.name) for item in fields(self)}  # type: ignore[arg-type]
 
 
+class _SinglePhase(_Validated):
+    """A motion of one phase of ``duration_s`` [s] sampled every ``time_step_s`` [s]."""
+
+    duration_s: float
+    time_step_s: float
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        self._check_knots("duration_s", self.duration_s)
+        self._check_total_knots("duration_s", knots_of(self.duration_s, self.time_step_s),
+                                f"{self.duration_s:g} s / {self.time_step_s:g} s")
+
+
 @dataclass(frozen=True)
-class SitParams(_Validated):
+class SitParams(_SinglePhase):
     """Sitting (paper Sec. III-C-1): one phase from ``standing``, CoM lowered by ``com_drop_m``.
 
     duration_s: phase length in [s]; time_step_s: shooting interval in [s];
@@ -101,15 +114,9 @@ class SitParams(_Validated):
     com_drop_m: float = 0.06
     friction_coefficient: float = 0.7
 
-    def __post_init__(self) -> None:
-        super().__post_init__()
-        self._check_knots("duration_s", self.duration_s)
-        self._check_total_knots("duration_s", knots_of(self.duration_s, self.time_step_s),
-                                f"{self.duration_s:g} s / {self.time_step_s:g} s")
-
 
 @dataclass(frozen=True)
-class StandParams(_Validated):
+class StandParams(_SinglePhase):
     """Standing (paper Sec. III-C-1): one phase from ``sitting`` back to ``standing``.
 
     com_rise_m: CoM ascent in [m]; None rises to the ``standing`` posture's CoM height.
@@ -121,12 +128,6 @@ class StandParams(_Validated):
     time_step_s: float = 0.03
     com_rise_m: float | None = None
     friction_coefficient: float = 0.7
-
-    def __post_init__(self) -> None:
-        super().__post_init__()
-        self._check_knots("duration_s", self.duration_s)
-        self._check_total_knots("duration_s", knots_of(self.duration_s, self.time_step_s),
-                                f"{self.duration_s:g} s / {self.time_step_s:g} s")
 
 
 @dataclass(frozen=True)
