@@ -40,11 +40,9 @@ def test_flow_patient_to_session_with_progress_stream(service_with_worker: Servi
 def test_flow_with_the_real_solver(tmp_path: Path) -> None:
     """Same flow, the worker running the default runner ``solver.jobs:run_motion``.
 
-    The service's part is asserted in full. Approval needs the solver's own validation to
-    pass: while it does not, approval must be refused (asserted) and the test reports an
-    expected failure naming the failing checks, so that it is visible, not hidden.
+    The service's part is asserted in full, and approval needs the solver's own validation
+    of the default stand motion to pass.
     """
-    pytest.importorskip("solver.jobs", reason="solver.jobs not available yet")
     svc = prepare_service(tmp_path, job_runner=DEFAULT_JOB_RUNNER, lease_s="30")
     svc.start_server()
     svc.start_worker("solver-worker")
@@ -59,18 +57,12 @@ def test_flow_with_the_real_solver(tmp_path: Path) -> None:
             trajectory = solved["trajectory"]
             assert trajectory["summary"]["backend"] == "fddp"
             assert any(name == "progress" for name, _ in solved["events"])
-            if not trajectory["validation_passed"]:
-                refused = client.post(
-                    f"/trajectories/{trajectory['id']}/approval",
-                    json={"content_hash": trajectory["content_hash"]},
-                )
-                assert refused.status_code == 409
-                failed = sorted(
-                    name
-                    for name, check in trajectory["validation"]["checks"].items()
-                    if not check["passed"]
-                )
-                pytest.xfail(f"solver's validation of 'stand' fails: {', '.join(failed)}")
+            failed = sorted(
+                name
+                for name, check in trajectory["validation"]["checks"].items()
+                if not check["passed"]
+            )
+            assert trajectory["validation_passed"], f"failed checks: {failed}"
             approve_and_schedule(client, trajectory)
     finally:
         svc.stop()

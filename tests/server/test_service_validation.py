@@ -250,7 +250,6 @@ def test_params_the_checker_refuses_get_422_at_once_and_queue_nothing(
 @pytest.fixture(scope="module")
 def solver_checked(tmp_path_factory: pytest.TempPathFactory) -> Iterator[httpx.Client]:
     """A server checking motion params with the default checker, the solver's parser."""
-    pytest.importorskip("solver.ocp", reason="solver not available")
     svc = prepare_service(tmp_path_factory.mktemp("solver-checked"), params_checker=DEFAULT_CHECKER)
     svc.start_server()
     with svc.login("ther_a") as therapist:

@@ -117,8 +117,7 @@ def test_the_last_node_is_checked_against_the_actuator_strokes() -> None:
     spine_z = exo().joint_q_index("spine_z")
     q[-1, spine_z] = joint_range("spine_z").upper  # spine_actuator_1 at 0.1105 > 0.11 m
     report = validate(exo(), _broken(q=q))
-    if report["unavailable"]:
-        pytest.skip("solver.hybrid is not available")
+    assert not report["unavailable"]
     check = report["checks"]["actuator_range_violation"]
     assert check["value"] == pytest.approx(5.3e-4, abs=1e-4) and not check["passed"]
 
