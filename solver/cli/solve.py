@@ -132,9 +132,8 @@ def run(args: argparse.Namespace) -> int:
     if not args.no_plots:
         stem = out.name.removesuffix(".traj")
         plots = joint_space_plots(trajectory, out.parent, stem)
-        mapped = actuator_positions(exo, trajectory)
-        if mapped is not None:
-            plots += actuator_space_plots(trajectory, mapped[0], mapped[1], out.parent, stem)
+        positions, names = actuator_positions(exo, trajectory)
+        plots += actuator_space_plots(trajectory, positions, names, out.parent, stem)
     result = summary(trajectory, out, plots)
     if args.json:
         print(json.dumps(finite_json(result), indent=1, allow_nan=False))

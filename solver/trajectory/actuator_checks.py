@@ -1,34 +1,30 @@
-"""Actuator-space checks against paper Table I through the hybrid model, when it exists.
+"""Actuator-space checks against paper Table I through the full hybrid model.
 
 ``solver.hybrid`` (the full series-parallel model) maps independent joints to actuators:
 ``build_hybrid_model(exo).actuator_positions(y)``, ``.actuator_velocities(y, yd)`` and
 ``.actuation_inverse_dynamics(base_q, base_v, base_a, y, yd, ydd, contact_wrenches)``, each
-giving the 20 actuators in ``solver.model.actuators()`` order. Without that package the
-checks are reported as unavailable, never as passed.
+giving the 20 actuators in ``solver.model.actuators()`` order.
 """
 
 from __future__ import annotations
 
-import importlib
-import importlib.util
 from typing import Any
 
 import numpy as np
 import pinocchio as pin
 
+from solver.hybrid import ActuatorOutOfRange, HybridModel, HybridModelError, build_hybrid_model
 from solver.model import ExoModel, actuators
 from solver.trajectory.trajectory import Trajectory
 
-HYBRID_MODULE = "solver.hybrid"
 # build_hybrid_model takes seconds (assembly, compiled-library load): one per model identity.
-_HYBRID_OF: dict[str, Any] = {}
+_HYBRID_OF: dict[str, HybridModel] = {}
 
 
-def hybrid_model(exo: ExoModel) -> Any:
+def hybrid_model(exo: ExoModel) -> HybridModel:
     """``solver.hybrid.build_hybrid_model(exo)``, built once per model identity and process."""
     if exo.identity not in _HYBRID_OF:
-        module = importlib.import_module(HYBRID_MODULE)
-        _HYBRID_OF[exo.identity] = module.build_hybrid_model(exo)
+        _HYBRID_OF[exo.identity] = build_hybrid_model(exo)
     return _HYBRID_OF[exo.identity]
 
 
@@ -51,8 +47,7 @@ def sole_wrenches_local(exo: ExoModel, traj: Trajectory, k: int) -> dict[str, np
     return wrenches
 
 
-def _violations(hybrid: Any, exo: ExoModel, traj: Trajectory, errors: tuple[type, ...]
-                ) -> dict[str, float]:
+def _violations(hybrid: HybridModel, exo: ExoModel, traj: Trajectory) -> dict[str, float]:
     """Worst excess over Table I of actuator range [m, rad], speed [m/s, rad/s] and force
     [N, Nm] over the nodes 0..N (forces over the intervals 0..N-1 only: node N has no
     acceleration or wrench); a node the hybrid model refuses as out of its actuator range
@@ -69,11 +64,11 @@ def _violations(hybrid: Any, exo: ExoModel, traj: Trajectory, errors: tuple[type
                 hybrid.actuation_inverse_dynamics(
                     traj.q[k, :7], traj.v[k, :6], traj.a[k, :6], y, yd, traj.a[k, 6:],
                     sole_wrenches_local(exo, traj, k)), dtype=float)
-        except errors[0] as error:  # ActuatorOutOfRange: the excess is the violation
+        except ActuatorOutOfRange as error:  # the excess is the violation
             excess = max(error.value - error.upper, error.lower - error.value)
             worst["actuator_range_violation"] = max(worst["actuator_range_violation"], excess)
             continue
-        except errors[1]:  # any other HybridModelError: the knot could not be resolved
+        except HybridModelError:  # any other refusal: the knot could not be resolved
             worst["actuator_unresolved_knots"] += 1.0
             continue
         for name, value in (("actuator_range_violation",
@@ -85,16 +80,8 @@ def _violations(hybrid: Any, exo: ExoModel, traj: Trajectory, errors: tuple[type
 
 
 def actuator_checks(exo: ExoModel, traj: Trajectory) -> tuple[dict[str, Any], dict[str, str]]:
-    """(checks, unavailable): Table I checks in actuator space, or why they could not run."""
-    if importlib.util.find_spec(HYBRID_MODULE) is None:
-        return {}, {"actuator_space": f"{HYBRID_MODULE} is not available yet"}
-    module = importlib.import_module(HYBRID_MODULE)
-    needed = ("build_hybrid_model", "ActuatorOutOfRange", "HybridModelError")
-    missing = [name for name in needed if not hasattr(module, name)]
-    if missing:
-        return {}, {"actuator_space": f"{HYBRID_MODULE} lacks {', '.join(missing)}"}
-    errors = (module.ActuatorOutOfRange, module.HybridModelError)
-    violations = _violations(hybrid_model(exo), exo, traj, errors)
+    """(checks, unavailable): Table I checks in actuator space; nothing is unavailable."""
+    violations = _violations(hybrid_model(exo), exo, traj)
     tolerance = {"actuator_range_violation": 1e-4, "actuator_velocity_violation": 1e-3,
                  "actuator_force_violation": 1e-3, "actuator_unresolved_knots": 0.0}
     return ({name: {"value": value, "limit": tolerance[name],
@@ -103,17 +90,14 @@ def actuator_checks(exo: ExoModel, traj: Trajectory) -> tuple[dict[str, Any], di
 
 
 def actuator_positions(exo: ExoModel, traj: Trajectory
-                       ) -> tuple[np.ndarray, tuple[str, ...]] | None:
+                       ) -> tuple[np.ndarray, tuple[str, ...]]:
     """Actuator positions (N+1, 20) of a trajectory, NaN where the hybrid model refuses a
-    configuration, with the Table I names; None without the hybrid model."""
-    if importlib.util.find_spec(HYBRID_MODULE) is None:
-        return None
-    module = importlib.import_module(HYBRID_MODULE)
+    configuration, with the Table I names."""
     hybrid = hybrid_model(exo)
     positions = np.full((traj.q.shape[0], len(actuators())), np.nan)
     for k, q in enumerate(traj.q):
         try:
             positions[k] = hybrid.actuator_positions(q[7:])
-        except module.HybridModelError:
+        except HybridModelError:
             continue  # out of reach: left NaN, reported by the actuator checks
     return positions, tuple(spec.name for spec in actuators())
