@@ -29,7 +29,6 @@ import tempfile
 import time
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass
 from datetime import datetime
 from pathlib import Path
 from typing import Any
@@ -41,21 +40,11 @@ from server.db.engine import make_engine
 from server.db.migrate import upgrade
 from server.db.sessions import Database
 from server.models import Role
+from server.queue.runner import RunOutput
 from server.settings import Settings
 
 HERE = Path(__file__).resolve().parent
 LOAD_BEFORE = ""
-
-
-@dataclass(frozen=True)
-class BenchResult:
-    """A stand-in for ``solver.jobs.MotionResult``."""
-
-    trajectory_file: bytes
-    content_hash: str
-    summary: dict[str, Any]
-    validation: dict[str, Any]
-    series: dict[str, list[float]]
 
 
 def check_params(_kind: str, _params: dict[str, Any]) -> None:
@@ -69,7 +58,7 @@ def run_motion(
     wearer: dict[str, float] | None,
     on_progress: Callable[[dict[str, Any]], None],
     should_cancel: Callable[[], bool],
-) -> BenchResult:
+) -> RunOutput:
     """``params["work_s"]`` [s] of work in 10 iterations, busy on the CPU (like the solver)
     or, with ``params["work"] == "sleep"``, waiting; returns a tiny trajectory."""
     work_s = float(params.get("work_s", 0.2))
@@ -91,7 +80,7 @@ def run_motion(
             }
         )
     data = f"bench {kind} {sorted(params.items())} {wearer}".encode()
-    return BenchResult(
+    return RunOutput(
         data,
         hashlib.sha256(data).hexdigest(),
         {
