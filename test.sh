@@ -5,4 +5,5 @@ cd "$(dirname "$0")"
 EXTRAS=test bash setup.sh
 . .venv/bin/activate
 ruff check .
+ruff format --check .
 python -m pytest "$@"

@@ -99,8 +99,12 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--motions", nargs="+", default=["sit", "stand", "walk"])
     parser.add_argument("--json", action="store_true")
-    parser.add_argument("--cache", type=Path, default=DEFAULT_CASADI_CACHE_DIR,
-                        help="casadi stage-function cache (build time drops once warm)")
+    parser.add_argument(
+        "--cache",
+        type=Path,
+        default=DEFAULT_CASADI_CACHE_DIR,
+        help="casadi stage-function cache (build time drops once warm)",
+    )
     args = parser.parse_args()
     exo = build_model()
     rows = []

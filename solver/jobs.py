@@ -32,8 +32,15 @@ from solver.trajectory.plots import downsample
 # model and the transcription; the worker keeps them here between jobs.
 DEFAULT_CASADI_CACHE_DIR = cache_dir("casadi")
 
-__all__ = ["Infeasible", "InvalidParameters", "JobCancelled", "MotionResult", "SolverError",
-           "SolverFailed", "run_motion"]
+__all__ = [
+    "Infeasible",
+    "InvalidParameters",
+    "JobCancelled",
+    "MotionResult",
+    "SolverError",
+    "SolverFailed",
+    "run_motion",
+]
 
 
 @dataclass(frozen=True)
@@ -70,11 +77,13 @@ def parse_wearer(wearer: Mapping[str, Any] | None) -> Wearer | None:
         if isinstance(value, bool) or not isinstance(value, int | float):
             raise InvalidParameters(f"wearer.{key}", f"must be a number, got {value!r}")
     try:
-        return Wearer(height_m=float(wearer["height_m"]),
-                      body_mass_kg=float(wearer["body_mass_kg"]))
+        return Wearer(
+            height_m=float(wearer["height_m"]), body_mass_kg=float(wearer["body_mass_kg"])
+        )
     except ModelError as error:
-        field = "wearer.height_m" if getattr(error, "field", "") == "height" \
-            else "wearer.body_mass_kg"
+        field = (
+            "wearer.height_m" if getattr(error, "field", "") == "height" else "wearer.body_mass_kg"
+        )
         raise InvalidParameters(field, str(error)) from error
 
 
@@ -83,15 +92,21 @@ def split_backend(params: Mapping[str, Any]) -> tuple[str, dict[str, Any]]:
     values = dict(params)
     backend = values.pop("backend", "fddp")
     if backend not in BACKENDS:
-        raise InvalidParameters("backend", f"unknown backend {backend!r}; known: "
-                                f"{', '.join(BACKENDS)}")
+        raise InvalidParameters(
+            "backend", f"unknown backend {backend!r}; known: {', '.join(BACKENDS)}"
+        )
     return backend, values
 
 
-def run_motion(kind: str, params: dict[str, Any], *, wearer: dict[str, Any] | None,
-               on_progress: Callable[[dict[str, Any]], None],
-               should_cancel: Callable[[], bool],
-               casadi_cache_dir: Path | None = DEFAULT_CASADI_CACHE_DIR) -> MotionResult:
+def run_motion(
+    kind: str,
+    params: dict[str, Any],
+    *,
+    wearer: dict[str, Any] | None,
+    on_progress: Callable[[dict[str, Any]], None],
+    should_cancel: Callable[[], bool],
+    casadi_cache_dir: Path | None = DEFAULT_CASADI_CACHE_DIR,
+) -> MotionResult:
     """Build, solve, validate and serialise one motion (see the module docstring).
 
     casadi_cache_dir: cache of the casadi backend's stage functions (None: no cache).
@@ -100,13 +115,28 @@ def run_motion(kind: str, params: dict[str, Any], *, wearer: dict[str, Any] | No
     parsed = parse_params(kind, motion_params)
     exo = build_model(parse_wearer(wearer))
     problem = build_problem(exo, parsed)
-    trajectory = solve(problem, backend, on_iteration=lambda p: on_progress(p.to_dict()),
-                       should_cancel=should_cancel, casadi_cache_dir=casadi_cache_dir)
+    trajectory = solve(
+        problem,
+        backend,
+        on_iteration=lambda p: on_progress(p.to_dict()),
+        should_cancel=should_cancel,
+        casadi_cache_dir=casadi_cache_dir,
+    )
     payload = to_bytes(trajectory)
     stats = trajectory.stats
-    summary = {"converged": stats.converged, "iterations": stats.iterations,
-               "solve_time_s": stats.solve_time_s, "cost": stats.cost,
-               "paper_cost": stats.paper_cost, "backend": stats.backend,
-               "validation_passed": bool((trajectory.validation or {}).get("passed", False))}
-    return MotionResult(payload, hashlib.sha256(payload).hexdigest(), summary,
-                        trajectory.validation or {}, downsample(trajectory))
+    summary = {
+        "converged": stats.converged,
+        "iterations": stats.iterations,
+        "solve_time_s": stats.solve_time_s,
+        "cost": stats.cost,
+        "paper_cost": stats.paper_cost,
+        "backend": stats.backend,
+        "validation_passed": bool((trajectory.validation or {}).get("passed", False)),
+    }
+    return MotionResult(
+        payload,
+        hashlib.sha256(payload).hexdigest(),
+        summary,
+        trajectory.validation or {},
+        downsample(trajectory),
+    )

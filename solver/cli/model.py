@@ -40,27 +40,40 @@ def model_summary(wearer: Wearer | None) -> dict[str, Any]:
     for name in exo.joint_names:
         joint_id = model.getJointId(name)
         index = model.joints[joint_id].idx_q
-        joints.append({
-            "name": name,
-            "type": "prismatic" if "JointModelP" in model.joints[joint_id].shortname()
-            else "revolute",
-            "lower": float(model.lowerPositionLimit[index]),
-            "upper": float(model.upperPositionLimit[index]),
-        })
+        joints.append(
+            {
+                "name": name,
+                "type": "prismatic"
+                if "JointModelP" in model.joints[joint_id].shortname()
+                else "revolute",
+                "lower": float(model.lowerPositionLimit[index]),
+                "upper": float(model.upperPositionLimit[index]),
+            }
+        )
     return {
         "model_identity": exo.identity,
         "total_mass_kg": exo.total_mass_kg(),
         "robot_mass_kg": exo.description.masses.total_kg(),
-        "wearer": None if wearer is None else {"height_m": wearer.height_m,
-                                               "body_mass_kg": wearer.body_mass_kg},
+        "wearer": None
+        if wearer is None
+        else {"height_m": wearer.height_m, "body_mass_kg": wearer.body_mass_kg},
         "nq": model.nq,
         "nv": model.nv,
         "floating_base": "root_joint (free flyer: xyz m + quaternion xyzw)",
         "com_standing_m": [float(c) for c in exo.com_m(posture(exo, "standing"))],
         "joints": joints,
-        "actuators": [{"name": a.name, "kind": a.kind, "submechanism": a.submechanism,
-                       "limit": a.limit, "max_velocity": a.max_velocity,
-                       "lower": a.lower, "upper": a.upper} for a in actuators()],
+        "actuators": [
+            {
+                "name": a.name,
+                "kind": a.kind,
+                "submechanism": a.submechanism,
+                "limit": a.limit,
+                "max_velocity": a.max_velocity,
+                "lower": a.lower,
+                "upper": a.upper,
+            }
+            for a in actuators()
+        ],
     }
 
 
@@ -68,21 +81,28 @@ def _print_text(summary: dict[str, Any]) -> None:
     unit = {"prismatic": "m", "revolute": "rad"}
     print(f"Recupera-Reha tree abstraction  (model {summary['model_identity'][:12]})")
     print(f"  nq = {summary['nq']}, nv = {summary['nv']}  (floating base + 20 joints)")
-    print(f"  total mass = {summary['total_mass_kg']:.3f} kg"
-          f"  (robot {summary['robot_mass_kg']:.3f} kg)")
+    print(
+        f"  total mass = {summary['total_mass_kg']:.3f} kg"
+        f"  (robot {summary['robot_mass_kg']:.3f} kg)"
+    )
     cx, cy, cz = summary["com_standing_m"]
     print(f"  CoM in 'standing' = ({cx:.4f}, {cy:.4f}, {cz:.4f}) m")
     print("\n  joint                 type        lower      upper")
     for joint in summary["joints"]:
-        print(f"  {joint['name']:<20}  {joint['type']:<9}  {joint['lower']:>8.3f}  "
-              f"{joint['upper']:>8.3f} {unit[joint['type']]}")
+        print(
+            f"  {joint['name']:<20}  {joint['type']:<9}  {joint['lower']:>8.3f}  "
+            f"{joint['upper']:>8.3f} {unit[joint['type']]}"
+        )
     print("\n  actuator              kind    limit     max vel    range")
     for act in summary["actuators"]:
-        force, speed, stroke = ("N", "m/s", "m") if act["kind"] == "linear" else \
-            ("Nm", "rad/s", "rad")
-        print(f"  {act['name']:<20}  {act['kind']:<6}  {act['limit']:>5.0f} {force:<3} "
-              f"{act['max_velocity']:>5.2f} {speed:<5}  [{act['lower']:.3f}, "
-              f"{act['upper']:.3f}] {stroke}")
+        force, speed, stroke = (
+            ("N", "m/s", "m") if act["kind"] == "linear" else ("Nm", "rad/s", "rad")
+        )
+        print(
+            f"  {act['name']:<20}  {act['kind']:<6}  {act['limit']:>5.0f} {force:<3} "
+            f"{act['max_velocity']:>5.2f} {speed:<5}  [{act['lower']:.3f}, "
+            f"{act['upper']:.3f}] {stroke}"
+        )
 
 
 def _info(args: argparse.Namespace) -> int:
@@ -130,14 +150,18 @@ def _posture(args: argparse.Namespace) -> int:
         "joints": {name: float(q[exo.joint_q_index(name)]) for name in exo.joint_names},
         "com_m": [float(c) for c in com],
         "com_support_margin_m": margin_in_polygon_m(com, polygon),
-        "soles_m": {frame: [float(x) for x in exo.frame_placement(q, frame).translation]
-                    for frame in SOLE_FRAMES},
+        "soles_m": {
+            frame: [float(x) for x in exo.frame_placement(q, frame).translation]
+            for frame in SOLE_FRAMES
+        },
     }
     if args.json:
         print(json.dumps(report, indent=2))
         return 0
-    print(f"posture {args.name!r}: CoM = ({com[0]:.4f}, {com[1]:.4f}, {com[2]:.4f}) m, "
-          f"{report['com_support_margin_m'] * 100:.1f} cm inside the support polygon")
+    print(
+        f"posture {args.name!r}: CoM = ({com[0]:.4f}, {com[1]:.4f}, {com[2]:.4f}) m, "
+        f"{report['com_support_margin_m'] * 100:.1f} cm inside the support polygon"
+    )
     for name, value in report["joints"].items():
         if value:
             print(f"  {name:<20} {value:+.3f}")
@@ -145,10 +169,15 @@ def _posture(args: argparse.Namespace) -> int:
 
 
 def _add_wearer_options(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--wearer-height", type=float, metavar="M",
-                        help="wearer stature in m (with --wearer-mass)")
-    parser.add_argument("--wearer-mass", type=float, metavar="KG",
-                        help="wearer body mass in kg (with --wearer-height)")
+    parser.add_argument(
+        "--wearer-height", type=float, metavar="M", help="wearer stature in m (with --wearer-mass)"
+    )
+    parser.add_argument(
+        "--wearer-mass",
+        type=float,
+        metavar="KG",
+        help="wearer body mass in kg (with --wearer-height)",
+    )
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -164,7 +193,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     _add_wearer_options(urdf)
     urdf.set_defaults(handler=_urdf)
     export = commands.add_parser(
-        "export", help="write tree.urdf, spanning_tree.urdf and closures.yaml (hybrid model)")
+        "export", help="write tree.urdf, spanning_tree.urdf and closures.yaml (hybrid model)"
+    )
     export.add_argument("--out", required=True, metavar="DIR", help="directory to write into")
     _add_wearer_options(export)
     export.set_defaults(handler=_export)

@@ -36,10 +36,18 @@ def _add_param_options(parser: argparse.ArgumentParser, kind: str) -> None:
     """One --option per motion parameter, typed from the dataclass default."""
     for item in fields(PARAMS_OF[kind]):
         default = item.default if item.default is not MISSING else None
-        kind_of = int if isinstance(default, int) and not isinstance(default, bool) else (
-            str if isinstance(default, str) else float)
-        parser.add_argument(f"--{item.name.replace('_', '-')}", dest=item.name, type=kind_of,
-                            default=None, help=f"default {default!r}")
+        kind_of = (
+            int
+            if isinstance(default, int) and not isinstance(default, bool)
+            else (str if isinstance(default, str) else float)
+        )
+        parser.add_argument(
+            f"--{item.name.replace('_', '-')}",
+            dest=item.name,
+            type=kind_of,
+            default=None,
+            help=f"default {default!r}",
+        )
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -49,12 +57,20 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     for kind in PARAMS_OF:
         sub = motions.add_parser(kind, help=f"solve the {kind} motion")
         sub.add_argument("--backend", choices=BACKENDS, default="fddp")
-        sub.add_argument("--out", type=Path, default=None,
-                         help="trajectory file (default <motion>_<backend>.traj)")
+        sub.add_argument(
+            "--out",
+            type=Path,
+            default=None,
+            help="trajectory file (default <motion>_<backend>.traj)",
+        )
         sub.add_argument("--no-plots", action="store_true", help="do not write PNG plots")
         sub.add_argument("--json", action="store_true", help="print the summary as JSON")
-        sub.add_argument("--casadi-cache", type=Path, default=DEFAULT_CASADI_CACHE_DIR,
-                         help="cache of the casadi stage derivatives")
+        sub.add_argument(
+            "--casadi-cache",
+            type=Path,
+            default=DEFAULT_CASADI_CACHE_DIR,
+            help="cache of the casadi stage derivatives",
+        )
         sub.add_argument("--wearer-height", type=float, default=None, help="stature [m]")
         sub.add_argument("--wearer-mass", type=float, default=None, help="body mass [kg]")
         _add_param_options(sub, kind)
@@ -70,24 +86,36 @@ def _wearer(args: argparse.Namespace) -> dict[str, float] | None:
 
 
 def _print_progress(progress: Progress) -> None:
-    print(f"  iter {progress.iteration:4d}  cost {progress.cost:12.6g}  "
-          f"feasibility {progress.feasibility:9.3g}", file=sys.stderr)
+    print(
+        f"  iter {progress.iteration:4d}  cost {progress.cost:12.6g}  "
+        f"feasibility {progress.feasibility:9.3g}",
+        file=sys.stderr,
+    )
 
 
 def summary(trajectory: Any, out: Path, plots: list[Path]) -> dict[str, Any]:
     """The --json contract."""
     stats = trajectory.stats
-    return {"converged": stats.converged, "iterations": stats.iterations,
-            "solve_time_s": stats.solve_time_s, "cost": stats.cost,
-            "paper_cost": stats.paper_cost, "backend": stats.backend, "out": str(out),
-            "plots": [str(path) for path in plots], "validation": trajectory.validation}
+    return {
+        "converged": stats.converged,
+        "iterations": stats.iterations,
+        "solve_time_s": stats.solve_time_s,
+        "cost": stats.cost,
+        "paper_cost": stats.paper_cost,
+        "backend": stats.backend,
+        "out": str(out),
+        "plots": [str(path) for path in plots],
+        "validation": trajectory.validation,
+    }
 
 
 def _print_text(result: dict[str, Any]) -> None:
     validation = result["validation"]
-    print(f"{result['backend']}: converged={result['converged']} "
-          f"iterations={result['iterations']} time={result['solve_time_s']:.2f} s "
-          f"cost={result['cost']:.6g} paper_cost={result['paper_cost']:.6g}")
+    print(
+        f"{result['backend']}: converged={result['converged']} "
+        f"iterations={result['iterations']} time={result['solve_time_s']:.2f} s "
+        f"cost={result['cost']:.6g} paper_cost={result['paper_cost']:.6g}"
+    )
     for name, item in validation["checks"].items():
         mark = "ok  " if item["passed"] else "FAIL"
         print(f"  {mark} {name:32s} {item['value']:12.5g}  (limit {item['limit']:g})")
@@ -95,8 +123,10 @@ def _print_text(result: dict[str, Any]) -> None:
         print(f"  n/a  {name}: {reason}")
     if not result["converged"]:
         print("the solver did NOT converge")
-    print(f"validation {'passed' if validation['passed'] else 'FAILED'}; "
-          f"trajectory written to {result['out']}")
+    print(
+        f"validation {'passed' if validation['passed'] else 'FAILED'}; "
+        f"trajectory written to {result['out']}"
+    )
 
 
 def _report_infeasible(error: Infeasible, as_json: bool) -> int:
@@ -109,8 +139,11 @@ def _report_infeasible(error: Infeasible, as_json: bool) -> int:
 
 def run(args: argparse.Namespace) -> int:
     """Handler of `exo solve MOTION`."""
-    values = {item.name: getattr(args, item.name) for item in fields(PARAMS_OF[args.motion])
-              if getattr(args, item.name) is not None}
+    values = {
+        item.name: getattr(args, item.name)
+        for item in fields(PARAMS_OF[args.motion])
+        if getattr(args, item.name) is not None
+    }
     out = args.out or Path(f"{args.motion}_{args.backend}.traj")
     try:
         exo = build_model(parse_wearer(_wearer(args)))
@@ -120,9 +153,12 @@ def run(args: argparse.Namespace) -> int:
     except Infeasible as error:
         return _report_infeasible(error, args.json)
     try:
-        trajectory = solve(problem, args.backend,
-                           on_iteration=None if args.json else _print_progress,
-                           casadi_cache_dir=args.casadi_cache)
+        trajectory = solve(
+            problem,
+            args.backend,
+            on_iteration=None if args.json else _print_progress,
+            casadi_cache_dir=args.casadi_cache,
+        )
     except Infeasible as error:  # the casadi backend proves it with IPOPT
         return _report_infeasible(error, args.json)
     except SolverFailed as error:

@@ -34,31 +34,46 @@ class ActuationForces:
 
 
 def actuation_inverse_dynamics_details(
-        hybrid: HybridModel, base_q: object, base_v: object, base_a: object, y: object,
-        yd: object, ydd: object, contact_wrenches: dict[str, object] | None = None
+    hybrid: HybridModel,
+    base_q: object,
+    base_v: object,
+    base_a: object,
+    y: object,
+    yd: object,
+    ydd: object,
+    contact_wrenches: dict[str, object] | None = None,
 ) -> ActuationForces:
     """u, tau_y and the base residual for a floating-base motion (see module docstring)."""
     base_q = _vector("base_q", base_q, 7)
     if abs(np.linalg.norm(base_q[3:]) - 1.0) > 1e-6:
         raise InvalidInput("base_q", "the quaternion (x, y, z, w) must have unit norm")
-    q, v, a = hybrid.tree_motion(y, yd, ydd, (base_q, _vector("base_v", base_v, 6),
-                                              _vector("base_a", base_a, 6)))
+    q, v, a = hybrid.tree_motion(
+        y, yd, ydd, (base_q, _vector("base_v", base_v, 6), _vector("base_a", base_a, 6))
+    )
     tau = pin.rnea(hybrid.model, hybrid.data, q, v, a, hybrid.external_forces(contact_wrenches))
     P, G = hybrid.last_P, hybrid.last_G
     return ActuationForces(P @ tau[6:], G.T @ tau[6:], tau[:6].copy())
 
 
 def actuation_inverse_dynamics(
-        hybrid: HybridModel, base_q: object, base_v: object, base_a: object, y: object,
-        yd: object, ydd: object, contact_wrenches: dict[str, object] | None = None
+    hybrid: HybridModel,
+    base_q: object,
+    base_v: object,
+    base_a: object,
+    y: object,
+    yd: object,
+    ydd: object,
+    contact_wrenches: dict[str, object] | None = None,
 ) -> np.ndarray:
     """The 20 actuator forces/torques (N, Nm; Table I order) for a floating-base motion."""
-    return actuation_inverse_dynamics_details(hybrid, base_q, base_v, base_a, y, yd, ydd,
-                                              contact_wrenches).u
+    return actuation_inverse_dynamics_details(
+        hybrid, base_q, base_v, base_a, y, yd, ydd, contact_wrenches
+    ).u
 
 
-def actuation_inverse_dynamics_fixed(hybrid: HybridModel, y: object, yd: object,
-                                     ydd: object) -> np.ndarray:
+def actuation_inverse_dynamics_fixed(
+    hybrid: HybridModel, y: object, yd: object, ydd: object
+) -> np.ndarray:
     """Actuator forces/torques with the pelvis fixed upright (gravity along -z of the pelvis).
 
     The 1 kHz variant: no contact, no base motion; one resolution, one RNEA, one product.

@@ -26,14 +26,19 @@ def ball(name: str, mass_kg: float, radius_m: float, centre_m: np.ndarray) -> Bo
 
 def from_inertial(name: str, inertial: Inertial) -> Body:
     """A body with the inertial of a tree-abstraction link."""
-    return Body(name, float(inertial.mass_kg), vec(*inertial.com_m),
-                tuple(np.asarray(inertial.inertia_kgm2, float).ravel()))
+    return Body(
+        name,
+        float(inertial.mass_kg),
+        vec(*inertial.com_m),
+        tuple(np.asarray(inertial.inertia_kgm2, float).ravel()),
+    )
 
 
 def combine(name: str, parts: list[Body]) -> Body:
     """Several bodies rigidly joined into one (parallel-axis theorem)."""
-    inertials = [Inertial(p.mass_kg, np.array(p.com_m), p.inertia) for p in parts
-                 if p.mass_kg > 0.0]
+    inertials = [
+        Inertial(p.mass_kg, np.array(p.com_m), p.inertia) for p in parts if p.mass_kg > 0.0
+    ]
     total = inertials[0]
     for part in inertials[1:]:
         total = total.combined_with(part)

@@ -47,7 +47,8 @@ class CompiledFunction:
         self._iw = np.zeros(max(n_iw, 1), dtype=np.int64)
         self._w = np.zeros(max(n_w, 1))
         pointers = lambda arrays, n: (ctypes.c_void_p * max(n, 1))(  # noqa: E731
-            *[a.ctypes.data for a in arrays], *([None] * (n - len(arrays))))
+            *[a.ctypes.data for a in arrays], *([None] * (n - len(arrays)))
+        )
         self._arg = pointers(self.inputs, n_arg)
         self._res = pointers(self.outputs, n_res)
         self._iw_p = self._iw.ctypes.data_as(ctypes.c_void_p)
@@ -175,8 +176,9 @@ def load(path: Path, functions: list[ca.Function]) -> dict[str, CompiledFunction
     return {f.name(): CompiledFunction(library, f) for f in functions}
 
 
-def load_or_rebuild(functions: list[ca.Function], build_dir: Path
-                    ) -> tuple[Path, dict[str, CompiledFunction]]:
+def load_or_rebuild(
+    functions: list[ca.Function], build_dir: Path
+) -> tuple[Path, dict[str, CompiledFunction]]:
     """Compile if needed and load; a library the loader rejects is deleted and rebuilt once.
 
     Raises CompilationError if the rebuilt library cannot be loaded either.

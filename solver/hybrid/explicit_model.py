@@ -42,8 +42,9 @@ def _spine_function(spine: StewartLayout) -> ca.Function:
     return ca.Function("S1_spine_gamma", [y, yd, ydd], [q, qd, qdd, G, J, ca.det(J)])
 
 
-def build_functions(tree: SpanningTree, joint_order: tuple[str, ...],
-                    spine: StewartLayout) -> list[ca.Function]:
+def build_functions(
+    tree: SpanningTree, joint_order: tuple[str, ...], spine: StewartLayout
+) -> list[ca.Function]:
     """The CasADi functions described in the module docstring."""
     internal = [name for sub in tree.submechanisms for name in sub.joint_names]
     to_urdf = [internal.index(name) for name in joint_order]
@@ -53,9 +54,25 @@ def build_functions(tree: SpanningTree, joint_order: tuple[str, ...],
     q_warm, q_in, qd_in = (ca.MX.sym(s, n) for s in ("q_warm", "q", "qd"))
     y_warm, G_warm = ca.MX.sym("y_warm", 20), ca.MX.sym("G_warm", n, 20)
     predicted = q_warm + G_warm @ (y - y_warm)
-    parts: dict[str, list[ca.MX]] = {key: [] for key in (
-        "q", "qd", "qdd", "res", "G", "act", "act_d", "P", "fk", "fk_res", "phi", "K", "k",
-        "spine_mode")}
+    parts: dict[str, list[ca.MX]] = {
+        key: []
+        for key in (
+            "q",
+            "qd",
+            "qdd",
+            "res",
+            "G",
+            "act",
+            "act_d",
+            "P",
+            "fk",
+            "fk_res",
+            "phi",
+            "K",
+            "k",
+            "spine_mode",
+        )
+    }
     spine_gamma = _spine_function(spine)
     y_start = 0
     for sub in tree.submechanisms:
@@ -103,16 +120,34 @@ def build_functions(tree: SpanningTree, joint_order: tuple[str, ...],
     P = ca.diagcat(*parts["P"])[:, to_urdf]
     K = ca.diagcat(*parts["K"])[:, to_urdf]
     resolve = ca.Function(
-        "resolve_cycle", [y, yd, ydd, q_warm, y_warm, G_warm],
-        [dense(stack("q")), dense(stack("qd")), dense(stack("qdd")),
-         dense(ca.vertcat(*parts["res"])), dense(G), dense(ca.vertcat(*parts["act"])),
-         dense(ca.vertcat(*parts["act_d"])), dense(P), dense(ca.vertcat(*parts["spine_mode"]))],
+        "resolve_cycle",
+        [y, yd, ydd, q_warm, y_warm, G_warm],
+        [
+            dense(stack("q")),
+            dense(stack("qd")),
+            dense(stack("qdd")),
+            dense(ca.vertcat(*parts["res"])),
+            dense(G),
+            dense(ca.vertcat(*parts["act"])),
+            dense(ca.vertcat(*parts["act_d"])),
+            dense(P),
+            dense(ca.vertcat(*parts["spine_mode"])),
+        ],
         ["y", "yd", "ydd", "q_warm", "y_warm", "G_warm"],
-        ["q", "qd", "qdd", "residual", "G", "act", "act_d", "P", "spine_mode"])
-    forward = ca.Function("forward_step", [act_in, q_warm],
-                          [dense(stack("fk")), dense(ca.vertcat(*parts["fk_res"]))],
-                          ["act", "q_warm"], ["q", "residual"])
-    implicit = ca.Function("implicit", [q_in, qd_in],
-                           [dense(ca.vertcat(*parts["phi"])), dense(K),
-                            dense(ca.vertcat(*parts["k"]))], ["q", "qd"], ["phi", "K", "k"])
+        ["q", "qd", "qdd", "residual", "G", "act", "act_d", "P", "spine_mode"],
+    )
+    forward = ca.Function(
+        "forward_step",
+        [act_in, q_warm],
+        [dense(stack("fk")), dense(ca.vertcat(*parts["fk_res"]))],
+        ["act", "q_warm"],
+        ["q", "residual"],
+    )
+    implicit = ca.Function(
+        "implicit",
+        [q_in, qd_in],
+        [dense(ca.vertcat(*parts["phi"])), dense(K), dense(ca.vertcat(*parts["k"]))],
+        ["q", "qd"],
+        ["phi", "K", "k"],
+    )
     return [resolve, forward, implicit]

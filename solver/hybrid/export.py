@@ -25,15 +25,28 @@ def closures(hybrid: HybridModel) -> dict[str, Any]:
     for sub in hybrid.submechanisms:
         cuts = []
         for cut in sub.cuts:
-            entry: dict[str, Any] = {"frame_a": cut.frame_a, "frame_b": cut.frame_b,
-                                     "type": cut.kind, "constraints": cut.size}
+            entry: dict[str, Any] = {
+                "frame_a": cut.frame_a,
+                "frame_b": cut.frame_b,
+                "type": cut.kind,
+                "constraints": cut.size,
+            }
             if cut.plane:
                 entry["plane_axes_in_root"] = [list(axis) for axis in cut.plane]
             cuts.append(entry)
-        subs.append({"name": sub.name, "type": sub.kind, "root_link": sub.root,
-                     "joints": list(sub.joint_names), "independent": list(sub.independent),
-                     "actuated": list(sub.actuated), "actuator_names": list(sub.actuator_names),
-                     "constraints": sub.constraint_count, "cut_joints": cuts})
+        subs.append(
+            {
+                "name": sub.name,
+                "type": sub.kind,
+                "root_link": sub.root,
+                "joints": list(sub.joint_names),
+                "independent": list(sub.independent),
+                "actuated": list(sub.actuated),
+                "actuator_names": list(sub.actuator_names),
+                "constraints": sub.constraint_count,
+                "cut_joints": cuts,
+            }
+        )
     actuated = [j for sub in hybrid.submechanisms for j in sub.actuated]
     return {
         "model": "recupera_reha_hybrid",
@@ -51,8 +64,11 @@ def closures(hybrid: HybridModel) -> dict[str, Any]:
 def export_model(hybrid: HybridModel, out_dir: Path) -> list[Path]:
     """Write tree.urdf, spanning_tree.urdf and closures.yaml into ``out_dir``."""
     out_dir.mkdir(parents=True, exist_ok=True)
-    files = {"tree.urdf": hybrid.exo.urdf, "spanning_tree.urdf": hybrid.urdf,
-             "closures.yaml": yaml.safe_dump(closures(hybrid), sort_keys=False)}
+    files = {
+        "tree.urdf": hybrid.exo.urdf,
+        "spanning_tree.urdf": hybrid.urdf,
+        "closures.yaml": yaml.safe_dump(closures(hybrid), sort_keys=False),
+    }
     paths = []
     for name, text in files.items():
         path = out_dir / name

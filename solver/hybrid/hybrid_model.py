@@ -60,8 +60,13 @@ class HybridModel:
     along a trajectory cost one Newton step per numerical submechanism. Not thread-safe.
     """
 
-    def __init__(self, exo: ExoModel, tree: SpanningTree, functions: dict[str, CompiledFunction],
-                 library: Path):
+    def __init__(
+        self,
+        exo: ExoModel,
+        tree: SpanningTree,
+        functions: dict[str, CompiledFunction],
+        library: Path,
+    ):
         self.exo = exo
         self.tree = tree
         self.urdf = to_urdf(tree)
@@ -103,9 +108,12 @@ class HybridModel:
 
     def counts(self) -> dict[str, int]:
         """n (spanning-tree joints), n_c (constraints), m (independent), p (actuated)."""
-        return {"spanning_tree_joints": len(self.joint_names),
-                "constraints": sum(s.constraint_count for s in self.submechanisms),
-                "independent": len(self.independent_names), "actuated": len(self.actuator_names)}
+        return {
+            "spanning_tree_joints": len(self.joint_names),
+            "constraints": sum(s.constraint_count for s in self.submechanisms),
+            "independent": len(self.independent_names),
+            "actuated": len(self.actuator_names),
+        }
 
     @property
     def independent_limits(self) -> tuple[np.ndarray, np.ndarray]:
@@ -116,27 +124,34 @@ class HybridModel:
     def check_independent(self, y: object, name: str = "y") -> np.ndarray:
         """``y`` as an array of 20, raising OutOfRange outside Table II."""
         # one vectorised test on the fast path; NaN fails it too and is diagnosed below
-        if (isinstance(y, np.ndarray) and y.dtype == np.float64 and y.shape == (20,)
-                and ((y >= self._y_lower) & (y <= self._y_upper)).all()):
+        if (
+            isinstance(y, np.ndarray)
+            and y.dtype == np.float64
+            and y.shape == (20,)
+            and ((y >= self._y_lower) & (y <= self._y_upper)).all()
+        ):
             return y
         y = _vector(name, y, 20)
         if ((y >= self._y_lower) & (y <= self._y_upper)).all():
             return y
         i = int(np.flatnonzero((y < self._y_lower) | (y > self._y_upper))[0])
-        raise OutOfRange(self.independent_names[i], float(y[i]), float(self._y_lower[i]),
-                         float(self._y_upper[i]))
+        raise OutOfRange(
+            self.independent_names[i], float(y[i]), float(self._y_lower[i]), float(self._y_upper[i])
+        )
 
     def check_actuators(self, act: np.ndarray) -> None:
         """Raise ActuatorOutOfRange if any actuator position lies outside Table I."""
         if ((act >= self._a_lower) & (act <= self._a_upper)).all():
             return
         i = int(np.flatnonzero(~((act >= self._a_lower) & (act <= self._a_upper)))[0])
-        raise ActuatorOutOfRange(self.actuator_names[i], float(act[i]),
-                                 float(self._a_lower[i]), float(self._a_upper[i]))
+        raise ActuatorOutOfRange(
+            self.actuator_names[i], float(act[i]), float(self._a_lower[i]), float(self._a_upper[i])
+        )
 
     # -- explicit constraints -----------------------------------------------------------
-    def _solve(self, y: np.ndarray, yd: np.ndarray, ydd: np.ndarray, q_warm: np.ndarray,
-               predict: bool) -> list[np.ndarray]:
+    def _solve(
+        self, y: np.ndarray, yd: np.ndarray, ydd: np.ndarray, q_warm: np.ndarray, predict: bool
+    ) -> list[np.ndarray]:
         """Run resolve_cycle until every submechanism closes; returns its output buffers.
 
         With ``predict`` the inputs y_warm and G_warm already hold the previous cycle's y and
@@ -160,8 +175,12 @@ class HybridModel:
                 # a failed solve must not seed the next one: fall back to the design pose
                 np.copyto(inputs[3], self._q_design)
                 inputs[4][:] = np.inf
-                raise LoopClosureError(self.submechanisms[worst].name, float(residual[worst]),
-                                       iterations, RESIDUAL_TOLERANCE_M)
+                raise LoopClosureError(
+                    self.submechanisms[worst].name,
+                    float(residual[worst]),
+                    iterations,
+                    RESIDUAL_TOLERANCE_M,
+                )
             np.copyto(inputs[3], f.outputs[0])
             np.copyto(inputs[4], y)
             f()
@@ -173,8 +192,14 @@ class HybridModel:
         np.copyto(inputs[5], f.outputs[4])
         return f.outputs
 
-    def _cycle(self, y: np.ndarray, yd: np.ndarray, ydd: np.ndarray,
-               check_actuators: bool = False, check_mode: bool = True) -> list[np.ndarray]:
+    def _cycle(
+        self,
+        y: np.ndarray,
+        yd: np.ndarray,
+        ydd: np.ndarray,
+        check_actuators: bool = False,
+        check_mode: bool = True,
+    ) -> list[np.ndarray]:
         """Warm-started resolution from the last solution (or the design configuration).
 
         ``check_actuators``: raise ActuatorOutOfRange outside Table I (tested first);
@@ -190,16 +215,22 @@ class HybridModel:
         if check_actuators:
             self.check_actuators(out[5])
         determinant, condition = out[8]
-        if check_mode and not (determinant * self._spine_mode > 0.0
-                               and condition <= SPINE_MAX_CONDITION):
+        if check_mode and not (
+            determinant * self._spine_mode > 0.0 and condition <= SPINE_MAX_CONDITION
+        ):
             spine = self.submechanisms[0].name
             if not determinant * self._spine_mode > 0.0:
                 raise AssemblyModeError(spine, float(determinant), self._spine_mode)
             raise NearSingularity(spine, float(condition), SPINE_MAX_CONDITION)
         return out
 
-    def resolve(self, y: object, yd: object | None = None, ydd: object | None = None,
-                check_actuators: bool = True) -> Resolution:
+    def resolve(
+        self,
+        y: object,
+        yd: object | None = None,
+        ydd: object | None = None,
+        check_actuators: bool = True,
+    ) -> Resolution:
         """q = gamma(y), qd = G yd, qdd = G ydd + g (paper Table I, eqs. 1-3).
 
         ``y``, ``yd``, ``ydd``: the 20 independent joints in tree-abstraction order (m, rad and
@@ -215,16 +246,18 @@ class HybridModel:
         out = self._cycle(y, yd, ydd, check_actuators)
         return Resolution(out[0].copy(), out[1].copy(), out[2].copy())
 
-    def explicit_constraints(self, y: object, yd: object | None = None
-                             ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def explicit_constraints(
+        self, y: object, yd: object | None = None
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(q, G, g) at ``y``: G = dgamma/dy (n x 20) and g = Gd yd (n), eqs. (2)-(3)."""
         y = self.check_independent(y)
         yd = np.zeros(20) if yd is None else _vector("yd", yd, 20)
         out = self._cycle(y, yd, np.zeros(20))
         return out[0].copy(), self._resolve.matrix(4).copy(), out[2].copy()
 
-    def implicit_constraints(self, q: object, qd: object | None = None
-                             ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def implicit_constraints(
+        self, q: object, qd: object | None = None
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """phi(q) (102, m), K = dphi/dq (102 x n) and k = -Kd qd (102), stacked S1..S7."""
         n = len(self.joint_names)
         f = self._implicit
@@ -249,8 +282,9 @@ class HybridModel:
         self.resolve(y)
         return self._resolve.matrix(4)[self.actuated_index, :].copy()
 
-    def independent_from_actuators(self, actuator_positions: object,
-                                   y_guess: object | None = None) -> np.ndarray:
+    def independent_from_actuators(
+        self, actuator_positions: object, y_guess: object | None = None
+    ) -> np.ndarray:
         """Forward kinematics: the 20 independent joints from measured actuator positions.
 
         Newton on phi(q) = 0 with the actuated joints fixed and each step limited to
@@ -274,8 +308,9 @@ class HybridModel:
             design_act = self._q_design[self.actuated_index]
             for fraction in np.linspace(0.0, 1.0, CONTINUATION_STEPS + 1)[1:]:
                 q = self._forward_solve(design_act + fraction * (act - design_act), q)
-        y = self.check_independent(q[self.independent_index].copy(),
-                                   "independent joints from actuators")
+        y = self.check_independent(
+            q[self.independent_index].copy(), "independent joints from actuators"
+        )
         self._cycle(y, _ZERO, _ZERO)  # the spine's assembly-mode and conditioning test
         return y
 
@@ -288,9 +323,12 @@ class HybridModel:
         while not f.outputs[1].max() <= RESIDUAL_TOLERANCE_M:  # NaN stays in the loop
             if iterations >= MAX_ITERATIONS or not np.all(np.isfinite(f.outputs[1])):
                 worst = int(np.nanargmax(np.nan_to_num(f.outputs[1], nan=np.inf)))
-                raise LoopClosureError(self.submechanisms[worst].name,
-                                       float(f.outputs[1][worst]), iterations,
-                                       RESIDUAL_TOLERANCE_M)
+                raise LoopClosureError(
+                    self.submechanisms[worst].name,
+                    float(f.outputs[1][worst]),
+                    iterations,
+                    RESIDUAL_TOLERANCE_M,
+                )
             f.inputs[1][:] = f.outputs[0]
             f()
             iterations += 1
@@ -322,23 +360,30 @@ class HybridModel:
             fext[joint] = pin.Force.Zero()
         self._fext_touched.clear()
         if wrenches is not None and not isinstance(wrenches, Mapping):
-            raise InvalidInput("contact_wrenches", "expected a mapping of frame name -> wrench, "
-                               f"got {type(wrenches).__name__}")
+            raise InvalidInput(
+                "contact_wrenches",
+                f"expected a mapping of frame name -> wrench, got {type(wrenches).__name__}",
+            )
         for name, wrench in (wrenches or {}).items():
             if not isinstance(name, str):
                 raise InvalidInput("contact_wrenches", f"frame names must be strings, got {name!r}")
             if not self.model.existFrame(name):
                 raise UnknownFrame(name)
             frame = self.model.frames[self.model.getFrameId(name)]
-            force = frame.placement.act(pin.Force(_vector(f"contact_wrenches[{name!r}]",
-                                                          wrench, 6)))
+            force = frame.placement.act(
+                pin.Force(_vector(f"contact_wrenches[{name!r}]", wrench, 6))
+            )
             fext[frame.parentJoint] = fext[frame.parentJoint] + force
             self._fext_touched.add(frame.parentJoint)
         return fext
 
-    def tree_motion(self, y: object, yd: object, ydd: object,
-                    base: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
-                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def tree_motion(
+        self,
+        y: object,
+        yd: object,
+        ydd: object,
+        base: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Full (free-flyer + spanning-tree) q, v, a for Pinocchio, in reused buffers.
 
         ``base``: free-flyer (q: xyz + quaternion xyzw, v, a: 6 in the base frame); default
@@ -347,10 +392,11 @@ class HybridModel:
         y = self.check_independent(y)
         out = self._cycle(y, _vector("yd", yd, 20), _vector("ydd", ydd, 20), True)
         q, v, a = self._motion
-        for buffer, base_part, tree_part in zip(self._motion, base or self._fixed_base, out[:3],
-                                                strict=True):
-            np.copyto(buffer[:len(base_part)], base_part)
-            np.copyto(buffer[len(base_part):], tree_part)
+        for buffer, base_part, tree_part in zip(
+            self._motion, base or self._fixed_base, out[:3], strict=True
+        ):
+            np.copyto(buffer[: len(base_part)], base_part)
+            np.copyto(buffer[len(base_part) :], tree_part)
         return q, v, a
 
     @property
@@ -358,10 +404,16 @@ class HybridModel:
         """Base q (identity placement), v and a (zero) of the fixed-base variant."""
         return self._fixed_base
 
-    def actuation_inverse_dynamics(self, base_q: object, base_v: object, base_a: object,
-                                   y: object, yd: object, ydd: object,
-                                   contact_wrenches: dict[str, object] | None = None
-                                   ) -> np.ndarray:
+    def actuation_inverse_dynamics(
+        self,
+        base_q: object,
+        base_v: object,
+        base_a: object,
+        y: object,
+        yd: object,
+        ydd: object,
+        contact_wrenches: dict[str, object] | None = None,
+    ) -> np.ndarray:
         """Actuator forces/torques u (20; N, Nm) for a floating-base motion, u = P tau_q.
 
         See `solver.hybrid.actuation_dynamics` for the conventions (Pinocchio free flyer,
@@ -369,19 +421,18 @@ class HybridModel:
         """
         from solver.hybrid.actuation_dynamics import actuation_inverse_dynamics
 
-        return actuation_inverse_dynamics(self, base_q, base_v, base_a, y, yd, ydd,
-                                          contact_wrenches)
+        return actuation_inverse_dynamics(
+            self, base_q, base_v, base_a, y, yd, ydd, contact_wrenches
+        )
 
-    def actuation_inverse_dynamics_fixed(self, y: object, yd: object, ydd: object
-                                         ) -> np.ndarray:
+    def actuation_inverse_dynamics_fixed(self, y: object, yd: object, ydd: object) -> np.ndarray:
         """Actuator forces/torques u (20) with the pelvis fixed upright (the 1 kHz loop)."""
         from solver.hybrid.actuation_dynamics import actuation_inverse_dynamics_fixed
 
         return actuation_inverse_dynamics_fixed(self, y, yd, ydd)
 
 
-def build_hybrid_model(exo: ExoModel | None = None, build_dir: Path | None = None
-                       ) -> HybridModel:
+def build_hybrid_model(exo: ExoModel | None = None, build_dir: Path | None = None) -> HybridModel:
     """Assemble, compile (once per generated source, cached in ``build_dir``) and load it."""
     exo = exo or build_model()
     tree = assemble(exo)

@@ -6,8 +6,13 @@ import numpy as np
 
 from solver.hybrid.errors import InvalidInput
 
-_KINDS = {"U": "text", "S": "bytes", "c": "complex numbers", "O": "non-numeric values",
-          "b": "booleans"}
+_KINDS = {
+    "U": "text",
+    "S": "bytes",
+    "c": "complex numbers",
+    "O": "non-numeric values",
+    "b": "booleans",
+}
 
 
 def real_vector(name: str, value: object, size: int) -> np.ndarray:

@@ -24,21 +24,25 @@ from solver.model.limits import actuators, joint_range
 
 # Design points in the thigh frame at zero stroke, (x, z) in m.
 PIVOTS: dict[str, tuple[float, float]] = {
-    "A": (-0.05, -0.26),   # arm on thigh
-    "B": (-0.05, -0.54),   # rod on shank (0.12 m below the knee joint)
-    "C": (-0.17, -0.40),   # support apex (cut)
-    "D": (-0.11, -0.33),   # seat on arm (arm midpoint)
-    "E": (-0.05, -0.10),   # seat link on thigh
-    "F": (-0.21, -0.20),   # seat apex (cut)
-    "H": (-0.05, -0.70),   # lower strut on shank
+    "A": (-0.05, -0.26),  # arm on thigh
+    "B": (-0.05, -0.54),  # rod on shank (0.12 m below the knee joint)
+    "C": (-0.17, -0.40),  # support apex (cut)
+    "D": (-0.11, -0.33),  # seat on arm (arm midpoint)
+    "E": (-0.05, -0.10),  # seat link on thigh
+    "F": (-0.21, -0.20),  # seat apex (cut)
+    "H": (-0.05, -0.70),  # lower strut on shank
     "I": (-0.16, -0.265),  # upper strut on seat
-    "J": (-0.24, -0.47),   # strut apex (cut)
+    "J": (-0.24, -0.47),  # strut apex (cut)
 }
 
 # Link masses in kg, taken out of the thigh and shank of the tree abstraction.
 LINK_MASSES_KG: dict[str, float] = {
-    "support_arm": 0.08, "support_rod": 0.07, "seat": 0.10, "seat_link": 0.04,
-    "strut_lower": 0.03, "strut_upper": 0.03,
+    "support_arm": 0.08,
+    "support_rod": 0.07,
+    "seat": 0.10,
+    "seat_link": 0.04,
+    "strut_lower": 0.03,
+    "strut_upper": 0.03,
 }
 THIGH_SIDE = ("support_arm", "seat", "seat_link", "strut_upper")
 SHANK_SIDE = ("support_rod", "strut_lower")
@@ -58,26 +62,55 @@ def build_knee(side: str, name: str, thigh_length_m: float) -> tuple[Submechanis
     rng = joint_range(p)
     y_axis = vec(0, 1, 0)
     # (joint, parent body, child body, pivot, parent frame origin)
-    passive = [("support_arm", thigh, "A", np.zeros(3)), ("support_rod", shank, "B", knee_origin),
-               ("seat", f"{p}_support_arm", "D", _p("A")),
-               ("seat_link", thigh, "E", np.zeros(3)),
-               ("strut_lower", shank, "H", knee_origin), ("strut_upper", f"{p}_seat", "I", _p("D"))]
-    joints = [TreeJoint(p, "prismatic", thigh, shank, vec(*knee_origin), vec(0, 0, 1),
-                        rng.lower, rng.upper)]
+    passive = [
+        ("support_arm", thigh, "A", np.zeros(3)),
+        ("support_rod", shank, "B", knee_origin),
+        ("seat", f"{p}_support_arm", "D", _p("A")),
+        ("seat_link", thigh, "E", np.zeros(3)),
+        ("strut_lower", shank, "H", knee_origin),
+        ("strut_upper", f"{p}_seat", "I", _p("D")),
+    ]
+    joints = [
+        TreeJoint(
+            p, "prismatic", thigh, shank, vec(*knee_origin), vec(0, 0, 1), rng.lower, rng.upper
+        )
+    ]
     bodies: list[Body] = []
-    apex = {"support_arm": "C", "support_rod": "C", "seat": "F", "seat_link": "F",
-            "strut_lower": "J", "strut_upper": "J"}
+    apex = {
+        "support_arm": "C",
+        "support_rod": "C",
+        "seat": "F",
+        "seat_link": "F",
+        "strut_lower": "J",
+        "strut_upper": "J",
+    }
     for link, parent, pivot, parent_origin in passive:
-        joints.append(TreeJoint(f"{p}_{link}", "revolute", parent, f"{p}_{link}",
-                                vec(*(_p(pivot) - parent_origin)), y_axis))
+        joints.append(
+            TreeJoint(
+                f"{p}_{link}",
+                "revolute",
+                parent,
+                f"{p}_{link}",
+                vec(*(_p(pivot) - parent_origin)),
+                y_axis,
+            )
+        )
         tip = _p(apex[link]) - _p(pivot)
         bodies.append(slender_rod(f"{p}_{link}", LINK_MASSES_KG[link], np.zeros(3), tip))
-    frames = [TreeFrame(f"{p}_{link}_tip", f"{p}_{link}", vec(*(_p(apex[link]) - _p(pivot))))
-              for link, _, pivot, _ in passive]
+    frames = [
+        TreeFrame(f"{p}_{link}_tip", f"{p}_{link}", vec(*(_p(apex[link]) - _p(pivot))))
+        for link, _, pivot, _ in passive
+    ]
     plane = (vec(1, 0, 0), vec(0, 0, 1))
-    cuts = tuple(CutJoint(f"{p}_{a}_tip", f"{p}_{b}_tip", "planar_revolute", plane)
-                 for a, b in (("support_arm", "support_rod"), ("seat", "seat_link"),
-                              ("strut_upper", "strut_lower")))
-    sub = Submechanism(name, "knee_linkage", thigh, tuple(joints), tuple(frames), cuts, (p,),
-                       (p,), (spec.name,))
+    cuts = tuple(
+        CutJoint(f"{p}_{a}_tip", f"{p}_{b}_tip", "planar_revolute", plane)
+        for a, b in (
+            ("support_arm", "support_rod"),
+            ("seat", "seat_link"),
+            ("strut_upper", "strut_lower"),
+        )
+    )
+    sub = Submechanism(
+        name, "knee_linkage", thigh, tuple(joints), tuple(frames), cuts, (p,), (p,), (spec.name,)
+    )
     return sub, bodies

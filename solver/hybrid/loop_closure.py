@@ -56,16 +56,19 @@ class LoopClosure:
         q, qd = ca.SX.sym("q", self.n), ca.SX.sym("qd", self.n)
         phi = constraints(sub, q)
         if phi.numel() != len(self.free):
-            raise ValueError(f"{sub.name}: {phi.numel()} constraints for {len(self.free)} "
-                             "dependent joints; the loop closure would not be square")
+            raise ValueError(
+                f"{sub.name}: {phi.numel()} constraints for {len(self.free)} "
+                "dependent joints; the loop closure would not be square"
+            )
         K = ca.jacobian(phi, q)
         k = -ca.jtimes(ca.jtimes(phi, q, qd), q, qd)  # -Kd qd = -(d2phi/dq2 qd) qd
         tag = f"{sub.name}_{role}"
         self.phi = ca.Function(f"{tag}_phi", [q], [phi])
         self.K = ca.Function(f"{tag}_K", [q], [K])
         self.k = ca.Function(f"{tag}_k", [q, qd], [k])
-        self.split_K = ca.Function(f"{tag}_KuKy", [q], [K[:, list(self.free)],
-                                                         K[:, list(self.fixed)]])
+        self.split_K = ca.Function(
+            f"{tag}_KuKy", [q], [K[:, list(self.free)], K[:, list(self.fixed)]]
+        )
 
     def join(self, y: ca.MX, u: ca.MX) -> ca.MX:
         """Local joint vector q from the fixed part y and the dependent part u."""

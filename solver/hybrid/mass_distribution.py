@@ -50,8 +50,10 @@ def match_tree_abstraction(hybrid: HybridModel) -> SpanningTree:
     tree = hybrid.tree
     for side in LEG_SIDES:
         joint = f"{side}_hip_yaw"
-        delta = (tree_moments[exo_model.getJointId(joint)]
-                 - hybrid_moments[hybrid.model.getJointId(joint)])
+        delta = (
+            tree_moments[exo_model.getJointId(joint)]
+            - hybrid_moments[hybrid.model.getJointId(joint)]
+        )
         tree = _shifted(tree, f"{side}_thigh", delta)
     # after the knee correction only the spine legs remain: correct them on the pelvis
     _, hybrid_moments = _moments(to_pinocchio(to_urdf(tree)), q_hybrid)

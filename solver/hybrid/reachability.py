@@ -14,8 +14,15 @@ from solver.hybrid import rotary_3rus, spine_stewart
 from solver.model import ExoModel
 from solver.model.limits import actuators, independent_joint_names, joint_range
 
-_SUBS = ("S1_spine", "S2_right_hip", "S3_right_knee", "S4_right_ankle", "S5_left_hip",
-         "S6_left_knee", "S7_left_ankle")
+_SUBS = (
+    "S1_spine",
+    "S2_right_hip",
+    "S3_right_knee",
+    "S4_right_ankle",
+    "S5_left_hip",
+    "S6_left_knee",
+    "S7_left_ankle",
+)
 
 
 def _blocks() -> list[tuple[str, list[int]]]:
@@ -57,16 +64,19 @@ def reachable_mask(exo: ExoModel, sub: str, y: np.ndarray, margin: float = 0.0) 
     with np.errstate(invalid="ignore"):
         keep = np.all((act >= lower) & (act <= upper), axis=1)
     if sub == "S1_spine":
-        lay = spine_stewart.layout(spine_stewart.StewartGeometry(),
-                                   exo.description.dimensions.spine_origin_m)
+        lay = spine_stewart.layout(
+            spine_stewart.StewartGeometry(), exo.description.dimensions.spine_origin_m
+        )
         keep &= spine_stewart.in_design_mode(lay, y)
     return keep
 
 
 def _box(indices: list[int]) -> tuple[np.ndarray, np.ndarray]:
     names = independent_joint_names()
-    return (np.array([joint_range(names[i]).lower for i in indices]),
-            np.array([joint_range(names[i]).upper for i in indices]))
+    return (
+        np.array([joint_range(names[i]).lower for i in indices]),
+        np.array([joint_range(names[i]).upper for i in indices]),
+    )
 
 
 def reachable_share(exo: ExoModel, samples: int = 200_000, seed: int = 0) -> dict[str, float]:
@@ -86,15 +96,15 @@ def reachable_share(exo: ExoModel, samples: int = 200_000, seed: int = 0) -> dic
             specs = [a for a in actuators() if a.submechanism == sub]
             act = actuator_image(exo, sub, y)
             with np.errstate(invalid="ignore"):
-                strokes = np.all((act >= [s.lower for s in specs])
-                                 & (act <= [s.upper for s in specs]), axis=1)
+                strokes = np.all(
+                    (act >= [s.lower for s in specs]) & (act <= [s.upper for s in specs]), axis=1
+                )
             shares["S1_spine_strokes_only"] = float(np.mean(strokes))
     shares["total"] = float(np.prod([shares[sub] for sub in _SUBS]))
     return shares
 
 
-def sample_reachable(exo: ExoModel, count: int, seed: int = 0, margin: float = 0.0
-                     ) -> np.ndarray:
+def sample_reachable(exo: ExoModel, count: int, seed: int = 0, margin: float = 0.0) -> np.ndarray:
     """``count`` uniform samples (count x 20) of the reachable part of the Table II box.
 
     Reachable as in `reachable_mask`; ``margin`` shrinks the actuator ranges (m or rad) so

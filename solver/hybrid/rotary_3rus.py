@@ -53,9 +53,12 @@ def tree_axes(kind: str, side: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]
 
 def design_rotation(kind: str, side: str) -> tuple[np.ndarray, np.ndarray]:
     """R0 (orientation at the Table II box centre, the motors' zero) and the centre angles."""
-    centre = np.array([(joint_range(f"{side}_{kind}_{a}").lower
-                        + joint_range(f"{side}_{kind}_{a}").upper) / 2
-                       for a in ("roll", "pitch", "yaw")])
+    centre = np.array(
+        [
+            (joint_range(f"{side}_{kind}_{a}").lower + joint_range(f"{side}_{kind}_{a}").upper) / 2
+            for a in ("roll", "pitch", "yaw")
+        ]
+    )
     R = np.eye(3)
     for axis, angle in zip(tree_axes(kind, side), centre, strict=True):
         R = R @ _rotation(axis, angle)
@@ -94,29 +97,43 @@ def layout(kind: str, side: str, centre_m: np.ndarray, geometry: RotaryGeometry)
     attach = d * e
     if side != "left":
         axes = np.array([mirror.revolute_axis(a, side) for a in axes])
-        rods, tips, attach = (np.array([mirror.point(v, side) for v in m])
-                              for m in (rods, tips, attach))
+        rods, tips, attach = (
+            np.array([mirror.point(v, side) for v in m]) for m in (rods, tips, attach)
+        )
     return RotaryLayout(np.asarray(centre_m, float), axes, tips, rods, attach, d, L)
 
 
-def build_rotary(kind: str, side: str, name: str, root: str, end_effector: str,
-                 centre_m: np.ndarray, geometry: RotaryGeometry,
-                 mass_kg: float) -> tuple[Submechanism, list[Body], RotaryLayout]:
+def build_rotary(
+    kind: str,
+    side: str,
+    name: str,
+    root: str,
+    end_effector: str,
+    centre_m: np.ndarray,
+    geometry: RotaryGeometry,
+    mass_kg: float,
+) -> tuple[Submechanism, list[Body], RotaryLayout]:
     """One hip or ankle module; ``mass_kg`` is spread over levers (1/2), rods (1/4), hub (1/4)."""
     lay = layout(kind, side, centre_m, geometry)
     p = f"{side}_{kind}"
     joints: list[TreeJoint] = []
     parent = root
-    chain = [("tx", "prismatic", (1.0, 0.0, 0.0)), ("ty", "prismatic", (0.0, 1.0, 0.0)),
-             ("tz", "prismatic", (0.0, 0.0, 1.0))]
-    chain += [(a, "revolute", tuple(v)) for a, v in zip(("roll", "pitch", "yaw"),
-                                                           tree_axes(kind, side), strict=True)]
+    chain = [
+        ("tx", "prismatic", (1.0, 0.0, 0.0)),
+        ("ty", "prismatic", (0.0, 1.0, 0.0)),
+        ("tz", "prismatic", (0.0, 0.0, 1.0)),
+    ]
+    chain += [
+        (a, "revolute", tuple(v))
+        for a, v in zip(("roll", "pitch", "yaw"), tree_axes(kind, side), strict=True)
+    ]
     for index, (suffix, jkind, axis) in enumerate(chain):
         child = end_effector if suffix == "yaw" else f"{p}_{suffix}_link"
         origin = vec(*lay.centre) if index == 0 else vec(0, 0, 0)
         bound = 0.05 if jkind == "prismatic" else 2.0
-        joints.append(TreeJoint(f"{p}_{suffix}", jkind, parent, child, origin, vec(*axis),
-                                -bound, bound))
+        joints.append(
+            TreeJoint(f"{p}_{suffix}", jkind, parent, child, origin, vec(*axis), -bound, bound)
+        )
         parent = child
     bodies = [Body(f"{p}_{s}_link") for s in ("tx", "ty", "tz", "roll", "pitch")]
     specs = [a for a in actuators() if a.submechanism == name]
@@ -124,8 +141,18 @@ def build_rotary(kind: str, side: str, name: str, root: str, end_effector: str,
     L = lay.rod_length
     for i in range(3):
         lever = f"{p}_lever_{i + 1}"
-        joints.append(TreeJoint(specs[i].name, "revolute", root, lever, vec(*lay.centre),
-                                vec(*lay.motor_axes[i]), specs[i].lower, specs[i].upper))
+        joints.append(
+            TreeJoint(
+                specs[i].name,
+                "revolute",
+                root,
+                lever,
+                vec(*lay.centre),
+                vec(*lay.motor_axes[i]),
+                specs[i].lower,
+                specs[i].upper,
+            )
+        )
         tip = lay.lever_tips[i]
         bodies.append(slender_rod(lever, mass_kg / 6.0, -tip, tip))
         u2 = np.cross(lay.rod_dirs[i], lay.motor_axes[i])
@@ -133,20 +160,39 @@ def build_rotary(kind: str, side: str, name: str, root: str, end_effector: str,
             rod = f"{p}_rod_{i + 1}{tag}"
             direction = sign * lay.rod_dirs[i]
             joints += [
-                TreeJoint(f"{rod}_u1", "revolute", lever, f"{rod}_cross", vec(*(sign * tip)),
-                          vec(*lay.motor_axes[i])),
+                TreeJoint(
+                    f"{rod}_u1",
+                    "revolute",
+                    lever,
+                    f"{rod}_cross",
+                    vec(*(sign * tip)),
+                    vec(*lay.motor_axes[i]),
+                ),
                 TreeJoint(f"{rod}_u2", "revolute", f"{rod}_cross", rod, vec(0, 0, 0), vec(*u2)),
             ]
-            bodies += [Body(f"{rod}_cross"),
-                       slender_rod(rod, mass_kg / 24.0, np.zeros(3), L * direction)]
+            bodies += [
+                Body(f"{rod}_cross"),
+                slender_rod(rod, mass_kg / 24.0, np.zeros(3), L * direction),
+            ]
             ee_point = sign * lay.attach[i]
-            frames += [TreeFrame(f"{rod}_tip", rod, vec(*(L * direction))),
-                       TreeFrame(f"{p}_attach_{i + 1}{tag}", end_effector, vec(*ee_point))]
+            frames += [
+                TreeFrame(f"{rod}_tip", rod, vec(*(L * direction))),
+                TreeFrame(f"{p}_attach_{i + 1}{tag}", end_effector, vec(*ee_point)),
+            ]
             cuts.append(CutJoint(f"{rod}_tip", f"{p}_attach_{i + 1}{tag}", "spherical"))
     independent = tuple(f"{p}_{a}" for a in ("roll", "pitch", "yaw"))
     hub = ball(f"{p}_hub", mass_kg / 4.0, lay.d, np.zeros(3))
-    sub = Submechanism(name, "3R2US", root, tuple(joints), tuple(frames), tuple(cuts),
-                       independent, tuple(s.name for s in specs), tuple(s.name for s in specs))
+    sub = Submechanism(
+        name,
+        "3R2US",
+        root,
+        tuple(joints),
+        tuple(frames),
+        tuple(cuts),
+        independent,
+        tuple(s.name for s in specs),
+        tuple(s.name for s in specs),
+    )
     return sub, [*bodies, hub], lay
 
 

@@ -150,9 +150,16 @@ def to_urdf(tree: SpanningTree, robot_name: str = "recupera_reha_hybrid") -> str
             ET.SubElement(inertial, "origin", xyz=_fmt(body.com_m), rpy="0 0 0")
             ET.SubElement(inertial, "mass", value=f"{body.mass_kg:.12g}")
             i = body.inertia
-            ET.SubElement(inertial, "inertia", ixx=f"{i[0, 0]:.12g}", ixy=f"{i[0, 1]:.12g}",
-                          ixz=f"{i[0, 2]:.12g}", iyy=f"{i[1, 1]:.12g}", iyz=f"{i[1, 2]:.12g}",
-                          izz=f"{i[2, 2]:.12g}")
+            ET.SubElement(
+                inertial,
+                "inertia",
+                ixx=f"{i[0, 0]:.12g}",
+                ixy=f"{i[0, 1]:.12g}",
+                ixz=f"{i[0, 2]:.12g}",
+                iyy=f"{i[1, 1]:.12g}",
+                iyz=f"{i[1, 2]:.12g}",
+                izz=f"{i[2, 2]:.12g}",
+            )
     for frame in tree.all_frames():
         ET.SubElement(root, "link", name=frame.name)
     for joint in tree.joints:
@@ -161,8 +168,14 @@ def to_urdf(tree: SpanningTree, robot_name: str = "recupera_reha_hybrid") -> str
         ET.SubElement(element, "child", link=joint.child)
         ET.SubElement(element, "origin", xyz=_fmt(joint.origin_m), rpy="0 0 0")
         ET.SubElement(element, "axis", xyz=_fmt(joint.axis))
-        ET.SubElement(element, "limit", lower=f"{joint.lower:.12g}", upper=f"{joint.upper:.12g}",
-                      effort="0", velocity="0")
+        ET.SubElement(
+            element,
+            "limit",
+            lower=f"{joint.lower:.12g}",
+            upper=f"{joint.upper:.12g}",
+            effort="0",
+            velocity="0",
+        )
     for frame in tree.all_frames():
         element = ET.SubElement(root, "joint", name=f"{frame.name}_fixed", type="fixed")
         ET.SubElement(element, "parent", link=frame.body)

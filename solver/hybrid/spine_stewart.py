@@ -82,8 +82,9 @@ def layout(geometry: StewartGeometry, spine_origin_m: tuple[float, float, float]
     return StewartLayout(o, base, platform, u1, u2, n0, lengths - geometry.home_stroke_m)
 
 
-def build_spine(geometry: StewartGeometry, spine_origin_m: tuple[float, float, float],
-                leg_mass_kg: float) -> tuple[Submechanism, list[Body], StewartLayout]:
+def build_spine(
+    geometry: StewartGeometry, spine_origin_m: tuple[float, float, float], leg_mass_kg: float
+) -> tuple[Submechanism, list[Body], StewartLayout]:
     """The spine submechanism: 6 virtual platform joints + 6 legs of U (2) + P (1) joints."""
     lay = layout(geometry, spine_origin_m)
     axes = {"x": (1.0, 0.0, 0.0), "y": (0.0, 1.0, 0.0), "z": (0.0, 0.0, 1.0)}
@@ -93,8 +94,18 @@ def build_spine(geometry: StewartGeometry, spine_origin_m: tuple[float, float, f
         child = "backpack_link" if name == "spine_yaw" else f"{name}_link"
         kind = "prismatic" if index < 3 else "revolute"
         origin = vec(*lay.origin) if index == 0 else vec(0, 0, 0)
-        joints.append(TreeJoint(name, kind, parent, child, origin, axes[name[-1]] if index < 3
-                                else axes["xyz"[index - 3]], -2.0, 2.0))
+        joints.append(
+            TreeJoint(
+                name,
+                kind,
+                parent,
+                child,
+                origin,
+                axes[name[-1]] if index < 3 else axes["xyz"[index - 3]],
+                -2.0,
+                2.0,
+            )
+        )
         parent = child
     specs = [a for a in actuators() if a.submechanism == SPINE_NAME]
     bodies: list[Body] = [Body(f"{name}_link") for name in SPINE_JOINTS[:-1]]
@@ -103,31 +114,72 @@ def build_spine(geometry: StewartGeometry, spine_origin_m: tuple[float, float, f
         leg = f"spine_leg_{k + 1}"
         n0, lmin = lay.n0[k], lay.min_length[k]
         joints += [
-            TreeJoint(f"{leg}_u1", "revolute", "pelvis", f"{leg}_cross", vec(*lay.base[k]),
-                      vec(*lay.u1[k])),
-            TreeJoint(f"{leg}_u2", "revolute", f"{leg}_cross", f"{leg}_cylinder", vec(0, 0, 0),
-                      vec(*lay.u2[k])),
-            TreeJoint(specs[k].name, "prismatic", f"{leg}_cylinder", f"{leg}_piston",
-                      vec(0, 0, 0), vec(*n0), specs[k].lower, specs[k].upper),
+            TreeJoint(
+                f"{leg}_u1",
+                "revolute",
+                "pelvis",
+                f"{leg}_cross",
+                vec(*lay.base[k]),
+                vec(*lay.u1[k]),
+            ),
+            TreeJoint(
+                f"{leg}_u2",
+                "revolute",
+                f"{leg}_cross",
+                f"{leg}_cylinder",
+                vec(0, 0, 0),
+                vec(*lay.u2[k]),
+            ),
+            TreeJoint(
+                specs[k].name,
+                "prismatic",
+                f"{leg}_cylinder",
+                f"{leg}_piston",
+                vec(0, 0, 0),
+                vec(*n0),
+                specs[k].lower,
+                specs[k].upper,
+            ),
         ]
-        bodies += [Body(f"{leg}_cross"),
-                   slender_rod(f"{leg}_cylinder", 0.6 * leg_mass_kg, 0.0 * n0, 0.6 * lmin * n0),
-                   slender_rod(f"{leg}_piston", 0.4 * leg_mass_kg, 0.5 * lmin * n0, lmin * n0)]
-        frames += [TreeFrame(f"{leg}_tip", f"{leg}_piston", vec(*(lmin * n0))),
-                   TreeFrame(f"spine_platform_{k + 1}", "backpack_link", vec(*lay.platform[k]))]
+        bodies += [
+            Body(f"{leg}_cross"),
+            slender_rod(f"{leg}_cylinder", 0.6 * leg_mass_kg, 0.0 * n0, 0.6 * lmin * n0),
+            slender_rod(f"{leg}_piston", 0.4 * leg_mass_kg, 0.5 * lmin * n0, lmin * n0),
+        ]
+        frames += [
+            TreeFrame(f"{leg}_tip", f"{leg}_piston", vec(*(lmin * n0))),
+            TreeFrame(f"spine_platform_{k + 1}", "backpack_link", vec(*lay.platform[k])),
+        ]
         cuts.append(CutJoint(f"{leg}_tip", f"spine_platform_{k + 1}", "spherical"))
-    sub = Submechanism(SPINE_NAME, "6UPS", "pelvis", tuple(joints), tuple(frames), tuple(cuts),
-                       SPINE_JOINTS, tuple(s.name for s in specs), tuple(s.name for s in specs))
+    sub = Submechanism(
+        SPINE_NAME,
+        "6UPS",
+        "pelvis",
+        tuple(joints),
+        tuple(frames),
+        tuple(cuts),
+        SPINE_JOINTS,
+        tuple(s.name for s in specs),
+        tuple(s.name for s in specs),
+    )
     return sub, bodies, lay
 
 
 def _rotation_xyz(roll, pitch, yaw, lib=ca):
     """Rx(roll) Ry(pitch) Rz(yaw), for CasADi symbols or numpy arrays of shape (N,)."""
-    cr, sr, cp, sp, cy, sy = (lib.cos(roll), lib.sin(roll), lib.cos(pitch), lib.sin(pitch),
-                              lib.cos(yaw), lib.sin(yaw))
-    return ((cp * cy, -cp * sy, sp),
-            (sr * sp * cy + cr * sy, -sr * sp * sy + cr * cy, -sr * cp),
-            (-cr * sp * cy + sr * sy, cr * sp * sy + sr * cy, cr * cp))
+    cr, sr, cp, sp, cy, sy = (
+        lib.cos(roll),
+        lib.sin(roll),
+        lib.cos(pitch),
+        lib.sin(pitch),
+        lib.cos(yaw),
+        lib.sin(yaw),
+    )
+    return (
+        (cp * cy, -cp * sy, sp),
+        (sr * sp * cy + cr * sy, -sr * sp * sy + cr * cy, -sr * cp),
+        (-cr * sp * cy + sr * sy, cr * sp * sy + sr * cy, cr * cp),
+    )
 
 
 def gamma_sx(lay: StewartLayout, y: ca.SX) -> ca.SX:
@@ -141,8 +193,7 @@ def gamma_sx(lay: StewartLayout, y: ca.SX) -> ca.SX:
         length = ca.norm_2(leg)
         n = leg / length
         n1, n2, n3 = (ca.dot(n, ca.DM(v[k])) for v in (lay.u1, lay.u2, lay.n0))
-        out += [ca.atan2(-n2, n3), ca.atan2(n1, ca.sqrt(n2**2 + n3**2)),
-                length - lay.min_length[k]]
+        out += [ca.atan2(-n2, n3), ca.atan2(n1, ca.sqrt(n2**2 + n3**2)), length - lay.min_length[k]]
     return ca.vertcat(*out)
 
 

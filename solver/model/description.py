@@ -67,8 +67,13 @@ class Masses:
 
     def total_kg(self) -> float:
         """Total mass of the robot in kg."""
-        leg = (2 * self.hip_intermediate_kg + self.thigh_kg + self.shank_kg
-               + 2 * self.ankle_intermediate_kg + self.foot_kg)
+        leg = (
+            2 * self.hip_intermediate_kg
+            + self.thigh_kg
+            + self.shank_kg
+            + 2 * self.ankle_intermediate_kg
+            + self.foot_kg
+        )
         return self.pelvis_kg + 5 * self.spine_intermediate_kg + self.backpack_kg + 2 * leg
 
 
@@ -133,8 +138,9 @@ class Description:
 
     def with_link_inertial(self, name: str, inertial: Inertial) -> Description:
         """A copy with one link's inertial replaced."""
-        links = tuple(replace(lk, inertial=inertial) if lk.name == name else lk
-                      for lk in self.links)
+        links = tuple(
+            replace(lk, inertial=inertial) if lk.name == name else lk for lk in self.links
+        )
         return replace(self, links=links)
 
 
@@ -151,20 +157,40 @@ def _bar_link(name: str, mass_kg: float, length_m: float, width_m: float) -> Lin
     return Link(name, box_inertial(mass_kg, size, centre), (shape,))
 
 
-def _independent(name: str, jtype: JointType, parent: str, child: str,
-                 origin: Vector3 | tuple[float, float, float],
-                 axis: tuple[float, float, float], positive: str) -> Joint:
+def _independent(
+    name: str,
+    jtype: JointType,
+    parent: str,
+    child: str,
+    origin: Vector3 | tuple[float, float, float],
+    axis: tuple[float, float, float],
+    positive: str,
+) -> Joint:
     limit = joint_effort_limit(name)
-    return Joint(name, jtype, parent, child, tuple(float(x) for x in origin), axis,
-                 joint_range(name), limit.effort, limit.velocity, positive)
+    return Joint(
+        name,
+        jtype,
+        parent,
+        child,
+        tuple(float(x) for x in origin),
+        axis,
+        joint_range(name),
+        limit.effort,
+        limit.velocity,
+        positive,
+    )
 
 
 def _spine(dims: Dimensions, masses: Masses) -> tuple[list[Link], list[Joint]]:
     axes = {"x": (1.0, 0.0, 0.0), "y": (0.0, 1.0, 0.0), "z": (0.0, 0.0, 1.0)}
-    chain = [("spine_x", "prismatic", "x", "forward"), ("spine_y", "prismatic", "y", "left"),
-             ("spine_z", "prismatic", "z", "up"), ("spine_roll", "revolute", "x", "lean right"),
-             ("spine_pitch", "revolute", "y", "lean forward"),
-             ("spine_yaw", "revolute", "z", "turn left")]
+    chain = [
+        ("spine_x", "prismatic", "x", "forward"),
+        ("spine_y", "prismatic", "y", "left"),
+        ("spine_z", "prismatic", "z", "up"),
+        ("spine_roll", "revolute", "x", "lean right"),
+        ("spine_pitch", "revolute", "y", "lean forward"),
+        ("spine_yaw", "revolute", "z", "turn left"),
+    ]
     links: list[Link] = []
     joints: list[Joint] = []
     parent = "pelvis"
@@ -177,9 +203,13 @@ def _spine(dims: Dimensions, masses: Masses) -> tuple[list[Link], list[Joint]]:
         parent = child
     backpack_size = (0.18, 0.34, 0.40)
     backpack_centre = np.array([-0.06, 0.0, 0.12])
-    links.append(Link("backpack_link", box_inertial(masses.backpack_kg, backpack_size,
-                                                    backpack_centre),
-                      (Shape("box", backpack_size, tuple(backpack_centre)),)))
+    links.append(
+        Link(
+            "backpack_link",
+            box_inertial(masses.backpack_kg, backpack_size, backpack_centre),
+            (Shape("box", backpack_size, tuple(backpack_centre)),),
+        )
+    )
     return links, joints
 
 
@@ -189,21 +219,69 @@ def _leg(side: str, dims: Dimensions, masses: Masses) -> tuple[list[Link], list[
     p = f"{side}_"
     zero = (0.0, 0.0, 0.0)
     joints = [
-        _independent(p + "hip_roll", "revolute", "pelvis", p + "hip_roll_link",
-                     (0.0, s * dims.hip_half_width_m, 0.0), (s, 0.0, 0.0), "abduction"),
-        _independent(p + "hip_pitch", "revolute", p + "hip_roll_link", p + "hip_pitch_link",
-                     zero, (0.0, -1.0, 0.0), "flexion (thigh forward)"),
-        _independent(p + "hip_yaw", "revolute", p + "hip_pitch_link", p + "thigh",
-                     zero, (0.0, 0.0, s), "external rotation (toes out)"),
-        _independent(p + "knee", "prismatic", p + "thigh", p + "shank",
-                     (0.0, 0.0, -dims.thigh_length_m), (0.0, 0.0, 1.0),
-                     "actuator stroke shortening the leg (flexion)"),
-        _independent(p + "ankle_roll", "revolute", p + "shank", p + "ankle_roll_link",
-                     (0.0, 0.0, -dims.shank_length_m), (-s, 0.0, 0.0), "inversion"),
-        _independent(p + "ankle_pitch", "revolute", p + "ankle_roll_link",
-                     p + "ankle_pitch_link", zero, (0.0, -1.0, 0.0), "dorsiflexion (toes up)"),
-        _independent(p + "ankle_yaw", "revolute", p + "ankle_pitch_link", p + "foot",
-                     zero, (0.0, 0.0, s), "external rotation (toes out)"),
+        _independent(
+            p + "hip_roll",
+            "revolute",
+            "pelvis",
+            p + "hip_roll_link",
+            (0.0, s * dims.hip_half_width_m, 0.0),
+            (s, 0.0, 0.0),
+            "abduction",
+        ),
+        _independent(
+            p + "hip_pitch",
+            "revolute",
+            p + "hip_roll_link",
+            p + "hip_pitch_link",
+            zero,
+            (0.0, -1.0, 0.0),
+            "flexion (thigh forward)",
+        ),
+        _independent(
+            p + "hip_yaw",
+            "revolute",
+            p + "hip_pitch_link",
+            p + "thigh",
+            zero,
+            (0.0, 0.0, s),
+            "external rotation (toes out)",
+        ),
+        _independent(
+            p + "knee",
+            "prismatic",
+            p + "thigh",
+            p + "shank",
+            (0.0, 0.0, -dims.thigh_length_m),
+            (0.0, 0.0, 1.0),
+            "actuator stroke shortening the leg (flexion)",
+        ),
+        _independent(
+            p + "ankle_roll",
+            "revolute",
+            p + "shank",
+            p + "ankle_roll_link",
+            (0.0, 0.0, -dims.shank_length_m),
+            (-s, 0.0, 0.0),
+            "inversion",
+        ),
+        _independent(
+            p + "ankle_pitch",
+            "revolute",
+            p + "ankle_roll_link",
+            p + "ankle_pitch_link",
+            zero,
+            (0.0, -1.0, 0.0),
+            "dorsiflexion (toes up)",
+        ),
+        _independent(
+            p + "ankle_yaw",
+            "revolute",
+            p + "ankle_pitch_link",
+            p + "foot",
+            zero,
+            (0.0, 0.0, s),
+            "external rotation (toes out)",
+        ),
     ]
     sole_size = (dims.sole_length_m, dims.sole_width_m, 0.03)
     sole_centre = np.array([dims.sole_forward_offset_m, 0.0, -dims.ankle_height_m + 0.015])
@@ -214,8 +292,11 @@ def _leg(side: str, dims: Dimensions, masses: Masses) -> tuple[list[Link], list[
         _bar_link(p + "shank", masses.shank_kg, dims.shank_length_m, 0.065),
         _small_link(p + "ankle_roll_link", masses.ankle_intermediate_kg, 0.05),
         _small_link(p + "ankle_pitch_link", masses.ankle_intermediate_kg, 0.05),
-        Link(p + "foot", box_inertial(masses.foot_kg, sole_size, sole_centre),
-             (Shape("box", sole_size, tuple(sole_centre)),)),
+        Link(
+            p + "foot",
+            box_inertial(masses.foot_kg, sole_size, sole_centre),
+            (Shape("box", sole_size, tuple(sole_centre)),),
+        ),
     ]
     return links, joints
 
@@ -233,20 +314,29 @@ def _frames(dims: Dimensions) -> tuple[list[Link], list[Joint], dict[str, str]]:
     return links, joints, frames
 
 
-def build_description(dimensions: Dimensions | None = None,
-                      masses: Masses | None = None) -> Description:
+def build_description(
+    dimensions: Dimensions | None = None, masses: Masses | None = None
+) -> Description:
     """Describe the robot alone (no wearer) from its parameters."""
     dims = dimensions or Dimensions()
     masses = masses or Masses()
     pelvis_size = (0.16, 0.30, 0.14)
     pelvis_centre = np.array([-0.03, 0.0, 0.05])
-    links = [Link("pelvis", box_inertial(masses.pelvis_kg, pelvis_size, pelvis_centre),
-                  (Shape("box", pelvis_size, tuple(pelvis_centre)),))]
+    links = [
+        Link(
+            "pelvis",
+            box_inertial(masses.pelvis_kg, pelvis_size, pelvis_centre),
+            (Shape("box", pelvis_size, tuple(pelvis_centre)),),
+        )
+    ]
     joints: list[Joint] = []
-    for part_links, part_joints in (_spine(dims, masses),
-                                    *(_leg(side, dims, masses) for side in LEG_SIDES)):
+    for part_links, part_joints in (
+        _spine(dims, masses),
+        *(_leg(side, dims, masses) for side in LEG_SIDES),
+    ):
         links += part_links
         joints += part_joints
     frame_links, frame_joints, frames = _frames(dims)
-    return Description(tuple(links + frame_links), tuple(joints + frame_joints), dims, masses,
-                       frames=frames)
+    return Description(
+        tuple(links + frame_links), tuple(joints + frame_joints), dims, masses, frames=frames
+    )

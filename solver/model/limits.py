@@ -70,10 +70,21 @@ _TABLE_I_GROUPS: dict[str, tuple[ActuatorKind, float, float, float, float]] = {
 }
 
 SPINE_JOINTS: tuple[str, ...] = (
-    "spine_x", "spine_y", "spine_z", "spine_roll", "spine_pitch", "spine_yaw",
+    "spine_x",
+    "spine_y",
+    "spine_z",
+    "spine_roll",
+    "spine_pitch",
+    "spine_yaw",
 )
 LEG_JOINT_KINDS: tuple[str, ...] = (
-    "hip_roll", "hip_pitch", "hip_yaw", "knee", "ankle_roll", "ankle_pitch", "ankle_yaw",
+    "hip_roll",
+    "hip_pitch",
+    "hip_yaw",
+    "knee",
+    "ankle_roll",
+    "ankle_pitch",
+    "ankle_yaw",
 )
 
 
@@ -105,8 +116,11 @@ def actuators() -> tuple[ActuatorSpec, ...]:
     """The 20 actuators of Table I in submechanism order S1..S7 (spine, right, left leg)."""
     specs = [_group(f"spine_actuator_{i}", "spine", "S1_spine") for i in range(1, 7)]
     for side, first in zip(LEG_SIDES, (2, 5), strict=True):
-        hip, knee, ankle = (f"S{first}_{side}_hip", f"S{first + 1}_{side}_knee",
-                            f"S{first + 2}_{side}_ankle")
+        hip, knee, ankle = (
+            f"S{first}_{side}_hip",
+            f"S{first + 1}_{side}_knee",
+            f"S{first + 2}_{side}_ankle",
+        )
         specs += [_group(f"{side}_hip_motor_{i}", "hip", hip) for i in range(1, 4)]
         specs.append(_group(f"{side}_knee_actuator", "knee", knee))
         specs += [_group(f"{side}_ankle_motor_{i}", "ankle", ankle) for i in range(1, 4)]

@@ -85,10 +85,14 @@ def _joint_model(joint: Joint) -> pin.JointModel:
     aligned = {(1.0, 0.0, 0.0): "X", (0.0, 1.0, 0.0): "Y", (0.0, 0.0, 1.0): "Z"}
     letter = aligned.get(tuple(axis))
     if joint.type == "revolute":
-        return getattr(pin, f"JointModelR{letter}")() if letter else \
-            pin.JointModelRevoluteUnaligned(axis)
-    return getattr(pin, f"JointModelP{letter}")() if letter else \
-        pin.JointModelPrismaticUnaligned(axis)
+        return (
+            getattr(pin, f"JointModelR{letter}")()
+            if letter
+            else pin.JointModelRevoluteUnaligned(axis)
+        )
+    return (
+        getattr(pin, f"JointModelP{letter}")() if letter else pin.JointModelPrismaticUnaligned(axis)
+    )
 
 
 def _to_pinocchio(description: Description) -> pin.Model:
@@ -104,11 +108,15 @@ def _to_pinocchio(description: Description) -> pin.Model:
 
     def add_body(link_name: str, joint_id: int, placement: pin.SE3) -> None:
         inertial = description.link(link_name).inertial
-        model.appendBodyToJoint(joint_id, pin.Inertia(inertial.mass_kg, inertial.com_m,
-                                                      inertial.inertia_kgm2), placement)
+        model.appendBodyToJoint(
+            joint_id,
+            pin.Inertia(inertial.mass_kg, inertial.com_m, inertial.inertia_kgm2),
+            placement,
+        )
         parent_frame = frame_of_link.get(link_name, 0)
         frame_of_link[link_name] = model.addFrame(
-            pin.Frame(link_name, joint_id, parent_frame, placement, pin.FrameType.BODY))
+            pin.Frame(link_name, joint_id, parent_frame, placement, pin.FrameType.BODY)
+        )
         joint_of_link[link_name] = joint_id
 
     root = model.addJoint(0, pin.JointModelFreeFlyer(), pin.SE3.Identity(), ROOT_JOINT)
@@ -116,24 +124,36 @@ def _to_pinocchio(description: Description) -> pin.Model:
     placement_in_joint = {"pelvis": pin.SE3.Identity()}
     for joint in description.joints:
         parent_joint = joint_of_link[joint.parent]
-        placement = placement_in_joint[joint.parent] * pin.SE3(np.eye(3),
-                                                               np.array(joint.origin_m))
+        placement = placement_in_joint[joint.parent] * pin.SE3(np.eye(3), np.array(joint.origin_m))
         if joint.type == "fixed":
-            model.addFrame(pin.Frame(joint.child, parent_joint, frame_of_link[joint.parent],
-                                     placement, pin.FrameType.OP_FRAME))
+            model.addFrame(
+                pin.Frame(
+                    joint.child,
+                    parent_joint,
+                    frame_of_link[joint.parent],
+                    placement,
+                    pin.FrameType.OP_FRAME,
+                )
+            )
             continue
-        joint_id = model.addJoint(parent_joint, _joint_model(joint), placement, joint.name,
-                                  max_effort=np.array([joint.effort]),
-                                  max_velocity=np.array([joint.velocity]),
-                                  min_config=np.array([joint.range.lower]),
-                                  max_config=np.array([joint.range.upper]))
+        joint_id = model.addJoint(
+            parent_joint,
+            _joint_model(joint),
+            placement,
+            joint.name,
+            max_effort=np.array([joint.effort]),
+            max_velocity=np.array([joint.velocity]),
+            min_config=np.array([joint.range.lower]),
+            max_config=np.array([joint.range.upper]),
+        )
         placement_in_joint[joint.child] = pin.SE3.Identity()
         add_body(joint.child, joint_id, pin.SE3.Identity())
     return model
 
 
-def build_model(wearer: Wearer | None = None, dimensions: Dimensions | None = None,
-                masses: Masses | None = None) -> ExoModel:
+def build_model(
+    wearer: Wearer | None = None, dimensions: Dimensions | None = None, masses: Masses | None = None
+) -> ExoModel:
     """Build the tree-abstraction model, optionally loaded with a wearer's segments."""
     description = build_description(dimensions, masses)
     if wearer is not None:

@@ -45,8 +45,9 @@ def convex_hull(points: NDArray[np.float64]) -> NDArray[np.float64]:
     return np.array(lower[:-1] + upper[:-1])
 
 
-def support_polygon_m(exo: ExoModel, q: NDArray[np.float64],
-                      frames: Sequence[str]) -> NDArray[np.float64]:
+def support_polygon_m(
+    exo: ExoModel, q: NDArray[np.float64], frames: Sequence[str]
+) -> NDArray[np.float64]:
     """Counter-clockwise support polygon (k x 2, m) of the soles ``frames`` at ``q``."""
     data = exo.model.createData()
     pin.framesForwardKinematics(exo.model, data, q)

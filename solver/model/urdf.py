@@ -6,8 +6,12 @@ from xml.etree import ElementTree as ET
 
 from solver.model.description import Description, Joint, Link, Shape
 
-_COLOURS = {"pelvis": "0.35 0.38 0.45 1", "backpack_link": "0.2 0.45 0.7 1",
-            "default": "0.75 0.75 0.78 1", "foot": "0.25 0.25 0.25 1"}
+_COLOURS = {
+    "pelvis": "0.35 0.38 0.45 1",
+    "backpack_link": "0.2 0.45 0.7 1",
+    "default": "0.75 0.75 0.78 1",
+    "foot": "0.25 0.25 0.25 1",
+}
 
 
 def _fmt(values: tuple[float, ...] | list[float]) -> str:
@@ -33,9 +37,16 @@ def _link(root: ET.Element, link: Link) -> None:
     ET.SubElement(inertial, "origin", xyz=_fmt(list(link.inertial.com_m)), rpy="0 0 0")
     ET.SubElement(inertial, "mass", value=f"{link.inertial.mass_kg:.12g}")
     i = link.inertial.inertia_kgm2
-    ET.SubElement(inertial, "inertia", ixx=f"{i[0, 0]:.12g}", ixy=f"{i[0, 1]:.12g}",
-                  ixz=f"{i[0, 2]:.12g}", iyy=f"{i[1, 1]:.12g}", iyz=f"{i[1, 2]:.12g}",
-                  izz=f"{i[2, 2]:.12g}")
+    ET.SubElement(
+        inertial,
+        "inertia",
+        ixx=f"{i[0, 0]:.12g}",
+        ixy=f"{i[0, 1]:.12g}",
+        ixz=f"{i[0, 2]:.12g}",
+        iyy=f"{i[1, 1]:.12g}",
+        iyz=f"{i[1, 2]:.12g}",
+        izz=f"{i[2, 2]:.12g}",
+    )
     kind = "foot" if link.name.endswith("_foot") else link.name
     for shape in link.shapes:
         _visual(element, shape, _COLOURS.get(kind, _COLOURS["default"]))
@@ -50,9 +61,14 @@ def _joint(root: ET.Element, joint: Joint) -> None:
         return
     ET.SubElement(element, "axis", xyz=_fmt(joint.axis))
     assert joint.range is not None
-    ET.SubElement(element, "limit", lower=f"{joint.range.lower:.9g}",
-                  upper=f"{joint.range.upper:.9g}", effort=f"{joint.effort:.9g}",
-                  velocity=f"{joint.velocity:.9g}")
+    ET.SubElement(
+        element,
+        "limit",
+        lower=f"{joint.range.lower:.9g}",
+        upper=f"{joint.range.upper:.9g}",
+        effort=f"{joint.effort:.9g}",
+        velocity=f"{joint.velocity:.9g}",
+    )
 
 
 def to_urdf(description: Description, robot_name: str = "recupera_reha") -> str:

@@ -29,8 +29,9 @@ HEEL_BEHIND_ANKLE_FRACTION = 0.23  # of foot length: heel behind the ankle axis
 
 def _segment(wearer: Wearer, name: str, com_m: np.ndarray) -> Inertial:
     row = DE_LEVA_MALE[name]
-    return gyration_inertial(wearer.segment_mass_kg(name), wearer.segment_length_m(name),
-                             row.radii_fraction, com_m)
+    return gyration_inertial(
+        wearer.segment_mass_kg(name), wearer.segment_length_m(name), row.radii_fraction, com_m
+    )
 
 
 def _upper_body(wearer: Wearer, dims: Dimensions) -> Inertial:
@@ -41,15 +42,40 @@ def _upper_body(wearer: Wearer, dims: Dimensions) -> Inertial:
     z_xiphoid = z_omphalion + length("middle_trunk")
     z_suprasternale = z_xiphoid + length("upper_trunk")
     parts = [
-        _segment(wearer, "middle_trunk", np.array(
-            [x, 0.0, z_xiphoid - DE_LEVA_MALE["middle_trunk"].com_fraction
-             * length("middle_trunk")])),
-        _segment(wearer, "upper_trunk", np.array(
-            [x, 0.0, z_suprasternale - DE_LEVA_MALE["upper_trunk"].com_fraction
-             * length("upper_trunk")])),
-        _segment(wearer, "head", np.array(
-            [x, 0.0, z_suprasternale + (1.0 - DE_LEVA_MALE["head"].com_fraction)
-             * length("head")])),
+        _segment(
+            wearer,
+            "middle_trunk",
+            np.array(
+                [
+                    x,
+                    0.0,
+                    z_xiphoid - DE_LEVA_MALE["middle_trunk"].com_fraction * length("middle_trunk"),
+                ]
+            ),
+        ),
+        _segment(
+            wearer,
+            "upper_trunk",
+            np.array(
+                [
+                    x,
+                    0.0,
+                    z_suprasternale
+                    - DE_LEVA_MALE["upper_trunk"].com_fraction * length("upper_trunk"),
+                ]
+            ),
+        ),
+        _segment(
+            wearer,
+            "head",
+            np.array(
+                [
+                    x,
+                    0.0,
+                    z_suprasternale + (1.0 - DE_LEVA_MALE["head"].com_fraction) * length("head"),
+                ]
+            ),
+        ),
     ]
     shoulder_y = SHOULDER_HALF_WIDTH_FRACTION * wearer.height_m
     for sign in (1.0, -1.0):
@@ -72,30 +98,45 @@ def _leg_segments(wearer: Wearer, dims: Dimensions, side: str) -> dict[str, Iner
     length = wearer.segment_length_m
     thigh_com_z = -DE_LEVA_MALE["thigh"].com_fraction * length("thigh")
     # The shank frame sits at the knee joint, thigh_length_m below the hip centre.
-    shank_com_z = (-length("thigh") - DE_LEVA_MALE["shank"].com_fraction * length("shank")
-                   + dims.thigh_length_m)
+    shank_com_z = (
+        -length("thigh")
+        - DE_LEVA_MALE["shank"].com_fraction * length("shank")
+        + dims.thigh_length_m
+    )
     foot_length = length("foot")
     foot_com_x = (DE_LEVA_MALE["foot"].com_fraction - HEEL_BEHIND_ANKLE_FRACTION) * foot_length
     foot = DE_LEVA_MALE["foot"]
     sagittal, transverse, longitudinal = foot.radii_fraction
     # The foot's long axis is x: longitudinal about x, sagittal about y, transverse about z.
-    foot_inertia = wearer.segment_mass_kg("foot") * (
-        foot_length * np.array([longitudinal, sagittal, transverse])) ** 2
+    foot_inertia = (
+        wearer.segment_mass_kg("foot")
+        * (foot_length * np.array([longitudinal, sagittal, transverse])) ** 2
+    )
     return {
         f"{side}_thigh": _segment(wearer, "thigh", np.array([0.0, y, thigh_com_z])),
         f"{side}_shank": _segment(wearer, "shank", np.array([0.0, y, shank_com_z])),
-        f"{side}_foot": Inertial(wearer.segment_mass_kg("foot"),
-                                 np.array([foot_com_x, y, -0.5 * dims.ankle_height_m]),
-                                 np.diag(foot_inertia)),
+        f"{side}_foot": Inertial(
+            wearer.segment_mass_kg("foot"),
+            np.array([foot_com_x, y, -0.5 * dims.ankle_height_m]),
+            np.diag(foot_inertia),
+        ),
     }
 
 
 def wearer_inertials(wearer: Wearer, dims: Dimensions) -> dict[str, Inertial]:
     """Inertial of the wearer's segments per exoskeleton link they are strapped to."""
-    lower_trunk_com = np.array([TRUNK_FORWARD_OFFSET_M, 0.0, (
-        1.0 - DE_LEVA_MALE["lower_trunk"].com_fraction) * wearer.segment_length_m("lower_trunk")])
-    inertials = {"pelvis": _segment(wearer, "lower_trunk", lower_trunk_com),
-                 "backpack_link": _upper_body(wearer, dims)}
+    lower_trunk_com = np.array(
+        [
+            TRUNK_FORWARD_OFFSET_M,
+            0.0,
+            (1.0 - DE_LEVA_MALE["lower_trunk"].com_fraction)
+            * wearer.segment_length_m("lower_trunk"),
+        ]
+    )
+    inertials = {
+        "pelvis": _segment(wearer, "lower_trunk", lower_trunk_com),
+        "backpack_link": _upper_body(wearer, dims),
+    }
     for side in LEG_SIDES:
         inertials.update(_leg_segments(wearer, dims, side))
     return inertials

@@ -20,6 +20,18 @@ from solver.ocp.problem import (
 from solver.ocp.progress import Progress
 from solver.ocp.solve import BACKENDS, solve
 
-__all__ = ["BACKENDS", "Params", "Problem", "Progress", "SitParams", "StandParams",
-           "WalkParams", "build_problem", "build_sit_problem", "build_stand_problem",
-           "build_walk_problem", "parse_params", "solve"]
+__all__ = [
+    "BACKENDS",
+    "Params",
+    "Problem",
+    "Progress",
+    "SitParams",
+    "StandParams",
+    "WalkParams",
+    "build_problem",
+    "build_sit_problem",
+    "build_stand_problem",
+    "build_walk_problem",
+    "parse_params",
+    "solve",
+]

@@ -27,6 +27,8 @@ def check_actuator_reach(exo: ExoModel, q: NDArray[np.float64], what: str) -> No
     try:
         hybrid_model(exo).actuator_positions(np.asarray(q[7:], dtype=float))
     except ActuatorOutOfRange as error:
-        raise Infeasible(f"{error.actuator} range [{error.lower:g}, {error.upper:g}] "
-                         f"(Table I)", f"{what}: the reference posture needs {error.actuator} "
-                         f"at {error.value:.4g}, outside its stroke") from error
+        raise Infeasible(
+            f"{error.actuator} range [{error.lower:g}, {error.upper:g}] (Table I)",
+            f"{what}: the reference posture needs {error.actuator} "
+            f"at {error.value:.4g}, outside its stroke",
+        ) from error

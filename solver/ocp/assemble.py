@@ -14,10 +14,19 @@ from solver.ocp.schedule import BOTH_FEET
 from solver.trajectory import SolverStats, Trajectory
 
 
-def assemble_trajectory(problem: Problem, xs: NDArray, us: NDArray,
-                        wrenches: Sequence[dict[str, NDArray]], *, backend: str,
-                        converged: bool, iterations: int, solve_time_s: float, cost: float,
-                        extra: dict[str, Any]) -> Trajectory:
+def assemble_trajectory(
+    problem: Problem,
+    xs: NDArray,
+    us: NDArray,
+    wrenches: Sequence[dict[str, NDArray]],
+    *,
+    backend: str,
+    converged: bool,
+    iterations: int,
+    solve_time_s: float,
+    cost: float,
+    extra: dict[str, Any],
+) -> Trajectory:
     """Trajectory of a solution: xs (N+1, nq+nv), us (N, 20), per-interval sole wrenches.
 
     Accelerations follow the semi-implicit Euler scheme both backends use:
@@ -34,12 +43,29 @@ def assemble_trajectory(problem: Problem, xs: NDArray, us: NDArray,
             if name in phase.spec.contacts:
                 in_contact[k, i] = True
                 contact_wrench[k, i] = wrenches[k][name]
-    stats = SolverStats(backend=backend, converged=converged, iterations=iterations,
-                        solve_time_s=float(solve_time_s), cost=float(cost),
-                        paper_cost=paper_cost(problem, q, v, us), extra=extra)
+    stats = SolverStats(
+        backend=backend,
+        converged=converged,
+        iterations=iterations,
+        solve_time_s=float(solve_time_s),
+        cost=float(cost),
+        paper_cost=paper_cost(problem, q, v, us),
+        extra=extra,
+    )
     return Trajectory(
-        kind=problem.kind, time_s=problem.time_grid_s(), q=q, v=v, a=np.diff(v, axis=0) / dt,
-        tau=np.array(us, dtype=float), contact_wrench=contact_wrench, in_contact=in_contact,
-        phases=tuple(phase.spec.label for phase in stage_phases), sole_frames=BOTH_FEET,
-        joint_names=problem.exo.joint_names, params=problem.params.to_dict(),
-        targets=problem.targets(), model_identity=problem.exo.identity, stats=stats)
+        kind=problem.kind,
+        time_s=problem.time_grid_s(),
+        q=q,
+        v=v,
+        a=np.diff(v, axis=0) / dt,
+        tau=np.array(us, dtype=float),
+        contact_wrench=contact_wrench,
+        in_contact=in_contact,
+        phases=tuple(phase.spec.label for phase in stage_phases),
+        sole_frames=BOTH_FEET,
+        joint_names=problem.exo.joint_names,
+        params=problem.params.to_dict(),
+        targets=problem.targets(),
+        model_identity=problem.exo.identity,
+        stats=stats,
+    )

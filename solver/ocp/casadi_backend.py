@@ -37,19 +37,35 @@ from solver.ocp.stages import stages, terminal_terms
 from solver.trajectory import Trajectory
 
 MAX_ITERATIONS = 300
-IPOPT_OPTIONS = {"tol": 1e-6, "acceptable_tol": 1e-4, "mu_init": 1e-4, "max_iter": MAX_ITERATIONS,
-                 "constr_viol_tol": HARD_TOLERANCE, "acceptable_constr_viol_tol": HARD_TOLERANCE,
-                 "print_level": 0, "bound_push": 1e-8, "bound_frac": 1e-8,
-                 "mu_strategy": "adaptive", "linear_solver": "mumps",
-                 "sb": "yes"}  # sb: no banner on stdout (it would break `exo solve --json`)
+IPOPT_OPTIONS = {
+    "tol": 1e-6,
+    "acceptable_tol": 1e-4,
+    "mu_init": 1e-4,
+    "max_iter": MAX_ITERATIONS,
+    "constr_viol_tol": HARD_TOLERANCE,
+    "acceptable_constr_viol_tol": HARD_TOLERANCE,
+    "print_level": 0,
+    "bound_push": 1e-8,
+    "bound_frac": 1e-8,
+    "mu_strategy": "adaptive",
+    "linear_solver": "mumps",
+    "sb": "yes",
+}  # sb: no banner on stdout (it would break `exo solve --json`)
 
 
 class _IterationCallback(ca.Callback):
     """IPOPT iteration callback: progress report and cancellation (returns 1 to stop)."""
 
-    def __init__(self, nx: int, ng: int, lbg: NDArray, ubg: NDArray,
-                 on_iteration: Callable[[Progress], None] | None,
-                 should_cancel: Callable[[], bool] | None, fraction_start: float = 0.0):
+    def __init__(
+        self,
+        nx: int,
+        ng: int,
+        lbg: NDArray,
+        ubg: NDArray,
+        on_iteration: Callable[[Progress], None] | None,
+        should_cancel: Callable[[], bool] | None,
+        fraction_start: float = 0.0,
+    ):
         ca.Callback.__init__(self)
         self.nx, self.ng, self.lbg, self.ubg = nx, ng, lbg, ubg
         self.fraction_start = fraction_start  # share of the job done before IPOPT starts
@@ -81,16 +97,23 @@ class _IterationCallback(ca.Callback):
         if self.on_iteration is not None:
             cost = float(arg[ca.nlpsol_out().index("f")])
             share = self.iteration / MAX_ITERATIONS
-            self.on_iteration(Progress(self.iteration, cost, violation, self.fraction_start
-                                       + (1.0 - self.fraction_start) * share))
+            self.on_iteration(
+                Progress(
+                    self.iteration,
+                    cost,
+                    violation,
+                    self.fraction_start + (1.0 - self.fraction_start) * share,
+                )
+            )
         if self.should_cancel is not None and self.should_cancel():
             self.cancelled = True
             return [1]
         return [0]
 
 
-def _world_to_local(problem: Problem, q: NDArray, wrenches: NDArray,
-                    contacts: tuple[str, ...]) -> NDArray:
+def _world_to_local(
+    problem: Problem, q: NDArray, wrenches: NDArray, contacts: tuple[str, ...]
+) -> NDArray:
     """World-aligned sole wrenches of one interval -> LOCAL, stacked in ``contacts`` order."""
     model, data = problem.exo.model, problem.exo.model.createData()
     pin.framesForwardKinematics(model, data, q)
@@ -113,11 +136,14 @@ class _Transcription:
         sym = SymbolicModel(problem.exo)
         keys = sorted({stage.contacts for stage in self.stages})
         self.functions = {key: StageFunction(problem, sym, key, cache) for key in keys}
-        self.indices = {key: [k for k, s in enumerate(self.stages) if s.contacts == key]
-                        for key in keys}
+        self.indices = {
+            key: [k for k, s in enumerate(self.stages) if s.contacts == key] for key in keys
+        }
         self.z = ca.MX.sym("z", 2 * nv, n + 1)
-        self.u = {key: ca.MX.sym(f"u_{len(key)}_{key[0]}", self.functions[key].nu,
-                                 len(self.indices[key])) for key in keys}
+        self.u = {
+            key: ca.MX.sym(f"u_{len(key)}_{key[0]}", self.functions[key].nu, len(self.indices[key]))
+            for key in keys
+        }
         neutral_x = np.concatenate([pin.neutral(model), np.zeros(nv)])
         constraints, costs, self.rows = [], [], []
         self.params: dict[tuple[str, ...], NDArray] = {}
@@ -125,20 +151,34 @@ class _Transcription:
         for key in keys:
             idx = self.indices[key]
             function = self.functions[key]
-            params = np.column_stack([function.parameters(
-                self.stages[k], warm.q[k], warm.q[k + 1], neutral_x,
-                node_support_planes(problem, self.stages, k)) for k in idx])
-            g, cost = function.function.map(len(idx))(self.z[:, idx],
-                                                      self.z[:, [k + 1 for k in idx]],
-                                                      self.u[key], ca.DM(params))
+            params = np.column_stack(
+                [
+                    function.parameters(
+                        self.stages[k],
+                        warm.q[k],
+                        warm.q[k + 1],
+                        neutral_x,
+                        node_support_planes(problem, self.stages, k),
+                    )
+                    for k in idx
+                ]
+            )
+            g, cost = function.function.map(len(idx))(
+                self.z[:, idx], self.z[:, [k + 1 for k in idx]], self.u[key], ca.DM(params)
+            )
             constraints.append(ca.vec(g))
             costs.append(ca.sum2(cost))
             self.params[key] = params
             for k in idx:
                 previous = self.stages[k - 1].contacts if k > 0 else BOTH_FEET
                 landing = tuple(name not in previous for name in key)
-                self.rows.append(function.rows(landing, problem.kind == "walk",
-                                               node_support_planes(problem, self.stages, k)))
+                self.rows.append(
+                    function.rows(
+                        landing,
+                        problem.kind == "walk",
+                        node_support_planes(problem, self.stages, k),
+                    )
+                )
         self.g = ca.vertcat(*constraints)
         self.objective = problem.time_step_s * sum(costs) + self.terminal(self.z[:, -1])
         self.x = ca.vertcat(ca.vec(self.z), *(ca.vec(self.u[key]) for key in keys))
@@ -161,17 +201,23 @@ class _Transcription:
         for key in self.keys:
             function, idx = self.functions[key], self.indices[key]
             nu, count = function.nu, len(idx)
-            u = ca.reshape(x[x_offset: x_offset + nu * count], nu, count)
+            u = ca.reshape(x[x_offset : x_offset + nu * count], nu, count)
             ng = function.function.size1_out(0)
-            mu = ca.reshape(lam_g[g_offset: g_offset + ng * count], ng, count)
+            mu = ca.reshape(lam_g[g_offset : g_offset + ng * count], ng, count)
             hessian = function.hessian()
             local = hessian.sparsity_out(0)
-            block = hessian.map(count)(z[:, idx], z[:, [k + 1 for k in idx]], u,
-                                       ca.DM(self.params[key]),
-                                       lam_f * problem.time_step_s, mu)
+            block = hessian.map(count)(
+                z[:, idx],
+                z[:, [k + 1 for k in idx]],
+                u,
+                ca.DM(self.params[key]),
+                lam_f * problem.time_step_s,
+                mu,
+            )
             for j, k in enumerate(idx):
-                index = np.concatenate([np.arange(k * nz, (k + 2) * nz),
-                                        x_offset + j * nu + np.arange(nu)])
+                index = np.concatenate(
+                    [np.arange(k * nz, (k + 2) * nz), x_offset + j * nu + np.arange(nu)]
+                )
                 r, c = local.get_triplet()
                 rows.append(index[r])
                 cols.append(index[c])
@@ -187,15 +233,27 @@ class _Transcription:
         size = self.x.numel()
         pattern = ca.Sparsity.triplet(size, size, rows_all.tolist(), cols_all.tolist())
         flat = np.ravel_multi_index((cols_all, rows_all), (size, size))  # column-major
-        order = {value: i for i, value in enumerate(
-            np.ravel_multi_index(pattern.get_triplet()[::-1], (size, size)))}
-        scatter = ca.DM(ca.Sparsity.triplet(pattern.nnz(), len(flat),
-                                            [order[v] for v in flat], list(range(len(flat)))),
-                        1.0)
+        order = {
+            value: i
+            for i, value in enumerate(
+                np.ravel_multi_index(pattern.get_triplet()[::-1], (size, size))
+            )
+        }
+        scatter = ca.DM(
+            ca.Sparsity.triplet(
+                pattern.nnz(), len(flat), [order[v] for v in flat], list(range(len(flat)))
+            ),
+            1.0,
+        )
         values = ca.mtimes(scatter, ca.vertcat(*blocks))
         hess = ca.MX(pattern, values)
-        return ca.Function("hess_lag", [x, ca.MX.sym("p", 0), lam_f, lam_g], [hess],
-                           ["x", "p", "lam_f", "lam_g"], ["hess_gamma_x_x"])
+        return ca.Function(
+            "hess_lag",
+            [x, ca.MX.sym("p", 0), lam_f, lam_g],
+            [hess],
+            ["x", "p", "lam_f", "lam_g"],
+            ["hess_gamma_x_x"],
+        )
 
     def jacobian_function(self) -> ca.Function:
         """jac_g(x, p) -> (g, dg/dx), from one explicit SX Jacobian per stage function."""
@@ -208,15 +266,17 @@ class _Transcription:
         for key in self.keys:
             function, idx = self.functions[key], self.indices[key]
             nu, count = function.nu, len(idx)
-            u = ca.reshape(x[x_offset: x_offset + nu * count], nu, count)
+            u = ca.reshape(x[x_offset : x_offset + nu * count], nu, count)
             jacobian = function.jacobian()
             ng = function.function.size1_out(0)
             local_r, local_c = jacobian.sparsity_out(1).get_triplet()
-            g, jac = jacobian.map(count)(z[:, idx], z[:, [k + 1 for k in idx]], u,
-                                         ca.DM(self.params[key]))
+            g, jac = jacobian.map(count)(
+                z[:, idx], z[:, [k + 1 for k in idx]], u, ca.DM(self.params[key])
+            )
             for j, k in enumerate(idx):
-                index = np.concatenate([np.arange(k * nz, (k + 2) * nz),
-                                        x_offset + j * nu + np.arange(nu)])
+                index = np.concatenate(
+                    [np.arange(k * nz, (k + 2) * nz), x_offset + j * nu + np.arange(nu)]
+                )
                 rows.append(g_offset + j * ng + np.asarray(local_r))
                 cols.append(index[local_c])
             values.append(ca.vec(g))
@@ -224,25 +284,39 @@ class _Transcription:
             x_offset += nu * count
             g_offset += ng * count
         rows_all, cols_all = np.concatenate(rows), np.concatenate(cols)
-        pattern = ca.Sparsity.triplet(self.g.numel(), self.x.numel(), rows_all.tolist(),
-                                      cols_all.tolist())
+        pattern = ca.Sparsity.triplet(
+            self.g.numel(), self.x.numel(), rows_all.tolist(), cols_all.tolist()
+        )
         shape = (self.g.numel(), self.x.numel())
-        order = {value: i for i, value in enumerate(
-            np.ravel_multi_index(pattern.get_triplet()[::-1], shape[::-1]))}
+        order = {
+            value: i
+            for i, value in enumerate(
+                np.ravel_multi_index(pattern.get_triplet()[::-1], shape[::-1])
+            )
+        }
         flat = np.ravel_multi_index((cols_all, rows_all), shape[::-1])
-        permutation = ca.DM(ca.Sparsity.triplet(pattern.nnz(), len(flat),
-                                                [order[v] for v in flat],
-                                                list(range(len(flat)))), 1.0)
+        permutation = ca.DM(
+            ca.Sparsity.triplet(
+                pattern.nnz(), len(flat), [order[v] for v in flat], list(range(len(flat)))
+            ),
+            1.0,
+        )
         jac_g = ca.MX(pattern, ca.mtimes(permutation, ca.vertcat(*blocks)))
-        return ca.Function("jac_g", [x, ca.MX.sym("p", 0)], [ca.vertcat(*values), jac_g],
-                           ["x", "p"], ["g", "jac_g_x"])
+        return ca.Function(
+            "jac_g",
+            [x, ca.MX.sym("p", 0)],
+            [ca.vertcat(*values), jac_g],
+            ["x", "p"],
+            ["g", "jac_g_x"],
+        )
 
     def _terminal_hessian(self) -> ca.Function:
         nv = self.problem.exo.model.nv
         z, scale = ca.SX.sym("z", 2 * nv), ca.SX.sym("s")
         cost = self.terminal(z)
-        return ca.Function("terminal_hessian", [z, scale],
-                           [ca.triu(ca.hessian(scale * cost, z)[0])], {"cse": True})
+        return ca.Function(
+            "terminal_hessian", [z, scale], [ca.triu(ca.hessian(scale * cost, z)[0])], {"cse": True}
+        )
 
     def bounds(self) -> tuple[NDArray, NDArray, NDArray, list[str]]:
         """(lbx, ubx, x0, variable group names) in the layout of ``self.x``."""
@@ -252,40 +326,54 @@ class _Transcription:
         groups = []
         for k in range(problem.knots + 1):
             fixed = k == 0
-            dq_lo = np.concatenate([np.full(6, -np.inf),
-                                    model.lowerPositionLimit[7:] - warm.q[k, 7:]])
-            dq_hi = np.concatenate([np.full(6, np.inf),
-                                    model.upperPositionLimit[7:] - warm.q[k, 7:]])
+            dq_lo = np.concatenate(
+                [np.full(6, -np.inf), model.lowerPositionLimit[7:] - warm.q[k, 7:]]
+            )
+            dq_hi = np.concatenate(
+                [np.full(6, np.inf), model.upperPositionLimit[7:] - warm.q[k, 7:]]
+            )
             v_hi = np.concatenate([np.full(6, np.inf), model.velocityLimit[6:]])
             if fixed:
                 dq_lo = dq_hi = np.zeros(nv)
-                v_lo = v_hi = problem.x0[model.nq:]
+                v_lo = v_hi = problem.x0[model.nq :]
             else:
                 v_lo = -v_hi
             lower_z.append(np.concatenate([dq_lo, v_lo]))
             upper_z.append(np.concatenate([dq_hi, v_hi]))
             start_z.append(np.concatenate([np.zeros(nv), warm.v[k] if not fixed else v_lo]))
             groups += ["joint ranges"] * nv + ["joint speeds"] * nv
-        lower, upper, start = [np.concatenate(lower_z)], [np.concatenate(upper_z)], \
-            [np.concatenate(start_z)]
+        lower, upper, start = (
+            [np.concatenate(lower_z)],
+            [np.concatenate(upper_z)],
+            [np.concatenate(start_z)],
+        )
         effort = model.effortLimit[6:]
         for key in self.keys:
             nc = len(key)
-            force_lo = np.tile([-np.inf, -np.inf, MIN_NORMAL_FORCE_N, -np.inf, -np.inf,
-                                -np.inf], nc)
+            force_lo = np.tile(
+                [-np.inf, -np.inf, MIN_NORMAL_FORCE_N, -np.inf, -np.inf, -np.inf], nc
+            )
             for k in self.indices[key]:
                 lower.append(np.concatenate([-effort, force_lo]))
                 upper.append(np.concatenate([effort, np.full(6 * nc, np.inf)]))
-                start.append(np.concatenate([warm.tau[k], _world_to_local(
-                    problem, warm.q[k], warm.contact_wrench[k], key)]))
+                start.append(
+                    np.concatenate(
+                        [
+                            warm.tau[k],
+                            _world_to_local(problem, warm.q[k], warm.contact_wrench[k], key),
+                        ]
+                    )
+                )
                 groups += ["torque limits"] * 20 + ["unilateral normal force"] * (6 * nc)
         return np.concatenate(lower), np.concatenate(upper), np.concatenate(start), groups
 
     def constraint_bounds(self) -> tuple[NDArray, NDArray, list[str]]:
         """(lbg, ubg, row group names) in the layout of ``self.g``."""
-        return (np.concatenate([r.lower for r in self.rows]),
-                np.concatenate([r.upper for r in self.rows]),
-                [group for r in self.rows for group in r.groups])
+        return (
+            np.concatenate([r.lower for r in self.rows]),
+            np.concatenate([r.upper for r in self.rows]),
+            [group for r in self.rows for group in r.groups],
+        )
 
     def terminal(self, z: ca.MX | ca.SX) -> ca.MX | ca.SX:
         """Terminal terms (no torque) on the last node z_N = (dq_N, v_N)."""
@@ -295,7 +383,7 @@ class _Transcription:
         values = slot_values(terminal_terms(problem), layout, neutral_x)
         zs = ca.SX.sym("z", 2 * sym.nv)
         q = sym.integrate(ca.DM(self.warm.q[-1]), zs[: sym.nv])
-        cost = slot_cost(sym, layout, ca.DM(values), q, zs[sym.nv:], None)
+        cost = slot_cost(sym, layout, ca.DM(values), q, zs[sym.nv :], None)
         return ca.Function("terminal", [zs], [cost])(z)
 
     def unpack(self, x: NDArray) -> tuple[NDArray, NDArray, NDArray, list[dict]]:
@@ -309,7 +397,7 @@ class _Transcription:
         local: list[NDArray] = [np.zeros(0)] * n
         for key in self.keys:
             nu = self.functions[key].nu
-            block = x[offset: offset + nu * len(self.indices[key])].reshape((-1, nu))
+            block = x[offset : offset + nu * len(self.indices[key])].reshape((-1, nu))
             offset += block.size
             for row, k in zip(block, self.indices[key], strict=True):
                 tau[k], local[k] = row[:20], row[20:]
@@ -317,16 +405,29 @@ class _Transcription:
         data = model.createData()
         for k, stage in enumerate(self.stages):
             pin.framesForwardKinematics(model, data, q[k])
-            wrenches.append({name: np.concatenate([
-                data.oMf[problem.exo.frame_id(name)].rotation @ local[k][6 * i: 6 * i + 3],
-                data.oMf[problem.exo.frame_id(name)].rotation @ local[k][6 * i + 3: 6 * i + 6]])
-                for i, name in enumerate(stage.contacts)})
+            wrenches.append(
+                {
+                    name: np.concatenate(
+                        [
+                            data.oMf[problem.exo.frame_id(name)].rotation
+                            @ local[k][6 * i : 6 * i + 3],
+                            data.oMf[problem.exo.frame_id(name)].rotation
+                            @ local[k][6 * i + 3 : 6 * i + 6],
+                        ]
+                    )
+                    for i, name in enumerate(stage.contacts)
+                }
+            )
         return np.hstack([q, z[:, nv:]]), tau, wrenches
 
 
-def solve_casadi(problem: Problem, on_iteration: Callable[[Progress], None] | None = None,
-                 should_cancel: Callable[[], bool] | None = None,
-                 warm: Trajectory | None = None, cache_dir: Path | None = None) -> Trajectory:
+def solve_casadi(
+    problem: Problem,
+    on_iteration: Callable[[Progress], None] | None = None,
+    should_cancel: Callable[[], bool] | None = None,
+    warm: Trajectory | None = None,
+    cache_dir: Path | None = None,
+) -> Trajectory:
     """Solve with IPOPT from a warm start (the ``fddp`` solution unless given).
 
     cache_dir: where the stage functions and their derivatives are kept between solves
@@ -348,12 +449,21 @@ def solve_casadi(problem: Problem, on_iteration: Callable[[Progress], None] | No
     check_cancel(should_cancel)
     lbx, ubx, x0, x_groups = nlp.bounds()
     lbg, ubg, g_groups = nlp.constraint_bounds()
-    callback = _IterationCallback(nlp.x.numel(), nlp.g.numel(), lbg, ubg, on_iteration,
-                                  should_cancel, fraction_start)
-    solver = ca.nlpsol("ocp", "ipopt", {"x": nlp.x, "f": nlp.objective, "g": nlp.g},
-                       {"ipopt": IPOPT_OPTIONS, "print_time": False,
-                        "iteration_callback": callback, "hess_lag": nlp.hessian_function(),
-                        "jac_g": nlp.jacobian_function()})
+    callback = _IterationCallback(
+        nlp.x.numel(), nlp.g.numel(), lbg, ubg, on_iteration, should_cancel, fraction_start
+    )
+    solver = ca.nlpsol(
+        "ocp",
+        "ipopt",
+        {"x": nlp.x, "f": nlp.objective, "g": nlp.g},
+        {
+            "ipopt": IPOPT_OPTIONS,
+            "print_time": False,
+            "iteration_callback": callback,
+            "hess_lag": nlp.hessian_function(),
+            "jac_g": nlp.jacobian_function(),
+        },
+    )
     check_cancel(should_cancel)
     start = time.perf_counter()
     result = solver(x0=x0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
@@ -362,18 +472,35 @@ def solve_casadi(problem: Problem, on_iteration: Callable[[Progress], None] | No
     if callback.cancelled:
         raise JobCancelled(callback.iteration)
     x_opt = np.asarray(result["x"]).ravel()
-    worst = {**worst_violations(x_groups, x_opt, lbx, ubx),
-             **worst_violations(g_groups, np.asarray(result["g"]).ravel(), lbg, ubg)}
+    worst = {
+        **worst_violations(x_groups, x_opt, lbx, ubx),
+        **worst_violations(g_groups, np.asarray(result["g"]).ravel(), lbg, ubg),
+    }
     if stats["return_status"] in ("Infeasible_Problem_Detected", "Restoration_Failed"):
         group = max(worst, key=worst.get)
-        raise Infeasible(group, f"IPOPT: {stats['return_status']}; worst violation "
-                         f"{worst[group]:.3g} in {group!r}")
+        raise Infeasible(
+            group,
+            f"IPOPT: {stats['return_status']}; worst violation {worst[group]:.3g} in {group!r}",
+        )
     check_hard_constraints(worst, stats["return_status"])
     xs, us, wrenches = nlp.unpack(x_opt)
     return assemble_trajectory(
-        problem, xs, us, wrenches, backend="casadi", converged=bool(stats["success"]),
-        iterations=int(stats["iter_count"]), solve_time_s=elapsed, cost=float(result["f"]),
-        extra={"status": stats["return_status"], "build_time_s": start - build_start,
-               "warm_start_solve_time_s": warm.stats.solve_time_s,
-               "variables": int(nlp.x.numel()), "constraints": int(nlp.g.numel()),
-               "worst_violation": worst, "knots": problem.knots})
+        problem,
+        xs,
+        us,
+        wrenches,
+        backend="casadi",
+        converged=bool(stats["success"]),
+        iterations=int(stats["iter_count"]),
+        solve_time_s=elapsed,
+        cost=float(result["f"]),
+        extra={
+            "status": stats["return_status"],
+            "build_time_s": start - build_start,
+            "warm_start_solve_time_s": warm.stats.solve_time_s,
+            "variables": int(nlp.x.numel()),
+            "constraints": int(nlp.g.numel()),
+            "worst_violation": worst,
+            "knots": problem.knots,
+        },
+    )

@@ -39,27 +39,34 @@ def support_planes(problem: Problem, stage: Stage) -> NDArray[np.float64]:
     planes = np.zeros((MAX_PLANES, 3))
     if stage.com_box_m is not None:
         lower, upper = stage.com_box_m
-        box = np.array([[1, 0, upper[0]], [-1, 0, -lower[0]], [0, 1, upper[1]],
-                        [0, -1, -lower[1]]], dtype=float)
+        box = np.array(
+            [[1, 0, upper[0]], [-1, 0, -lower[0]], [0, 1, upper[1]], [0, -1, -lower[1]]],
+            dtype=float,
+        )
         planes[:4] = box
         return planes
     dims = problem.exo.description.dimensions
     hx, hy = dims.sole_length_m / 2, dims.sole_width_m / 2
     local = np.array([[hx, hy, 0.0], [-hx, hy, 0.0], [-hx, -hy, 0.0], [hx, -hy, 0.0]])
-    corners = np.vstack([(local @ stage.phase.soles[name].rotation.T
-                          + stage.phase.soles[name].translation)[:, :2]
-                         for name in stage.contacts])
+    corners = np.vstack(
+        [
+            (local @ stage.phase.soles[name].rotation.T + stage.phase.soles[name].translation)[
+                :, :2
+            ]
+            for name in stage.contacts
+        ]
+    )
     hull = convex_hull(corners)
     edges = np.roll(hull, -1, axis=0) - hull
     normals = np.column_stack([edges[:, 1], -edges[:, 0]])
     normals /= np.linalg.norm(normals, axis=1, keepdims=True)
     planes[: len(hull)] = np.column_stack(
-        [normals, np.einsum("ij,ij->i", normals, hull) - STATIC_MARGIN_M])
+        [normals, np.einsum("ij,ij->i", normals, hull) - STATIC_MARGIN_M]
+    )
     return planes
 
 
-def node_support_planes(problem: Problem, stages: tuple[Stage, ...], k: int
-                        ) -> NDArray[np.float64]:
+def node_support_planes(problem: Problem, stages: tuple[Stage, ...], k: int) -> NDArray[np.float64]:
     """Half-planes for node k+1, the node stage k constrains: the smaller polygon of its two
     neighbouring intervals k and k+1, so the node where a swing starts is held to the
     stance sole, not to the double-support hull."""
@@ -73,9 +80,17 @@ def _cache_key(problem: Problem, contacts: tuple[str, ...]) -> str:
     from solver.ocp import casadi_terms
 
     dims = problem.exo.description.dimensions
-    constants = (contacts, problem.time_step_s, float(problem.params.friction_coefficient),
-                 dims.sole_length_m, dims.sole_width_m, MIN_NORMAL_FORCE_N, CONE_SHRINK,
-                 MAX_PLANES, ca.__version__)
+    constants = (
+        contacts,
+        problem.time_step_s,
+        float(problem.params.friction_coefficient),
+        dims.sole_length_m,
+        dims.sole_width_m,
+        MIN_NORMAL_FORCE_N,
+        CONE_SHRINK,
+        MAX_PLANES,
+        ca.__version__,
+    )
     code = source_digest(sys.modules[__name__], casadi_terms) + package_digest(symbolic)
     return f"{problem.exo.identity}|{constants!r}|{code}"
 
@@ -92,8 +107,9 @@ class Rows:
 class StageFunction:
     """One SX function (z0, z1, u, p) -> (g, running cost) per contact configuration."""
 
-    def __init__(self, problem: Problem, sym: SymbolicModel, contacts: tuple[str, ...],
-                 cache: FunctionCache):
+    def __init__(
+        self, problem: Problem, sym: SymbolicModel, contacts: tuple[str, ...], cache: FunctionCache
+    ):
         self.problem, self.contacts, self.sym, self.cache = problem, contacts, sym, cache
         model = problem.exo.model
         nq, nv, nc = model.nq, model.nv, len(contacts)
@@ -111,29 +127,37 @@ class StageFunction:
         name = f"stage_{len(self.contacts)}_{self.contacts[0]}"
         return ca.Function(name, [z0, z1, u, p], [g, cost], {"cse": True})
 
-    def _expressions(self, sym: SymbolicModel, z0: ca.SX, z1: ca.SX, u: ca.SX, p: ca.SX
-                     ) -> tuple[ca.SX, ca.SX]:
+    def _expressions(
+        self, sym: SymbolicModel, z0: ca.SX, z1: ca.SX, u: ca.SX, p: ca.SX
+    ) -> tuple[ca.SX, ca.SX]:
         problem = self.problem
         nq, nv, dt = sym.nq, sym.nv, problem.time_step_s
         q0 = sym.integrate(p[:nq], z0[:nv])
-        q1 = sym.integrate(p[nq: 2 * nq], z1[:nv])
+        q1 = sym.integrate(p[nq : 2 * nq], z1[:nv])
         v0, v1 = z0[nv:], z1[nv:]
         tau, lam = u[:20], u[20:]
         offset = 2 * nq + sum(s.size for s in self.layout)
-        cost = slot_cost(sym, self.layout, p[2 * nq: offset], q0, v0, tau)
+        cost = slot_cost(sym, self.layout, p[2 * nq : offset], q0, v0, tau)
         tree = read_tree(problem.exo.model)
-        dynamics, _ = contact_residuals(tree, q0, v0, (v1 - v0) / dt, tau, lam,
-                                        [FrameContact(name) for name in self.contacts],
-                                        "floating_base")
+        dynamics, _ = contact_residuals(
+            tree,
+            q0,
+            v0,
+            (v1 - v0) / dt,
+            tau,
+            lam,
+            [FrameContact(name) for name in self.contacts],
+            "floating_base",
+        )
         rows = [sym.difference(sym.integrate(q0, v1 * dt), q1), dynamics]
         holds, lands = [], []
         for i, name in enumerate(self.contacts):
-            ref = p[offset + 12 * i: offset + 12 * i + 12]
+            ref = p[offset + 12 * i : offset + 12 * i + 12]
             rotation, position = ca.reshape(ref[:9], 3, 3), ref[9:]
             holds.append(sym.placement_error(q1, name, rotation, position))
             lands.append(sym.placement_error(q0, name, rotation, position))
         rows += holds + lands + self._contact_limits(lam)
-        planes = ca.reshape(p[offset + 12 * len(self.contacts):], MAX_PLANES, 3)
+        planes = ca.reshape(p[offset + 12 * len(self.contacts) :], MAX_PLANES, 3)
         rows.append(planes[:, :2] @ sym.com_position(q1)[:2] - planes[:, 2])
         return ca.vertcat(*rows), cost
 
@@ -144,12 +168,11 @@ class StageFunction:
     def _build_jacobian(self) -> ca.Function:
         f = self.function
         w, p = ca.SX.sym("w", 2 * self.nz + self.nu), ca.SX.sym("p", self.np)
-        g, _ = f(w[: self.nz], w[self.nz: 2 * self.nz], w[2 * self.nz:], p)
+        g, _ = f(w[: self.nz], w[self.nz : 2 * self.nz], w[2 * self.nz :], p)
         inner = ca.Function("j", [w, p], [g, ca.jacobian(g, w)], {"cse": True})
         z0, z1 = ca.SX.sym("z0", self.nz), ca.SX.sym("z1", self.nz)
         u = ca.SX.sym("u", self.nu)
-        return ca.Function(f"jac_{f.name()}", [z0, z1, u, p],
-                           inner(ca.vertcat(z0, z1, u), p))
+        return ca.Function(f"jac_{f.name()}", [z0, z1, u, p], inner(ca.vertcat(z0, z1, u), p))
 
     def hessian(self) -> ca.Function:
         """(z0, z1, u, p, sigma, mu) -> triu Hessian of sigma * cost + mu' g w.r.t. (z0, z1, u)."""
@@ -162,13 +185,16 @@ class StageFunction:
         w = ca.SX.sym("w", 2 * self.nz + self.nu)
         p, sigma = ca.SX.sym("p", self.np), ca.SX.sym("sigma")
         mu = ca.SX.sym("mu", f.size1_out(0))
-        g, cost = f(w[: self.nz], w[self.nz: 2 * self.nz], w[2 * self.nz:], p)
+        g, cost = f(w[: self.nz], w[self.nz : 2 * self.nz], w[2 * self.nz :], p)
         hess = ca.triu(ca.hessian(sigma * cost + ca.dot(mu, g), w)[0])
         z0, z1 = ca.SX.sym("z0", self.nz), ca.SX.sym("z1", self.nz)
         u = ca.SX.sym("u", self.nu)
         inner = ca.Function("h", [w, p, sigma, mu], [hess], {"cse": True})
-        return ca.Function(f"hess_{f.name()}", [z0, z1, u, p, sigma, mu],
-                           [inner(ca.vertcat(z0, z1, u), p, sigma, mu)])
+        return ca.Function(
+            f"hess_{f.name()}",
+            [z0, z1, u, p, sigma, mu],
+            [inner(ca.vertcat(z0, z1, u), p, sigma, mu)],
+        )
 
     def _contact_limits(self, lam: ca.SX) -> list[ca.SX]:
         dims = self.problem.exo.description.dimensions
@@ -178,8 +204,7 @@ class StageFunction:
         friction, cop = [], []
         for i in range(len(self.contacts)):
             fx, fy, fz, mx, my = (lam[6 * i + j] for j in range(5))
-            friction.append(ca.vertcat(fx - mu * fz, -fx - mu * fz, fy - mu * fz,
-                                       -fy - mu * fz))
+            friction.append(ca.vertcat(fx - mu * fz, -fx - mu * fz, fy - mu * fz, -fy - mu * fz))
             cop.append(ca.vertcat(mx - hy * fz, -mx - hy * fz, my - hx * fz, -my - hx * fz))
         return friction + cop
 
@@ -202,11 +227,25 @@ class StageFunction:
         upper.append(np.where(used, 0.0, np.inf))
         return Rows(tuple(groups), np.concatenate(lower), np.concatenate(upper))
 
-    def parameters(self, stage: Stage, q_ws0: NDArray, q_ws1: NDArray, neutral_x: NDArray,
-                   planes: NDArray) -> NDArray:
+    def parameters(
+        self, stage: Stage, q_ws0: NDArray, q_ws1: NDArray, neutral_x: NDArray, planes: NDArray
+    ) -> NDArray:
         """Numeric parameter vector of one interval."""
-        refs = [np.concatenate([stage.phase.soles[name].rotation.ravel(order="F"),
-                                stage.phase.soles[name].translation])
-                for name in self.contacts]
-        return np.concatenate([q_ws0, q_ws1, slot_values(stage.terms, self.layout, neutral_x),
-                               *refs, planes.ravel(order="F")])
+        refs = [
+            np.concatenate(
+                [
+                    stage.phase.soles[name].rotation.ravel(order="F"),
+                    stage.phase.soles[name].translation,
+                ]
+            )
+            for name in self.contacts
+        ]
+        return np.concatenate(
+            [
+                q_ws0,
+                q_ws1,
+                slot_values(stage.terms, self.layout, neutral_x),
+                *refs,
+                planes.ravel(order="F"),
+            ]
+        )

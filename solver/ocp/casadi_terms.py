@@ -38,8 +38,9 @@ class SymbolicModel:
         self.difference = difference_function(model)
         self.com = center_of_mass_function(model)
         self.placement = {name: frame_placement_function(model, name) for name in frames}
-        self.velocity = {name: frame_velocity_function(model, name, pin.LOCAL_WORLD_ALIGNED)
-                         for name in frames}
+        self.velocity = {
+            name: frame_velocity_function(model, name, pin.LOCAL_WORLD_ALIGNED) for name in frames
+        }
 
     def com_position(self, q: ca.SX) -> ca.SX:
         """World CoM [m] at q."""
@@ -71,13 +72,19 @@ class Slot:
 
 def slots(nq: int, nv: int) -> tuple[Slot, ...]:
     """The fixed slot layout of every stage (absent terms get weight 0)."""
-    fixed = [Slot("com_run", "com", None, 3), Slot("com_end", "com", None, 3),
-             Slot("torque", "torque", None, 0), Slot("posture", "state", None, nq + nv, 2 * nv),
-             Slot("rest", "state", None, nq + nv, 2 * nv)]
+    fixed = [
+        Slot("com_run", "com", None, 3),
+        Slot("com_end", "com", None, 3),
+        Slot("torque", "torque", None, 0),
+        Slot("posture", "state", None, nq + nv, 2 * nv),
+        Slot("rest", "state", None, nq + nv, 2 * nv),
+    ]
     for frame in BOTH_FEET:
-        fixed += [Slot(f"foot_{frame}", "foot_translation", frame, 3),
-                  Slot(f"landing_{frame}", "foot_placement", frame, 12),
-                  Slot(f"landing_velocity_{frame}", "foot_velocity", frame, 6)]
+        fixed += [
+            Slot(f"foot_{frame}", "foot_translation", frame, 3),
+            Slot(f"landing_{frame}", "foot_placement", frame, 12),
+            Slot(f"landing_velocity_{frame}", "foot_velocity", frame, 6),
+        ]
     return tuple(fixed)
 
 
@@ -89,8 +96,11 @@ def slot_name(term: Term) -> str:
         return "posture" if term.name == "posture" else "rest"
     if term.kind == "torque":
         return "torque"
-    prefix = {"foot_translation": "foot", "foot_placement": "landing",
-              "foot_velocity": "landing_velocity"}[term.kind]
+    prefix = {
+        "foot_translation": "foot",
+        "foot_placement": "landing",
+        "foot_velocity": "landing_velocity",
+    }[term.kind]
     return f"{prefix}_{term.frame}"
 
 
@@ -102,8 +112,9 @@ def _target_vector(term: Term) -> NDArray[np.float64]:
     return np.asarray(term.target, dtype=float).ravel()
 
 
-def slot_values(terms: tuple[Term, ...], layout: tuple[Slot, ...], neutral_x: NDArray
-                ) -> NDArray[np.float64]:
+def slot_values(
+    terms: tuple[Term, ...], layout: tuple[Slot, ...], neutral_x: NDArray
+) -> NDArray[np.float64]:
     """Numeric parameter block of all slots for a stage's terms."""
     by_slot = {slot_name(term): term for term in terms}
     values = []
@@ -120,15 +131,21 @@ def slot_values(terms: tuple[Term, ...], layout: tuple[Slot, ...], neutral_x: ND
     return np.concatenate(values)
 
 
-def slot_cost(sym: SymbolicModel, layout: tuple[Slot, ...], params: ca.SX, q: ca.SX,
-              v: ca.SX, tau: ca.SX | None) -> ca.SX:
+def slot_cost(
+    sym: SymbolicModel,
+    layout: tuple[Slot, ...],
+    params: ca.SX,
+    q: ca.SX,
+    v: ca.SX,
+    tau: ca.SX | None,
+) -> ca.SX:
     """sum over slots of 0.5 * weight * |r|^2 with symbolic weights and targets."""
     total = ca.SX(0.0)
     offset = 0
     for slot in layout:
         weight = params[offset]
-        target = params[offset + 1: offset + 1 + slot.target_size]
-        scale = params[offset + 1 + slot.target_size: offset + slot.size]
+        target = params[offset + 1 : offset + 1 + slot.target_size]
+        scale = params[offset + 1 + slot.target_size : offset + slot.size]
         offset += slot.size
         if slot.kind == "torque":
             if tau is not None:
@@ -140,12 +157,11 @@ def slot_cost(sym: SymbolicModel, layout: tuple[Slot, ...], params: ca.SX, q: ca
     return total
 
 
-def _slot_residual(sym: SymbolicModel, slot: Slot, q: ca.SX, v: ca.SX, target: ca.SX
-                   ) -> ca.SX:
+def _slot_residual(sym: SymbolicModel, slot: Slot, q: ca.SX, v: ca.SX, target: ca.SX) -> ca.SX:
     if slot.kind == "com":
         return sym.com_position(q) - target
     if slot.kind == "state":
-        return ca.vertcat(sym.difference(target[: sym.nq], q), v - target[sym.nq:])
+        return ca.vertcat(sym.difference(target[: sym.nq], q), v - target[sym.nq :])
     if slot.kind == "foot_translation":
         return sym.placement[slot.frame](q)[1] - target
     if slot.kind == "foot_placement":

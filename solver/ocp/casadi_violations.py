@@ -15,8 +15,9 @@ from solver.errors import SolverFailed
 HARD_TOLERANCE = 1e-6  # in each group's unit: m, rad, m/s, rad/s, N, Nm
 
 
-def worst_violations(groups: list[str], values: NDArray, lower: NDArray, upper: NDArray
-                     ) -> dict[str, float]:
+def worst_violations(
+    groups: list[str], values: NDArray, lower: NDArray, upper: NDArray
+) -> dict[str, float]:
     """Largest bound or constraint violation per named group."""
     excess = np.maximum(np.maximum(lower - values, values - upper), 0.0)
     worst: dict[str, float] = {}
@@ -30,5 +31,8 @@ def check_hard_constraints(worst: dict[str, float], status: str) -> None:
     HARD_TOLERANCE (in the group's unit: m, rad, N, ...) at IPOPT's returned point."""
     group = max(worst, key=worst.get)
     if worst[group] > HARD_TOLERANCE:
-        raise SolverFailed("casadi", f"IPOPT returned {status} with {group!r} violated by "
-                           f"{worst[group]:.3g} (tolerance {HARD_TOLERANCE:g})")
+        raise SolverFailed(
+            "casadi",
+            f"IPOPT returned {status} with {group!r} violated by "
+            f"{worst[group]:.3g} (tolerance {HARD_TOLERANCE:g})",
+        )

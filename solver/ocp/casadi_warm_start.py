@@ -26,16 +26,19 @@ def check_cancel(should_cancel: Callable[[], bool] | None, iteration: int = 0) -
         raise JobCancelled(iteration)
 
 
-def fddp_warm_start(problem: Problem, on_iteration: Callable[[Progress], None] | None,
-                    should_cancel: Callable[[], bool] | None) -> Trajectory:
+def fddp_warm_start(
+    problem: Problem,
+    on_iteration: Callable[[Progress], None] | None,
+    should_cancel: Callable[[], bool] | None,
+) -> Trajectory:
     """The unvalidated fddp solution, its progress scaled into [0, WARM_START_SHARE]."""
     from solver.ocp.solve import fddp_trajectory
 
     def scaled(progress: Progress) -> None:
         if on_iteration is not None:
-            fraction = None if progress.fraction is None else \
-                WARM_START_SHARE * progress.fraction
-            on_iteration(Progress(progress.iteration, progress.cost, progress.feasibility,
-                                  fraction))
+            fraction = None if progress.fraction is None else WARM_START_SHARE * progress.fraction
+            on_iteration(
+                Progress(progress.iteration, progress.cost, progress.feasibility, fraction)
+            )
 
     return fddp_trajectory(problem, scaled, should_cancel)

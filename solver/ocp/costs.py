@@ -61,8 +61,7 @@ class CostWeights:
 DEFAULT_WEIGHTS = CostWeights()
 
 
-TermKind = Literal["com", "torque", "state", "foot_translation", "foot_placement",
-                   "foot_velocity"]
+TermKind = Literal["com", "torque", "state", "foot_translation", "foot_placement", "foot_velocity"]
 
 
 @dataclass(frozen=True)

@@ -58,8 +58,9 @@ class _Builder:
             return crocoddyl.ResidualModelFrameTranslation(state, frame_id, term.target, nu)
         if term.kind == "foot_placement":
             return crocoddyl.ResidualModelFramePlacement(state, frame_id, term.target, nu)
-        return crocoddyl.ResidualModelFrameVelocity(state, frame_id, pin.Motion(term.target),
-                                                    pin.LOCAL_WORLD_ALIGNED, nu)
+        return crocoddyl.ResidualModelFrameVelocity(
+            state, frame_id, pin.Motion(term.target), pin.LOCAL_WORLD_ALIGNED, nu
+        )
 
     def cost(self, term: Term) -> crocoddyl.CostModelResidual:
         if term.scale is not None:
@@ -67,8 +68,9 @@ class _Builder:
             return crocoddyl.CostModelResidual(self.state, activation, self.residual(term))
         return crocoddyl.CostModelResidual(self.state, self.residual(term))
 
-    def barrier(self, residual: crocoddyl.ResidualModelAbstract, lower: NDArray,
-                upper: NDArray) -> crocoddyl.CostModelResidual:
+    def barrier(
+        self, residual: crocoddyl.ResidualModelAbstract, lower: NDArray, upper: NDArray
+    ) -> crocoddyl.CostModelResidual:
         bounds = crocoddyl.ActivationBounds(lower, upper)
         activation = crocoddyl.ActivationModelQuadraticBarrier(bounds)
         return crocoddyl.CostModelResidual(self.state, activation, residual)
@@ -78,29 +80,40 @@ class _Builder:
         model = self.exo.model
         nv = model.nv
         span = model.upperPositionLimit[7:] - model.lowerPositionLimit[7:]
-        lower = np.concatenate([np.full(6, -UNBOUNDED),
-                                model.lowerPositionLimit[7:] + BARRIER_RANGE_MARGIN * span,
-                                np.full(6, -UNBOUNDED), -VELOCITY_SHRINK * model.velocityLimit[6:]])
-        upper = np.concatenate([np.full(6, UNBOUNDED),
-                                model.upperPositionLimit[7:] - BARRIER_RANGE_MARGIN * span,
-                                np.full(6, UNBOUNDED), VELOCITY_SHRINK * model.velocityLimit[6:]])
+        lower = np.concatenate(
+            [
+                np.full(6, -UNBOUNDED),
+                model.lowerPositionLimit[7:] + BARRIER_RANGE_MARGIN * span,
+                np.full(6, -UNBOUNDED),
+                -VELOCITY_SHRINK * model.velocityLimit[6:],
+            ]
+        )
+        upper = np.concatenate(
+            [
+                np.full(6, UNBOUNDED),
+                model.upperPositionLimit[7:] - BARRIER_RANGE_MARGIN * span,
+                np.full(6, UNBOUNDED),
+                VELOCITY_SHRINK * model.velocityLimit[6:],
+            ]
+        )
         reference = np.concatenate([pin.neutral(model), np.zeros(nv)])
-        return self.barrier(crocoddyl.ResidualModelState(self.state, reference, self.nu),
-                            lower, upper)
+        return self.barrier(
+            crocoddyl.ResidualModelState(self.state, reference, self.nu), lower, upper
+        )
 
     def wrench_cone(self, frame: str) -> crocoddyl.CostModelResidual:
         dims = self.exo.description.dimensions
         box = CONE_SHRINK * np.array([dims.sole_length_m, dims.sole_width_m])
         mu = float(self.problem.params.friction_coefficient)
         cone = crocoddyl.WrenchCone(np.eye(3), mu, box, CONE_FACETS, True, MIN_NORMAL_FORCE_N)
-        residual = crocoddyl.ResidualModelContactWrenchCone(self.state, self.exo.frame_id(frame),
-                                                            cone, self.nu, True)
+        residual = crocoddyl.ResidualModelContactWrenchCone(
+            self.state, self.exo.frame_id(frame), cone, self.nu, True
+        )
         return self.barrier(residual, cone.lb, cone.ub)
 
     def com_box(self, box: tuple[NDArray, NDArray]) -> crocoddyl.CostModelResidual:
         residual = crocoddyl.ResidualModelCoMPosition(self.state, np.zeros(3), self.nu)
-        return self.barrier(residual, np.append(box[0], -UNBOUNDED),
-                            np.append(box[1], UNBOUNDED))
+        return self.barrier(residual, np.append(box[0], -UNBOUNDED), np.append(box[1], UNBOUNDED))
 
     def costs(self, terms: tuple[Term, ...], stage: Stage | None) -> crocoddyl.CostModelSum:
         costs = crocoddyl.CostModelSum(self.state, self.nu)
@@ -110,8 +123,7 @@ class _Builder:
         costs.addCost("limits", self.limit_barrier(), weights.limits)
         if stage is not None:
             for frame in stage.contacts:
-                costs.addCost(f"{frame}_wrench_cone", self.wrench_cone(frame),
-                              weights.wrench_cone)
+                costs.addCost(f"{frame}_wrench_cone", self.wrench_cone(frame), weights.wrench_cone)
             if stage.com_box_m is not None:
                 costs.addCost("com_support", self.com_box(stage.com_box_m), weights.com_support)
         return costs
@@ -119,17 +131,28 @@ class _Builder:
     def contacts(self, stage: Stage) -> crocoddyl.ContactModelMultiple:
         contacts = crocoddyl.ContactModelMultiple(self.state, self.nu)
         for name, placement in sole_placements(stage).items():
-            model = crocoddyl.ContactModel6D(self.state, self.exo.frame_id(name), placement,
-                                             pin.LOCAL_WORLD_ALIGNED, self.nu, CONTACT_GAINS)
+            model = crocoddyl.ContactModel6D(
+                self.state,
+                self.exo.frame_id(name),
+                placement,
+                pin.LOCAL_WORLD_ALIGNED,
+                self.nu,
+                CONTACT_GAINS,
+            )
             contacts.addContact(name, model)
         return contacts
 
-    def action(self, stage: Stage, terms: tuple[Term, ...], dt: float,
-               ) -> crocoddyl.IntegratedActionModelEuler:
+    def action(
+        self,
+        stage: Stage,
+        terms: tuple[Term, ...],
+        dt: float,
+    ) -> crocoddyl.IntegratedActionModelEuler:
         # The terminal node (dt = 0) has no control, hence no wrench-cone or CoM barrier.
         costs = self.costs(terms, stage if dt > 0.0 else None)
         dynamics = crocoddyl.DifferentialActionModelContactFwdDynamics(
-            self.state, self.actuation, self.contacts(stage), costs, 0.0, True)
+            self.state, self.actuation, self.contacts(stage), costs, 0.0, True
+        )
         effort = self.exo.model.effortLimit[6:]
         dynamics.u_lb, dynamics.u_ub = -effort, effort
         return crocoddyl.IntegratedActionModelEuler(dynamics, dt)
@@ -142,8 +165,7 @@ class _Builder:
         return crocoddyl.ShootingProblem(self.problem.x0, running, terminal), problem_stages
 
 
-def build_shooting_problem(problem: Problem) -> tuple[crocoddyl.ShootingProblem,
-                                                      tuple[Stage, ...]]:
+def build_shooting_problem(problem: Problem) -> tuple[crocoddyl.ShootingProblem, tuple[Stage, ...]]:
     """Crocoddyl shooting problem of a motion and its stages."""
     return _Builder(problem).shooting_problem()
 
@@ -170,8 +192,12 @@ def initial_guess(problem: Problem) -> list[NDArray[np.float64]]:
 class _ProgressCallback(crocoddyl.CallbackAbstract):
     """Reports each iteration; raises JobCancelled (through Crocoddyl) when asked to stop."""
 
-    def __init__(self, on_iteration: Callable[[Progress], None] | None,
-                 should_cancel: Callable[[], bool] | None, max_iterations: int):
+    def __init__(
+        self,
+        on_iteration: Callable[[Progress], None] | None,
+        should_cancel: Callable[[], bool] | None,
+        max_iterations: int,
+    ):
         super().__init__()
         self.on_iteration = on_iteration
         self.should_cancel = should_cancel
@@ -182,16 +208,23 @@ class _ProgressCallback(crocoddyl.CallbackAbstract):
         iteration = int(solver.iter) + 1
         if self.on_iteration is not None:
             feasibility = max(float(solver.ffeas), float(solver.hfeas))
-            self.on_iteration(Progress(iteration, float(solver.cost), feasibility,
-                                       iteration / self.max_iterations))
+            self.on_iteration(
+                Progress(
+                    iteration, float(solver.cost), feasibility, iteration / self.max_iterations
+                )
+            )
         if self.should_cancel is not None and self.should_cancel():
             self.cancelled_at = iteration
             raise JobCancelled(iteration)
 
 
-def solve_fddp(problem: Problem, on_iteration: Callable[[Progress], None] | None = None,
-               should_cancel: Callable[[], bool] | None = None, max_iterations: int = 200,
-               threads: int = 1) -> FddpSolution:
+def solve_fddp(
+    problem: Problem,
+    on_iteration: Callable[[Progress], None] | None = None,
+    should_cancel: Callable[[], bool] | None = None,
+    max_iterations: int = 200,
+    threads: int = 1,
+) -> FddpSolution:
     """Solve a motion with Box-FDDP from the reference-posture guess (:func:`initial_guess`).
 
     threads: OpenMP threads of Crocoddyl's per-knot calc; 1 by default, since our machines
@@ -220,8 +253,14 @@ def solve_fddp(problem: Problem, on_iteration: Callable[[Progress], None] | None
 class FddpSolution:
     """A finished Box-FDDP solve: states, controls and per-interval contact wrenches."""
 
-    def __init__(self, solver: crocoddyl.SolverBoxFDDP, shooting: crocoddyl.ShootingProblem,
-                 problem_stages: tuple[Stage, ...], converged: bool, solve_time_s: float):
+    def __init__(
+        self,
+        solver: crocoddyl.SolverBoxFDDP,
+        shooting: crocoddyl.ShootingProblem,
+        problem_stages: tuple[Stage, ...],
+        converged: bool,
+        solve_time_s: float,
+    ):
         self.xs = np.array(solver.xs)
         self.us = np.array(solver.us)
         self.cost = float(solver.cost)
@@ -233,8 +272,9 @@ class FddpSolution:
         self.wrenches = _contact_wrenches(shooting, problem_stages)
 
 
-def _contact_wrenches(shooting: crocoddyl.ShootingProblem,
-                      problem_stages: tuple[Stage, ...]) -> list[dict[str, NDArray]]:
+def _contact_wrenches(
+    shooting: crocoddyl.ShootingProblem, problem_stages: tuple[Stage, ...]
+) -> list[dict[str, NDArray]]:
     """World-aligned sole wrenches [N, Nm] of each interval from Pinocchio's lambda_c.
 
     Crocoddyl stacks the contacts by name; each block is the LOCAL_WORLD_ALIGNED wrench at
@@ -244,5 +284,5 @@ def _contact_wrenches(shooting: crocoddyl.ShootingProblem,
     for data, stage in zip(shooting.runningDatas, problem_stages, strict=True):
         forces = np.array(data.differential.pinocchio.lambda_c)
         names = sorted(stage.contacts)
-        result.append({name: forces[6 * i: 6 * i + 6].copy() for i, name in enumerate(names)})
+        result.append({name: forces[6 * i : 6 * i + 6].copy() for i, name in enumerate(names)})
     return result

@@ -21,8 +21,9 @@ def _state_difference(exo: ExoModel, target: NDArray, q: NDArray, v: NDArray) ->
     return np.concatenate([pin.difference(exo.model, target[:nq], q), v - target[nq:]])
 
 
-def term_value(exo: ExoModel, data: pin.Data, term: Term, q: NDArray, v: NDArray,
-               tau: NDArray | None) -> float:
+def term_value(
+    exo: ExoModel, data: pin.Data, term: Term, q: NDArray, v: NDArray, tau: NDArray | None
+) -> float:
     """0.5 * weight * |r|^2_W of one term; ``data`` must hold kinematics of (q, v)."""
     if term.kind == "com":
         residual = data.com[0] - term.target
@@ -35,13 +36,23 @@ def term_value(exo: ExoModel, data: pin.Data, term: Term, q: NDArray, v: NDArray
     elif term.kind == "foot_placement":
         residual = pin.log6(term.target.actInv(data.oMf[exo.frame_id(term.frame)])).vector
     else:
-        residual = pin.getFrameVelocity(exo.model, data, exo.frame_id(term.frame),
-                                        pin.LOCAL_WORLD_ALIGNED).vector - term.target
+        residual = (
+            pin.getFrameVelocity(
+                exo.model, data, exo.frame_id(term.frame), pin.LOCAL_WORLD_ALIGNED
+            ).vector
+            - term.target
+        )
     return 0.5 * term.weight * float(residual @ residual)
 
 
-def _node_cost(exo: ExoModel, data: pin.Data, terms: tuple[Term, ...], q: NDArray,
-               v: NDArray, tau: NDArray | None) -> float:
+def _node_cost(
+    exo: ExoModel,
+    data: pin.Data,
+    terms: tuple[Term, ...],
+    q: NDArray,
+    v: NDArray,
+    tau: NDArray | None,
+) -> float:
     pin.forwardKinematics(exo.model, data, q, v)
     pin.updateFramePlacements(exo.model, data)
     pin.centerOfMass(exo.model, data, q, False)
@@ -52,6 +63,8 @@ def paper_cost(problem: Problem, q: NDArray, v: NDArray, tau: NDArray) -> float:
     """sum_k dt * l(x_k, u_k) + l_N(x_N) over a trajectory (q (N+1, nq), v, tau (N, 20))."""
     exo, data = problem.exo, problem.exo.model.createData()
     dt = problem.time_step_s
-    running = sum(dt * _node_cost(exo, data, stage.terms, q[k], v[k], tau[k])
-                  for k, stage in enumerate(stages(problem)))
+    running = sum(
+        dt * _node_cost(exo, data, stage.terms, q[k], v[k], tau[k])
+        for k, stage in enumerate(stages(problem))
+    )
     return running + _node_cost(exo, data, terminal_terms(problem), q[-1], v[-1], None)

@@ -53,8 +53,9 @@ def _check_range(name: str, value: Any) -> None:
     if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
         raise InvalidParameters(name, f"must be a finite number, got {value!r}")
     if not lower <= value <= upper:
-        raise InvalidParameters(name, f"{value:g} {unit} is outside [{lower:g}, {upper:g}] {unit}"
-                                .replace("  ", " "))
+        raise InvalidParameters(
+            name, f"{value:g} {unit} is outside [{lower:g}, {upper:g}] {unit}".replace("  ", " ")
+        )
 
 
 class _Validated:
@@ -71,15 +72,21 @@ class _Validated:
     def _check_knots(self, name: str, duration_s: float) -> None:
         knots = knots_of(duration_s, self.time_step_s)  # type: ignore[attr-defined]
         if knots < MIN_KNOTS_PER_PHASE:
-            raise InvalidParameters(name, f"{duration_s:g} s is only {knots} time steps of "
-                                    f"{self.time_step_s:g} s; need at least "  # type: ignore[attr-defined]
-                                    f"{MIN_KNOTS_PER_PHASE}")
+            raise InvalidParameters(
+                name,
+                f"{duration_s:g} s is only {knots} time steps of "
+                f"{self.time_step_s:g} s; need at least "  # type: ignore[attr-defined]
+                f"{MIN_KNOTS_PER_PHASE}",
+            )
 
     def _check_total_knots(self, name: str, knots: int, how: str) -> None:
         if knots > MAX_KNOTS:
-            raise InvalidParameters(name, f"the motion would have {knots} time steps ({how}); "
-                                    f"at most {MAX_KNOTS} are allowed, use a longer "
-                                    "time_step_s or a shorter motion")
+            raise InvalidParameters(
+                name,
+                f"the motion would have {knots} time steps ({how}); "
+                f"at most {MAX_KNOTS} are allowed, use a longer "
+                "time_step_s or a shorter motion",
+            )
 
     def to_dict(self) -> dict[str, Any]:
         """Plain mapping of the parameters (JSON-ready)."""
@@ -95,8 +102,11 @@ class _SinglePhase(_Validated):
     def __post_init__(self) -> None:
         super().__post_init__()
         self._check_knots("duration_s", self.duration_s)
-        self._check_total_knots("duration_s", knots_of(self.duration_s, self.time_step_s),
-                                f"{self.duration_s:g} s / {self.time_step_s:g} s")
+        self._check_total_knots(
+            "duration_s",
+            knots_of(self.duration_s, self.time_step_s),
+            f"{self.duration_s:g} s / {self.time_step_s:g} s",
+        )
 
 
 @dataclass(frozen=True)
@@ -155,20 +165,26 @@ class WalkParams(_Validated):
         if isinstance(self.steps, bool) or not isinstance(self.steps, int):
             raise InvalidParameters("steps", f"must be an integer, got {self.steps!r}")
         if self.first_foot not in ("right", "left"):
-            raise InvalidParameters("first_foot", f"must be 'right' or 'left', got "
-                                    f"{self.first_foot!r}")
+            raise InvalidParameters(
+                "first_foot", f"must be 'right' or 'left', got {self.first_foot!r}"
+            )
         super().__post_init__()
         self._check_knots("support_duration_s", self.support_duration_s)
         self._check_knots("swing_duration_s", self.swing_duration_s)
         support = knots_of(self.support_duration_s, self.time_step_s)
         swing = knots_of(self.swing_duration_s, self.time_step_s)
-        self._check_total_knots("steps", self.steps * (support + swing) + support,
-                                f"{self.steps} x ({support} + {swing}) + {support}")
+        self._check_total_knots(
+            "steps",
+            self.steps * (support + swing) + support,
+            f"{self.steps} x ({support} + {swing}) + {support}",
+        )
 
 
 Params = SitParams | StandParams | WalkParams
 PARAMS_OF: dict[str, type[SitParams] | type[StandParams] | type[WalkParams]] = {
-    "sit": SitParams, "stand": StandParams, "walk": WalkParams,
+    "sit": SitParams,
+    "stand": StandParams,
+    "walk": WalkParams,
 }
 
 
@@ -178,12 +194,12 @@ def parse_params(kind: str, values: Mapping[str, Any]) -> Params:
     Raises InvalidParameters for an unknown kind, an unknown key or a value out of range.
     """
     if kind not in PARAMS_OF:
-        raise InvalidParameters("kind", f"unknown motion {kind!r}; known: "
-                                f"{', '.join(PARAMS_OF)}")
+        raise InvalidParameters("kind", f"unknown motion {kind!r}; known: {', '.join(PARAMS_OF)}")
     cls = PARAMS_OF[kind]
     known = tuple(item.name for item in fields(cls))
     for key in values:
         if key not in known:
-            raise InvalidParameters(key, f"unknown parameter for {kind!r}; known: "
-                                    f"{', '.join(known)}")
+            raise InvalidParameters(
+                key, f"unknown parameter for {kind!r}; known: {', '.join(known)}"
+            )
     return cls(**dict(values))

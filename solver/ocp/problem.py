@@ -22,15 +22,20 @@ from solver.ocp.targets import PostureTarget, solve_posture
 
 # Sitting and standing move mainly the prismatic knees and the hips (paper Sec. IV-B-1):
 # the reference posture weighs their deviation least.
-SIT_JOINT_WEIGHTS = {f"{side}_{kind}": weight for side in ("right", "left")
-                     for kind, weight in (("knee", 0.05), ("hip_pitch", 0.3))}
+SIT_JOINT_WEIGHTS = {
+    f"{side}_{kind}": weight
+    for side in ("right", "left")
+    for kind, weight in (("knee", 0.05), ("hip_pitch", 0.3))
+}
 
 
 # A static walk shifts the CoM with the legs (hip and ankle roll), not by sliding the backpack
 # on the spine: large spine offsets drive the Stewart actuators past their Table I stroke
 # although every spine joint is inside Table II.
-WALK_JOINT_WEIGHTS = {name: 50.0 for name in ("spine_x", "spine_y", "spine_z", "spine_roll",
-                                              "spine_pitch", "spine_yaw")}
+WALK_JOINT_WEIGHTS = {
+    name: 50.0
+    for name in ("spine_x", "spine_y", "spine_z", "spine_roll", "spine_pitch", "spine_yaw")
+}
 
 
 @dataclass(frozen=True)
@@ -85,8 +90,9 @@ class Problem:
         return {
             "com_initial_m": _com(self.exo, self.x0[: self.exo.model.nq]).tolist(),
             "com_final_m": last.com_target_m.tolist(),
-            "soles_initial_m": {name: _sole(self.exo, self.x0, name).tolist()
-                                for name in BOTH_FEET},
+            "soles_initial_m": {
+                name: _sole(self.exo, self.x0, name).tolist() for name in BOTH_FEET
+            },
             "soles_final_m": {name: p.translation.tolist() for name, p in last.soles.items()},
             "phase_end_com_m": {p.spec.label: p.com_target_m.tolist() for p in self.phases},
             **self.extra_targets,
@@ -109,12 +115,17 @@ def _soles(exo: ExoModel, q: NDArray) -> dict[str, pin.SE3]:
     return {name: exo.frame_placement(q, name).copy() for name in BOTH_FEET}
 
 
-def _single_phase(exo: ExoModel, params: SitParams | StandParams, q0: NDArray,
-                  com_target: NDArray, nominal: NDArray, what: str,
-                  extra: dict[str, Any]) -> Problem:
+def _single_phase(
+    exo: ExoModel,
+    params: SitParams | StandParams,
+    q0: NDArray,
+    com_target: NDArray,
+    nominal: NDArray,
+    what: str,
+    extra: dict[str, Any],
+) -> Problem:
     soles = _soles(exo, q0)
-    target = solve_posture(exo, PostureTarget(soles, com_target, nominal, SIT_JOINT_WEIGHTS),
-                           what)
+    target = solve_posture(exo, PostureTarget(soles, com_target, nominal, SIT_JOINT_WEIGHTS), what)
     (spec,) = sit_schedule(params)
     phase = Phase(spec, com_target, target, soles)
     return Problem(params.kind, exo, params, _state(exo, q0), (phase,), extra_targets=extra)
@@ -127,9 +138,15 @@ def build_sit_problem(exo: ExoModel, params: SitParams) -> Problem:
     """
     q0 = posture(exo, "standing")
     com_target = exo.com_m(q0) - np.array([0.0, 0.0, params.com_drop_m])
-    return _single_phase(exo, params, q0, com_target, posture(exo, "sitting"),
-                         f"CoM drop {params.com_drop_m:g} m",
-                         {"com_drop_m": params.com_drop_m})
+    return _single_phase(
+        exo,
+        params,
+        q0,
+        com_target,
+        posture(exo, "sitting"),
+        f"CoM drop {params.com_drop_m:g} m",
+        {"com_drop_m": params.com_drop_m},
+    )
 
 
 def build_stand_problem(exo: ExoModel, params: StandParams) -> Problem:
@@ -143,8 +160,9 @@ def build_stand_problem(exo: ExoModel, params: StandParams) -> Problem:
     else:
         com_target[2] += params.com_rise_m
     extra = {"posture_final": q_standing.tolist()} if params.com_rise_m is None else {}
-    return _single_phase(exo, params, q0, com_target, q_standing,
-                         f"CoM rise to {com_target[2]:.3f} m", extra)
+    return _single_phase(
+        exo, params, q0, com_target, q_standing, f"CoM rise to {com_target[2]:.3f} m", extra
+    )
 
 
 def _over_sole(sole: pin.SE3, com_height_m: float, offset_x_m: float) -> NDArray[np.float64]:
@@ -179,13 +197,17 @@ def build_walk_problem(exo: ExoModel, params: WalkParams) -> Problem:
         what = f"{spec.label} with step length {params.step_length_m:g} m"
         if spec.swing_frame is not None:
             start = soles[spec.swing_frame]
-            landing = pin.SE3(start.rotation, start.translation
-                              + np.array([params.step_length_m, 0.0, 0.0]))
+            landing = pin.SE3(
+                start.rotation, start.translation + np.array([params.step_length_m, 0.0, 0.0])
+            )
             soles = {**soles, spec.swing_frame: landing}
-            landings[spec.label] = {"frame": spec.swing_frame,
-                                    "position_m": landing.translation.tolist()}
-            path = _swing_reference(start.translation, landing.translation,
-                                    params.step_height_m, spec.knots)
+            landings[spec.label] = {
+                "frame": spec.swing_frame,
+                "position_m": landing.translation.tolist(),
+            }
+            path = _swing_reference(
+                start.translation, landing.translation, params.step_height_m, spec.knots
+            )
         else:
             path = None
         if spec.stance_frame is not None:
@@ -198,25 +220,48 @@ def build_walk_problem(exo: ExoModel, params: WalkParams) -> Problem:
         if spec.swing_frame is not None:
             _check_swing_apex(exo, spec, soles, com, q_ref, start, params.step_height_m, what)
         phases.append(Phase(spec, com, q_ref, dict(soles), path))
-    expected = {name: (soles[name].translation - p.translation).tolist()
-                for name, p in _soles(exo, q0).items()}
-    return Problem("walk", exo, params, _state(exo, q0), tuple(phases),
-                   extra_targets={"sole_advance_m": expected, "landing_m": landings,
-                                  "com_margin_m": params.com_margin_m})
+    expected = {
+        name: (soles[name].translation - p.translation).tolist()
+        for name, p in _soles(exo, q0).items()
+    }
+    return Problem(
+        "walk",
+        exo,
+        params,
+        _state(exo, q0),
+        tuple(phases),
+        extra_targets={
+            "sole_advance_m": expected,
+            "landing_m": landings,
+            "com_margin_m": params.com_margin_m,
+        },
+    )
 
 
-def _check_swing_apex(exo: ExoModel, spec: PhaseSpec, soles: dict[str, pin.SE3],
-                      com_m: NDArray, nominal: NDArray, start: pin.SE3, height_m: float,
-                      what: str) -> None:
+def _check_swing_apex(
+    exo: ExoModel,
+    spec: PhaseSpec,
+    soles: dict[str, pin.SE3],
+    com_m: NDArray,
+    nominal: NDArray,
+    start: pin.SE3,
+    height_m: float,
+    what: str,
+) -> None:
     """Raise Infeasible if the mid-swing posture (swing sole at the apex of its reference,
     halfway between lift-off and landing, ``height_m`` up; CoM over the stance sole) violates
     a Table II range or a Table I actuator stroke."""
     landing = soles[spec.swing_frame]
-    apex = pin.SE3(start.rotation, (start.translation + landing.translation) / 2
-                   + np.array([0.0, 0.0, height_m]))
+    apex = pin.SE3(
+        start.rotation,
+        (start.translation + landing.translation) / 2 + np.array([0.0, 0.0, height_m]),
+    )
     apex_soles = {spec.stance_frame: soles[spec.stance_frame], spec.swing_frame: apex}
-    solve_posture(exo, PostureTarget(apex_soles, com_m, nominal, WALK_JOINT_WEIGHTS),
-                  f"{what}, step height {height_m:g} m at mid-swing")
+    solve_posture(
+        exo,
+        PostureTarget(apex_soles, com_m, nominal, WALK_JOINT_WEIGHTS),
+        f"{what}, step height {height_m:g} m at mid-swing",
+    )
 
 
 def _shifted(q_standing: NDArray, soles: dict[str, pin.SE3], initial_x_m: float) -> NDArray:

@@ -17,5 +17,9 @@ class Progress:
 
     def to_dict(self) -> dict[str, float | int | None]:
         """The ``on_progress`` payload of :func:`solver.jobs.run_motion`."""
-        return {"iteration": self.iteration, "cost": self.cost,
-                "feasibility": self.feasibility, "fraction": self.fraction}
+        return {
+            "iteration": self.iteration,
+            "cost": self.cost,
+            "feasibility": self.feasibility,
+            "fraction": self.fraction,
+        }

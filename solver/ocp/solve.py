@@ -17,8 +17,11 @@ from solver.trajectory.validation import validate
 BACKENDS: tuple[str, ...] = ("fddp", "casadi")
 
 
-def fddp_trajectory(problem: Problem, on_iteration: Callable[[Progress], None] | None = None,
-                    should_cancel: Callable[[], bool] | None = None) -> Trajectory:
+def fddp_trajectory(
+    problem: Problem,
+    on_iteration: Callable[[Progress], None] | None = None,
+    should_cancel: Callable[[], bool] | None = None,
+) -> Trajectory:
     """The fddp solution as a Trajectory, not validated (the casadi warm start needs no
     validation); raises SolverFailed if it diverged, JobCancelled if asked to stop."""
     trajectory = _solve_fddp(problem, on_iteration, should_cancel, None)
@@ -29,36 +32,54 @@ def fddp_trajectory(problem: Problem, on_iteration: Callable[[Progress], None] |
 def _check_finite(trajectory: Trajectory, backend: str) -> None:
     arrays = (trajectory.q, trajectory.v, trajectory.tau, trajectory.contact_wrench)
     if not all(np.isfinite(array).all() for array in arrays):
-        raise SolverFailed(backend, f"diverged after {trajectory.stats.iterations} iterations "
-                           "(non-finite states, torques or contact forces)")
+        raise SolverFailed(
+            backend,
+            f"diverged after {trajectory.stats.iterations} iterations "
+            "(non-finite states, torques or contact forces)",
+        )
 
 
-def _solve_fddp(problem: Problem, on_iteration: Callable[[Progress], None] | None,
-                should_cancel: Callable[[], bool] | None, casadi_cache_dir: Path | None,
-                ) -> Trajectory:
+def _solve_fddp(
+    problem: Problem,
+    on_iteration: Callable[[Progress], None] | None,
+    should_cancel: Callable[[], bool] | None,
+    casadi_cache_dir: Path | None,
+) -> Trajectory:
     from solver.ocp.fddp_backend import solve_fddp
 
     solution = solve_fddp(problem, on_iteration, should_cancel)
     return assemble_trajectory(
-        problem, solution.xs, solution.us, solution.wrenches, backend="fddp",
-        converged=solution.converged, iterations=solution.iterations,
-        solve_time_s=solution.solve_time_s, cost=solution.cost,
-        extra={"feasibility": solution.feasibility, "stop": solution.stop,
-               "knots": problem.knots})
+        problem,
+        solution.xs,
+        solution.us,
+        solution.wrenches,
+        backend="fddp",
+        converged=solution.converged,
+        iterations=solution.iterations,
+        solve_time_s=solution.solve_time_s,
+        cost=solution.cost,
+        extra={"feasibility": solution.feasibility, "stop": solution.stop, "knots": problem.knots},
+    )
 
 
-def _solve_casadi(problem: Problem, on_iteration: Callable[[Progress], None] | None,
-                  should_cancel: Callable[[], bool] | None, casadi_cache_dir: Path | None,
-                  ) -> Trajectory:
+def _solve_casadi(
+    problem: Problem,
+    on_iteration: Callable[[Progress], None] | None,
+    should_cancel: Callable[[], bool] | None,
+    casadi_cache_dir: Path | None,
+) -> Trajectory:
     from solver.ocp.casadi_backend import solve_casadi
 
     return solve_casadi(problem, on_iteration, should_cancel, cache_dir=casadi_cache_dir)
 
 
-def solve(problem: Problem, backend: str = "fddp",
-          on_iteration: Callable[[Progress], None] | None = None,
-          should_cancel: Callable[[], bool] | None = None,
-          casadi_cache_dir: Path | None = None) -> Trajectory:
+def solve(
+    problem: Problem,
+    backend: str = "fddp",
+    on_iteration: Callable[[Progress], None] | None = None,
+    should_cancel: Callable[[], bool] | None = None,
+    casadi_cache_dir: Path | None = None,
+) -> Trajectory:
     """Solve a motion problem and return its validated trajectory.
 
     backend: "fddp" (Crocoddyl Box-FDDP, the paper's) or "casadi" (direct multiple shooting

@@ -48,16 +48,32 @@ def _phase_end_terms(problem: Problem, phase: Phase, factor: float) -> list[Term
     w = problem.weights
     nv = problem.exo.model.nv
     rest = np.concatenate([np.zeros(nv), np.full(nv, w.rest)])
-    terms = [Term(f"{phase.spec.label}_com_end", "com", w.com_phase_end * factor,
-                  phase.com_target_m),
-             Term(f"{phase.spec.label}_rest", "state", factor,
-                  _state_target(problem, phase), scale=rest)]
+    terms = [
+        Term(f"{phase.spec.label}_com_end", "com", w.com_phase_end * factor, phase.com_target_m),
+        Term(
+            f"{phase.spec.label}_rest", "state", factor, _state_target(problem, phase), scale=rest
+        ),
+    ]
     frame = phase.spec.swing_frame
     if frame is not None:
-        terms.append(Term(f"{phase.spec.label}_landing", "foot_placement",
-                          w.foot_phase_end * factor, phase.soles[frame], frame))
-        terms.append(Term(f"{phase.spec.label}_landing_velocity", "foot_velocity",
-                          w.foot_phase_end * factor, np.zeros(6), frame))
+        terms.append(
+            Term(
+                f"{phase.spec.label}_landing",
+                "foot_placement",
+                w.foot_phase_end * factor,
+                phase.soles[frame],
+                frame,
+            )
+        )
+        terms.append(
+            Term(
+                f"{phase.spec.label}_landing_velocity",
+                "foot_velocity",
+                w.foot_phase_end * factor,
+                np.zeros(6),
+                frame,
+            )
+        )
     return terms
 
 
@@ -66,8 +82,9 @@ def smooth_step(s: float) -> float:
     return 3.0 * s**2 - 2.0 * s**3
 
 
-def _running_terms(problem: Problem, phase: Phase, previous: Phase | None,
-                   index_in_phase: int) -> list[Term]:
+def _running_terms(
+    problem: Problem, phase: Phase, previous: Phase | None, index_in_phase: int
+) -> list[Term]:
     """Running terms at node ``index_in_phase`` of a phase.
 
     The CoM and posture references move from the previous phase's end targets to this
@@ -82,15 +99,28 @@ def _running_terms(problem: Problem, phase: Phase, previous: Phase | None,
     q_start = problem.x0[: model.nq] if previous is None else previous.posture_target
     com = com_start + blend * (phase.com_target_m - com_start)
     q_ref = pin.interpolate(model, q_start, phase.posture_target, blend)
-    terms = [Term("com", "com", w.com, com),
-             Term("torque", "torque", w.torque),
-             Term("posture", "state", 1.0, np.concatenate([q_ref, np.zeros(model.nv)]),
-                  scale=_state_scale(problem))]
+    terms = [
+        Term("com", "com", w.com, com),
+        Term("torque", "torque", w.torque),
+        Term(
+            "posture",
+            "state",
+            1.0,
+            np.concatenate([q_ref, np.zeros(model.nv)]),
+            scale=_state_scale(problem),
+        ),
+    ]
     if phase.swing_reference_m is not None and index_in_phase > 0:
         # The reference at the end of interval j-1 is the target of node j, the start of j.
-        terms.append(Term("swing_foot", "foot_translation", w.foot,
-                          phase.swing_reference_m[index_in_phase - 1],
-                          phase.spec.swing_frame))
+        terms.append(
+            Term(
+                "swing_foot",
+                "foot_translation",
+                w.foot,
+                phase.swing_reference_m[index_in_phase - 1],
+                phase.spec.swing_frame,
+            )
+        )
     return terms
 
 
@@ -120,8 +150,7 @@ def stages(problem: Problem) -> tuple[Stage, ...]:
             terms = _running_terms(problem, phase, previous, j)
             if j == 0 and previous is not None:
                 terms += _phase_end_terms(problem, previous, 1.0 / dt)
-            result.append(Stage(phase, phase.spec.contacts, tuple(terms),
-                                _com_box(problem, phase)))
+            result.append(Stage(phase, phase.spec.contacts, tuple(terms), _com_box(problem, phase)))
         previous = phase
     return tuple(result)
 
@@ -129,8 +158,9 @@ def stages(problem: Problem) -> tuple[Stage, ...]:
 def terminal_terms(problem: Problem) -> tuple[Term, ...]:
     """Terms of node N: the last phase's end targets and posture, no torque term."""
     last = problem.phases[-1]
-    posture = Term("posture", "state", 1.0, _state_target(problem, last),
-                   scale=_state_scale(problem))
+    posture = Term(
+        "posture", "state", 1.0, _state_target(problem, last), scale=_state_scale(problem)
+    )
     return (*_phase_end_terms(problem, last, 1.0), posture)
 
 

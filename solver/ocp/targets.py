@@ -84,37 +84,56 @@ def solve_posture(exo: ExoModel, target: PostureTarget, what: str) -> NDArray[np
     def residual(dq: NDArray) -> NDArray:
         q = configuration(dq)
         pin.framesForwardKinematics(model, data, q)
-        parts = [CONTACT_WEIGHT * pin.log6(placement.actInv(data.oMf[sole_ids[name]])).vector
-                 for name, placement in target.soles.items()]
+        parts = [
+            CONTACT_WEIGHT * pin.log6(placement.actInv(data.oMf[sole_ids[name]])).vector
+            for name, placement in target.soles.items()
+        ]
         parts.append(COM_WEIGHT * (pin.centerOfMass(model, data, q, False) - target.com_m))
         parts.append(posture_weights * pin.difference(model, target.nominal, q))
         return np.concatenate(parts)
 
     lower, upper = _bounds(exo, seed)
     start = np.clip(np.zeros(model.nv), lower, upper)
-    result = least_squares(residual, start, bounds=(lower, upper), method="trf",
-                           xtol=1e-12, ftol=1e-12, gtol=1e-10, max_nfev=400)
+    result = least_squares(
+        residual,
+        start,
+        bounds=(lower, upper),
+        method="trf",
+        xtol=1e-12,
+        ftol=1e-12,
+        gtol=1e-10,
+        max_nfev=400,
+    )
     q = configuration(result.x)
     _check_reached(exo, q, target, result, what)
     check_actuator_reach(exo, q, what)
     return q
 
 
-def _check_reached(exo: ExoModel, q: NDArray, target: PostureTarget, result: OptimizeResult,
-                   what: str) -> None:
+def _check_reached(
+    exo: ExoModel, q: NDArray, target: PostureTarget, result: OptimizeResult, what: str
+) -> None:
     data = exo.model.createData()
     pin.framesForwardKinematics(exo.model, data, q)
-    contact_error = max((np.linalg.norm(pin.log6(p.actInv(data.oMf[exo.frame_id(n)])).vector)
-                         for n, p in target.soles.items()), default=0.0)
+    contact_error = max(
+        (
+            np.linalg.norm(pin.log6(p.actInv(data.oMf[exo.frame_id(n)])).vector)
+            for n, p in target.soles.items()
+        ),
+        default=0.0,
+    )
     com_error = float(np.linalg.norm(pin.centerOfMass(exo.model, data, q) - target.com_m))
     if contact_error <= CONTACT_TOLERANCE_M and com_error <= COM_TOLERANCE_M:
         return
     binding = binding_joints(exo, result)
     limit = binding[0] if binding else "kinematic reach of the legs"
     others = f"; also at their range: {', '.join(binding[1:4])}" if len(binding) > 1 else ""
-    raise Infeasible(limit, f"{what}: the closest posture within the Table II ranges misses "
-                     f"the CoM target by {com_error:.3f} m and the sole placements by "
-                     f"{contact_error:.3f} m{others}")
+    raise Infeasible(
+        limit,
+        f"{what}: the closest posture within the Table II ranges misses "
+        f"the CoM target by {com_error:.3f} m and the sole placements by "
+        f"{contact_error:.3f} m{others}",
+    )
 
 
 def binding_joints(exo: ExoModel, result: OptimizeResult) -> list[str]:
@@ -131,6 +150,10 @@ def binding_joints(exo: ExoModel, result: OptimizeResult) -> list[str]:
             rng = joint_range(name)
             joint = exo.model.joints[exo.model.getJointId(name)]
             unit = "m" if "JointModelP" in joint.shortname() else "rad"
-            ranked.append((abs(result.grad[iv]),
-                           f"{name} range [{rng.lower:g}, {rng.upper:g}] {unit} (Table II)"))
+            ranked.append(
+                (
+                    abs(result.grad[iv]),
+                    f"{name} range [{rng.lower:g}, {rng.upper:g}] {unit} (Table II)",
+                )
+            )
     return [text for _, text in sorted(ranked, reverse=True)]

@@ -3,5 +3,4 @@
 from solver.trajectory.file_format import FORMAT_VERSION, from_bytes, load, save, to_bytes
 from solver.trajectory.trajectory import SolverStats, Trajectory
 
-__all__ = ["FORMAT_VERSION", "SolverStats", "Trajectory", "from_bytes", "load", "save",
-           "to_bytes"]
+__all__ = ["FORMAT_VERSION", "SolverStats", "Trajectory", "from_bytes", "load", "save", "to_bytes"]

@@ -30,8 +30,12 @@ def hybrid_model(exo: ExoModel) -> HybridModel:
 
 def _limits() -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     specs = actuators()
-    return (np.array([s.lower for s in specs]), np.array([s.upper for s in specs]),
-            np.array([s.max_velocity for s in specs]), np.array([s.limit for s in specs]))
+    return (
+        np.array([s.lower for s in specs]),
+        np.array([s.upper for s in specs]),
+        np.array([s.max_velocity for s in specs]),
+        np.array([s.limit for s in specs]),
+    )
 
 
 def sole_wrenches_local(exo: ExoModel, traj: Trajectory, k: int) -> dict[str, np.ndarray]:
@@ -53,17 +57,33 @@ def _violations(hybrid: HybridModel, exo: ExoModel, traj: Trajectory) -> dict[st
     acceleration or wrench); a node the hybrid model refuses as out of its actuator range
     counts with that excess."""
     lower, upper, speed, effort = _limits()
-    worst = {"actuator_range_violation": 0.0, "actuator_velocity_violation": 0.0,
-             "actuator_force_violation": 0.0, "actuator_unresolved_knots": 0.0}
+    worst = {
+        "actuator_range_violation": 0.0,
+        "actuator_velocity_violation": 0.0,
+        "actuator_force_violation": 0.0,
+        "actuator_unresolved_knots": 0.0,
+    }
     for k in range(traj.knots + 1):
         y, yd = traj.q[k, 7:], traj.v[k, 6:]
         try:
             position = np.asarray(hybrid.actuator_positions(y), dtype=float)
             velocity = np.asarray(hybrid.actuator_velocities(y, yd), dtype=float)
-            force = np.zeros_like(effort) if k == traj.knots else np.asarray(
-                hybrid.actuation_inverse_dynamics(
-                    traj.q[k, :7], traj.v[k, :6], traj.a[k, :6], y, yd, traj.a[k, 6:],
-                    sole_wrenches_local(exo, traj, k)), dtype=float)
+            force = (
+                np.zeros_like(effort)
+                if k == traj.knots
+                else np.asarray(
+                    hybrid.actuation_inverse_dynamics(
+                        traj.q[k, :7],
+                        traj.v[k, :6],
+                        traj.a[k, :6],
+                        y,
+                        yd,
+                        traj.a[k, 6:],
+                        sole_wrenches_local(exo, traj, k),
+                    ),
+                    dtype=float,
+                )
+            )
         except ActuatorOutOfRange as error:  # the excess is the violation
             excess = max(error.value - error.upper, error.lower - error.value)
             worst["actuator_range_violation"] = max(worst["actuator_range_violation"], excess)
@@ -71,10 +91,11 @@ def _violations(hybrid: HybridModel, exo: ExoModel, traj: Trajectory) -> dict[st
         except HybridModelError:  # any other refusal: the knot could not be resolved
             worst["actuator_unresolved_knots"] += 1.0
             continue
-        for name, value in (("actuator_range_violation",
-                             np.maximum(position - upper, lower - position).max()),
-                            ("actuator_velocity_violation", (np.abs(velocity) - speed).max()),
-                            ("actuator_force_violation", (np.abs(force) - effort).max())):
+        for name, value in (
+            ("actuator_range_violation", np.maximum(position - upper, lower - position).max()),
+            ("actuator_velocity_violation", (np.abs(velocity) - speed).max()),
+            ("actuator_force_violation", (np.abs(force) - effort).max()),
+        ):
             worst[name] = max(worst[name], float(value))
     return worst
 
@@ -82,15 +103,26 @@ def _violations(hybrid: HybridModel, exo: ExoModel, traj: Trajectory) -> dict[st
 def actuator_checks(exo: ExoModel, traj: Trajectory) -> tuple[dict[str, Any], dict[str, str]]:
     """(checks, unavailable): Table I checks in actuator space; nothing is unavailable."""
     violations = _violations(hybrid_model(exo), exo, traj)
-    tolerance = {"actuator_range_violation": 1e-4, "actuator_velocity_violation": 1e-3,
-                 "actuator_force_violation": 1e-3, "actuator_unresolved_knots": 0.0}
-    return ({name: {"value": value, "limit": tolerance[name],
-                    "passed": bool(value <= tolerance[name])}
-             for name, value in violations.items()}, {})
+    tolerance = {
+        "actuator_range_violation": 1e-4,
+        "actuator_velocity_violation": 1e-3,
+        "actuator_force_violation": 1e-3,
+        "actuator_unresolved_knots": 0.0,
+    }
+    return (
+        {
+            name: {
+                "value": value,
+                "limit": tolerance[name],
+                "passed": bool(value <= tolerance[name]),
+            }
+            for name, value in violations.items()
+        },
+        {},
+    )
 
 
-def actuator_positions(exo: ExoModel, traj: Trajectory
-                       ) -> tuple[np.ndarray, tuple[str, ...]]:
+def actuator_positions(exo: ExoModel, traj: Trajectory) -> tuple[np.ndarray, tuple[str, ...]]:
     """Actuator positions (N+1, 20) of a trajectory, NaN where the hybrid model refuses a
     configuration, with the Table I names."""
     hybrid = hybrid_model(exo)

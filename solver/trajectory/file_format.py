@@ -31,8 +31,17 @@ _FIXED_TIME = (1980, 1, 1, 0, 0, 0)
 # a corrupt deflate stream (zlib.error), a flipped compression method (NotImplementedError),
 # a flipped encryption flag (RuntimeError), a truncated entry (EOFError), a name missing from
 # the directory (KeyError), a malformed .npy header (ValueError), a short read (OSError).
-_DAMAGE = (zipfile.BadZipFile, zipfile.LargeZipFile, zlib.error, NotImplementedError,
-           RuntimeError, EOFError, KeyError, ValueError, OSError)
+_DAMAGE = (
+    zipfile.BadZipFile,
+    zipfile.LargeZipFile,
+    zlib.error,
+    NotImplementedError,
+    RuntimeError,
+    EOFError,
+    KeyError,
+    ValueError,
+    OSError,
+)
 
 
 def _npy_bytes(array: np.ndarray) -> bytes:
@@ -63,15 +72,22 @@ def to_bytes(trajectory: Trajectory) -> bytes:
         "model_identity": trajectory.model_identity,
         "stats": trajectory.stats.to_dict(),
         "validation": trajectory.validation,
-        "arrays": {name: {"file": f"{name}.npy",
-                          "shape": list(getattr(trajectory, name).shape),
-                          "sha256": hashlib.sha256(payload).hexdigest()}
-                   for name, payload in arrays.items()},
+        "arrays": {
+            name: {
+                "file": f"{name}.npy",
+                "shape": list(getattr(trajectory, name).shape),
+                "sha256": hashlib.sha256(payload).hexdigest(),
+            }
+            for name, payload in arrays.items()
+        },
     }
     buffer = io.BytesIO()
     with zipfile.ZipFile(buffer, "w") as archive:
-        _write_entry(archive, META_ENTRY, json.dumps(finite_json(meta), sort_keys=True, indent=1,
-                                                     allow_nan=False).encode())
+        _write_entry(
+            archive,
+            META_ENTRY,
+            json.dumps(finite_json(meta), sort_keys=True, indent=1, allow_nan=False).encode(),
+        )
         for name, payload in arrays.items():
             _write_entry(archive, f"{name}.npy", payload)
     return buffer.getvalue()
@@ -90,8 +106,9 @@ def _read_meta(archive: zipfile.ZipFile) -> dict[str, Any]:
         raise InvalidTrajectoryFile(f"format {meta.get('format')!r} is not {FORMAT_NAME!r}")
     version = meta.get("version")
     if type(version) is not int or version != FORMAT_VERSION:
-        raise InvalidTrajectoryFile(f"file version {version!r} is not supported; "
-                                    f"this reader reads version {FORMAT_VERSION}")
+        raise InvalidTrajectoryFile(
+            f"file version {version!r} is not supported; this reader reads version {FORMAT_VERSION}"
+        )
     check_meta(meta, Trajectory.ARRAYS)
     return meta
 
@@ -102,8 +119,9 @@ def _read_array(archive: zipfile.ZipFile, name: str, entry: dict[str, Any]) -> n
         raise InvalidTrajectoryFile(f"array {name!r} is corrupted (sha256 mismatch)")
     array = np.lib.format.read_array(io.BytesIO(payload), allow_pickle=False)
     if list(array.shape) != entry["shape"]:
-        raise InvalidTrajectoryFile(f"array {name!r} has shape {array.shape}, "
-                                    f"expected {entry['shape']}")
+        raise InvalidTrajectoryFile(
+            f"array {name!r} has shape {array.shape}, expected {entry['shape']}"
+        )
     return array
 
 
@@ -113,15 +131,22 @@ def from_bytes(payload: bytes) -> Trajectory:
     try:
         with zipfile.ZipFile(io.BytesIO(payload)) as archive:
             meta = _read_meta(archive)
-            arrays = {name: _read_array(archive, name, meta["arrays"][name])
-                      for name in Trajectory.ARRAYS}
+            arrays = {
+                name: _read_array(archive, name, meta["arrays"][name]) for name in Trajectory.ARRAYS
+            }
         check_shapes(meta, arrays)
         return Trajectory(
-            kind=meta["kind"], phases=tuple(meta["phases"]),
-            sole_frames=tuple(meta["sole_frames"]), joint_names=tuple(meta["joint_names"]),
-            params=meta["params"], targets=meta["targets"],
-            model_identity=meta["model_identity"], stats=SolverStats.from_dict(meta["stats"]),
-            validation=meta["validation"], **arrays)
+            kind=meta["kind"],
+            phases=tuple(meta["phases"]),
+            sole_frames=tuple(meta["sole_frames"]),
+            joint_names=tuple(meta["joint_names"]),
+            params=meta["params"],
+            targets=meta["targets"],
+            model_identity=meta["model_identity"],
+            stats=SolverStats.from_dict(meta["stats"]),
+            validation=meta["validation"],
+            **arrays,
+        )
     except _DAMAGE as error:
         raise InvalidTrajectoryFile(f"corrupted or truncated file ({error!r})") from error
 

@@ -18,9 +18,14 @@ from solver.errors import InvalidTrajectoryFile
 
 KINDS = ("sit", "stand", "walk")
 STATS_TYPES: dict[str, tuple[type, ...]] = {
-    "backend": (str,), "converged": (bool,), "iterations": (int,),
-    "solve_time_s": (int, float, type(None)), "cost": (int, float, type(None)),
-    "paper_cost": (int, float, type(None)), "extra": (dict,)}
+    "backend": (str,),
+    "converged": (bool,),
+    "iterations": (int,),
+    "solve_time_s": (int, float, type(None)),
+    "cost": (int, float, type(None)),
+    "paper_cost": (int, float, type(None)),
+    "extra": (dict,),
+}
 
 
 def finite_json(value: Any) -> Any:
@@ -65,8 +70,9 @@ def check_meta(meta: Any, arrays: tuple[str, ...]) -> None:
     _expect(meta, "validation", (dict, type(None)))
     stats = _expect(meta, "stats", (dict,))
     if set(stats) != set(STATS_TYPES):
-        raise InvalidTrajectoryFile(f"meta.json 'stats' keys {sorted(stats)} are not "
-                                    f"{sorted(STATS_TYPES)}")
+        raise InvalidTrajectoryFile(
+            f"meta.json 'stats' keys {sorted(stats)} are not {sorted(STATS_TYPES)}"
+        )
     for key, types in STATS_TYPES.items():
         _expect(stats, key, types)
     entries = _expect(meta, "arrays", (dict,))
@@ -83,14 +89,23 @@ def check_shapes(meta: dict[str, Any], arrays: dict[str, np.ndarray]) -> None:
     """Refuse arrays that disagree on N (= number of phase labels) or on the sole count."""
     n, soles = len(meta["phases"]), len(meta["sole_frames"])
     q, v = arrays["q"], arrays["v"]
-    expected = {"time_s": (n + 1,), "q": (n + 1, q.shape[-1]), "v": (n + 1, v.shape[-1]),
-                "a": (n, v.shape[-1]), "tau": (n, len(meta["joint_names"])),
-                "contact_wrench": (n, soles, 6), "in_contact": (n, soles)}
+    expected = {
+        "time_s": (n + 1,),
+        "q": (n + 1, q.shape[-1]),
+        "v": (n + 1, v.shape[-1]),
+        "a": (n, v.shape[-1]),
+        "tau": (n, len(meta["joint_names"])),
+        "contact_wrench": (n, soles, 6),
+        "in_contact": (n, soles),
+    }
     for name, shape in expected.items():
         if arrays[name].shape != shape:
-            raise InvalidTrajectoryFile(f"array {name!r} has shape {arrays[name].shape}, but "
-                                        f"{n} phase labels and {soles} soles need {shape}")
+            raise InvalidTrajectoryFile(
+                f"array {name!r} has shape {arrays[name].shape}, but "
+                f"{n} phase labels and {soles} soles need {shape}"
+            )
         wanted = np.bool_ if name == "in_contact" else np.float64
         if arrays[name].dtype != wanted:
-            raise InvalidTrajectoryFile(f"array {name!r} has dtype {arrays[name].dtype}, "
-                                        f"expected {np.dtype(wanted)}")
+            raise InvalidTrajectoryFile(
+                f"array {name!r} has dtype {arrays[name].dtype}, expected {np.dtype(wanted)}"
+            )

@@ -30,8 +30,9 @@ def plotted_groups(kind: str) -> tuple[str, ...]:
     return ("knee", "hip", "ankle") if kind == "walk" else ("knee", "hip")
 
 
-def _figure(title: str, time_s: NDArray, curves: dict[str, dict[str, NDArray]],
-            unit: str, path: Path) -> Path:
+def _figure(
+    title: str, time_s: NDArray, curves: dict[str, dict[str, NDArray]], unit: str, path: Path
+) -> Path:
     """One figure, right and left side by side, one curve per joint of the group."""
     figure, axes = plt.subplots(1, 2, figsize=(9, 3.2), sharey=True)
     for axis, side in zip(axes, SIDES, strict=True):
@@ -52,25 +53,47 @@ def joint_space_plots(traj: Trajectory, out_dir: Path, stem: str) -> list[Path]:
     """Joint-space PNGs of the plotted groups; returns the written paths."""
     paths = []
     for group in plotted_groups(traj.kind):
-        curves = {side: {kind: traj.joint_positions(f"{side}_{kind}") for kind in GROUPS[group]}
-                  for side in SIDES}
+        curves = {
+            side: {kind: traj.joint_positions(f"{side}_{kind}") for kind in GROUPS[group]}
+            for side in SIDES
+        }
         unit = "stroke [m]" if group == "knee" else "angle [rad]"
-        paths.append(_figure(f"{group} joint{'s' if group != 'knee' else ''}", traj.time_s,
-                             curves, unit, out_dir / f"{stem}_{group}_joints.png"))
+        paths.append(
+            _figure(
+                f"{group} joint{'s' if group != 'knee' else ''}",
+                traj.time_s,
+                curves,
+                unit,
+                out_dir / f"{stem}_{group}_joints.png",
+            )
+        )
     return paths
 
 
-def actuator_space_plots(traj: Trajectory, positions: NDArray, names: tuple[str, ...],
-                         out_dir: Path, stem: str) -> list[Path]:
+def actuator_space_plots(
+    traj: Trajectory, positions: NDArray, names: tuple[str, ...], out_dir: Path, stem: str
+) -> list[Path]:
     """Actuator-space PNGs from actuator positions (N+1, 20) named as Table I."""
     paths = []
     for group in plotted_groups(traj.kind):
-        curves = {side: {name.removeprefix(f"{side}_"): positions[:, i]
-                         for i, name in enumerate(names)
-                         if name.startswith(f"{side}_{group}")} for side in SIDES}
+        curves = {
+            side: {
+                name.removeprefix(f"{side}_"): positions[:, i]
+                for i, name in enumerate(names)
+                if name.startswith(f"{side}_{group}")
+            }
+            for side in SIDES
+        }
         unit = "position [m]" if group == "knee" else "angle [rad]"
-        paths.append(_figure(f"{group} actuators", traj.time_s, curves, unit,
-                             out_dir / f"{stem}_{group}_actuators.png"))
+        paths.append(
+            _figure(
+                f"{group} actuators",
+                traj.time_s,
+                curves,
+                unit,
+                out_dir / f"{stem}_{group}_actuators.png",
+            )
+        )
     return paths
 
 

@@ -29,9 +29,15 @@ class SolverStats:
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready mapping."""
-        return {"backend": self.backend, "converged": self.converged,
-                "iterations": self.iterations, "solve_time_s": self.solve_time_s,
-                "cost": self.cost, "paper_cost": self.paper_cost, "extra": self.extra}
+        return {
+            "backend": self.backend,
+            "converged": self.converged,
+            "iterations": self.iterations,
+            "solve_time_s": self.solve_time_s,
+            "cost": self.cost,
+            "paper_cost": self.paper_cost,
+            "extra": self.extra,
+        }
 
     @classmethod
     def from_dict(cls, values: dict[str, Any]) -> SolverStats:
@@ -95,11 +101,30 @@ class Trajectory:
 
     def same_as(self, other: Trajectory) -> bool:
         """Exact equality of every array and every metadata field."""
-        if any(not np.array_equal(getattr(self, name), getattr(other, name))
-               or getattr(self, name).dtype != getattr(other, name).dtype
-               for name in self.ARRAYS):
+        if any(
+            not np.array_equal(getattr(self, name), getattr(other, name))
+            or getattr(self, name).dtype != getattr(other, name).dtype
+            for name in self.ARRAYS
+        ):
             return False
-        return (self.kind, self.phases, self.sole_frames, self.joint_names, self.params,
-                self.targets, self.model_identity, self.stats, self.validation) == (
-            other.kind, other.phases, other.sole_frames, other.joint_names, other.params,
-            other.targets, other.model_identity, other.stats, other.validation)
+        return (
+            self.kind,
+            self.phases,
+            self.sole_frames,
+            self.joint_names,
+            self.params,
+            self.targets,
+            self.model_identity,
+            self.stats,
+            self.validation,
+        ) == (
+            other.kind,
+            other.phases,
+            other.sole_frames,
+            other.joint_names,
+            other.params,
+            other.targets,
+            other.model_identity,
+            other.stats,
+            other.validation,
+        )

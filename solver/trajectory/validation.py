@@ -47,8 +47,9 @@ def check(value: float, limit: float, at_least: bool = False) -> Check:
 def _joint_checks(exo: ExoModel, traj: Trajectory) -> dict[str, Check]:
     model = exo.model
     joints_q = traj.q[:, 7:]
-    over = np.maximum(joints_q - model.upperPositionLimit[7:],
-                      model.lowerPositionLimit[7:] - joints_q)
+    over = np.maximum(
+        joints_q - model.upperPositionLimit[7:], model.lowerPositionLimit[7:] - joints_q
+    )
     speed_over = np.abs(traj.v[:, 6:]) - model.velocityLimit[6:]
     torque_over = np.abs(traj.tau) - model.effortLimit[6:]
     return {
@@ -88,10 +89,16 @@ def integration_residual(exo: ExoModel, traj: Trajectory) -> NDArray[np.float64]
     """
     model = exo.model
     dt = np.diff(traj.time_s)
-    return np.array([np.abs(pin.difference(model, pin.integrate(model, traj.q[k],
-                                                                traj.v[k + 1] * dt[k]),
-                                           traj.q[k + 1])).max()
-                     for k in range(traj.knots)])
+    return np.array(
+        [
+            np.abs(
+                pin.difference(
+                    model, pin.integrate(model, traj.q[k], traj.v[k + 1] * dt[k]), traj.q[k + 1]
+                )
+            ).max()
+            for k in range(traj.knots)
+        ]
+    )
 
 
 def acceleration_residual(traj: Trajectory) -> float:
@@ -101,9 +108,10 @@ def acceleration_residual(traj: Trajectory) -> float:
 
 
 def _consistency_checks(exo: ExoModel, traj: Trajectory) -> dict[str, Check]:
-    return {"integration_residual": check(integration_residual(exo, traj).max(),
-                                          INTEGRATION_TOLERANCE),
-            "acceleration_residual": check(acceleration_residual(traj), ACCELERATION_TOLERANCE)}
+    return {
+        "integration_residual": check(integration_residual(exo, traj).max(), INTEGRATION_TOLERANCE),
+        "acceleration_residual": check(acceleration_residual(traj), ACCELERATION_TOLERANCE),
+    }
 
 
 def _contact_checks(exo: ExoModel, traj: Trajectory, mu: float) -> dict[str, Check]:
@@ -135,8 +143,7 @@ def _contact_checks(exo: ExoModel, traj: Trajectory, mu: float) -> dict[str, Che
         "min_normal_force_N": check(min_fz, 0.0, at_least=True),
         "max_friction_ratio": check(max_ratio, mu),
         # no knot with a CoP to check is a failure, not a pass: NaN fails (null in JSON)
-        "min_cop_margin_m": check(min_cop if np.isfinite(min_cop) else np.nan, 0.0,
-                                  at_least=True),
+        "min_cop_margin_m": check(min_cop if np.isfinite(min_cop) else np.nan, 0.0, at_least=True),
         "contact_drift_m": check(drift, DRIFT_TOLERANCE_M),
     }
 
@@ -173,23 +180,25 @@ def landing_errors_m(exo: ExoModel, traj: Trajectory) -> NDArray[np.float64]:
 def _target_checks(exo: ExoModel, traj: Trajectory) -> dict[str, Check]:
     targets = traj.targets
     com = np.array([exo.com_m(q) for q in (traj.q[0], traj.q[-1])])
-    checks = {"com_final_error_m": check(np.linalg.norm(com[1] - targets["com_final_m"]),
-                                         TARGET_TOLERANCE_M),
-              "final_speed": check(np.abs(traj.v[-1]).max(), FINAL_SPEED_TOLERANCE)}
+    checks = {
+        "com_final_error_m": check(
+            np.linalg.norm(com[1] - targets["com_final_m"]), TARGET_TOLERANCE_M
+        ),
+        "final_speed": check(np.abs(traj.v[-1]).max(), FINAL_SPEED_TOLERANCE),
+    }
     if "com_drop_m" in targets:
         drop = com[0, 2] - com[1, 2]
-        checks["com_drop_error_m"] = check(abs(drop - targets["com_drop_m"]),
-                                           TARGET_TOLERANCE_M)
+        checks["com_drop_error_m"] = check(abs(drop - targets["com_drop_m"]), TARGET_TOLERANCE_M)
     if "posture_final" in targets:
         error = pin.difference(exo.model, np.array(targets["posture_final"]), traj.q[-1])
         checks["posture_final_error"] = check(np.abs(error).max(), POSTURE_TOLERANCE)
     if targets.get("landing_m"):
-        checks["max_landing_error_m"] = check(landing_errors_m(exo, traj).max(),
-                                              TARGET_TOLERANCE_M)
+        checks["max_landing_error_m"] = check(landing_errors_m(exo, traj).max(), TARGET_TOLERANCE_M)
     for name, expected in targets.get("sole_advance_m", {}).items():
         start, end = (exo.frame_placement(traj.q[i], name).translation for i in (0, -1))
-        checks[f"{name}_advance_error_m"] = check(np.linalg.norm(end - start - expected),
-                                                  TARGET_TOLERANCE_M)
+        checks[f"{name}_advance_error_m"] = check(
+            np.linalg.norm(end - start - expected), TARGET_TOLERANCE_M
+        )
     return checks
 
 
@@ -204,19 +213,27 @@ def validate(exo: ExoModel, traj: Trajectory) -> dict[str, Any]:
     arrays = (traj.q, traj.v, traj.a, traj.tau, traj.contact_wrench)
     non_finite = sum(int(np.size(a) - np.isfinite(a).sum()) for a in arrays)
     if non_finite:  # a diverged solve: nothing else can be evaluated meaningfully
-        return {"passed": False,
-                "checks": {"non_finite_values": check(non_finite, 0.0)},
-                "unavailable": {"all_other_checks": "the trajectory holds NaN or inf"}}
-    checks = {**_joint_checks(exo, traj), **_consistency_checks(exo, traj),
-              "dynamics_residual": check(dynamics_residual(exo, traj).max(),
-                                         DYNAMICS_TOLERANCE_N),
-              **_contact_checks(exo, traj, mu), **_target_checks(exo, traj)}
+        return {
+            "passed": False,
+            "checks": {"non_finite_values": check(non_finite, 0.0)},
+            "unavailable": {"all_other_checks": "the trajectory holds NaN or inf"},
+        }
+    checks = {
+        **_joint_checks(exo, traj),
+        **_consistency_checks(exo, traj),
+        "dynamics_residual": check(dynamics_residual(exo, traj).max(), DYNAMICS_TOLERANCE_N),
+        **_contact_checks(exo, traj, mu),
+        **_target_checks(exo, traj),
+    }
     if traj.kind == "walk":
-        checks["min_com_support_margin_m"] = check(com_support_margins_m(exo, traj).min(), 0.0,
-                                                   at_least=True)
-    checks["solver_converged"] = check(1.0 if traj.stats.converged else 0.0, 1.0,
-                                       at_least=True)
+        checks["min_com_support_margin_m"] = check(
+            com_support_margins_m(exo, traj).min(), 0.0, at_least=True
+        )
+    checks["solver_converged"] = check(1.0 if traj.stats.converged else 0.0, 1.0, at_least=True)
     hybrid, unavailable = actuator_checks(exo, traj)
     checks.update(hybrid)
-    return {"passed": all(item["passed"] for item in checks.values()), "checks": checks,
-            "unavailable": unavailable}
+    return {
+        "passed": all(item["passed"] for item in checks.values()),
+        "checks": checks,
+        "unavailable": unavailable,
+    }

@@ -21,8 +21,11 @@ def _hadolint() -> str:
 
 
 def test_dockerfile_lints_clean_at_info_level():
-    result = subprocess.run([_hadolint(), "--failure-threshold", "info",
-                             str(DOCKER / "Dockerfile")], capture_output=True, text=True)
+    result = subprocess.run(
+        [_hadolint(), "--failure-threshold", "info", str(DOCKER / "Dockerfile")],
+        capture_output=True,
+        text=True,
+    )
     assert result.returncode == 0, result.stdout + result.stderr
 
 

@@ -8,8 +8,7 @@ import pinocchio as pin
 from solver.hybrid import HybridModel
 
 
-def test_round_trip_actuator_independent_actuator(hybrid: HybridModel,
-                                                  samples: np.ndarray) -> None:
+def test_round_trip_actuator_independent_actuator(hybrid: HybridModel, samples: np.ndarray) -> None:
     """From a guess 0.002 (m or rad, rms) off: the supervisor has its last measured state."""
     rng = np.random.default_rng(6)
     lower, upper = hybrid.independent_limits
@@ -24,14 +23,19 @@ def test_round_trip_actuator_independent_actuator(hybrid: HybridModel,
     assert worst_a < 1e-9
 
 
-def test_actuator_jacobian_matches_finite_differences(hybrid: HybridModel,
-                                                      samples: np.ndarray) -> None:
+def test_actuator_jacobian_matches_finite_differences(
+    hybrid: HybridModel, samples: np.ndarray
+) -> None:
     step = 1e-6
     for y in samples[:50]:
         J = hybrid.actuator_jacobian(y)
-        fd = np.array([(hybrid.actuator_positions(y + step * e)
-                        - hybrid.actuator_positions(y - step * e)) / (2 * step)
-                       for e in np.eye(20)]).T
+        fd = np.array(
+            [
+                (hybrid.actuator_positions(y + step * e) - hybrid.actuator_positions(y - step * e))
+                / (2 * step)
+                for e in np.eye(20)
+            ]
+        ).T
         assert np.abs(J - fd).max() < 1e-6
         yd = np.linspace(-1, 1, 20)
         assert np.allclose(hybrid.actuator_velocities(y, yd), J @ yd, atol=1e-12)
@@ -55,12 +59,20 @@ def test_virtual_power_balance(hybrid: HybridModel, resolved: list[tuple]) -> No
         for name, w in wrenches.items():
             frame = hybrid.model.frames[hybrid.model.getFrameId(name)]
             fext[frame.parentJoint] += frame.placement.act(pin.Force(w))
-        tau = pin.rnea(hybrid.model, data, np.concatenate([base_q, motion.q]),
-                       np.concatenate([base_v, motion.qd]), np.concatenate([base_a, motion.qdd]),
-                       fext)[6:]
+        tau = pin.rnea(
+            hybrid.model,
+            data,
+            np.concatenate([base_q, motion.q]),
+            np.concatenate([base_v, motion.qd]),
+            np.concatenate([base_a, motion.qdd]),
+            fext,
+        )[6:]
         tree_power = tau @ motion.qd
-        worst = max(worst, abs(u @ act_velocity - tree_power)
-                    / max(abs(tree_power), np.abs(u).max() * np.abs(act_velocity).max()))
+        worst = max(
+            worst,
+            abs(u @ act_velocity - tree_power)
+            / max(abs(tree_power), np.abs(u).max() * np.abs(act_velocity).max()),
+        )
     assert worst < 1e-8
 
 
@@ -72,8 +84,9 @@ def test_fixed_base_gravity_load_is_plausible(hybrid: HybridModel) -> None:
     assert 50.0 < spine.sum() < 400.0
 
 
-def test_cold_start_forward_kinematics_near_design(hybrid: HybridModel,
-                                                  samples: np.ndarray) -> None:
+def test_cold_start_forward_kinematics_near_design(
+    hybrid: HybridModel, samples: np.ndarray
+) -> None:
     """Without a guess: continuation from the design configuration, over the reachable set."""
     for y in samples[:200]:
         act = hybrid.actuator_positions(y)

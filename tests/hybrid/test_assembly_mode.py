@@ -34,9 +34,12 @@ def _with_spine(spine: tuple[float, ...]) -> np.ndarray:
 
 def test_other_assembly_mode_is_a_typed_error(hybrid: HybridModel) -> None:
     y = _with_spine(OTHER_MODE_SPINE)
-    with pytest.raises(AssemblyModeError, match=r"^S1_spine is in another assembly mode: det "
-                                                r"of its twist Jacobian is [0-9.e+-]+, the "
-                                                r"design mode has sign -1$") as caught:
+    with pytest.raises(
+        AssemblyModeError,
+        match=r"^S1_spine is in another assembly mode: det "
+        r"of its twist Jacobian is [0-9.e+-]+, the "
+        r"design mode has sign -1$",
+    ) as caught:
         hybrid.resolve(y)
     assert caught.value.submechanism == "S1_spine"
     assert np.sign(caught.value.determinant) != caught.value.design_sign
@@ -46,9 +49,12 @@ def test_other_assembly_mode_is_a_typed_error(hybrid: HybridModel) -> None:
 
 
 def test_near_singular_pose_is_a_typed_error(hybrid: HybridModel) -> None:
-    with pytest.raises(NearSingularity, match=r"^S1_spine is near a singularity: twist-"
-                                              r"Jacobian condition number [0-9.e+]+ is above "
-                                              r"the limit 1000$") as caught:
+    with pytest.raises(
+        NearSingularity,
+        match=r"^S1_spine is near a singularity: twist-"
+        r"Jacobian condition number [0-9.e+]+ is above "
+        r"the limit 1000$",
+    ) as caught:
         hybrid.resolve(_with_spine(NEAR_SINGULAR_SPINE))
     assert caught.value.condition > caught.value.limit == SPINE_MAX_CONDITION
     assert not reachable_mask(hybrid.exo, "S1_spine", np.array([NEAR_SINGULAR_SPINE]))[0]
@@ -90,8 +96,9 @@ def test_forward_kinematics_into_the_other_mode_is_a_typed_error(hybrid: HybridM
 
 
 @pytest.mark.parametrize("noise", [0.002, 0.1])
-def test_forward_kinematics_is_right_or_a_typed_error(hybrid: HybridModel,
-                                                     samples: np.ndarray, noise: float) -> None:
+def test_forward_kinematics_is_right_or_a_typed_error(
+    hybrid: HybridModel, samples: np.ndarray, noise: float
+) -> None:
     """Guesses off by ``noise`` (m or rad, rms) over the whole reachable set: never a wrong
     answer. From 0.1 off, Newton may reach another solution of the platform's forward
     kinematics (outside Table II or in the other mode: typed errors); the step limit keeps it

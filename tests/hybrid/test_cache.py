@@ -26,8 +26,10 @@ from solver.hybrid.spanning_tree import to_pinocchio, to_urdf
 from solver.hybrid.spine_stewart import StewartGeometry, layout
 
 ROOT = Path(__file__).resolve().parents[2]
-LOAD = ("import sys; from pathlib import Path; from solver.hybrid import build_hybrid_model; "
-        "h = build_hybrid_model(build_dir=Path(sys.argv[1])); print(h.counts()['constraints'])")
+LOAD = (
+    "import sys; from pathlib import Path; from solver.hybrid import build_hybrid_model; "
+    "h = build_hybrid_model(build_dir=Path(sys.argv[1])); print(h.counts()['constraints'])"
+)
 
 
 def _sidecar(library: Path) -> Path:
@@ -45,7 +47,7 @@ def _cached_copy(hybrid: HybridModel, build_dir: Path) -> Path:
 
 def _truncate(library: Path) -> None:
     data = library.read_bytes()
-    library.write_bytes(data[:len(data) // 2])
+    library.write_bytes(data[: len(data) // 2])
 
 
 def _empty(library: Path) -> None:
@@ -54,7 +56,8 @@ def _empty(library: Path) -> None:
 
 @pytest.mark.parametrize("corrupt", [_truncate, _empty], ids=["truncated", "zero-length"])
 def test_a_corrupt_library_fails_verification_and_is_removed(
-        hybrid: HybridModel, tmp_path: Path, corrupt: Callable[[Path], None]) -> None:
+    hybrid: HybridModel, tmp_path: Path, corrupt: Callable[[Path], None]
+) -> None:
     target = _cached_copy(hybrid, tmp_path)
     corrupt(target)
     assert not verified(target)
@@ -70,8 +73,15 @@ def test_a_library_without_sidecar_is_not_trusted(hybrid: HybridModel, tmp_path:
 
 def _load_in_subprocess(build_dir: Path) -> subprocess.CompletedProcess[str]:
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    return subprocess.run([sys.executable, "-c", LOAD, str(build_dir)], capture_output=True,
-                          text=True, timeout=600, cwd=ROOT, env=env, check=False)
+    return subprocess.run(
+        [sys.executable, "-c", LOAD, str(build_dir)],
+        capture_output=True,
+        text=True,
+        timeout=600,
+        cwd=ROOT,
+        env=env,
+        check=False,
+    )
 
 
 def test_truncated_library_is_rebuilt_not_loaded(hybrid: HybridModel, tmp_path: Path) -> None:
@@ -104,8 +114,9 @@ def _key_of_current_generator(hybrid: HybridModel) -> str:
     return library_key(source, shutil.which("gcc") or shutil.which("cc") or "cc")
 
 
-def test_key_is_the_hash_of_the_generated_source(hybrid: HybridModel,
-                                                 monkeypatch: pytest.MonkeyPatch) -> None:
+def test_key_is_the_hash_of_the_generated_source(
+    hybrid: HybridModel, monkeypatch: pytest.MonkeyPatch
+) -> None:
     """Review finding 4: changing gamma_sx (generator code) left the key unchanged."""
     key = _key_of_current_generator(hybrid)
     assert hybrid.library.name == f"libhybrid_{key}.so"

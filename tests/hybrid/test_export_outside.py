@@ -14,34 +14,43 @@ import yaml
 from solver.hybrid import HybridModel, export_model
 
 
-def test_exported_files_let_pinocchio_verify_every_cut_joint(hybrid: HybridModel,
-                                                             samples: np.ndarray,
-                                                             tmp_path: Path) -> None:
+def test_exported_files_let_pinocchio_verify_every_cut_joint(
+    hybrid: HybridModel, samples: np.ndarray, tmp_path: Path
+) -> None:
     export_model(hybrid, tmp_path)
-    assert {p.name for p in tmp_path.iterdir()} == {"tree.urdf", "spanning_tree.urdf",
-                                                    "closures.yaml"}
+    assert {p.name for p in tmp_path.iterdir()} == {
+        "tree.urdf",
+        "spanning_tree.urdf",
+        "closures.yaml",
+    }
     closures = yaml.safe_load((tmp_path / "closures.yaml").read_text())
-    model = pin.buildModelFromUrdf(str(tmp_path / "spanning_tree.urdf"),
-                                   pin.JointModelFreeFlyer())
+    model = pin.buildModelFromUrdf(str(tmp_path / "spanning_tree.urdf"), pin.JointModelFreeFlyer())
     data = model.createData()
     assert list(model.names[2:]) == closures["spanning_tree_joints"]
-    assert closures["counts"] == {"spanning_tree_joints": 122, "constraints": 102,
-                                  "independent": 20, "actuated": 20}
+    assert closures["counts"] == {
+        "spanning_tree_joints": 122,
+        "constraints": 102,
+        "independent": 20,
+        "actuated": 20,
+    }
     assert len(closures["submechanisms"]) == 7
     assert sum(c["constraints"] for s in closures["submechanisms"] for c in s["cut_joints"]) == 102
     for sub in closures["submechanisms"]:
         assert {"name", "type", "joints", "independent", "actuated", "cut_joints"} <= set(sub)
     tree = pin.buildModelFromUrdf(str(tmp_path / "tree.urdf"), pin.JointModelFreeFlyer())
     assert sorted(tree.names[2:]) == sorted(closures["independent"])
-    cuts = [(c["frame_a"], c["frame_b"]) for s in closures["submechanisms"]
-            for c in s["cut_joints"]]
+    cuts = [
+        (c["frame_a"], c["frame_b"]) for s in closures["submechanisms"] for c in s["cut_joints"]
+    ]
     worst = 0.0
     for y in samples[:300]:
         q = hybrid.resolve(y).q
         pin.framesForwardKinematics(model, data, np.concatenate([[0, 0, 0, 0, 0, 0, 1.0], q]))
         for a, b in cuts:
-            gap = data.oMf[model.getFrameId(a)].translation - \
-                data.oMf[model.getFrameId(b)].translation
+            gap = (
+                data.oMf[model.getFrameId(a)].translation
+                - data.oMf[model.getFrameId(b)].translation
+            )
             worst = max(worst, float(np.linalg.norm(gap)))
         # the independent joints appear under their tree-abstraction names
         positions = [closures["spanning_tree_joints"].index(n) for n in closures["independent"]]

@@ -15,8 +15,12 @@ from solver.hybrid import HybridModel
 def test_info_json(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["hybrid", "info", "--json"]) == 0
     info = json.loads(capsys.readouterr().out)
-    assert (info["spanning_tree_joints"], info["constraints"], info["independent"],
-            info["actuated"]) == (122, 102, 20, 20)
+    assert (
+        info["spanning_tree_joints"],
+        info["constraints"],
+        info["independent"],
+        info["actuated"],
+    ) == (122, 102, 20, 20)
     assert [s["constraints"] for s in info["submechanisms"]] == [18, 18, 6, 18, 18, 6, 18]
 
 
@@ -42,8 +46,11 @@ def test_check_json(capsys: pytest.CaptureFixture[str]) -> None:
 
 def test_model_export(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["model", "export", "--out", str(tmp_path)]) == 0
-    assert {p.name for p in tmp_path.iterdir()} == {"tree.urdf", "spanning_tree.urdf",
-                                                    "closures.yaml"}
+    assert {p.name for p in tmp_path.iterdir()} == {
+        "tree.urdf",
+        "spanning_tree.urdf",
+        "closures.yaml",
+    }
 
 
 def test_fresh_build_directory_compiles_the_library(tmp_path: Path) -> None:
@@ -53,13 +60,16 @@ def test_fresh_build_directory_compiles_the_library(tmp_path: Path) -> None:
     hybrid = build_hybrid_model(build_dir=tmp_path)
     assert hybrid.library.parent == tmp_path and hybrid.library.exists()
     # the library and its sha256 sidecar, no scratch files left
-    assert sorted(p.name for p in tmp_path.iterdir()) == [hybrid.library.name,
-                                                          hybrid.library.name + ".sha256"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == [
+        hybrid.library.name,
+        hybrid.library.name + ".sha256",
+    ]
     assert hybrid.counts()["constraints"] == 102
 
 
-def test_check_round_trip_starts_from_a_perturbed_guess(hybrid: HybridModel,
-                                                        monkeypatch: pytest.MonkeyPatch) -> None:
+def test_check_round_trip_starts_from_a_perturbed_guess(
+    hybrid: HybridModel, monkeypatch: pytest.MonkeyPatch
+) -> None:
     """Review finding 5: from y_guess = y the round trip had nothing to do and could not fail."""
     from solver.cli.hybrid import hybrid_check
 

@@ -9,8 +9,12 @@ from solver.hybrid.reachability import actuator_image
 
 
 def test_counts(hybrid: HybridModel) -> None:
-    assert hybrid.counts() == {"spanning_tree_joints": 122, "constraints": 102,
-                               "independent": 20, "actuated": 20}
+    assert hybrid.counts() == {
+        "spanning_tree_joints": 122,
+        "constraints": 102,
+        "independent": 20,
+        "actuated": 20,
+    }
     assert [s.constraint_count for s in hybrid.submechanisms] == [18, 18, 6, 18, 18, 6, 18]
 
 
@@ -30,8 +34,7 @@ def test_K_G_vanishes_and_K_g_equals_k(hybrid: HybridModel, resolved: list[tuple
     assert worst_Kg < 1e-8
 
 
-def test_G_matches_finite_differences_of_gamma(hybrid: HybridModel,
-                                               resolved: list[tuple]) -> None:
+def test_G_matches_finite_differences_of_gamma(hybrid: HybridModel, resolved: list[tuple]) -> None:
     """Central differences with a 2e-5 step: the truncation error (h^2 / 6 times the third
     derivative, large where the knee's support dyad nears full extension) and the Newton
     tolerance (||phi|| < 1e-12 m, divided by h) both stay below 1e-6 (1 + |G|)."""
@@ -63,18 +66,26 @@ def test_g_matches_finite_differences_of_G(hybrid: HybridModel, resolved: list[t
         assert np.allclose((G_plus - G_minus) / (2 * step) @ yd, g, atol=1e-5)
 
 
-def test_numerical_motor_angles_match_closed_form(hybrid: HybridModel,
-                                                  samples: np.ndarray) -> None:
+def test_numerical_motor_angles_match_closed_form(hybrid: HybridModel, samples: np.ndarray) -> None:
     act = np.array([hybrid.actuator_positions(y) for y in samples[:200]])
-    for start, sub in ((6, "S2_right_hip"), (10, "S4_right_ankle"), (13, "S5_left_hip"),
-                       (17, "S7_left_ankle"), (0, "S1_spine")):
+    for start, sub in (
+        (6, "S2_right_hip"),
+        (10, "S4_right_ankle"),
+        (13, "S5_left_hip"),
+        (17, "S7_left_ankle"),
+        (0, "S1_spine"),
+    ):
         size = 6 if sub == "S1_spine" else 3
-        reference = actuator_image(hybrid.exo, sub, samples[:200, start:start + size])
-        assert np.abs(act[:, start:start + size] - reference).max() < 1e-9
+        reference = actuator_image(hybrid.exo, sub, samples[:200, start : start + size])
+        assert np.abs(act[:, start : start + size] - reference).max() < 1e-9
 
 
 def test_hip_and_ankle_centres_do_not_move(hybrid: HybridModel, resolved: list[tuple]) -> None:
     names = hybrid.joint_names
-    translation = [names.index(f"{s}_{k}_t{a}") for s in ("right", "left")
-                   for k in ("hip", "ankle") for a in "xyz"]
+    translation = [
+        names.index(f"{s}_{k}_t{a}")
+        for s in ("right", "left")
+        for k in ("hip", "ankle")
+        for a in "xyz"
+    ]
     assert max(np.abs(q[translation]).max() for _, _, _, q, *_ in resolved) < 1e-9

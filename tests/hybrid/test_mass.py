@@ -22,23 +22,26 @@ def test_com_matches_tree_abstraction(hybrid: HybridModel, resolved: list[tuple]
         q_tree = pin.neutral(exo.model)
         q_tree[7:] = y
         com_tree = pin.centerOfMass(exo.model, tree_data, q_tree)
-        com_hybrid = pin.centerOfMass(hybrid.model, hybrid_data,
-                                      np.concatenate([[0, 0, 0, 0, 0, 0, 1.0], q]))
+        com_hybrid = pin.centerOfMass(
+            hybrid.model, hybrid_data, np.concatenate([[0, 0, 0, 0, 0, 0, 1.0], q])
+        )
         worst = max(worst, np.linalg.norm(com_tree - com_hybrid))
     print(f"worst CoM difference {worst * 1e3:.3f} mm")
     assert worst < COM_TOLERANCE_M
 
 
-def test_feet_and_backpack_match_tree_abstraction(hybrid: HybridModel,
-                                                  resolved: list[tuple]) -> None:
+def test_feet_and_backpack_match_tree_abstraction(
+    hybrid: HybridModel, resolved: list[tuple]
+) -> None:
     exo = hybrid.exo
     tree_data, hybrid_data = exo.model.createData(), hybrid.model.createData()
     for y, _, _, q, *_ in resolved[:200]:
         q_tree = pin.neutral(exo.model)
         q_tree[7:] = y
         pin.framesForwardKinematics(exo.model, tree_data, q_tree)
-        pin.framesForwardKinematics(hybrid.model, hybrid_data,
-                                    np.concatenate([[0, 0, 0, 0, 0, 0, 1.0], q]))
+        pin.framesForwardKinematics(
+            hybrid.model, hybrid_data, np.concatenate([[0, 0, 0, 0, 0, 0, 1.0], q])
+        )
         for frame in ("right_sole", "left_sole", "backpack"):
             a = tree_data.oMf[exo.model.getFrameId(frame)]
             b = hybrid_data.oMf[hybrid.model.getFrameId(frame)]

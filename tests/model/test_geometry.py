@@ -39,8 +39,11 @@ def test_pinocchio_loads_the_urdf_as_the_same_model(exo):
             ours = data.oMf[exo.model.getFrameId(frame)]
             theirs = urdf_data.oMf[urdf_model.getFrameId(frame)]
             assert np.allclose(ours.homogeneous, theirs.homogeneous, atol=1e-12), frame
-        assert np.allclose(pin.centerOfMass(exo.model, data, q),
-                           pin.centerOfMass(urdf_model, urdf_data, q_urdf), atol=1e-12)
+        assert np.allclose(
+            pin.centerOfMass(exo.model, data, q),
+            pin.centerOfMass(urdf_model, urdf_data, q_urdf),
+            atol=1e-12,
+        )
 
 
 def test_urdf_carries_visual_geometry_for_every_massive_link(exo):
@@ -80,8 +83,11 @@ def test_sitting_lowers_the_com_with_the_knee_stroke_and_pitched_hips(exo):
 
 
 def test_unknown_posture_names_the_known_ones(exo):
-    with pytest.raises(UnknownPosture, match=r"unknown posture 'lying'; known postures: "
-                                             r"standing, sitting"):
+    with pytest.raises(
+        UnknownPosture,
+        match=r"unknown posture 'lying'; known postures: "
+        r"standing, sitting",
+    ):
         posture(exo, "lying")
 
 
@@ -95,11 +101,15 @@ def test_every_link_inertia_is_physically_valid(exo):
 
 def test_combined_inertial_matches_pinocchio():
     first = box_inertial(2.0, (0.1, 0.2, 0.3), np.array([0.1, 0.0, -0.2]))
-    second = Inertial(0.7, np.array([-0.05, 0.3, 0.1]),
-                      np.array([[0.02, 0.001, 0.0], [0.001, 0.03, 0.002], [0.0, 0.002, 0.01]]))
+    second = Inertial(
+        0.7,
+        np.array([-0.05, 0.3, 0.1]),
+        np.array([[0.02, 0.001, 0.0], [0.001, 0.03, 0.002], [0.0, 0.002, 0.01]]),
+    )
     ours = first.combined_with(second)
-    theirs = (pin.Inertia(first.mass_kg, first.com_m, first.inertia_kgm2)
-              + pin.Inertia(second.mass_kg, second.com_m, second.inertia_kgm2))
+    theirs = pin.Inertia(first.mass_kg, first.com_m, first.inertia_kgm2) + pin.Inertia(
+        second.mass_kg, second.com_m, second.inertia_kgm2
+    )
     assert ours.mass_kg == pytest.approx(theirs.mass)
     assert np.allclose(ours.com_m, theirs.lever, atol=1e-14)
     assert np.allclose(ours.inertia_kgm2, theirs.inertia, atol=1e-14)

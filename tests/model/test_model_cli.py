@@ -9,8 +9,9 @@ import pytest
 
 
 def exo(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "server.cli", *args],
-                          capture_output=True, text=True, timeout=120)
+    return subprocess.run(
+        [sys.executable, "-m", "server.cli", *args], capture_output=True, text=True, timeout=120
+    )
 
 
 def test_info_json_is_a_stable_contract():
@@ -23,8 +24,7 @@ def test_info_json_is_a_stable_contract():
     assert [j["name"] for j in info["joints"]][:3] == ["spine_x", "spine_y", "spine_z"]
     assert set(info["joints"][0]) >= {"name", "type", "lower", "upper"}
     assert len(info["actuators"]) == 20
-    assert set(info["actuators"][0]) >= {"name", "kind", "limit", "max_velocity", "lower",
-                                         "upper"}
+    assert set(info["actuators"][0]) >= {"name", "kind", "limit", "max_velocity", "lower", "upper"}
     knee = next(j for j in info["joints"] if j["name"] == "left_knee")
     assert (knee["type"], knee["lower"], knee["upper"]) == ("prismatic", -0.064, 0.09)
 
@@ -49,13 +49,20 @@ def test_urdf_command_writes_a_file_pinocchio_loads(tmp_path):
     assert model.nv == 26
 
 
-@pytest.mark.parametrize(("args", "message"), [
-    (("model", "info", "--wearer-height", "-1", "--wearer-mass", "70"),
-     "wearer height = -1 m is outside [1.45, 2] m"),
-    (("model", "info", "--wearer-height", "1.7"),
-     "--wearer-height and --wearer-mass must be given together"),
-    (("model", "posture", "lying"), "unknown posture 'lying'"),
-])
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (
+            ("model", "info", "--wearer-height", "-1", "--wearer-mass", "70"),
+            "wearer height = -1 m is outside [1.45, 2] m",
+        ),
+        (
+            ("model", "info", "--wearer-height", "1.7"),
+            "--wearer-height and --wearer-mass must be given together",
+        ),
+        (("model", "posture", "lying"), "unknown posture 'lying'"),
+    ],
+)
 def test_bad_arguments_give_a_clear_error_and_exit_code_2(args, message):
     result = exo(*args)
     assert result.returncode == 2

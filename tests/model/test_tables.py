@@ -6,11 +6,18 @@ from solver.model import TOTAL_MASS_KG, Masses, actuators, build_model
 
 # Paper Table II, copied here independently of solver.model.limits.
 TABLE_II = {
-    "spine_x": (-0.143, 0.122), "spine_y": (-0.153, 0.153), "spine_z": (-0.056, 0.057),
-    "spine_roll": (-0.576, 0.585), "spine_pitch": (-0.576, 0.576),
-    "spine_yaw": (-1.518, 1.518), "knee": (-0.064, 0.09),
-    "hip_roll": (-0.349, 0.646), "hip_pitch": (-0.262, 0.611), "hip_yaw": (-0.349, 0.646),
-    "ankle_roll": (-0.349, 0.646), "ankle_pitch": (-0.262, 0.611),
+    "spine_x": (-0.143, 0.122),
+    "spine_y": (-0.153, 0.153),
+    "spine_z": (-0.056, 0.057),
+    "spine_roll": (-0.576, 0.585),
+    "spine_pitch": (-0.576, 0.576),
+    "spine_yaw": (-1.518, 1.518),
+    "knee": (-0.064, 0.09),
+    "hip_roll": (-0.349, 0.646),
+    "hip_pitch": (-0.262, 0.611),
+    "hip_yaw": (-0.349, 0.646),
+    "ankle_roll": (-0.349, 0.646),
+    "ankle_pitch": (-0.262, 0.611),
     "ankle_yaw": (-0.349, 0.646),
 }
 # Paper Table I: (count, kind, force N / torque Nm, max velocity, range).
@@ -21,9 +28,25 @@ TABLE_I = {
     "ankle_motor": (6, "rotary", 28.0, 7.17, (-0.436, 0.436)),
 }
 PAPER_ORDER = [
-    "spine_x", "spine_y", "spine_z", "spine_roll", "spine_pitch", "spine_yaw",
-    *[f"{side}_{kind}" for side in ("right", "left") for kind in (
-        "hip_roll", "hip_pitch", "hip_yaw", "knee", "ankle_roll", "ankle_pitch", "ankle_yaw")],
+    "spine_x",
+    "spine_y",
+    "spine_z",
+    "spine_roll",
+    "spine_pitch",
+    "spine_yaw",
+    *[
+        f"{side}_{kind}"
+        for side in ("right", "left")
+        for kind in (
+            "hip_roll",
+            "hip_pitch",
+            "hip_yaw",
+            "knee",
+            "ankle_roll",
+            "ankle_pitch",
+            "ankle_yaw",
+        )
+    ],
 ]
 
 
@@ -47,8 +70,9 @@ def test_joints_are_floating_base_plus_twenty_in_paper_order(exo):
 def test_every_joint_range_equals_table_ii(exo, name):
     kind = name.removeprefix("right_").removeprefix("left_")
     index = exo.joint_q_index(name)
-    assert (exo.model.lowerPositionLimit[index],
-            exo.model.upperPositionLimit[index]) == TABLE_II[kind]
+    assert (exo.model.lowerPositionLimit[index], exo.model.upperPositionLimit[index]) == TABLE_II[
+        kind
+    ]
 
 
 def test_knee_is_prismatic_and_the_rest_of_the_legs_revolute(exo):
@@ -65,15 +89,26 @@ def test_actuator_table_equals_table_i():
         members = [a for a in specs if group in a.name]
         assert len(members) == count, group
         for actuator in members:
-            assert (actuator.kind, actuator.limit, actuator.max_velocity,
-                    actuator.lower, actuator.upper) == (kind, limit, velocity, lower, upper)
+            assert (
+                actuator.kind,
+                actuator.limit,
+                actuator.max_velocity,
+                actuator.lower,
+                actuator.upper,
+            ) == (kind, limit, velocity, lower, upper)
 
 
 def test_actuators_follow_the_submechanism_order():
     order = [a.submechanism for a in actuators()]
-    assert order == (["S1_spine"] * 6 + ["S2_right_hip"] * 3 + ["S3_right_knee"]
-                     + ["S4_right_ankle"] * 3 + ["S5_left_hip"] * 3 + ["S6_left_knee"]
-                     + ["S7_left_ankle"] * 3)
+    assert order == (
+        ["S1_spine"] * 6
+        + ["S2_right_hip"] * 3
+        + ["S3_right_knee"]
+        + ["S4_right_ankle"] * 3
+        + ["S5_left_hip"] * 3
+        + ["S6_left_knee"]
+        + ["S7_left_ankle"] * 3
+    )
 
 
 def test_effort_limits_are_attached_to_the_model(exo):

@@ -25,8 +25,9 @@ def test_wearer_raises_the_com_plausibly(robot):
     q_loaded = posture(loaded, "standing")
     robot_com, loaded_com = robot.com_m(q), loaded.com_m(q_loaded)
     # The wearer's own CoM, recovered from the two models.
-    wearer_com = (loaded_com * loaded.total_mass_kg() - robot_com * robot.total_mass_kg()) \
-        / wearer.body_mass_kg
+    wearer_com = (
+        loaded_com * loaded.total_mass_kg() - robot_com * robot.total_mass_kg()
+    ) / wearer.body_mass_kg
     # Adult whole-body CoM is at 0.55-0.57 of stature (Winter 2009); the exoskeleton's fixed
     # leg length shifts it a little, so allow 0.50-0.62.
     assert 0.50 < wearer_com[2] / wearer.height_m < 0.62
@@ -42,11 +43,14 @@ def test_heavier_wearer_moves_the_com_further_towards_its_own():
     assert heavy[2] > light[2]
 
 
-@pytest.mark.parametrize(("height_m", "mass_kg", "message"), [
-    (-1.0, 70.0, r"wearer height = -1 m is outside \[1.45, 2\] m"),
-    (1.75, 0.0, r"wearer body mass = 0 kg is outside \[40, 120\] kg"),
-    (2.5, 70.0, r"wearer height = 2.5 m"),
-])
+@pytest.mark.parametrize(
+    ("height_m", "mass_kg", "message"),
+    [
+        (-1.0, 70.0, r"wearer height = -1 m is outside \[1.45, 2\] m"),
+        (1.75, 0.0, r"wearer body mass = 0 kg is outside \[40, 120\] kg"),
+        (2.5, 70.0, r"wearer height = 2.5 m"),
+    ],
+)
 def test_out_of_range_wearer_is_refused_with_the_field_and_bounds(height_m, mass_kg, message):
     with pytest.raises(InvalidWearer, match=message):
         Wearer(height_m, mass_kg)

@@ -22,8 +22,9 @@ def test_ipopt_stops_only_within_the_hard_tolerance() -> None:
 def test_violation_beyond_the_tolerance_names_the_group() -> None:
     check_hard_constraints({"joint ranges": 0.0, "friction cone": 1e-9}, "Solve_Succeeded")
     with pytest.raises(SolverFailed, match=r"'friction cone' violated by 0.003"):
-        check_hard_constraints({"joint ranges": 1e-9, "friction cone": 3e-3},
-                               "Maximum_Iterations_Exceeded")
+        check_hard_constraints(
+            {"joint ranges": 1e-9, "friction cone": 3e-3}, "Maximum_Iterations_Exceeded"
+        )
 
 
 @pytest.mark.slow
@@ -35,15 +36,15 @@ def test_iteration_limit_far_from_feasible_is_a_solver_failure(monkeypatch) -> N
 
 
 @pytest.mark.slow
-def test_warm_start_reports_progress_and_cancel_stops_before_the_transcription(
-        monkeypatch) -> None:
+def test_warm_start_reports_progress_and_cancel_stops_before_the_transcription(monkeypatch) -> None:
     def no_transcription(*_, **__):
         pytest.fail("the transcription was built after a cancel request")
 
     monkeypatch.setattr(casadi_backend, "_Transcription", no_transcription)
     progress: list = []
     with pytest.raises(JobCancelled):
-        casadi_backend.solve_casadi(problem("sit"), on_iteration=progress.append,
-                                    should_cancel=lambda: bool(progress))
+        casadi_backend.solve_casadi(
+            problem("sit"), on_iteration=progress.append, should_cancel=lambda: bool(progress)
+        )
     assert progress and progress[0].iteration == 1
     assert 0.0 < progress[0].fraction <= WARM_START_SHARE

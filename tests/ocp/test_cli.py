@@ -14,8 +14,7 @@ def test_exo_solve_sit_json(tmp_path, capsys) -> None:
     out = tmp_path / "sit.traj"
     assert main(["solve", "sit", "--json", "--out", str(out), "--com-drop-m", "0.05"]) == 0
     result = json.loads(capsys.readouterr().out)
-    assert {"converged", "iterations", "solve_time_s", "cost", "out", "validation"} <= \
-        set(result)
+    assert {"converged", "iterations", "solve_time_s", "cost", "out", "validation"} <= set(result)
     assert result["out"] == str(out) and out.exists()
     assert result["validation"]["passed"]
     drop = result["validation"]["checks"]["com_drop_error_m"]

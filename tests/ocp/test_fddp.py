@@ -15,8 +15,11 @@ pytestmark = pytest.mark.slow
 
 
 def checks(kind: str) -> dict:
-    return solved(kind)["validation"] if isinstance(solved(kind), dict) else \
-        solved(kind).validation["checks"]
+    return (
+        solved(kind)["validation"]
+        if isinstance(solved(kind), dict)
+        else solved(kind).validation["checks"]
+    )
 
 
 @pytest.mark.parametrize("kind", ["sit", "stand", "walk"])
@@ -44,8 +47,7 @@ def test_stand_returns_to_standing() -> None:
 def test_walk_advances_each_foot_by_two_steps_and_reports_the_com_margin() -> None:
     trajectory = solved("walk")
     for name in trajectory.sole_frames:
-        start, end = (exo().frame_placement(trajectory.q[i], name).translation
-                      for i in (0, -1))
+        start, end = (exo().frame_placement(trajectory.q[i], name).translation for i in (0, -1))
         np.testing.assert_allclose(end - start, [0.2, 0.0, 0.0], atol=0.01)
     margin = checks("walk")["min_com_support_margin_m"]
     assert margin["limit"] == 0.0 and np.isfinite(margin["value"])
@@ -62,8 +64,12 @@ def test_paper_cost_matches_the_solver_cost_without_barriers() -> None:
 def test_progress_is_reported_and_cancel_stops_the_solve() -> None:
     seen: list[int] = []
     with pytest.raises(JobCancelled) as caught:
-        solve(problem("stand"), "fddp", on_iteration=lambda p: seen.append(p.iteration),
-              should_cancel=lambda: len(seen) >= 1)
+        solve(
+            problem("stand"),
+            "fddp",
+            on_iteration=lambda p: seen.append(p.iteration),
+            should_cancel=lambda: len(seen) >= 1,
+        )
     assert seen == [1] and caught.value.iteration == 1
 
 

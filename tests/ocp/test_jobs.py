@@ -11,12 +11,20 @@ from solver.jobs import JobCancelled, MotionResult, run_motion
 from solver.trajectory import from_bytes
 
 
-def _run(kind: str, params: dict, wearer: dict | None = None, cancel_after: int | None = None,
-         ) -> tuple[MotionResult, list[dict]]:
+def _run(
+    kind: str,
+    params: dict,
+    wearer: dict | None = None,
+    cancel_after: int | None = None,
+) -> tuple[MotionResult, list[dict]]:
     progress: list[dict] = []
-    result = run_motion(kind, params, wearer=wearer, on_progress=progress.append,
-                        should_cancel=lambda: cancel_after is not None
-                        and len(progress) >= cancel_after)
+    result = run_motion(
+        kind,
+        params,
+        wearer=wearer,
+        on_progress=progress.append,
+        should_cancel=lambda: cancel_after is not None and len(progress) >= cancel_after,
+    )
     return result, progress
 
 
@@ -38,8 +46,10 @@ def test_sit_job_returns_file_hash_summary_validation_and_series() -> None:
 @pytest.mark.slow
 def test_job_with_a_wearer_uses_the_loaded_model() -> None:
     result, _ = _run("stand", {}, wearer={"height_m": 1.75, "body_mass_kg": 70.0})
-    assert from_bytes(result.trajectory_file).model_identity != \
-        from_bytes(_run("stand", {})[0].trajectory_file).model_identity
+    assert (
+        from_bytes(result.trajectory_file).model_identity
+        != from_bytes(_run("stand", {})[0].trajectory_file).model_identity
+    )
 
 
 @pytest.mark.slow
@@ -48,13 +58,16 @@ def test_cancel_raises_job_cancelled() -> None:
         _run("stand", {}, cancel_after=1)
 
 
-@pytest.mark.parametrize(("params", "wearer", "field"), [
-    ({"backend": "snopt"}, None, "backend"),
-    ({"com_drop_m": -1.0}, None, "com_drop_m"),
-    ({"steps": 4}, None, "steps"),
-    ({}, {"height_m": 3.0, "body_mass_kg": 70.0}, "wearer.height_m"),
-    ({}, {"height_m": 1.8}, "wearer.body_mass_kg"),
-])
+@pytest.mark.parametrize(
+    ("params", "wearer", "field"),
+    [
+        ({"backend": "snopt"}, None, "backend"),
+        ({"com_drop_m": -1.0}, None, "com_drop_m"),
+        ({"steps": 4}, None, "steps"),
+        ({}, {"height_m": 3.0, "body_mass_kg": 70.0}, "wearer.height_m"),
+        ({}, {"height_m": 1.8}, "wearer.body_mass_kg"),
+    ],
+)
 def test_bad_parameters_name_the_field(params: dict, wearer: dict | None, field: str) -> None:
     with pytest.raises(InvalidParameters) as caught:
         _run("sit", params, wearer)

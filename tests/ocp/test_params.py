@@ -27,8 +27,9 @@ def test_unknown_key_is_refused_with_the_known_keys() -> None:
 def test_out_of_range_value_names_field_range_and_unit() -> None:
     with pytest.raises(InvalidParameters) as caught:
         SitParams(time_step_s=0.5)
-    assert str(caught.value) == ("invalid parameter 'time_step_s': 0.5 s is outside "
-                                 "[0.005, 0.05] s")
+    assert str(caught.value) == (
+        "invalid parameter 'time_step_s': 0.5 s is outside [0.005, 0.05] s"
+    )
 
 
 @pytest.mark.parametrize("value", ["0.1", float("nan"), True])
@@ -49,8 +50,10 @@ def test_time_step_beyond_the_stable_baumgarte_loop_is_refused() -> None:
 
 def test_total_knots_are_capped_naming_the_field() -> None:
     with pytest.raises(InvalidParameters) as caught:
-        parse_params("walk", {"steps": 20, "support_duration_s": 5.0,
-                              "swing_duration_s": 5.0, "time_step_s": 0.005})
+        parse_params(
+            "walk",
+            {"steps": 20, "support_duration_s": 5.0, "swing_duration_s": 5.0, "time_step_s": 0.005},
+        )
     assert caught.value.field == "steps"
     assert "41000 time steps" in caught.value.reason and "at most 600" in caught.value.reason
     with pytest.raises(InvalidParameters, match=r"'duration_s'.*2000 time steps"):
@@ -73,9 +76,17 @@ def test_unknown_motion() -> None:
 def test_walk_schedule_alternates_support_and_swing() -> None:
     params = WalkParams(steps=4, first_foot="left")
     phases = walk_schedule(params)
-    assert [p.label for p in phases] == ["support_1", "swing_1", "support_2", "swing_2",
-                                         "support_3", "swing_3", "support_4", "swing_4",
-                                         "support_final"]
+    assert [p.label for p in phases] == [
+        "support_1",
+        "swing_1",
+        "support_2",
+        "swing_2",
+        "support_3",
+        "swing_3",
+        "support_4",
+        "swing_4",
+        "support_final",
+    ]
     assert swinging_feet(params) == ("left_sole", "right_sole", "left_sole", "right_sole")
     swing = phases[1]
     assert swing.contacts == ("right_sole",) and swing.swing_frame == "left_sole"
@@ -84,8 +95,11 @@ def test_walk_schedule_alternates_support_and_swing() -> None:
 
 
 def test_none_is_refused_except_for_the_optional_rise() -> None:
-    with pytest.raises(InvalidParameters, match=r"'com_drop_m': must be a finite number, "
-                                                r"got None"):
+    with pytest.raises(
+        InvalidParameters,
+        match=r"'com_drop_m': must be a finite number, "
+        r"got None",
+    ):
         parse_params("sit", {"com_drop_m": None})
     with pytest.raises(InvalidParameters, match="step_length_m"):
         parse_params("walk", {"step_length_m": None})

@@ -36,16 +36,31 @@ def test_cli_reports_an_actuator_limit_as_infeasible(capsys) -> None:
 
 def _coarse_sit_failing_validation(problem, backend, **_):
     trajectory = solve(problem, backend)
-    failed = {"passed": False, "checks": {"dynamics_residual": {
-        "value": 9.0, "limit": 0.5, "passed": False}}, "unavailable": {}}
+    failed = {
+        "passed": False,
+        "checks": {"dynamics_residual": {"value": 9.0, "limit": 0.5, "passed": False}},
+        "unavailable": {},
+    }
     return trajectory.with_validation(failed)
 
 
 def test_cli_exit_is_non_zero_when_validation_fails(tmp_path, capsys, monkeypatch) -> None:
     monkeypatch.setattr(cli_solve, "solve", _coarse_sit_failing_validation)
     out = tmp_path / "sit.traj"
-    code = main(["solve", "sit", "--json", "--no-plots", "--out", str(out),
-                 "--duration-s", "0.6", "--time-step-s", "0.05"])
+    code = main(
+        [
+            "solve",
+            "sit",
+            "--json",
+            "--no-plots",
+            "--out",
+            str(out),
+            "--duration-s",
+            "0.6",
+            "--time-step-s",
+            "0.05",
+        ]
+    )
     assert code == cli_solve.NOT_VALIDATED_EXIT
     result = json.loads(capsys.readouterr().out)
     assert result["validation"]["passed"] is False and out.exists()

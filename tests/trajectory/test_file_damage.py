@@ -19,16 +19,33 @@ N = 6
 
 def _trajectory(validation: dict | None = None) -> Trajectory:
     rng = np.random.default_rng(0)
-    stats = SolverStats(backend="fddp", converged=True, iterations=3, solve_time_s=0.1,
-                        cost=1.5, paper_cost=1.5, extra={"stop": 1e-4})
+    stats = SolverStats(
+        backend="fddp",
+        converged=True,
+        iterations=3,
+        solve_time_s=0.1,
+        cost=1.5,
+        paper_cost=1.5,
+        extra={"stop": 1e-4},
+    )
     return Trajectory(
-        kind="sit", time_s=np.arange(N + 1) * 0.03, q=rng.normal(size=(N + 1, 27)),
-        v=rng.normal(size=(N + 1, 26)), a=rng.normal(size=(N, 26)),
-        tau=rng.normal(size=(N, 20)), contact_wrench=rng.normal(size=(N, 2, 6)),
-        in_contact=np.ones((N, 2), dtype=bool), phases=("sit",) * N,
-        sole_frames=("right_sole", "left_sole"), joint_names=tuple(f"j{i}" for i in range(20)),
-        params={"duration_s": 0.18}, targets={"com_drop_m": 0.06}, model_identity="abc",
-        stats=stats, validation=validation)
+        kind="sit",
+        time_s=np.arange(N + 1) * 0.03,
+        q=rng.normal(size=(N + 1, 27)),
+        v=rng.normal(size=(N + 1, 26)),
+        a=rng.normal(size=(N, 26)),
+        tau=rng.normal(size=(N, 20)),
+        contact_wrench=rng.normal(size=(N, 2, 6)),
+        in_contact=np.ones((N, 2), dtype=bool),
+        phases=("sit",) * N,
+        sole_frames=("right_sole", "left_sole"),
+        joint_names=tuple(f"j{i}" for i in range(20)),
+        params={"duration_s": 0.18},
+        targets={"com_drop_m": 0.06},
+        model_identity="abc",
+        stats=stats,
+        validation=validation,
+    )
 
 
 def _with_meta(change) -> bytes:
@@ -82,22 +99,28 @@ def _list_shape(meta: dict) -> dict:
     return meta
 
 
-@pytest.mark.parametrize(("change", "message"), [
-    (_drop_kind, "lacks 'kind'"),
-    (lambda meta: [meta], "is a list, not an object"),
-    (_extra_stat, "'stats' keys"),
-    (_bool_version, "file version True is not supported"),
-    (_short_phases, "5 phase labels"),
-    (_list_shape, "shape"),
-])
+@pytest.mark.parametrize(
+    ("change", "message"),
+    [
+        (_drop_kind, "lacks 'kind'"),
+        (lambda meta: [meta], "is a list, not an object"),
+        (_extra_stat, "'stats' keys"),
+        (_bool_version, "file version True is not supported"),
+        (_short_phases, "5 phase labels"),
+        (_list_shape, "shape"),
+    ],
+)
 def test_malformed_metadata_is_refused_naming_the_problem(change, message: str) -> None:
     with pytest.raises(InvalidTrajectoryFile, match=message):
         from_bytes(_with_meta(change))
 
 
 def test_non_finite_numbers_are_written_as_json_null() -> None:
-    validation = {"passed": False, "checks": {"max_friction_ratio": {
-        "value": float("inf"), "limit": 0.7, "passed": False}}, "unavailable": {}}
+    validation = {
+        "passed": False,
+        "checks": {"max_friction_ratio": {"value": float("inf"), "limit": 0.7, "passed": False}},
+        "unavailable": {},
+    }
     payload = to_bytes(_trajectory(validation))
     with zipfile.ZipFile(io.BytesIO(payload)) as archive:
         text = archive.read("meta.json").decode()

@@ -53,8 +53,7 @@ def test_pulling_contact_force_fails_the_normal_force_check() -> None:
 
 def test_unavailable_actuator_checks_are_not_reported_as_passed() -> None:
     report = validate(exo(), solved("sit"))
-    hybrid = {"actuator_range_violation", "actuator_velocity_violation",
-              "actuator_force_violation"}
+    hybrid = {"actuator_range_violation", "actuator_velocity_violation", "actuator_force_violation"}
     assert bool(report["unavailable"]) != hybrid.issubset(report["checks"])
 
 
@@ -91,8 +90,7 @@ def test_consistent_q_v_a_pass_the_consistency_checks() -> None:
 def test_a_solve_that_did_not_converge_fails_validation() -> None:
     stats = dataclasses.replace(solved("sit").stats, converged=False)
     report = validate(exo(), _broken(stats=stats))
-    assert report["checks"]["solver_converged"] == {"value": 0.0, "limit": 1.0,
-                                                    "passed": False}
+    assert report["checks"]["solver_converged"] == {"value": 0.0, "limit": 1.0, "passed": False}
     assert not report["passed"]
 
 
@@ -128,7 +126,8 @@ def test_each_step_landing_is_checked_not_only_the_total_advance() -> None:
     landings = {label: dict(item) for label, item in walk.targets["landing_m"].items()}
     x, y, z = landings["swing_2"]["position_m"]
     landings["swing_2"]["position_m"] = [x - 0.02, y, z]  # the second step 2 cm shorter
-    moved = dataclasses.replace(walk, validation=None,
-                                targets={**walk.targets, "landing_m": landings})
+    moved = dataclasses.replace(
+        walk, validation=None, targets={**walk.targets, "landing_m": landings}
+    )
     check = validate(exo(), moved)["checks"]["max_landing_error_m"]
     assert check["value"] == pytest.approx(0.02, abs=1e-3) and not check["passed"]
