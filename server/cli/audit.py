@@ -5,8 +5,8 @@ from __future__ import annotations
 import argparse
 
 from server.audit import anchor, chain
-from server.cli.errors import CommandError
 from server.cli.options import add_data_dir, load_settings, migrated_database
+from solver.cli.errors import CommandError
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:

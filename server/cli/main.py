@@ -7,22 +7,16 @@ its parser and sets ``handler`` (a callable ``(args) -> int``) as a default.
 from __future__ import annotations
 
 import argparse
-import importlib
 import sys
 from collections.abc import Sequence
 
-from server.cli.errors import CommandError
+from server.cli import audit, migrate, up, user, worker
+from solver.cli import hybrid, model, solve
+from solver.cli.errors import CommandError
 
-COMMAND_MODULES: tuple[str, ...] = (
-    "solver.cli.model",
-    "solver.cli.solve",
-    "solver.cli.hybrid",
-    "server.cli.up",
-    "server.cli.worker",
-    "server.cli.user",
-    "server.cli.migrate",
-    "server.cli.audit",
-)
+# Every package plugs its subcommands in here, in the order `exo --help` lists them; imports
+# run one way (server -> hardware -> solver), so the root lives in the server.
+COMMAND_MODULES = (model, solve, hybrid, up, worker, user, migrate, audit)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -31,8 +25,8 @@ def build_parser() -> argparse.ArgumentParser:
         prog="exo", description="Recupera-Reha exoskeleton control stack."
     )
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
-    for module_name in COMMAND_MODULES:
-        importlib.import_module(module_name).register(subparsers)
+    for module in COMMAND_MODULES:
+        module.register(subparsers)
     return parser
 
 

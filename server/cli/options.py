@@ -8,11 +8,11 @@ from pathlib import Path
 from pydantic import ValidationError
 
 from server.audit.anchor import head_path
-from server.cli.errors import CommandError
 from server.db.engine import make_engine
 from server.db.migrate import upgrade
 from server.db.sessions import Database
 from server.settings import Settings
+from solver.cli.errors import CommandError
 
 
 def add_data_dir(parser: argparse.ArgumentParser) -> None:

@@ -11,11 +11,11 @@ from types import FrameType
 from sqlalchemy import func, select
 
 from server.accounts import create_user
-from server.cli.errors import CommandError
 from server.cli.options import add_data_dir, load_settings, migrated_database
 from server.cli.worker_supervisor import WorkerSupervisor
 from server.db.sessions import Database
 from server.models import Role, User
+from solver.cli.errors import CommandError
 
 FIRST_ADMIN = "admin"
 

@@ -9,10 +9,10 @@ import sys
 from sqlalchemy import select
 
 from server.accounts import create_user
-from server.cli.errors import CommandError
 from server.cli.options import add_data_dir, load_settings, migrated_database
 from server.models import Role, User
 from server.security.passwords import MIN_PASSWORD_LENGTH
+from solver.cli.errors import CommandError
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:

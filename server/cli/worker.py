@@ -8,10 +8,10 @@ import signal
 import sys
 from types import FrameType
 
-from server.cli.errors import CommandError
 from server.cli.options import add_data_dir, load_settings, migrated_database
 from server.errors import RunnerNotFound
 from server.queue.worker import Worker
+from solver.cli.errors import CommandError
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

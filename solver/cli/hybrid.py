@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from server.cli.errors import CommandError
+from solver.cli.errors import CommandError
 from solver.hybrid import HybridModel, HybridModelError, build_hybrid_model, sample_reachable
 from solver.hybrid.reachability import reachable_share
 

@@ -7,7 +7,7 @@ import json
 from pathlib import Path
 from typing import Any
 
-from server.cli.errors import CommandError
+from solver.cli.errors import CommandError
 from solver.model import (
     SOLE_FRAMES,
     ModelError,

@@ -17,7 +17,7 @@ from dataclasses import MISSING, fields
 from pathlib import Path
 from typing import Any
 
-from server.cli.errors import CommandError
+from solver.cli.errors import CommandError
 from solver.errors import Infeasible, InvalidParameters, SolverFailed
 from solver.jobs import DEFAULT_CASADI_CACHE_DIR, parse_wearer
 from solver.model import build_model
