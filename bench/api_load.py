@@ -40,8 +40,8 @@ from server.db.engine import make_engine
 from server.db.migrate import upgrade
 from server.db.sessions import Database
 from server.models import Role
-from server.queue.runner import RunOutput
 from server.settings import Settings
+from solver.jobs import JobCancelled, MotionResult
 
 HERE = Path(__file__).resolve().parent
 LOAD_BEFORE = ""
@@ -58,13 +58,13 @@ def run_motion(
     wearer: dict[str, float] | None,
     on_progress: Callable[[dict[str, Any]], None],
     should_cancel: Callable[[], bool],
-) -> RunOutput:
+) -> MotionResult:
     """``params["work_s"]`` [s] of work in 10 iterations, busy on the CPU (like the solver)
     or, with ``params["work"] == "sleep"``, waiting; returns a tiny trajectory."""
     work_s = float(params.get("work_s", 0.2))
     for iteration in range(10):
         if should_cancel():
-            raise RuntimeError("cancelled")
+            raise JobCancelled("cancelled")
         if params.get("work") == "sleep":
             time.sleep(work_s / 10)
         else:
@@ -80,7 +80,7 @@ def run_motion(
             }
         )
     data = f"bench {kind} {sorted(params.items())} {wearer}".encode()
-    return RunOutput(
+    return MotionResult(
         data,
         hashlib.sha256(data).hexdigest(),
         {

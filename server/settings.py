@@ -12,7 +12,7 @@ from pydantic import AliasChoices, Field, field_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
 DEFAULT_JOB_RUNNER = "solver.jobs:run_motion"
-DEFAULT_PARAMS_CHECKER = "server.motion_params:check_with_solver"
+DEFAULT_PARAMS_CHECKER = "solver.jobs:check_params"
 
 
 class Settings(BaseSettings):

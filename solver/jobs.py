@@ -1,7 +1,8 @@
-"""The worker's entry point: one motion from plain parameters to a stored, validated result.
+"""The solver's one public face for the service: check, run, result type, errors.
 
-Contract with the server (``server`` codes against exactly this)::
+Contract with the server (``server`` codes against exactly this module)::
 
+    check_params(kind, params) -> None             # POST /motions answers 422 at once
     run_motion(kind, params, *, wearer, on_progress, should_cancel) -> MotionResult
 
 kind in {"sit", "stand", "walk"}; ``params`` are the motion parameters of
@@ -11,6 +12,11 @@ kind in {"sit", "stand", "walk"}; ``params`` are the motion parameters of
 polled each iteration and True raises :class:`JobCancelled`. Bad parameters raise
 InvalidParameters(field, reason); an unreachable motion raises Infeasible(limit, detail); a
 diverged solve raises SolverFailed(backend, detail). All derive from SolverError.
+``check_params`` applies exactly the parsing that ``run_motion`` starts with.
+
+Pinocchio, Crocoddyl, CasADi and matplotlib are imported when a motion is first checked or
+run, not when this module is: the API process and the worker import the result and error
+types of this door at start-up, and those libraries cost about 1.5 s to import.
 """
 
 from __future__ import annotations
@@ -23,10 +29,8 @@ from typing import Any
 
 from solver.cache import cache_dir
 from solver.errors import Infeasible, InvalidParameters, JobCancelled, SolverError, SolverFailed
-from solver.model import ModelError, Wearer, build_model
-from solver.ocp import BACKENDS, build_problem, parse_params, solve
-from solver.trajectory import to_bytes
-from solver.trajectory.plots import downsample
+from solver.model.errors import ModelError
+from solver.model.wearer import Wearer
 
 # The casadi backend's stage derivatives take tens of seconds to build and depend only on the
 # model and the transcription; the worker keeps them here between jobs.
@@ -39,6 +43,7 @@ __all__ = [
     "MotionResult",
     "SolverError",
     "SolverFailed",
+    "check_params",
     "run_motion",
 ]
 
@@ -60,6 +65,11 @@ class MotionResult:
     summary: dict[str, Any]
     validation: dict[str, Any]
     series: dict[str, list[float]]
+
+    @property
+    def validation_passed(self) -> bool:
+        """The solver's own verdict on its trajectory (limits, start pose, replay, ...)."""
+        return bool(self.validation.get("passed", False))
 
 
 def parse_wearer(wearer: Mapping[str, Any] | None) -> Wearer | None:
@@ -89,6 +99,8 @@ def parse_wearer(wearer: Mapping[str, Any] | None) -> Wearer | None:
 
 def split_backend(params: Mapping[str, Any]) -> tuple[str, dict[str, Any]]:
     """(backend, motion parameters) from the job parameters."""
+    from solver.ocp import BACKENDS
+
     values = dict(params)
     backend = values.pop("backend", "fddp")
     if backend not in BACKENDS:
@@ -96,6 +108,17 @@ def split_backend(params: Mapping[str, Any]) -> tuple[str, dict[str, Any]]:
             "backend", f"unknown backend {backend!r}; known: {', '.join(BACKENDS)}"
         )
     return backend, values
+
+
+def check_params(kind: str, params: Mapping[str, Any]) -> tuple[str, Any]:
+    """Parse job ``params`` of motion ``kind`` as :func:`run_motion` does: (backend, parsed).
+
+    Raises InvalidParameters(field, reason) naming the first bad parameter.
+    """
+    from solver.ocp import parse_params
+
+    backend, motion_params = split_backend(params)
+    return backend, parse_params(kind, motion_params)
 
 
 def run_motion(
@@ -111,8 +134,12 @@ def run_motion(
 
     casadi_cache_dir: cache of the casadi backend's stage functions (None: no cache).
     """
-    backend, motion_params = split_backend(params)
-    parsed = parse_params(kind, motion_params)
+    from solver.model import build_model
+    from solver.ocp import build_problem, solve
+    from solver.trajectory import to_bytes
+    from solver.trajectory.plots import downsample
+
+    backend, parsed = check_params(kind, params)
     exo = build_model(parse_wearer(wearer))
     problem = build_problem(exo, parsed)
     trajectory = solve(

@@ -1,19 +1,21 @@
 """Resolving the configured job runner and reading what it returns or raises.
 
-The solver's ``MotionResult`` is read by attribute (a mapping works too), and its errors
-by their documented attributes, so the worker needs no import of ``solver``.
+The runner is pluggable (``Settings.job_runner``, default ``solver.jobs:run_motion``) but
+its contract is the solver's one door, :mod:`solver.jobs`: it returns a ``MotionResult``
+and raises ``JobCancelled`` when told to cancel.
 """
 
 from __future__ import annotations
 
 import hashlib
 import importlib
-from collections.abc import Callable, Mapping
-from dataclasses import dataclass
+from collections.abc import Callable
+from dataclasses import replace
 from typing import Any, Protocol
 
 from server.errors import RunnerNotFound
 from server.queue.json_safe import json_safe
+from solver.jobs import JobCancelled, MotionResult
 
 
 class JobRunner(Protocol):
@@ -27,7 +29,7 @@ class JobRunner(Protocol):
         wearer: dict[str, float] | None,
         on_progress: Callable[[dict[str, Any]], None],
         should_cancel: Callable[[], bool],
-    ) -> Any: ...
+    ) -> MotionResult: ...
 
 
 def resolve_runner(import_path: str) -> JobRunner:
@@ -43,43 +45,25 @@ def resolve_runner(import_path: str) -> JobRunner:
     return runner
 
 
-@dataclass(frozen=True)
-class RunOutput:
-    """The parts of a ``MotionResult`` the service stores."""
-
-    trajectory_file: bytes
-    content_hash: str
-    summary: dict[str, Any]
-    validation: dict[str, Any]
-    series: dict[str, list[float]]
-
-    @property
-    def validation_passed(self) -> bool:
-        """The solver's own verdict on its trajectory (limits, start pose, ...)."""
-        return bool(self.validation.get("passed", False))
-
-
 class MalformedResult(ValueError):
     """The runner returned something that is not a usable ``MotionResult``."""
 
 
-def read_result(result: Any) -> RunOutput:
-    """Read a ``MotionResult`` and check that ``content_hash`` is the file's SHA-256."""
-
-    def part(name: str) -> Any:
-        value = result.get(name) if isinstance(result, Mapping) else getattr(result, name, None)
-        if value is None:
-            raise MalformedResult(f"result has no {name!r}")
-        return value
-
-    data = bytes(part("trajectory_file"))
-    digest = hashlib.sha256(data).hexdigest()
-    if part("content_hash") != digest:
+def read_result(result: Any) -> MotionResult:
+    """Check a runner's ``MotionResult`` (type, SHA-256, storable JSON) and return it cleaned."""
+    if not isinstance(result, MotionResult):
+        raise MalformedResult(f"runner returned {type(result).__name__}, not a MotionResult")
+    data = bytes(result.trajectory_file)
+    if result.content_hash != hashlib.sha256(data).hexdigest():
         raise MalformedResult("content_hash is not the SHA-256 of trajectory_file")
     try:
-        series = {str(key): [float(v) for v in values] for key, values in part("series").items()}
-        return RunOutput(
-            data, digest, json_safe(part("summary")), json_safe(part("validation")), series
+        series = {str(key): [float(v) for v in values] for key, values in result.series.items()}
+        return replace(
+            result,
+            trajectory_file=data,
+            summary=json_safe(result.summary),
+            validation=json_safe(result.validation),
+            series=series,
         )
     except (TypeError, ValueError, AttributeError) as error:
         raise MalformedResult(f"result is not storable: {error}") from error
@@ -96,5 +80,5 @@ def describe_error(error: Exception) -> dict[str, Any]:
 
 
 def is_cancellation(error: Exception) -> bool:
-    """Whether ``error`` is the runner's ``JobCancelled`` (by name: no solver import)."""
-    return type(error).__name__ == "JobCancelled"
+    """Whether ``error`` is the runner's answer to ``should_cancel`` (``JobCancelled``)."""
+    return isinstance(error, JobCancelled)

@@ -3,7 +3,8 @@
 It sleeps in ``params["steps"]`` steps of ``params["step_s"]`` [s], reports progress each
 step, honours ``should_cancel`` and appends ``start``/``finish`` lines (tag, pid) to the
 ledger file named by ``EXO_TEST_LEDGER`` with an fsync, so tests can count executions of
-each job across processes, including ones killed with SIGKILL.
+each job across processes, including ones killed with SIGKILL. It speaks the contract of the
+solver's door, :mod:`solver.jobs` (its result type and errors).
 """
 
 from __future__ import annotations
@@ -15,32 +16,9 @@ import sqlite3
 import threading
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
 from typing import Any
 
-
-class JobCancelled(Exception):
-    """Raised when ``should_cancel`` returned True (named like the solver's)."""
-
-
-class InvalidParameters(Exception):
-    """Bad parameters, with the field and the reason (like the solver's)."""
-
-    def __init__(self, field: str, reason: str) -> None:
-        super().__init__(f"{field}: {reason}")
-        self.field = field
-        self.reason = reason
-
-
-@dataclass(frozen=True)
-class MotionResult:
-    """Shaped like ``solver.jobs.MotionResult``."""
-
-    trajectory_file: bytes
-    content_hash: str
-    summary: dict[str, Any]
-    validation: dict[str, Any]
-    series: dict[str, list[float]]
+from solver.jobs import InvalidParameters, JobCancelled, MotionResult
 
 
 def _ledger(event: str, tag: str) -> None:

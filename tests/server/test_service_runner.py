@@ -1,13 +1,11 @@
-"""Reading the runner's results and errors tolerantly, and resolving the runner path."""
+"""Reading the runner's results (the solver's ``MotionResult``) and errors; resolving it."""
 
 from __future__ import annotations
 
 import hashlib
-from types import SimpleNamespace
 
 import numpy as np
 import pytest
-import service_runner
 from pydantic import ValidationError
 
 from server.errors import RunnerNotFound
@@ -19,11 +17,12 @@ from server.queue.runner import (
     resolve_runner,
 )
 from server.settings import Settings
+from solver.jobs import InvalidParameters, JobCancelled, MotionResult
 
 DATA = b"EXOTRAJ 1\n{}\n"
 
 
-def _result(**overrides: object) -> SimpleNamespace:
+def _result(**overrides: object) -> MotionResult:
     fields = {
         "trajectory_file": DATA,
         "content_hash": hashlib.sha256(DATA).hexdigest(),
@@ -40,10 +39,10 @@ def _result(**overrides: object) -> SimpleNamespace:
         },
         "series": {"t": np.linspace(0, 1, 3), "knee": (0.1, 0.2, 0.3)},
     }
-    return SimpleNamespace(**(fields | overrides))
+    return MotionResult(**(fields | overrides))
 
 
-def test_results_are_read_by_attribute_or_key_and_made_json_safe() -> None:
+def test_results_are_checked_and_made_json_safe() -> None:
     output = read_result(_result())
     assert output.summary == {
         "converged": True,
@@ -54,14 +53,19 @@ def test_results_are_read_by_attribute_or_key_and_made_json_safe() -> None:
     }
     assert output.validation["checks"]["v"] == {"value": 1.0, "limit": "inf", "passed": True}
     assert output.series == {"t": [0.0, 0.5, 1.0], "knee": [0.1, 0.2, 0.3]}
-    assert read_result(vars(_result())).content_hash == output.content_hash
+    assert isinstance(output, MotionResult) and output.validation_passed
+
+
+def test_anything_but_the_solvers_result_type_is_refused() -> None:
+    with pytest.raises(MalformedResult, match="returned dict, not a MotionResult"):
+        read_result(vars(_result()))
 
 
 @pytest.mark.parametrize(
     "overrides, message",
     [
         ({"content_hash": "0" * 64}, "content_hash is not the SHA-256"),
-        ({"series": None}, "no 'series'"),
+        ({"series": None}, "not storable"),
         ({"summary": {"x": object()}}, "cannot store a object"),
     ],
 )
@@ -71,14 +75,19 @@ def test_malformed_results_are_refused_with_the_reason(overrides: dict, message:
 
 
 def test_errors_carry_the_solvers_details() -> None:
-    error = service_runner.InvalidParameters("duration_s", "must be positive")
+    error = InvalidParameters("duration_s", "must be positive")
     assert describe_error(error) == {
         "type": "InvalidParameters",
         "message": str(error),
         "field": "duration_s",
         "reason": "must be positive",
     }
-    assert is_cancellation(service_runner.JobCancelled())
+
+
+def test_only_the_solvers_cancellation_type_is_a_cancellation() -> None:
+    namesake = type("JobCancelled", (Exception,), {})  # the same name is not the same type
+    assert is_cancellation(JobCancelled("stop"))
+    assert not is_cancellation(namesake())
     assert not is_cancellation(RuntimeError())
 
 

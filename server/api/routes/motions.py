@@ -45,7 +45,7 @@ def _public(job: Job) -> MotionPublic:
 def _check_params(request: Request, body: MotionCreate) -> None:
     try:
         request.app.state.params_checker(body.type.value, dict(body.params))
-    except Exception as error:  # the checker's own error type: read by its attributes
+    except Exception as error:  # a checker's InvalidParameters becomes a 422; others propagate
         bad = invalid_field(error)
         if bad is None:
             raise
