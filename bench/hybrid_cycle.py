@@ -23,7 +23,13 @@ from collections.abc import Callable  # noqa: E402
 import numpy as np  # noqa: E402
 from scipy.linalg import lu_factor, lu_solve  # noqa: E402
 
-from solver.hybrid import HybridModel, build_hybrid_model, sample_reachable  # noqa: E402
+from solver.hybrid import (  # noqa: E402
+    HybridModel,
+    actuation_inverse_dynamics,
+    actuation_inverse_dynamics_fixed,
+    build_hybrid_model,
+    sample_reachable,
+)
 
 RATE_HZ = 1000.0
 
@@ -115,11 +121,11 @@ def main() -> None:
     extra = [0]
 
     def cycle(k: int) -> None:
-        hybrid.actuation_inverse_dynamics_fixed(y[k], yd[k], ydd[k])
+        actuation_inverse_dynamics_fixed(hybrid, y[k], yd[k], ydd[k])
         extra[0] += hybrid.last_iterations > 1
 
     def floating(k: int) -> None:
-        hybrid.actuation_inverse_dynamics(*base, y[k], yd[k], ydd[k], wrenches)
+        actuation_inverse_dynamics(hybrid, *base, y[k], yd[k], ydd[k], wrenches)
 
     def resolve(k: int) -> None:
         hybrid.resolve(y[k], yd[k], ydd[k], check_actuators=False)

@@ -1,18 +1,19 @@
-"""Alembic environment: runs on the connection handed in by :mod:`server.db.migrate`."""
+"""Alembic environment: runs on the connection handed in by :mod:`server.db.migrate`.
+
+Migrations import nothing from the service (a revision must not change when the models do):
+the runner hands in the connection and the models' metadata (for autogenerate).
+"""
 
 from __future__ import annotations
 
 from alembic import context
 from sqlalchemy import Connection
 
-import server.models  # noqa: F401  (registers every table on the metadata)
-from server.db.base import Base
-
 
 def _run(connection: Connection) -> None:
     context.configure(
         connection=connection,
-        target_metadata=Base.metadata,
+        target_metadata=context.config.attributes.get("target_metadata"),
         render_as_batch=connection.dialect.name == "sqlite",
         compare_type=True,
     )

@@ -24,6 +24,7 @@ from server.api.routes import (
     users,
 )
 from server.audit.anchor import head_path
+from server.audit.chain import anchored
 from server.db.engine import make_engine
 from server.db.sessions import Database
 from server.motion_params import resolve_params_checker
@@ -40,7 +41,7 @@ def console_static_dir(settings: Settings) -> Path:
 
 def create_app(settings: Settings, database: Database | None = None) -> FastAPI:
     """Build the API for ``settings``; the database must already be migrated."""
-    db = database or Database(make_engine(settings), audit_head=head_path(settings.data_dir))
+    db = database or anchored(Database(make_engine(settings)), head_path(settings.data_dir))
 
     @asynccontextmanager
     async def lifespan(_app: FastAPI) -> AsyncIterator[None]:

@@ -11,12 +11,14 @@ from __future__ import annotations
 import hashlib
 import json
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 from sqlalchemy import select, text
 from sqlalchemy.orm import Session
 
-from server.audit.anchor import ChainHead
+from server.audit.anchor import ChainHead, advance_head
+from server.db.sessions import Database
 from server.db.types import utc_now
 from server.models import AuditEntry, User
 
@@ -25,6 +27,23 @@ GENESIS = "0" * 64
 _PG_AUDIT_LOCK_KEY = 0x45584F41
 # session.info key: the heads appended in the open transaction, anchored after its commit.
 PENDING_HEADS = "exo_audit_pending_heads"
+
+
+def anchored(db: Database, audit_head: Path) -> Database:
+    """``db``, with the newest audit entry of every committed transaction anchored in the
+    ``audit_head`` file (:mod:`server.audit.anchor`); a rolled-back one anchors nothing."""
+
+    def anchor_appended(session: Session) -> None:
+        heads: list[ChainHead] = session.info.pop(PENDING_HEADS, [])
+        if heads:
+            advance_head(audit_head, max(heads, key=lambda head: head.id))
+
+    def forget_appended(session: Session) -> None:
+        session.info.pop(PENDING_HEADS, None)
+
+    db.listen("after_commit", anchor_appended)
+    db.listen("after_rollback", forget_appended)
+    return db
 
 
 def _entry_body(entry: AuditEntry) -> bytes:

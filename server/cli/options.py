@@ -8,6 +8,7 @@ from pathlib import Path
 from pydantic import ValidationError
 
 from server.audit.anchor import head_path
+from server.audit.chain import anchored
 from server.db.engine import make_engine
 from server.db.migrate import upgrade
 from server.db.sessions import Database
@@ -35,4 +36,4 @@ def migrated_database(settings: Settings) -> Database:
     """The database of ``settings``, migrated to the newest revision."""
     engine = make_engine(settings)
     upgrade(engine)
-    return Database(engine, audit_head=head_path(settings.data_dir))
+    return anchored(Database(engine), head_path(settings.data_dir))

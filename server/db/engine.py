@@ -59,8 +59,3 @@ def _make_sqlite_engine(settings: Settings, database: str | None) -> Engine:
         connection.exec_driver_sql("BEGIN" if kind == "read" else "BEGIN IMMEDIATE")
 
     return engine
-
-
-def is_sqlite(engine: Engine) -> bool:
-    """Whether ``engine`` talks to SQLite (no row locks; the database lock serialises)."""
-    return engine.dialect.name == "sqlite"

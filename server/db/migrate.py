@@ -11,6 +11,8 @@ from alembic.script import ScriptDirectory
 from sqlalchemy import Engine
 
 import migrations
+import server.models  # noqa: F401  (registers every table on the metadata)
+from server.db.base import Base
 
 # ``__path__`` rather than ``__file__``: it works for a regular and an editable install alike.
 ALEMBIC_INI = Path(next(iter(migrations.__path__))) / "alembic.ini"
@@ -20,6 +22,7 @@ def _config(engine: Engine, connection: object) -> Config:
     config = Config(str(ALEMBIC_INI))
     config.set_main_option("sqlalchemy.url", engine.url.render_as_string(hide_password=False))
     config.attributes["connection"] = connection
+    config.attributes["target_metadata"] = Base.metadata
     return config
 
 

@@ -10,7 +10,13 @@ import numpy as np
 import pinocchio as pin
 
 from solver.cli.errors import CommandError
-from solver.hybrid import HybridModel, HybridModelError, build_hybrid_model, sample_reachable
+from solver.hybrid import (
+    HybridModel,
+    HybridModelError,
+    actuation_inverse_dynamics_fixed,
+    build_hybrid_model,
+    sample_reachable,
+)
 from solver.hybrid.reachability import reachable_share
 
 
@@ -60,7 +66,7 @@ def hybrid_check(hybrid: HybridModel, samples: int, seed: int) -> dict[str, Any]
         worst["Kg_minus_k"] = max(
             worst["Kg_minus_k"], float(np.abs(K @ (motion.qdd - G @ ydd) - k).max())
         )
-        u = hybrid.actuation_inverse_dynamics_fixed(y, yd, ydd)
+        u = actuation_inverse_dynamics_fixed(hybrid, y, yd, ydd)
         base = np.array([0, 0, 0, 0, 0, 0, 1.0])
         tau_q = pin.rnea(
             hybrid.model,

@@ -1,9 +1,10 @@
 """Full series-parallel hybrid model of the exoskeleton (paper Sec. II-A to II-C).
 
-``build_hybrid_model()`` gives a `HybridModel`: ``resolve(y, yd, ydd)`` (q = gamma(y),
-qd = G yd, qdd = G ydd + g in the joint order of spanning_tree.urdf), actuator positions,
-velocities and Jacobian, forward kinematics from actuator positions and inverse dynamics in
-actuation space; ``export_model`` writes the URDFs and closures.yaml. docs/hybrid-model.md
+``build_hybrid_model()`` (or the process's shared copy, ``shared_hybrid_model(exo)``) gives a
+`HybridModel`: ``resolve(y, yd, ydd)`` (q = gamma(y), qd = G yd, qdd = G ydd + g in the joint
+order of spanning_tree.urdf), actuator positions, velocities and Jacobian and forward
+kinematics from actuator positions; ``actuation_inverse_dynamics(hybrid, ...)`` gives the
+actuator forces; ``export_model`` writes the URDFs and closures.yaml. docs/hybrid-model.md
 has the topology, the counts and the design reasoning.
 """
 
@@ -13,6 +14,7 @@ from solver.hybrid.actuation_dynamics import (
     actuation_inverse_dynamics_details,
     actuation_inverse_dynamics_fixed,
 )
+from solver.hybrid.build import build_hybrid_model, shared_hybrid_model
 from solver.hybrid.errors import (
     ActuatorOutOfRange,
     AssemblyModeError,
@@ -25,7 +27,7 @@ from solver.hybrid.errors import (
     UnknownFrame,
 )
 from solver.hybrid.export import closures, export_model
-from solver.hybrid.hybrid_model import HybridModel, Resolution, build_hybrid_model
+from solver.hybrid.hybrid_model import HybridModel, Resolution
 from solver.hybrid.reachability import reachable_share, sample_reachable
 
 __all__ = [
@@ -49,4 +51,5 @@ __all__ = [
     "export_model",
     "reachable_share",
     "sample_reachable",
+    "shared_hybrid_model",
 ]

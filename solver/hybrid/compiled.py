@@ -29,8 +29,9 @@ SOURCE_NAME = "hybrid.c"
 class CompiledFunction:
     """One generated C function with dense, preallocated input and output buffers.
 
-    Fill ``inputs[i]`` in place, call, read ``outputs[j]`` (matrices are column-major: use
-    `matrix`). Not thread-safe: each thread needs its own instance.
+    Buffers are named as the CasADi function names its inputs and outputs (for example
+    ``inputs["y"]``, ``outputs["q"]``): fill inputs in place, call, read outputs (matrices
+    are column-major: use `matrix`). Not thread-safe: each thread needs its own instance.
     """
 
     def __init__(self, library: ctypes.CDLL, function: ca.Function):
@@ -41,16 +42,20 @@ class CompiledFunction:
         sizes = [ctypes.c_longlong() for _ in range(4)]
         work(*(ctypes.byref(s) for s in sizes))
         n_arg, n_res, n_iw, n_w = (int(s.value) for s in sizes)
-        self.inputs = [np.zeros(function.nnz_in(i)) for i in range(function.n_in())]
-        self.outputs = [np.zeros(function.nnz_out(i)) for i in range(function.n_out())]
-        self._shapes = [function.size_out(i) for i in range(function.n_out())]
+        self.inputs = {
+            function.name_in(i): np.zeros(function.nnz_in(i)) for i in range(function.n_in())
+        }
+        self.outputs = {
+            function.name_out(i): np.zeros(function.nnz_out(i)) for i in range(function.n_out())
+        }
+        self._shapes = {function.name_out(i): function.size_out(i) for i in range(function.n_out())}
         self._iw = np.zeros(max(n_iw, 1), dtype=np.int64)
         self._w = np.zeros(max(n_w, 1))
         pointers = lambda arrays, n: (ctypes.c_void_p * max(n, 1))(  # noqa: E731
             *[a.ctypes.data for a in arrays], *([None] * (n - len(arrays)))
         )
-        self._arg = pointers(self.inputs, n_arg)
-        self._res = pointers(self.outputs, n_res)
+        self._arg = pointers(list(self.inputs.values()), n_arg)
+        self._res = pointers(list(self.outputs.values()), n_res)
         self._iw_p = self._iw.ctypes.data_as(ctypes.c_void_p)
         self._w_p = self._w.ctypes.data_as(ctypes.c_void_p)
 
@@ -58,10 +63,10 @@ class CompiledFunction:
         """Evaluate with the current input buffers into the output buffers."""
         self._entry(self._arg, self._res, self._iw_p, self._w_p, 0)
 
-    def matrix(self, index: int) -> np.ndarray:
-        """Output ``index`` as a (rows x cols) array view."""
-        rows, cols = self._shapes[index]
-        return self.outputs[index].reshape((cols, rows)).T
+    def matrix(self, name: str) -> np.ndarray:
+        """Output ``name`` as a (rows x cols) array view."""
+        rows, cols = self._shapes[name]
+        return self.outputs[name].reshape((cols, rows)).T
 
 
 def _sidecar(target: Path) -> Path:

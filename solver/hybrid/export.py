@@ -15,7 +15,8 @@ from typing import Any
 
 import yaml
 
-from solver.hybrid.hybrid_model import HybridModel, build_hybrid_model
+from solver.hybrid.build import build_hybrid_model
+from solver.hybrid.hybrid_model import HybridModel
 from solver.model import ExoModel
 
 

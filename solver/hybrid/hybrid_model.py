@@ -1,8 +1,9 @@
 """The full series-parallel hybrid model: explicit loop closures, both kinematic directions.
 
-`build_hybrid_model()` assembles the spanning tree (148-joint topology of the paper, see
-docs/hybrid-model.md for our counts), compiles its CasADi functions to C once per geometry
-and returns a `HybridModel`. Units: m and rad for positions, N and Nm for forces.
+A `HybridModel` holds the spanning tree (122 joints: the paper's 148 less the idle degrees of
+freedom no constraint fixes, see docs/hybrid-model.md) and its compiled CasADi functions;
+`solver.hybrid.build` assembles and compiles one. Units: m and rad for positions, N and Nm
+for forces.
 """
 
 from __future__ import annotations
@@ -14,9 +15,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from solver.cache import cache_dir
-from solver.hybrid.assembly import assemble
-from solver.hybrid.compiled import CompiledFunction, load, load_or_rebuild
+from solver.hybrid.compiled import CompiledFunction
 from solver.hybrid.errors import (
     ActuatorOutOfRange,
     AssemblyModeError,
@@ -26,12 +25,10 @@ from solver.hybrid.errors import (
     OutOfRange,
     UnknownFrame,
 )
-from solver.hybrid.explicit_model import build_functions
 from solver.hybrid.input_checks import real_vector as _vector
-from solver.hybrid.mass_distribution import match_tree_abstraction
 from solver.hybrid.spanning_tree import SpanningTree, to_pinocchio, to_urdf
-from solver.hybrid.spine_stewart import SPINE_MAX_CONDITION, StewartGeometry, layout
-from solver.model import ExoModel, build_model
+from solver.hybrid.spine_stewart import SPINE_MAX_CONDITION
+from solver.model import ExoModel
 from solver.model.limits import actuators, independent_joint_names, joint_range
 
 RESIDUAL_TOLERANCE_M = 1e-12  # ||phi|| per submechanism accepted as closed
@@ -97,8 +94,10 @@ class HybridModel:
         self._q_design = np.zeros(len(self.joint_names))
         self.last_iterations = 0  # resolve_cycle calls (Newton steps) of the last resolution
         design = self._solve(_ZERO, _ZERO, _ZERO, self._q_design, False)
-        self._q_design = design[0].copy()
-        self._spine_mode = float(np.sign(design[8][0]))  # sign(det J) of the built platform
+        self._q_design = design["q"].copy()
+        self._spine_mode = float(
+            np.sign(design["spine_mode"][0])
+        )  # sign(det J) of the built platform
 
     # -- counts -------------------------------------------------------------------------
     @property
@@ -151,7 +150,7 @@ class HybridModel:
     # -- explicit constraints -----------------------------------------------------------
     def _solve(
         self, y: np.ndarray, yd: np.ndarray, ydd: np.ndarray, q_warm: np.ndarray, predict: bool
-    ) -> list[np.ndarray]:
+    ) -> dict[str, np.ndarray]:
         """Run resolve_cycle until every submechanism closes; returns its output buffers.
 
         With ``predict`` the inputs y_warm and G_warm already hold the previous cycle's y and
@@ -159,37 +158,37 @@ class HybridModel:
         """
         f = self._resolve
         inputs = f.inputs
-        np.copyto(inputs[0], y)
-        np.copyto(inputs[1], yd)
-        np.copyto(inputs[2], ydd)
-        if q_warm is not inputs[3]:
-            np.copyto(inputs[3], q_warm)
+        np.copyto(inputs["y"], y)
+        np.copyto(inputs["yd"], yd)
+        np.copyto(inputs["ydd"], ydd)
+        if q_warm is not inputs["q_warm"]:
+            np.copyto(inputs["q_warm"], q_warm)
         if not predict:
-            np.copyto(inputs[4], y)
+            np.copyto(inputs["y_warm"], y)
         f()
         iterations = 1
-        residual = f.outputs[3]
+        residual = f.outputs["residual"]
         while not residual.max() <= RESIDUAL_TOLERANCE_M:
             if iterations >= MAX_ITERATIONS or not np.isfinite(residual).all():
                 worst = int(np.argmax(np.where(np.isfinite(residual), residual, np.inf)))
                 # a failed solve must not seed the next one: fall back to the design pose
-                np.copyto(inputs[3], self._q_design)
-                inputs[4][:] = np.inf
+                np.copyto(inputs["q_warm"], self._q_design)
+                inputs["y_warm"][:] = np.inf
                 raise LoopClosureError(
                     self.submechanisms[worst].name,
                     float(residual[worst]),
                     iterations,
                     RESIDUAL_TOLERANCE_M,
                 )
-            np.copyto(inputs[3], f.outputs[0])
-            np.copyto(inputs[4], y)
+            np.copyto(inputs["q_warm"], f.outputs["q"])
+            np.copyto(inputs["y_warm"], y)
             f()
             iterations += 1
         self.last_iterations = iterations
         # the next call predicts from this solution: keep q, y and G in the input buffers
-        np.copyto(inputs[3], f.outputs[0])
-        np.copyto(inputs[4], y)
-        np.copyto(inputs[5], f.outputs[4])
+        np.copyto(inputs["q_warm"], f.outputs["q"])
+        np.copyto(inputs["y_warm"], y)
+        np.copyto(inputs["G_warm"], f.outputs["G"])
         return f.outputs
 
     def _cycle(
@@ -199,7 +198,7 @@ class HybridModel:
         ydd: np.ndarray,
         check_actuators: bool = False,
         check_mode: bool = True,
-    ) -> list[np.ndarray]:
+    ) -> dict[str, np.ndarray]:
         """Warm-started resolution from the last solution (or the design configuration).
 
         ``check_actuators``: raise ActuatorOutOfRange outside Table I (tested first);
@@ -207,14 +206,14 @@ class HybridModel:
         another assembly mode or its twist-Jacobian condition is above SPINE_MAX_CONDITION.
         """
         f = self._resolve
-        if np.abs(y - f.inputs[4]).max() <= WARM_START_RADIUS:
-            out = self._solve(y, yd, ydd, f.inputs[3], True)
+        if np.abs(y - f.inputs["y_warm"]).max() <= WARM_START_RADIUS:
+            out = self._solve(y, yd, ydd, f.inputs["q_warm"], True)
         else:
-            f.inputs[5][:] = 0.0
+            f.inputs["G_warm"][:] = 0.0
             out = self._solve(y, yd, ydd, self._q_design, False)
         if check_actuators:
-            self.check_actuators(out[5])
-        determinant, condition = out[8]
+            self.check_actuators(out["act"])
+        determinant, condition = out["spine_mode"]
         if check_mode and not (
             determinant * self._spine_mode > 0.0 and condition <= SPINE_MAX_CONDITION
         ):
@@ -244,7 +243,7 @@ class HybridModel:
         yd = _ZERO if yd is None else _vector("yd", yd, 20)
         ydd = _ZERO if ydd is None else _vector("ydd", ydd, 20)
         out = self._cycle(y, yd, ydd, check_actuators)
-        return Resolution(out[0].copy(), out[1].copy(), out[2].copy())
+        return Resolution(out["q"].copy(), out["qd"].copy(), out["qdd"].copy())
 
     def explicit_constraints(
         self, y: object, yd: object | None = None
@@ -253,7 +252,7 @@ class HybridModel:
         y = self.check_independent(y)
         yd = np.zeros(20) if yd is None else _vector("yd", yd, 20)
         out = self._cycle(y, yd, np.zeros(20))
-        return out[0].copy(), self._resolve.matrix(4).copy(), out[2].copy()
+        return out["q"].copy(), self._resolve.matrix("G").copy(), out["qdd"].copy()
 
     def implicit_constraints(
         self, q: object, qd: object | None = None
@@ -261,26 +260,26 @@ class HybridModel:
         """phi(q) (102, m), K = dphi/dq (102 x n) and k = -Kd qd (102), stacked S1..S7."""
         n = len(self.joint_names)
         f = self._implicit
-        f.inputs[0][:] = _vector("q", q, n)
-        f.inputs[1][:] = np.zeros(n) if qd is None else _vector("qd", qd, n)
+        f.inputs["q"][:] = _vector("q", q, n)
+        f.inputs["qd"][:] = np.zeros(n) if qd is None else _vector("qd", qd, n)
         f()
-        return f.outputs[0].copy(), f.matrix(1).copy(), f.outputs[2].copy()
+        return f.outputs["phi"].copy(), f.matrix("K").copy(), f.outputs["k"].copy()
 
     # -- actuator space -----------------------------------------------------------------
     def actuator_positions(self, y: object) -> np.ndarray:
         """The 20 actuator positions (Table I order; m for linear, rad for rotary)."""
         self.resolve(y)
-        return self._resolve.outputs[5].copy()
+        return self._resolve.outputs["act"].copy()
 
     def actuator_velocities(self, y: object, yd: object) -> np.ndarray:
         """Actuator velocities G_a yd (m/s, rad/s) in Table I order."""
         self.resolve(y, yd)
-        return self._resolve.outputs[6].copy()
+        return self._resolve.outputs["act_d"].copy()
 
     def actuator_jacobian(self, y: object) -> np.ndarray:
         """d(actuator positions)/dy, 20 x 20, block-diagonal over S1..S7."""
         self.resolve(y)
-        return self._resolve.matrix(4)[self.actuated_index, :].copy()
+        return self._resolve.matrix("G")[self.actuated_index, :].copy()
 
     def independent_from_actuators(
         self, actuator_positions: object, y_guess: object | None = None
@@ -299,7 +298,7 @@ class HybridModel:
         self.check_actuators(act)
         if y_guess is not None:
             guess = self.check_independent(y_guess, "y_guess")
-            start = self._cycle(guess, _ZERO, _ZERO, check_mode=False)[0].copy()
+            start = self._cycle(guess, _ZERO, _ZERO, check_mode=False)["q"].copy()
             q = self._forward_solve(act, start)
         else:
             # continuation from the design configuration keeps the assembly mode of every
@@ -317,37 +316,37 @@ class HybridModel:
     def _forward_solve(self, act: np.ndarray, q_start: np.ndarray) -> np.ndarray:
         """Newton with the actuated joints fixed at ``act`` from ``q_start``; returns q."""
         f = self._forward
-        f.inputs[0][:], f.inputs[1][:] = act, q_start
+        f.inputs["act"][:], f.inputs["q_warm"][:] = act, q_start
         f()
         iterations = 1
-        while not f.outputs[1].max() <= RESIDUAL_TOLERANCE_M:  # NaN stays in the loop
-            if iterations >= MAX_ITERATIONS or not np.all(np.isfinite(f.outputs[1])):
-                worst = int(np.nanargmax(np.nan_to_num(f.outputs[1], nan=np.inf)))
+        while not f.outputs["residual"].max() <= RESIDUAL_TOLERANCE_M:  # NaN stays in the loop
+            if iterations >= MAX_ITERATIONS or not np.all(np.isfinite(f.outputs["residual"])):
+                worst = int(np.nanargmax(np.nan_to_num(f.outputs["residual"], nan=np.inf)))
                 raise LoopClosureError(
                     self.submechanisms[worst].name,
-                    float(f.outputs[1][worst]),
+                    float(f.outputs["residual"][worst]),
                     iterations,
                     RESIDUAL_TOLERANCE_M,
                 )
-            f.inputs[1][:] = f.outputs[0]
+            f.inputs["q_warm"][:] = f.outputs["q"]
             f()
             iterations += 1
         # one more step: the residual tolerance is on m of leg, the result is wanted to
         # 1e-9 rad of joint after the mechanism's gain, and a closed step is nearly free
-        f.inputs[1][:] = f.outputs[0]
+        f.inputs["q_warm"][:] = f.outputs["q"]
         f()
-        return f.outputs[0].copy()
+        return f.outputs["q"].copy()
 
     # -- dynamics -----------------------------------------------------------------------
     @property
     def last_G(self) -> np.ndarray:
         """G (n x 20) of the last resolution, a view of the real-time buffer."""
-        return self._resolve.matrix(4)
+        return self._resolve.matrix("G")
 
     @property
     def last_P(self) -> np.ndarray:
         """P = G_a^-T G^T (20 x n) of the last resolution: u = P tau_q (virtual power)."""
-        return self._resolve.matrix(7)
+        return self._resolve.matrix("P")
 
     def external_forces(self, wrenches: dict[str, object] | None) -> pin.StdVec_Force:
         """Per-joint forces for `pinocchio.rnea` from wrenches in their frames (LOCAL).
@@ -393,7 +392,7 @@ class HybridModel:
         out = self._cycle(y, _vector("yd", yd, 20), _vector("ydd", ydd, 20), True)
         q, v, a = self._motion
         for buffer, base_part, tree_part in zip(
-            self._motion, base or self._fixed_base, out[:3], strict=True
+            self._motion, base or self._fixed_base, (out["q"], out["qd"], out["qdd"]), strict=True
         ):
             np.copyto(buffer[: len(base_part)], base_part)
             np.copyto(buffer[len(base_part) :], tree_part)
@@ -403,43 +402,3 @@ class HybridModel:
     def fixed_base(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Base q (identity placement), v and a (zero) of the fixed-base variant."""
         return self._fixed_base
-
-    def actuation_inverse_dynamics(
-        self,
-        base_q: object,
-        base_v: object,
-        base_a: object,
-        y: object,
-        yd: object,
-        ydd: object,
-        contact_wrenches: dict[str, object] | None = None,
-    ) -> np.ndarray:
-        """Actuator forces/torques u (20; N, Nm) for a floating-base motion, u = P tau_q.
-
-        See `solver.hybrid.actuation_dynamics` for the conventions (Pinocchio free flyer,
-        contact wrenches in their frame, LOCAL).
-        """
-        from solver.hybrid.actuation_dynamics import actuation_inverse_dynamics
-
-        return actuation_inverse_dynamics(
-            self, base_q, base_v, base_a, y, yd, ydd, contact_wrenches
-        )
-
-    def actuation_inverse_dynamics_fixed(self, y: object, yd: object, ydd: object) -> np.ndarray:
-        """Actuator forces/torques u (20) with the pelvis fixed upright (the 1 kHz loop)."""
-        from solver.hybrid.actuation_dynamics import actuation_inverse_dynamics_fixed
-
-        return actuation_inverse_dynamics_fixed(self, y, yd, ydd)
-
-
-def build_hybrid_model(exo: ExoModel | None = None, build_dir: Path | None = None) -> HybridModel:
-    """Assemble, compile (once per generated source, cached in ``build_dir``) and load it."""
-    exo = exo or build_model()
-    tree = assemble(exo)
-    joint_order = tuple(to_pinocchio(to_urdf(tree)).names[2:])
-    spine = layout(StewartGeometry(), exo.description.dimensions.spine_origin_m)
-    functions = build_functions(tree, joint_order, spine)
-    library, compiled = load_or_rebuild(functions, build_dir or cache_dir("hybrid"))
-    first = HybridModel(exo, tree, compiled, library)
-    matched = match_tree_abstraction(first)
-    return HybridModel(exo, matched, load(library, functions), library)

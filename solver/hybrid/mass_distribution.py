@@ -12,16 +12,13 @@ motion only (reported by the tests and `exo hybrid check`).
 from __future__ import annotations
 
 from dataclasses import replace
-from typing import TYPE_CHECKING
 
 import numpy as np
 import pinocchio as pin
 
+from solver.hybrid.hybrid_model import HybridModel
 from solver.hybrid.spanning_tree import SpanningTree, to_pinocchio, to_urdf, vec
 from solver.model.limits import LEG_SIDES
-
-if TYPE_CHECKING:
-    from solver.hybrid.hybrid_model import HybridModel
 
 
 def _moments(model: pin.Model, q: np.ndarray) -> tuple[pin.Data, np.ndarray]:

@@ -25,8 +25,3 @@ def point(p: np.ndarray, side: str) -> np.ndarray:
 def revolute_axis(a: np.ndarray, side: str) -> np.ndarray:
     """A revolute axis of the left-leg design placed on ``side``."""
     return np.asarray(a, dtype=float) if side == "left" else -(_M @ a)
-
-
-def prismatic_axis(a: np.ndarray, side: str) -> np.ndarray:
-    """A prismatic axis of the left-leg design placed on ``side``."""
-    return point(a, side)

@@ -21,10 +21,6 @@ class JointRange:
     lower: float
     upper: float
 
-    def contains(self, value: float, tolerance: float = 0.0) -> bool:
-        """Whether ``value`` lies in the range widened by ``tolerance`` (same unit)."""
-        return self.lower - tolerance <= value <= self.upper + tolerance
-
 
 @dataclass(frozen=True)
 class ActuatorSpec:

@@ -13,8 +13,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from solver.errors import Infeasible
+from solver.hybrid import ActuatorOutOfRange, shared_hybrid_model
 from solver.model import ExoModel
-from solver.trajectory.actuator_checks import hybrid_model
 
 
 def check_actuator_reach(exo: ExoModel, q: NDArray[np.float64], what: str) -> None:
@@ -22,10 +22,8 @@ def check_actuator_reach(exo: ExoModel, q: NDArray[np.float64], what: str) -> No
 
     ``what`` describes the requested motion and posture for the message.
     """
-    from solver.hybrid import ActuatorOutOfRange
-
     try:
-        hybrid_model(exo).actuator_positions(np.asarray(q[7:], dtype=float))
+        shared_hybrid_model(exo).actuator_positions(np.asarray(q[7:], dtype=float))
     except ActuatorOutOfRange as error:
         raise Infeasible(
             f"{error.actuator} range [{error.lower:g}, {error.upper:g}] (Table I)",

@@ -8,6 +8,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from solver.errors import SolverFailed
 from solver.ocp.paper_cost import paper_cost
 from solver.ocp.problem import Problem
 from solver.ocp.schedule import BOTH_FEET
@@ -69,3 +70,14 @@ def assemble_trajectory(
         model_identity=problem.exo.identity,
         stats=stats,
     )
+
+
+def check_finite(trajectory: Trajectory, backend: str) -> None:
+    """Raise SolverFailed(backend) if states, torques or contact forces are not all finite."""
+    arrays = (trajectory.q, trajectory.v, trajectory.tau, trajectory.contact_wrench)
+    if not all(np.isfinite(array).all() for array in arrays):
+        raise SolverFailed(
+            backend,
+            f"diverged after {trajectory.stats.iterations} iterations "
+            "(non-finite states, torques or contact forces)",
+        )

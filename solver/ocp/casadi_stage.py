@@ -17,6 +17,7 @@ from numpy.typing import NDArray
 
 from solver import symbolic
 from solver.model.support import convex_hull
+from solver.ocp import casadi_terms
 from solver.ocp.casadi_cache import FunctionCache, package_digest, source_digest
 from solver.ocp.casadi_terms import SymbolicModel, slot_cost, slot_values, slots
 from solver.ocp.problem import Problem
@@ -77,8 +78,6 @@ def node_support_planes(problem: Problem, stages: tuple[Stage, ...], k: int) -> 
 
 def _cache_key(problem: Problem, contacts: tuple[str, ...]) -> str:
     """Everything a stage function depends on besides its parameters."""
-    from solver.ocp import casadi_terms
-
     dims = problem.exo.description.dimensions
     constants = (
         contacts,

@@ -11,6 +11,7 @@ from __future__ import annotations
 from collections.abc import Callable
 
 from solver.errors import JobCancelled
+from solver.ocp.fddp_backend import fddp_trajectory
 from solver.ocp.problem import Problem
 from solver.ocp.progress import Progress
 from solver.trajectory import Trajectory
@@ -32,7 +33,6 @@ def fddp_warm_start(
     should_cancel: Callable[[], bool] | None,
 ) -> Trajectory:
     """The unvalidated fddp solution, its progress scaled into [0, WARM_START_SHARE]."""
-    from solver.ocp.solve import fddp_trajectory
 
     def scaled(progress: Progress) -> None:
         if on_iteration is not None:

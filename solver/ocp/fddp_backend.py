@@ -17,11 +17,13 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from solver.errors import JobCancelled
+from solver.ocp.assemble import assemble_trajectory, check_finite
 from solver.ocp.costs import Term
 from solver.ocp.problem import Problem
 from solver.ocp.progress import Progress
 from solver.ocp.stages import Stage, sole_placements, stages, terminal_terms
 from solver.ocp.targets import RANGE_MARGIN
+from solver.trajectory import Trajectory
 
 CONTACT_GAINS = np.array([400.0, 25.0])  # Baumgarte (position [1/s^2], velocity [1/s])
 UNBOUNDED = 1e5  # stand-in for an infinite barrier bound
@@ -248,6 +250,30 @@ def solve_fddp(
         raise
     elapsed = time.perf_counter() - start
     return FddpSolution(solver, shooting, problem_stages, bool(converged), elapsed)
+
+
+def fddp_trajectory(
+    problem: Problem,
+    on_iteration: Callable[[Progress], None] | None = None,
+    should_cancel: Callable[[], bool] | None = None,
+) -> Trajectory:
+    """The Box-FDDP solution as a Trajectory, not validated (the casadi warm start needs no
+    validation); raises SolverFailed if it diverged, JobCancelled if asked to stop."""
+    solution = solve_fddp(problem, on_iteration, should_cancel)
+    trajectory = assemble_trajectory(
+        problem,
+        solution.xs,
+        solution.us,
+        solution.wrenches,
+        backend="fddp",
+        converged=solution.converged,
+        iterations=solution.iterations,
+        solve_time_s=solution.solve_time_s,
+        cost=solution.cost,
+        extra={"feasibility": solution.feasibility, "stop": solution.stop, "knots": problem.knots},
+    )
+    check_finite(trajectory, "fddp")
+    return trajectory
 
 
 class FddpSolution:

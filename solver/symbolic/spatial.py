@@ -67,13 +67,6 @@ class Placement:
         lin = ca.mtimes(self.R, f[0:3])
         return ca.vertcat(lin, ca.mtimes(self.R, f[3:6]) + ca.cross(self.p, lin))
 
-    def act_inv_force(self, f: Matrix) -> Matrix:
-        """Express a parent-frame force ``[f; n]`` in the child frame."""
-        lin = f[0:3]
-        return ca.vertcat(
-            ca.mtimes(self.R.T, lin), ca.mtimes(self.R.T, f[3:6] - ca.cross(self.p, lin))
-        )
-
 
 def cross_motion(v: Matrix, m: Matrix) -> Matrix:
     """Motion cross product ``v × m`` (Featherstone's ``crm``), both ``[lin; ang]``."""

@@ -1,9 +1,9 @@
 """Actuator-space checks against paper Table I through the full hybrid model.
 
 ``solver.hybrid`` (the full series-parallel model) maps independent joints to actuators:
-``build_hybrid_model(exo).actuator_positions(y)``, ``.actuator_velocities(y, yd)`` and
-``.actuation_inverse_dynamics(base_q, base_v, base_a, y, yd, ydd, contact_wrenches)``, each
-giving the 20 actuators in ``solver.model.actuators()`` order.
+``shared_hybrid_model(exo).actuator_positions(y)``, ``.actuator_velocities(y, yd)`` and
+``actuation_inverse_dynamics(hybrid, base_q, base_v, base_a, y, yd, ydd, contact_wrenches)``,
+each giving the 20 actuators in ``solver.model.actuators()`` order.
 """
 
 from __future__ import annotations
@@ -13,19 +13,15 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from solver.hybrid import ActuatorOutOfRange, HybridModel, HybridModelError, build_hybrid_model
+from solver.hybrid import (
+    ActuatorOutOfRange,
+    HybridModel,
+    HybridModelError,
+    actuation_inverse_dynamics,
+    shared_hybrid_model,
+)
 from solver.model import ExoModel, actuators
 from solver.trajectory.trajectory import Trajectory
-
-# build_hybrid_model takes seconds (assembly, compiled-library load): one per model identity.
-_HYBRID_OF: dict[str, HybridModel] = {}
-
-
-def hybrid_model(exo: ExoModel) -> HybridModel:
-    """``solver.hybrid.build_hybrid_model(exo)``, built once per model identity and process."""
-    if exo.identity not in _HYBRID_OF:
-        _HYBRID_OF[exo.identity] = build_hybrid_model(exo)
-    return _HYBRID_OF[exo.identity]
 
 
 def _limits() -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -72,7 +68,8 @@ def _violations(hybrid: HybridModel, exo: ExoModel, traj: Trajectory) -> dict[st
                 np.zeros_like(effort)
                 if k == traj.knots
                 else np.asarray(
-                    hybrid.actuation_inverse_dynamics(
+                    actuation_inverse_dynamics(
+                        hybrid,
                         traj.q[k, :7],
                         traj.v[k, :6],
                         traj.a[k, :6],
@@ -102,7 +99,7 @@ def _violations(hybrid: HybridModel, exo: ExoModel, traj: Trajectory) -> dict[st
 
 def actuator_checks(exo: ExoModel, traj: Trajectory) -> tuple[dict[str, Any], dict[str, str]]:
     """(checks, unavailable): Table I checks in actuator space; nothing is unavailable."""
-    violations = _violations(hybrid_model(exo), exo, traj)
+    violations = _violations(shared_hybrid_model(exo), exo, traj)
     tolerance = {
         "actuator_range_violation": 1e-4,
         "actuator_velocity_violation": 1e-3,
@@ -125,7 +122,7 @@ def actuator_checks(exo: ExoModel, traj: Trajectory) -> tuple[dict[str, Any], di
 def actuator_positions(exo: ExoModel, traj: Trajectory) -> tuple[np.ndarray, tuple[str, ...]]:
     """Actuator positions (N+1, 20) of a trajectory, NaN where the hybrid model refuses a
     configuration, with the Table I names."""
-    hybrid = hybrid_model(exo)
+    hybrid = shared_hybrid_model(exo)
     positions = np.full((traj.q.shape[0], len(actuators())), np.nan)
     for k, q in enumerate(traj.q):
         try:

@@ -5,7 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from solver.hybrid import HybridModel
+from solver.hybrid import (
+    HybridModel,
+    actuation_inverse_dynamics,
+    actuation_inverse_dynamics_fixed,
+)
 
 
 def test_round_trip_actuator_independent_actuator(hybrid: HybridModel, samples: np.ndarray) -> None:
@@ -50,7 +54,7 @@ def test_virtual_power_balance(hybrid: HybridModel, resolved: list[tuple]) -> No
         base_q = pin.SE3ToXYZQUAT(pin.SE3.Random())
         base_v, base_a = rng.normal(size=6), rng.normal(size=6)
         wrenches = {"right_sole": rng.normal(size=6) * 100, "left_sole": rng.normal(size=6)}
-        u = hybrid.actuation_inverse_dynamics(base_q, base_v, base_a, y, yd, ydd, wrenches)
+        u = actuation_inverse_dynamics(hybrid, base_q, base_v, base_a, y, yd, ydd, wrenches)
         motion = hybrid.resolve(y, yd, ydd)
         act_velocity = hybrid.actuator_velocities(y, yd)
         fext = pin.StdVec_Force()
@@ -77,7 +81,7 @@ def test_virtual_power_balance(hybrid: HybridModel, resolved: list[tuple]) -> No
 
 
 def test_fixed_base_gravity_load_is_plausible(hybrid: HybridModel) -> None:
-    u = hybrid.actuation_inverse_dynamics_fixed(np.zeros(20), np.zeros(20), np.zeros(20))
+    u = actuation_inverse_dynamics_fixed(hybrid, np.zeros(20), np.zeros(20), np.zeros(20))
     spine = u[:6]
     # the platform carries the 9.88 kg backpack: the six legs push up about its weight
     assert np.all(np.isfinite(u))

@@ -12,6 +12,7 @@ from solver.hybrid import (
     LoopClosureError,
     OutOfRange,
     UnknownFrame,
+    actuation_inverse_dynamics,
 )
 
 
@@ -92,7 +93,8 @@ def test_loop_closure_error_message() -> None:
 def test_unknown_contact_frame(hybrid: HybridModel) -> None:
     base = [0, 0, 0, 0, 0, 0, 1.0]
     with pytest.raises(UnknownFrame, match=r"^no frame 'right_toe' in the spanning-tree model$"):
-        hybrid.actuation_inverse_dynamics(
+        actuation_inverse_dynamics(
+            hybrid,
             base,
             np.zeros(6),
             np.zeros(6),
@@ -128,7 +130,8 @@ def test_wrench_keys_must_be_frame_names(hybrid: HybridModel) -> None:
         match=r"^contact_wrenches: frame names must be strings, "
         r"got 3$",
     ):
-        hybrid.actuation_inverse_dynamics(
+        actuation_inverse_dynamics(
+            hybrid,
             base,
             np.zeros(6),
             np.zeros(6),
@@ -138,8 +141,15 @@ def test_wrench_keys_must_be_frame_names(hybrid: HybridModel) -> None:
             {3: np.zeros(6)},
         )
     with pytest.raises(InvalidInput, match=r"^contact_wrenches: expected a mapping"):
-        hybrid.actuation_inverse_dynamics(
-            base, np.zeros(6), np.zeros(6), np.zeros(20), np.zeros(20), np.zeros(20), [np.zeros(6)]
+        actuation_inverse_dynamics(
+            hybrid,
+            base,
+            np.zeros(6),
+            np.zeros(6),
+            np.zeros(20),
+            np.zeros(20),
+            np.zeros(20),
+            [np.zeros(6)],
         )
 
 
@@ -148,7 +158,10 @@ class _NaNForward:
 
     def __init__(self, real: object) -> None:
         self.inputs = real.inputs
-        self.outputs = [real.outputs[0].copy(), np.full_like(real.outputs[1], np.nan)]
+        self.outputs = {
+            "q": real.outputs["q"].copy(),
+            "residual": np.full_like(real.outputs["residual"], np.nan),
+        }
 
     def __call__(self) -> None:
         return None

@@ -5,9 +5,9 @@ from __future__ import annotations
 from fastapi import APIRouter, Query
 from sqlalchemy import select
 
+from server import approvals
 from server.api import access
 from server.api.deps import DatabaseDep, ReadSession, Therapist
-from server.api.routes.trajectories import current_approval
 from server.api.schemas.common import ERROR_RESPONSES, MAX_ID, PathId
 from server.api.schemas.sessions import (
     LogBatchPublic,
@@ -15,7 +15,6 @@ from server.api.schemas.sessions import (
     SessionLogsPublic,
     SessionPublic,
 )
-from server.errors import Conflict
 from server.models import TherapySession
 from server.session_logs import read_batches
 
@@ -44,12 +43,7 @@ def create_session(body: SessionCreate, user: Therapist, db: DatabaseDep) -> Ses
     """Schedule a trajectory; it must be approved at its current content hash (409 if not)."""
     with db.transaction("write") as session:
         trajectory = access.trajectory_for(session, user, body.trajectory_id, engineers=False)
-        approval = current_approval(session, trajectory)
-        if approval is None:
-            raise Conflict(
-                f"trajectory {trajectory.id} is not approved at its current content",
-                field="trajectory_id",
-            )
+        approval = approvals.require_approval(session, trajectory, field="trajectory_id")
         therapy = TherapySession(
             patient_id=trajectory.patient_id,
             trajectory_id=trajectory.id,

@@ -2,12 +2,10 @@
 
 from __future__ import annotations
 
-import hashlib
-
 from fastapi import APIRouter, Response
-from sqlalchemy import select
 from sqlalchemy.orm import Session
 
+from server import approvals
 from server.api import access
 from server.api.deps import DatabaseDep, ReadSession, Therapist, TherapistOrEngineer
 from server.api.schemas.common import ERROR_RESPONSES, PathId
@@ -17,37 +15,15 @@ from server.api.schemas.trajectories import (
     SeriesPublic,
     TrajectoryPublic,
 )
-from server.audit import chain
-from server.errors import Conflict
-from server.models import Approval, Trajectory
+from server.models import Trajectory
 from server.storage.series import unpack_series
 
 router = APIRouter(prefix="/trajectories", tags=["trajectories"], responses=ERROR_RESPONSES)
 
 
-def file_sha256(trajectory: Trajectory) -> str:
-    """SHA-256 (hex) of the stored file, recomputed: the stored hash column is not trusted."""
-    return hashlib.sha256(trajectory.file).hexdigest()
-
-
-def current_approval(
-    session: Session, trajectory: Trajectory, digest: str | None = None
-) -> Approval | None:
-    """The newest approval whose hash is the file's current hash (``digest``), if any."""
-    return session.scalars(
-        select(Approval)
-        .where(
-            Approval.trajectory_id == trajectory.id,
-            Approval.content_hash == (digest or file_sha256(trajectory)),
-        )
-        .order_by(Approval.id.desc())
-        .limit(1)
-    ).first()
-
-
 def _public(session: Session, trajectory: Trajectory) -> TrajectoryPublic:
-    digest = file_sha256(trajectory)
-    approval = current_approval(session, trajectory, digest)
+    digest = approvals.file_sha256(trajectory)
+    approval = approvals.current_approval(session, trajectory, digest)
     return TrajectoryPublic(
         id=trajectory.id,
         job_id=trajectory.job_id,
@@ -88,7 +64,7 @@ def get_series(
 def get_file(trajectory_id: PathId, user: TherapistOrEngineer, session: ReadSession) -> Response:
     """The solver's trajectory file, byte for byte; ``X-Content-SHA256`` is its hash."""
     trajectory = access.trajectory_for(session, user, trajectory_id)
-    digest = file_sha256(trajectory)
+    digest = approvals.file_sha256(trajectory)
     return Response(
         trajectory.file,
         media_type="application/octet-stream",
@@ -109,25 +85,5 @@ def approve(
     """
     with db.transaction("durable") as session:
         trajectory = access.trajectory_for(session, user, trajectory_id, engineers=False)
-        if not trajectory.validation_passed:
-            raise Conflict("trajectory failed validation and cannot be approved")
-        digest = file_sha256(trajectory)
-        if body.content_hash != digest:
-            raise Conflict(
-                "content_hash is not the trajectory's current hash", field="content_hash"
-            )
-        if current_approval(session, trajectory, digest) is not None:
-            raise Conflict(f"trajectory {trajectory_id} is already approved")
-        approval = Approval(
-            trajectory_id=trajectory.id, approved_by_id=user.id, content_hash=body.content_hash
-        )
-        session.add(approval)
-        session.flush()
-        chain.append(
-            session,
-            "trajectory.approve",
-            actor=user,
-            target=f"trajectory:{trajectory.id}",
-            details={"content_hash": body.content_hash, "approval_id": approval.id},
-        )
+        approval = approvals.approve(session, trajectory, user, body.content_hash)
         return ApprovalPublic.model_validate(approval)
