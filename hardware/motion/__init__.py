@@ -1,0 +1,26 @@
+"""From an approved trajectory to what the loop streams: set-point table and pre-flight.
+
+``build_setpoints(exo, trajectory, rate_hz)`` resamples a trajectory to the cycle rate and
+maps it to the 20 actuators through ``solver.hybrid`` (positions, velocities, feed-forward
+forces), all before arming, so the loop does no solving; ``preflight`` checks it against
+every limit and against the measured robot.
+"""
+
+from hardware.motion.preflight import (
+    ComfortBounds,
+    PreflightReport,
+    RobotSnapshot,
+    StartTolerance,
+    preflight,
+)
+from hardware.motion.setpoints import SetpointTable, build_setpoints
+
+__all__ = [
+    "ComfortBounds",
+    "PreflightReport",
+    "RobotSnapshot",
+    "SetpointTable",
+    "StartTolerance",
+    "build_setpoints",
+    "preflight",
+]
