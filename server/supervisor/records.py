@@ -1,0 +1,159 @@
+"""What the supervisor reads from and writes to the database, the record of every session.
+
+Reading: :func:`load_runnable` applies the arming rules (a scheduled session, its trajectory
+approved now by the rule of :mod:`server.approvals`, for the session's patient, planned for
+that patient's model). Writing: session state changes and every lifecycle transition are
+audited in one durable transaction; reference vs measured samples go in batches
+(:mod:`server.session_logs`); a session left ``running`` by a killed supervisor is marked
+aborted with the reason when the next one starts.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+from sqlalchemy import select
+
+from server import approvals
+from server.audit import chain
+from server.db.sessions import Database
+from server.db.types import utc_now
+from server.errors import Conflict
+from server.models import Approval, Patient, SessionState, TherapySession, Trajectory, User
+from server.session_logs import append_batch
+from server.supervisor.channel import CommandRefused
+from solver.jobs import parse_wearer
+from solver.model import ExoModel, build_model
+from solver.trajectory import Trajectory as Motion
+from solver.trajectory import from_bytes
+
+
+@dataclass(frozen=True)
+class RunnableSession:
+    """A session that may be armed: its motion, model and the hash it was approved at."""
+
+    session_id: int
+    patient_id: int
+    trajectory_id: int
+    content_hash: str
+    kind: str
+    motion: Motion
+    exo: ExoModel
+
+
+_REFUSED_STATES = {
+    SessionState.COMPLETED: ("session_completed", "a completed session is never run again"),
+    SessionState.ABORTED: (
+        "session_aborted",
+        "an aborted session cannot resume: schedule a new one",
+    ),
+    SessionState.RUNNING: ("session_running", "the session is already running"),
+}
+
+
+def load_runnable(db: Database, session_id: int) -> RunnableSession:
+    """The session ``session_id`` if it may be armed now; CommandRefused says why not."""
+    with db.session("read") as session:
+        therapy = session.get(TherapySession, session_id)
+        if therapy is None:
+            raise CommandRefused("not_found", f"session {session_id} does not exist")
+        if therapy.state in _REFUSED_STATES:
+            raise CommandRefused(*_REFUSED_STATES[therapy.state])
+        trajectory = session.get(Trajectory, therapy.trajectory_id)
+        if trajectory is None or trajectory.patient_id != therapy.patient_id:
+            raise CommandRefused("wrong_patient", "the trajectory is not of the session's patient")
+        try:
+            current = approvals.require_approval(session, trajectory, field="trajectory_id")
+        except Conflict as error:
+            raise CommandRefused("not_approved", str(error)) from error
+        pinned = session.get(Approval, therapy.approval_id)
+        if pinned is None or pinned.content_hash != current.content_hash:
+            raise CommandRefused(
+                "not_approved", "the session's approval is not the trajectory's current one"
+            )
+        patient = session.get(Patient, therapy.patient_id)
+        exo = build_model(parse_wearer(patient.wearer))
+        motion = from_bytes(trajectory.file)
+        if motion.model_identity != exo.identity:
+            raise CommandRefused(
+                "wrong_model", "the trajectory was planned for another model of this patient"
+            )
+        return RunnableSession(
+            session_id,
+            therapy.patient_id,
+            trajectory.id,
+            current.content_hash,
+            motion.kind,
+            motion,
+            exo,
+        )
+
+
+def record_transition(
+    db: Database,
+    session_id: int | None,
+    action: str,
+    actor_id: int | None,
+    details: dict[str, Any],
+    *,
+    state: SessionState | None = None,
+    end_reason: str | None = None,
+) -> None:
+    """Audit ``action`` (``supervisor.arm``, ``supervisor.fault`` ...) and move the session."""
+    with db.transaction("durable") as session:
+        actor = session.get(User, actor_id) if actor_id is not None else None
+        if session_id is not None and state is not None:
+            therapy = session.get(TherapySession, session_id)
+            if therapy is not None:
+                therapy.state = state
+                if state is SessionState.RUNNING:
+                    therapy.started_at = utc_now()
+                if state in (SessionState.COMPLETED, SessionState.ABORTED):
+                    therapy.ended_at = utc_now()
+                    therapy.end_reason = end_reason
+        target = f"session:{session_id}" if session_id is not None else "supervisor"
+        chain.append(session, action, actor=actor, target=target, details=details)
+
+
+def write_batch(
+    db: Database,
+    session_id: int,
+    t_start_s: float,
+    period_s: float,
+    channels: Sequence[str],
+    reference: Sequence[Sequence[float]],
+    measured: Sequence[Sequence[float]],
+) -> None:
+    """One batch of samples, committed on return."""
+    with db.transaction("write") as session:
+        append_batch(
+            session,
+            session_id,
+            t_start_s=t_start_s,
+            period_s=period_s,
+            channels=channels,
+            reference=reference,
+            measured=measured,
+        )
+
+
+def abort_orphans(db: Database, reason: str) -> list[int]:
+    """Mark every ``running`` session aborted with ``reason``; their ids (restart recovery)."""
+    with db.transaction("durable") as session:
+        running = session.scalars(
+            select(TherapySession).where(TherapySession.state == SessionState.RUNNING)
+        ).all()
+        for therapy in running:
+            therapy.state = SessionState.ABORTED
+            therapy.ended_at = utc_now()
+            therapy.end_reason = reason
+            chain.append(
+                session,
+                "supervisor.abort_orphan",
+                actor=None,
+                target=f"session:{therapy.id}",
+                details={"reason": reason},
+            )
+        return [therapy.id for therapy in running]
