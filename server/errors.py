@@ -110,3 +110,20 @@ class PayloadTooLarge(ServiceError):
         super().__init__(f"body of {size_bytes} bytes or more exceeds the limit of {limit_bytes}")
         self.size_bytes = size_bytes
         self.limit_bytes = limit_bytes
+
+
+class SupervisorUnavailable(ServiceError):
+    """The hardware supervisor process does not answer (not running, or busy too long)."""
+
+    status_code = 503
+    code = "supervisor_unavailable"
+
+
+class SupervisorRefused(ServiceError):
+    """The supervisor refused the command now; ``code`` is its one-word reason."""
+
+    status_code = 409
+
+    def __init__(self, code: str, message: str) -> None:
+        super().__init__(message)
+        self.code = code

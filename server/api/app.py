@@ -20,6 +20,7 @@ from server.api.routes import (
     motions,
     patients,
     sessions,
+    supervisor,
     trajectories,
     users,
 )
@@ -30,6 +31,7 @@ from server.db.sessions import Database
 from server.motion_params import resolve_params_checker
 from server.security.login_guard import LoginGuard
 from server.settings import Settings
+from server.supervisor.channel import ChannelClient, socket_path
 
 
 def console_static_dir(settings: Settings) -> Path:
@@ -58,10 +60,12 @@ def create_app(settings: Settings, database: Database | None = None) -> FastAPI:
     app.state.database = db
     app.state.params_checker = resolve_params_checker(settings.params_checker)
     app.state.login_guard = LoginGuard(settings)
+    app.state.supervisor = ChannelClient(socket_path(settings.data_dir))
     install_error_handlers(app)
     app.add_middleware(PayloadLimitMiddleware, limit_bytes=settings.payload_limit_bytes)
     api = APIRouter(prefix=API_PREFIX)
-    for module in (health, auth, users, patients, motions, jobs, trajectories, sessions, audit):
+    routers = (health, auth, users, patients, motions, jobs, trajectories, sessions, supervisor)
+    for module in (*routers, audit):
         api.include_router(module.router)
     app.include_router(api)
     app.mount(

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import hmac
+import re
 from collections.abc import Awaitable, Callable, Iterator
 from datetime import timedelta
 from typing import Annotated
@@ -27,6 +28,10 @@ _SAFE_METHODS = frozenset({"GET", "HEAD", "OPTIONS"})
 _PASSWORD_CHANGE_PATHS = frozenset(
     f"{API_PREFIX}/auth/{name}" for name in ("password", "logout", "me")
 )
+
+# A stop is never refused to a logged-in user: neither a missing CSRF token (a forged request
+# can only stop the robot into a held posture) nor a pending password change blocks it.
+_STOP_PATH = re.compile(rf"^{API_PREFIX}/sessions/\d+/(stop|estop)$")
 
 _bearer = HTTPBearer(auto_error=False, description="The `access_token` of a login.")
 
@@ -83,13 +88,19 @@ def get_auth_session(
     if now - auth.last_seen_at > timeout:
         raise NotAuthenticated("session expired after inactivity")
     sent_csrf = request.headers.get(CSRF_HEADER, "").encode()
+    stopping = _STOP_PATH.match(request.url.path) is not None
     if (
         credentials is None
+        and not stopping
         and request.method not in _SAFE_METHODS
         and not hmac.compare_digest(sent_csrf, auth.csrf_token.encode())
     ):
         raise Forbidden(f"cookie sessions must send the {CSRF_HEADER} header")
-    if auth.user.must_change_password and request.url.path not in _PASSWORD_CHANGE_PATHS:
+    if (
+        auth.user.must_change_password
+        and request.url.path not in _PASSWORD_CHANGE_PATHS
+        and not stopping
+    ):
         raise Forbidden("change the one-time password first: POST /api/v1/auth/password")
     if now - auth.last_seen_at > timeout / 20:
         with db.transaction("write") as session:

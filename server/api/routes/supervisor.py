@@ -1,0 +1,162 @@
+"""The hardware supervisor: its state, a session's pre-flight, arm, start, stop, telemetry.
+
+The API talks to the supervisor process over its channel (:mod:`server.supervisor.channel`);
+the supervisor records every transition in the audit log. A therapist of the session's
+patient pre-flights, arms, starts and sends the console heartbeat; **stop and emergency
+stop are never refused to a logged-in user of any role** (no object check, no CSRF token or
+password change needed: see ``deps._STOP_PATH``).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import AsyncIterator
+from typing import Annotated, Any
+
+import anyio
+from fastapi import APIRouter, Depends, Request
+from fastapi.sse import EventSourceResponse, ServerSentEvent
+
+from server.api import access
+from server.api.deps import AuthSessionDep, CurrentUser, ReadSession, Therapist, TherapistOrEngineer
+from server.api.schemas.common import ERROR_RESPONSES, PathId
+from server.api.schemas.supervisor import (
+    ArmPublic,
+    HeartbeatPublic,
+    PosePublic,
+    PreflightPublic,
+    StopPublic,
+    SupervisorPublic,
+)
+from server.errors import SupervisorRefused, SupervisorUnavailable
+from server.models import User
+from server.supervisor import channel
+
+router = APIRouter(tags=["supervisor"], responses=ERROR_RESPONSES)
+ARM_TIMEOUT_S = 120.0  # arming builds the set-point table: seconds for a long walk
+STOP_TIMEOUT_S = 2.0
+TELEMETRY_PERIOD_S = 0.05  # 20 Hz
+
+
+def get_channel(request: Request) -> channel.ChannelClient:
+    """The channel to the supervisor process of this service's data folder."""
+    return request.app.state.supervisor
+
+
+Channel = Annotated[channel.ChannelClient, Depends(get_channel)]
+
+
+def _call(client: channel.ChannelClient, command: str, user: User, **args: Any) -> Any:
+    try:
+        return client.call(command, actor=user.username, actor_id=user.id, **args)
+    except channel.CommandRefused as refused:
+        raise SupervisorRefused(refused.code, refused.message) from refused
+    except channel.SupervisorUnavailable as error:
+        raise SupervisorUnavailable(str(error)) from error
+
+
+@router.get("/supervisor")
+def get_supervisor(user: CurrentUser, client: Channel) -> SupervisorPublic:
+    """State, loaded session, loop rate [Hz] and the faults not yet acknowledged."""
+    return SupervisorPublic.model_validate(_call(client, "status", user))
+
+
+@router.post("/supervisor/acknowledge")
+def acknowledge(user: TherapistOrEngineer, client: Channel) -> SupervisorPublic:
+    """A person acknowledges the faults (from ``fault``: the drives are reset, inactive)."""
+    _call(client, "acknowledge", user)
+    return SupervisorPublic.model_validate(_call(client, "status", user))
+
+
+@router.post("/supervisor/release")
+def release(user: Therapist, client: Channel) -> SupervisorPublic:
+    """Holding -> inactive: the drives are switched off (secure the wearer first)."""
+    return SupervisorPublic.model_validate(_call(client, "release", user))
+
+
+@router.get("/supervisor/pose")
+def measured_pose(user: TherapistOrEngineer, client: Channel) -> PosePublic:
+    """The robot's measured pose, actuators and independent joints [m, rad]."""
+    return PosePublic.model_validate(_call(client, "pose", user))
+
+
+def _own_session(session: ReadSession, user: Therapist, session_id: PathId) -> int:
+    return access.therapy_session_for(session, user, session_id).id
+
+
+OwnSession = Annotated[int, Depends(_own_session)]
+
+
+@router.post("/sessions/{session_id}/preflight")
+def preflight(session_id: OwnSession, user: Therapist, client: Channel) -> PreflightPublic:
+    """Every pre-flight check of the session against the limits and the measured robot."""
+    result = _call(client, "preflight", user, session_id=session_id, timeout_s=ARM_TIMEOUT_S)
+    return PreflightPublic.model_validate(result)
+
+
+@router.post("/sessions/{session_id}/arm")
+def arm(session_id: OwnSession, user: Therapist, client: Channel) -> ArmPublic:
+    """Pre-flight again and, if it passes, enable the drives holding the start pose."""
+    result = _call(client, "arm", user, session_id=session_id, timeout_s=ARM_TIMEOUT_S)
+    return ArmPublic.model_validate(result)
+
+
+@router.post("/sessions/{session_id}/start")
+def start(session_id: OwnSession, user: Therapist, client: Channel) -> SupervisorPublic:
+    """Start the armed session (send a heartbeat first: it must be fresh)."""
+    return SupervisorPublic.model_validate(_call(client, "start", user, session_id=session_id))
+
+
+@router.post("/sessions/{session_id}/heartbeat")
+def heartbeat(session_id: OwnSession, user: Therapist, client: Channel) -> HeartbeatPublic:
+    """Renew the console's liveness token; without it a running motion stops by itself."""
+    result = _call(client, "heartbeat", user, session_id=session_id)
+    return HeartbeatPublic.model_validate(result)
+
+
+@router.post("/sessions/{session_id}/stop")
+def stop(session_id: PathId, user: CurrentUser, client: Channel) -> StopPublic:
+    """A controlled stop into a held posture (category 2); never refused to a logged-in user."""
+    del session_id  # the robot runs one session: any stop stops it
+    return StopPublic.model_validate(_call(client, "stop", user, timeout_s=STOP_TIMEOUT_S))
+
+
+@router.post("/sessions/{session_id}/estop")
+def estop(session_id: PathId, user: CurrentUser, client: Channel) -> StopPublic:
+    """The emergency stop: the fastest controlled stop into a held posture; never refused."""
+    del session_id
+    return StopPublic.model_validate(_call(client, "estop", user, timeout_s=STOP_TIMEOUT_S))
+
+
+# Errors come as JSON before the stream starts.
+_JSON_ERRORS = {
+    status: {
+        "content": {"application/json": {"schema": {"$ref": "#/components/schemas/ErrorPublic"}}}
+    }
+    for status in ERROR_RESPONSES
+}
+
+
+@router.get(
+    "/sessions/{session_id}/telemetry", response_class=EventSourceResponse, responses=_JSON_ERRORS
+)
+async def telemetry(
+    session_id: OwnSession, auth: AuthSessionDep, client: Channel, request: Request
+) -> AsyncIterator[ServerSentEvent]:
+    """Server-sent ``telemetry`` events at 20 Hz: state, reference and measured actuator
+    positions [m, rad]; the stream ends when the supervisor goes away or after
+    ``sse_max_s`` [s], when the client reconnects."""
+    del session_id, auth
+    settings = request.app.state.settings
+    deadline = time.monotonic() + settings.sse_max_s
+    stream = client.subscribe(TELEMETRY_PERIOD_S)
+    try:
+        while time.monotonic() < deadline:
+            sample = await anyio.to_thread.run_sync(next, stream, None)
+            if sample is None:
+                return
+            yield ServerSentEvent(event="telemetry", data=sample)
+    except channel.SupervisorUnavailable:
+        return
+    finally:
+        stream.close()

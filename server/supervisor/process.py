@@ -1,0 +1,208 @@
+"""The supervisor process: the hardware supervisor wired to the database and the channel.
+
+On start it marks every session a killed supervisor left ``running`` as aborted, brings the
+robot up (the simulated one on the virtual buses by default) and serves the channel. A
+recorder thread writes what the loop hands off: lifecycle events (audit entries and session
+states) and sample batches (session logs). Commands (``handle``) are documented in
+docs/supervisor.md; arming loads the session through :mod:`server.supervisor.records`, which
+applies the approval rule of :mod:`server.approvals`.
+"""
+
+from __future__ import annotations
+
+import logging
+import queue
+import threading
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from hardware.motion import SetpointTable, build_setpoints
+from hardware.motion.setpoints import SetpointError
+from hardware.supervisor.recording import SampleBatch
+from hardware.supervisor.settings import RobotConfiguration
+from hardware.supervisor.supervisor import Refused, Supervisor
+from server.db.sessions import Database
+from server.models import SessionState
+from server.supervisor import records
+from server.supervisor.channel import ChannelServer, CommandRefused, socket_path
+from solver.hybrid import shared_hybrid_model
+from solver.model import build_model, posture
+
+log = logging.getLogger(__name__)
+RESTART_REASON = "the supervisor restarted while the session ran (killed or crashed)"
+SESSION_ENDS = {"complete", "standstill", "fault_stop"}
+
+
+def posture_actuators(name: str) -> np.ndarray:
+    """Actuator positions (Table I order) of a named posture of the default model."""
+    exo = build_model()
+    return shared_hybrid_model(exo).actuator_positions(posture(exo, name)[7:])
+
+
+class SupervisorProcess:
+    """Everything ``exo supervisor`` runs; :meth:`close` ends it cleanly."""
+
+    def __init__(self, db: Database, data_dir: Path, config: RobotConfiguration) -> None:
+        self.db = db
+        self.data_dir = Path(data_dir)
+        self.aborted = records.abort_orphans(db, RESTART_REASON)
+        start = (
+            posture_actuators(config.supervisor.start_pose) if config.supervisor.simulate else None
+        )
+        self.supervisor = Supervisor(config, start, blf_dir=self.data_dir / "can")
+        self.supervisor.configure()
+        self._tables: dict[tuple[int, str], tuple[SetpointTable, records.RunnableSession]] = {}
+        self._actors: dict[str, int | None] = {}
+        self._stop_reason: dict[int, str] = {}
+        self._closing = threading.Event()
+        self._writer = threading.Thread(target=self._write, name="recorder", daemon=True)
+        self._writer.start()
+        self.channel = ChannelServer(socket_path(self.data_dir), self.handle, self.telemetry)
+
+    # -- commands -----------------------------------------------------------------------
+    def handle(self, command: str, args: dict[str, Any]) -> Any:
+        """One channel command; supervisor refusals become CommandRefused."""
+        actor = str(args.get("actor", "?"))
+        self._actors[actor] = args.get("actor_id")
+        try:
+            if command == "status":
+                return self.supervisor.status()
+            if command == "preflight":
+                table, _ = self._table(int(args["session_id"]))
+                return self.supervisor.preflight(table).to_dict()
+            if command == "arm":
+                session_id = int(args["session_id"])
+                table, runnable = self._table(session_id)
+                report = self.supervisor.arm(session_id, table, actor)
+                records.record_transition(
+                    self.db,
+                    session_id,
+                    "supervisor.arm",
+                    args.get("actor_id"),
+                    {"content_hash": runnable.content_hash, "kind": runnable.kind},
+                )
+                return {
+                    "state": self.supervisor.lifecycle.state.value,
+                    "preflight": report.to_dict(),
+                }
+            if command == "start":
+                self.supervisor.start(int(args["session_id"]), actor)
+                return self.supervisor.status()
+            if command in ("stop", "estop"):
+                return self.supervisor.stop(actor, emergency=command == "estop")
+            if command == "heartbeat":
+                return {"expires_in_s": self.supervisor.heartbeat(int(args["session_id"]))}
+            if command == "acknowledge":
+                return self.supervisor.acknowledge(actor)
+            if command == "release":
+                self.supervisor.release(actor)
+                return self.supervisor.status()
+            if command == "pose":
+                return self.pose()
+        except Refused as refused:
+            raise CommandRefused(refused.code, refused.message, refused.details) from refused
+        except (KeyError, ValueError, TypeError) as error:
+            raise CommandRefused("bad_request", f"{command}: {error!r}") from error
+        raise CommandRefused("unknown_command", f"no command {command!r}")
+
+    def _table(self, session_id: int) -> tuple[SetpointTable, records.RunnableSession]:
+        runnable = records.load_runnable(self.db, session_id)
+        key = (session_id, runnable.content_hash)
+        if key not in self._tables:
+            try:
+                table = build_setpoints(runnable.exo, runnable.motion, self.supervisor.rate_hz)
+            except SetpointError as error:
+                raise CommandRefused("setpoints_failed", str(error)) from error
+            self._tables = {key: (table, runnable)}  # one session's table kept at a time
+        return self._tables[key]
+
+    def pose(self) -> dict[str, Any]:
+        """The measured actuator positions and the independent joints they give."""
+        snapshot = self.supervisor.snapshot()
+        hybrid = shared_hybrid_model(build_model())
+        joints = hybrid.independent_from_actuators(snapshot.position)
+        return {
+            "state": self.supervisor.lifecycle.state.value,
+            "actuators": dict(zip(hybrid.actuator_names, snapshot.position.tolist(), strict=True)),
+            "joints": dict(zip(hybrid.independent_names, np.asarray(joints).tolist(), strict=True)),
+        }
+
+    def telemetry(self) -> dict[str, Any]:
+        """The channel's telemetry stream."""
+        return self.supervisor.telemetry()
+
+    # -- the record ---------------------------------------------------------------------
+    def _write(self) -> None:
+        supervisor = self.supervisor
+        while not self._closing.is_set() or not supervisor.batches.empty():
+            try:
+                batch = supervisor.batches.get(timeout=0.05)
+            except queue.Empty:
+                batch = None
+            if batch is not None:
+                self._write_batch(batch)
+            while True:
+                try:
+                    event = supervisor.events.get_nowait()
+                except queue.Empty:
+                    break
+                self._record(event)
+
+    def _write_batch(self, batch: SampleBatch) -> None:
+        try:
+            records.write_batch(
+                self.db,
+                batch.session_id,
+                batch.t_start_s,
+                batch.period_s,
+                batch.channels,
+                batch.reference.tolist(),
+                batch.measured.tolist(),
+            )
+        except Exception:  # the recorder boundary: log it, keep recording the next ones
+            log.exception("session %d: a log batch could not be written", batch.session_id)
+
+    def _record(self, event: dict[str, Any]) -> None:
+        kind, session_id = event["kind"], event.get("session_id")
+        actor_id = self._actors.get(str(event.get("actor")))
+        details = {k: v for k, v in event.items() if k not in ("kind", "session_id")}
+        state, reason = None, None
+        if kind == "start":
+            state = SessionState.RUNNING
+        elif kind == "stopping" and session_id is not None:
+            self._stop_reason[session_id] = f"{event['reason']} (stop category {event['category']})"
+        elif kind == "complete":
+            state, reason = SessionState.COMPLETED, "completed"
+        elif kind in ("standstill", "fault_stop") and session_id is not None:
+            state = SessionState.ABORTED
+            reason = self._stop_reason.pop(session_id, None) or str(event.get("reason"))
+            if kind == "fault_stop":
+                reason = f"{event['reason']} (stop category 0)"
+        if kind in ("standstill", "fault_stop") and not self.supervisor_started(session_id):
+            state = None  # a stop before start ends nothing: the session is still scheduled
+        try:
+            records.record_transition(
+                self.db,
+                session_id,
+                f"supervisor.{kind}",
+                actor_id,
+                details,
+                state=state,
+                end_reason=reason[:200] if reason else None,
+            )
+        except Exception:  # the recorder boundary: log it, keep recording the next ones
+            log.exception("supervisor event %s could not be recorded", kind)
+
+    def supervisor_started(self, session_id: int | None) -> bool:
+        """Whether the loop has started the motion of ``session_id``."""
+        engine = self.supervisor.engine
+        return bool(engine is not None and engine.session_id == session_id and engine.started)
+
+    def close(self) -> None:
+        """Stop serving, end the loop and the buses, write what is left."""
+        self.channel.close()
+        self.supervisor.close()
+        self._closing.set()
+        self._writer.join(5.0)
