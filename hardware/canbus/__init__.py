@@ -1,0 +1,12 @@
+"""The CAN layer: CiA 402 drives in cyclic synchronous position mode on one or more buses.
+
+- ``drive.eds`` / :mod:`dictionary`: the drive's object dictionary, parsed by ``canopen``.
+- :mod:`pdo_layout` and :mod:`codec`: the cyclic PDOs, read from that dictionary and
+  encoded with precompiled ``struct`` codecs; :mod:`integrity`: counter and CRC-8.
+- :mod:`settings`, :mod:`bus_load`, :mod:`transport`: the bus layout, its budget, python-can.
+- :mod:`bring_up` (:class:`CanMaster`) and :mod:`cyclic` (:class:`CyclicExchange`): the
+  master side the supervisor calls; :mod:`heartbeat`: consumer supervision;
+  :mod:`recorder`: BLF recording of the raw traffic.
+
+docs/can-protocol.md is the narrative; this package is the one source of truth.
+"""

@@ -1,0 +1,1 @@
+"""Subcommands of the ``exo`` command line that the hardware package provides."""

@@ -1,0 +1,283 @@
+"""One simulated CiA 402 drive: the frames of a real drive, a servo plant behind them.
+
+``canopen.LocalNode`` serves SDO, NMT (with its heartbeat producer, polled) and EMCY from
+``drive.eds``; this class adds what LocalNode lacks: the CiA 402 state machine, the TPDOs on
+SYNC, the RPDOs with the integrity checks, drive-side interpolation (0x60C2) and the
+abort-connection option (0x6007: quick stop when no SYNC or RPDO arrives within 0x2003 ms).
+
+The drive acts on controlword *changes*: after a stop of its own (fault, 0x6007) it stays
+stopped until the master sends another command, so motion never restarts by itself.
+"""
+
+from __future__ import annotations
+
+import math
+import random
+from typing import TYPE_CHECKING
+
+import can
+import canopen
+
+from hardware.canbus import cia402
+from hardware.canbus.codec import COMMAND_OBJECTS, STATUS_OBJECTS, PdoCodec
+from hardware.canbus.dictionary import (
+    ABORT_CONNECTION_OPTION,
+    CONTROLWORD,
+    CSP_MODE,
+    FOLLOWING_ERROR_WINDOW,
+    INTEGRITY_SETTINGS,
+    INTERPOLATION_PERIOD,
+    MODES_OF_OPERATION,
+    MODES_OF_OPERATION_DISPLAY,
+    POSITION_ACTUAL,
+    RATED_TORQUE,
+    RPDO_COMMUNICATION,
+    RPDO_TIMEOUT_MS,
+    STATUSWORD,
+    TORQUE_ACTUAL,
+    VELOCITY_ACTUAL,
+    load_dictionary,
+)
+from hardware.canbus.integrity import counter_advance
+from hardware.canbus.pdo_layout import read_layouts
+from hardware.canbus.scaling import axis_scaling, rated_force_milli
+from hardware.sim.servo import ServoAxis
+from solver.model.limits import ActuatorSpec
+
+if TYPE_CHECKING:
+    from hardware.sim.robot import SimBus
+
+NOISE_COUNTS = 0.5  # encoder noise, standard deviation in counts (after 1-count quantisation)
+QUICK_STOP_DECELERATION = {"m": 1.0, "rad": 10.0}  # m/s^2, rad/s^2
+EMCY_RPDO_TIMEOUT = 0x8250
+EMCY_PDO_LENGTH = 0x8210
+_ABORT_STATES = {1: cia402.FAULT, 2: cia402.SWITCH_ON_DISABLED, 3: cia402.QUICK_STOP_ACTIVE}
+
+
+class SimulatedDrive:
+    """A drive of one Table I actuator with node ID ``node_id`` on the simulated ``bus``."""
+
+    def __init__(
+        self, spec: ActuatorSpec, node_id: int, bus: SimBus, x0: float, rng: random.Random
+    ) -> None:
+        self.spec = spec
+        self.name = spec.name
+        self.node_id = node_id
+        self.bus = bus
+        self.scaling = axis_scaling(spec)
+        self.od = load_dictionary(node_id)
+        self.node = canopen.LocalNode(node_id, self.od)
+        rated = self.od[RATED_TORQUE].encode_raw(rated_force_milli(spec))
+        self.node.set_data(RATED_TORQUE, 0, rated)
+        self.node.add_read_callback(self._on_read)
+        self.node.add_write_callback(self._on_write)
+        self.plant = ServoAxis.for_actuator(spec, x0)
+        self._rng = rng
+        self.state = cia402.SWITCH_ON_DISABLED
+        self.controlword = 0
+        self.x_ref = x0
+        self.qs_velocity = 0.0
+        self.command = [0, 0, 0]  # COMMAND_OBJECTS in drive units, latched from the RPDOs
+        self.fresh_command = False
+        self.rx_errors: dict[str, int] = {"length": 0, "crc": 0, "counter": 0}
+        self.sync_gaps = 0
+        self.last_life_s: float | None = None
+        self.load: list[float] = [0.0]
+        self.load_index = 0
+        self._configured = False
+        self._rx: dict[int, PdoCodec] = {}
+        self._rx_counters: dict[int, int | None] = {}
+        self._tx: list[tuple[PdoCodec, can.Message]] = []
+        self._tx_counters: list[int] = []
+        self._last_sync_counter: int | None = None
+
+    # configuration, read when the drive enters OPERATIONAL
+    def _value(self, index: int, subindex: int = 0) -> int:
+        obj = self.od[index]
+        variable = obj if isinstance(obj, canopen.objectdictionary.ODVariable) else obj[subindex]
+        return int(variable.decode_raw(self.node.get_data(index, subindex)))
+
+    def _configure(self) -> None:
+        protocol = "fd" if not self._value(RPDO_COMMUNICATION, 1) & 0x80000000 else "classic"
+        self.integrity = bool(self._value(INTEGRITY_SETTINGS, 1))
+        self.max_delta = self._value(INTEGRITY_SETTINGS, 2)
+        value, index = self._value(INTERPOLATION_PERIOD, 1), self._value(INTERPOLATION_PERIOD, 2)
+        self.period_s = value * 10.0**index
+        self.rpdo_timeout_s = self._value(RPDO_TIMEOUT_MS) / 1000.0
+        self.abort_option = self._value(ABORT_CONNECTION_OPTION)
+        self.window = self._value(FOLLOWING_ERROR_WINDOW) / self.scaling.counts_per_unit
+        rx = read_layouts(self.od, "rx", protocol, self.integrity, self._value)
+        tx = read_layouts(self.od, "tx", protocol, self.integrity, self._value)
+        self._rx = {layout.cob_id: PdoCodec(layout, COMMAND_OBJECTS) for layout in rx}
+        self._rx_counters = dict.fromkeys(self._rx)
+        fd = protocol == "fd"
+        self._tx = [
+            (
+                PdoCodec(layout, STATUS_OBJECTS),
+                can.Message(
+                    arbitration_id=layout.cob_id,
+                    is_extended_id=False,
+                    data=bytes(layout.frame_length),
+                    is_fd=fd,
+                    bitrate_switch=fd,
+                ),
+            )
+            for layout in tx
+        ]
+        self._tx_counters = [0] * len(self._tx)
+        self.bus.register_rpdos(self, tuple(self._rx))
+        self._configured = True
+
+    # SDO access to the live objects
+    def _on_read(self, index: int, subindex: int, od: object) -> int | None:
+        del subindex, od
+        if index == STATUSWORD:
+            return self.statusword()
+        if index == POSITION_ACTUAL:
+            return round(self.plant.x * self.scaling.counts_per_unit)
+        if index == VELOCITY_ACTUAL:
+            return round(self.plant.v * self.scaling.counts_per_unit)
+        if index == TORQUE_ACTUAL:
+            return round(self.plant.force / self.scaling.force_per_unit)
+        if index == MODES_OF_OPERATION_DISPLAY:
+            return self._value(MODES_OF_OPERATION)
+        return None
+
+    def _on_write(self, index: int, subindex: int, od: object, data: bytes) -> None:
+        del subindex, od
+        if index == CONTROLWORD:
+            self.apply_controlword(int.from_bytes(data, "little"))
+
+    # the CiA 402 state machine
+    def apply_controlword(self, controlword: int) -> None:
+        """Run the state machine for a controlword write (SDO, or an RPDO at SYNC)."""
+        state = cia402.next_state(self.state, controlword, self.controlword)
+        if state == cia402.OPERATION_ENABLED and self._value(MODES_OF_OPERATION) != CSP_MODE:
+            state = self.state  # we only implement cyclic synchronous position
+        if self.state == cia402.FAULT and state != cia402.FAULT:
+            self.node.emcy.reset()
+        if state == cia402.OPERATION_ENABLED and self.state != cia402.OPERATION_ENABLED:
+            self.x_ref = self.plant.x  # start from where the axis stands
+        if state == cia402.QUICK_STOP_ACTIVE and self.state != cia402.QUICK_STOP_ACTIVE:
+            self.qs_velocity = self.plant.v
+        self.state = state
+        self.controlword = controlword
+
+    def enter_fault(self, code: int) -> None:
+        """Fault reaction: power off, FAULT, EMCY ``code`` with the generic error bit."""
+        self.state = cia402.FAULT
+        self.node.emcy.send(code, 0x01)
+
+    def statusword(self) -> int:
+        """0x6041: the state bits plus remote, follows-target, limit and following error."""
+        word = cia402.statusword_of(self.state) | cia402.SW_REMOTE
+        if self.state == cia402.OPERATION_ENABLED:
+            word |= cia402.SW_FOLLOWS_TARGET
+            if self._configured and abs(self.x_ref - self.plant.x) > self.window:
+                word |= cia402.SW_FOLLOWING_ERROR
+        if self.plant.limited:
+            word |= cia402.SW_INTERNAL_LIMIT
+        return word
+
+    # the cyclic exchange
+    def on_rpdo(self, cob_id: int, data: bytearray, now_s: float) -> None:
+        """Latch a command PDO (applied at the next SYNC) after the length and integrity
+        checks; a failed check keeps the previous command and is counted."""
+        codec = self._rx[cob_id]
+        if len(data) != codec.length:
+            self.rx_errors["length"] += 1
+            self.node.emcy.send(EMCY_PDO_LENGTH, 0x10)
+            return
+        values = codec.decode(data)
+        if codec.integrity:
+            if data[codec.crc_offset] != codec.crc(data):
+                self.rx_errors["crc"] += 1
+                return
+            previous = self._rx_counters[cob_id]
+            counter = values[-1]
+            if previous is not None and not 1 <= counter_advance(previous, counter) <= (
+                self.max_delta
+            ):
+                self.rx_errors["counter"] += 1
+                self._rx_counters[cob_id] = counter
+                return
+            self._rx_counters[cob_id] = counter
+        command = self.command
+        for k, value in zip(codec.pick, values, strict=False):
+            command[k] = value
+        self.fresh_command = True
+        self.last_life_s = now_s
+
+    def on_sync(self, counter: int | None, now_s: float) -> None:
+        """SYNC: send the status sampled now, take the latched command, advance the plant."""
+        if self.node.nmt.state != "OPERATIONAL":
+            self._configured = False
+            return
+        if not self._configured:
+            self._configure()
+        if counter is not None and self._last_sync_counter is not None:
+            expected = self._last_sync_counter % self.bus.sync_overflow + 1
+            self.sync_gaps += counter != expected
+        self._last_sync_counter = counter
+        self.last_life_s = now_s
+        self._send_status(now_s)
+        if self.fresh_command and self.command[0] != self.controlword:
+            self.apply_controlword(self.command[0])
+        self._advance()
+
+    def check_connection(self, now_s: float) -> None:
+        """0x6007: react to a lost master (no SYNC or RPDO within the RPDO timeout)."""
+        if (
+            self.state == cia402.OPERATION_ENABLED
+            and self.last_life_s is not None
+            and now_s - self.last_life_s > self.rpdo_timeout_s
+            and self.abort_option in _ABORT_STATES
+        ):
+            state = _ABORT_STATES[self.abort_option]
+            if state == cia402.FAULT:
+                self.enter_fault(EMCY_RPDO_TIMEOUT)
+                return
+            if state == cia402.QUICK_STOP_ACTIVE:
+                self.qs_velocity = self.plant.v
+            self.state = state
+            self.node.emcy.send(EMCY_RPDO_TIMEOUT, 0x10)
+
+    def _send_status(self, now_s: float) -> None:
+        plant, scaling = self.plant, self.scaling
+        cpu = scaling.counts_per_unit
+        force = round(plant.force / scaling.force_per_unit)
+        status = (
+            self.statusword(),
+            round(plant.x * cpu + self._rng.gauss(0.0, NOISE_COUNTS)),
+            round(plant.v * cpu),
+            max(-32768, min(32767, force)),
+        )
+        faults = self.bus.faults.drives[self.name]
+        for k, (codec, message) in enumerate(self._tx):
+            if faults.repeat_counter_frames > 0:
+                faults.repeat_counter_frames -= 1
+            else:
+                self._tx_counters[k] = (self._tx_counters[k] + 1) & 0xFF
+            message.data = codec.encode(status, self._tx_counters[k])
+            self.bus.send_status(self, message, now_s)
+
+    def _advance(self) -> None:
+        plant, period = self.plant, self.period_s
+        load = self.load[min(self.load_index, len(self.load) - 1)]
+        self.load_index += 1
+        f_ff = self.command[2] * self.scaling.force_per_unit
+        if self.state == cia402.OPERATION_ENABLED:
+            if self.fresh_command:
+                target = self.command[1] / self.scaling.counts_per_unit
+            else:
+                target, f_ff = self.x_ref, 0.0
+            self.x_ref = plant.step(period, self.x_ref, target, f_ff, load)
+        elif self.state == cia402.QUICK_STOP_ACTIVE:
+            decel = QUICK_STOP_DECELERATION[self.scaling.unit] * period
+            v = self.qs_velocity
+            self.qs_velocity = math.copysign(max(abs(v) - decel, 0.0), v)
+            target = self.x_ref + self.qs_velocity * period
+            self.x_ref = plant.step(period, self.x_ref, target, f_ff, load)
+        else:
+            plant.hold()
+            self.x_ref = plant.x

@@ -1,0 +1,85 @@
+"""The servo plant of one simulated actuator: a drive position loop on a loaded inertia.
+
+    m xdd = F - F_load - b xd,    F = clamp(K_p (x_ref - x) + K_d (v_ref - xd) + F_ff, +-F_max)
+
+with K_p = m w^2 and K_d = 2 zeta m w for a position loop of bandwidth w = 2 pi f_bw
+(critically damped, zeta = 1). Without feed-forward a steady load F_load deflects the axis by
+F_load / K_p: this is the lag of the knee under load that the paper observed. The velocity
+is clamped to the Table I limit, the force to the Table I limit (either sets the drive's
+'internal limit active' bit), the position to the range of motion (end stops). Integration
+is semi-implicit Euler with steps of at most 1 ms.
+
+Units: m, m/s, N on linear axes; rad, rad/s, Nm on rotary ones; m in kg or kg m^2.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from solver.model.limits import ActuatorSpec
+
+BANDWIDTH_HZ = 10.0  # closed position loop of every drive
+DAMPING_RATIO = 1.0
+MAX_STEP_S = 0.001
+# reflected inertia at the joint (motor rotor through screw or gear): documented guesses
+INERTIA = {"linear": 20.0, "hip": 0.5, "ankle": 0.05}  # kg, kg m^2, kg m^2
+FRICTION_PER_INERTIA = 2.0  # viscous friction b / m in [1/s]
+END_STOP_MARGIN = 0.002  # m or rad beyond the Table I range
+
+
+@dataclass
+class ServoAxis:
+    """State (x, v, force) and parameters of one axis; see the module docstring."""
+
+    mass: float
+    force_limit: float
+    velocity_limit: float
+    lower: float
+    upper: float
+    x: float = 0.0
+    v: float = 0.0
+    force: float = 0.0
+    gain_scale: float = 1.0  # fault injection: < 1 makes the drive lag
+    force_scale: float = 1.0  # fault injection: < 1 saturates the drive early
+    limited: bool = False
+
+    @classmethod
+    def for_actuator(cls, spec: ActuatorSpec, x0: float) -> ServoAxis:
+        """The plant of a Table I actuator at rest at ``x0``."""
+        key = "linear" if spec.kind == "linear" else ("hip" if "hip" in spec.name else "ankle")
+        return cls(INERTIA[key], spec.limit, spec.max_velocity, spec.lower, spec.upper, x=x0)
+
+    def step(
+        self, period_s: float, x_from: float, x_to: float, f_ff: float, f_load: float
+    ) -> float:
+        """Advance by ``period_s`` while the set-point ramps from ``x_from`` to ``x_to``
+        (drive-side linear interpolation); returns the reference at the end."""
+        steps = max(1, math.ceil(period_s / MAX_STEP_S - 1e-9))
+        dt = period_s / steps
+        w = 2.0 * math.pi * BANDWIDTH_HZ * self.gain_scale
+        kp, kd = self.mass * w * w, 2.0 * DAMPING_RATIO * self.mass * w
+        limit = self.force_limit * self.force_scale
+        v_ref = (x_to - x_from) / period_s
+        x, v, m = self.x, self.v, self.mass
+        limited = False
+        for k in range(1, steps + 1):
+            x_ref = x_from + (x_to - x_from) * k / steps
+            force = kp * (x_ref - x) + kd * (v_ref - v) + f_ff
+            if force > limit or force < -limit:
+                force, limited = math.copysign(limit, force), True
+            v += (force - f_load - FRICTION_PER_INERTIA * m * v) / m * dt
+            if v > self.velocity_limit or v < -self.velocity_limit:
+                v, limited = math.copysign(self.velocity_limit, v), True
+            x += v * dt
+            if x < self.lower - END_STOP_MARGIN or x > self.upper + END_STOP_MARGIN:
+                x = min(max(x, self.lower - END_STOP_MARGIN), self.upper + END_STOP_MARGIN)
+                v = 0.0
+        self.x, self.v, self.force, self.limited = x, v, force, limited
+        return x_to
+
+    def hold(self) -> None:
+        """Power off with the brake applied: the axis stands still, the brake takes any load."""
+        self.v = 0.0
+        self.force = 0.0
+        self.limited = False
