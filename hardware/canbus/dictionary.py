@@ -66,7 +66,7 @@ def load_dictionary(node_id: int) -> canopen.ObjectDictionary:
 
 def interpolation_period(period_s: float) -> tuple[int, int]:
     """0x60C2 (value, index) for a period in [s]: value * 10**index, value in 1..255."""
-    for index in range(-6, 1):
+    for index in range(0, -7, -1):
         value = period_s / 10.0**index
         if round(value) <= 255 and abs(value - round(value)) < 1e-9 * max(value, 1.0):
             return round(value), index
