@@ -114,7 +114,7 @@ class CyclePacer:
             period_max_s=periods[-1],
             missed=self.missed,
             cycles=cycles,
-            missed_share=self.missed / max(cycles, 1),
+            missed_share=self.missed / max(cycles + self.missed, 1),
             cpu_share=cpu / wall if wall > 0 else 0.0,
             realtime=self.realtime,
         )

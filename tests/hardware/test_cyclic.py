@@ -4,11 +4,10 @@ from __future__ import annotations
 
 import can
 import pytest
+from conftest import Rig, faults_of
 
 from hardware.canbus import cia402
 from hardware.errors import DriveStateMismatch, EmergencyReceived, LinkFault, ValueOutOfRange
-
-from conftest import Rig, faults_of
 
 
 def test_a_clean_run_has_no_faults(rig: Rig) -> None:
@@ -34,7 +33,7 @@ def test_out_of_range_command_sends_nothing(rig: Rig) -> None:
     positions = list(rig.start)
     positions[3] = 1e9
     cycle = rig.exchange.cycle
-    with pytest.raises(ValueOutOfRange, match="spine_actuator_4.target_position"):
+    with pytest.raises(ValueOutOfRange, match=r"spine_actuator_4\.target_position"):
         rig.exchange.send(positions, [0.0] * 20, rig.now)
     assert rig.exchange.cycle == cycle
 
@@ -64,7 +63,9 @@ def test_a_frozen_master_makes_the_drives_quick_stop(rig: Rig) -> None:
 
 def test_the_traffic_is_real_frames(rig: Rig) -> None:
     bus_settings = rig.settings.buses[2]
-    spy = can.Bus(interface="virtual", channel=bus_settings.channel, protocol=can.CanProtocol.CAN_FD)
+    spy = can.Bus(
+        interface="virtual", channel=bus_settings.channel, protocol=can.CanProtocol.CAN_FD
+    )
     try:
         rig.cycle(1)
         seen = []

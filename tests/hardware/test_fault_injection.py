@@ -6,6 +6,7 @@ from collections.abc import Iterator
 
 import can
 import pytest
+from conftest import Rig, faults_of
 
 from hardware.canbus import cia402
 from hardware.errors import (
@@ -24,8 +25,6 @@ from hardware.errors import (
     UnexpectedFrame,
     WrongLength,
 )
-
-from conftest import Rig, faults_of
 
 KNEE = "left_knee_actuator"
 
@@ -175,7 +174,9 @@ def test_the_drive_checks_the_masters_frames(rig: Rig) -> None:
     drive = rig.robot.drive(KNEE)
     before = dict(drive.rx_errors)
     bus_settings = next(b for b in rig.settings.buses if KNEE in b.drives)
-    rogue = can.Bus(interface="virtual", channel=bus_settings.channel, protocol=can.CanProtocol.CAN_FD)
+    rogue = can.Bus(
+        interface="virtual", channel=bus_settings.channel, protocol=can.CanProtocol.CAN_FD
+    )
     try:
         rogue.send(
             can.Message(

@@ -1,0 +1,88 @@
+"""The servo plant and the load: bandwidth, deflection under load, and the knee lagging
+while standing up under the load of the stand motion (paper Sec. IV), through the bus."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from conftest import Rig
+
+from hardware.canbus.settings import CanSettings
+from hardware.sim.load_profile import LoadProfile, load_profile_from_trajectory
+from hardware.sim.servo import BANDWIDTH_HZ, ServoAxis
+from solver.model.limits import actuators
+from solver.trajectory.actuator_checks import hybrid_model
+
+KNEE = 9  # right_knee_actuator in Table I order
+
+
+def test_a_steady_load_deflects_by_load_over_stiffness() -> None:
+    spec = actuators()[KNEE]
+    axis = ServoAxis.for_actuator(spec, 0.0)
+    for _ in range(3000):
+        axis.step(0.001, 0.0, 0.0, 0.0, 300.0)
+    stiffness = axis.mass * (2 * math.pi * BANDWIDTH_HZ) ** 2
+    assert axis.x == pytest.approx(-300.0 / stiffness, rel=1e-3)
+    axis.x, axis.v = 0.0, 0.0
+    for _ in range(3000):
+        axis.step(0.001, 0.0, 0.0, 300.0, 300.0)  # feed-forward cancels the load
+    assert abs(axis.x) < 1e-9
+
+
+def test_the_step_response_matches_the_bandwidth() -> None:
+    axis = ServoAxis.for_actuator(actuators()[0], 0.05)
+    for _ in range(round(1 / (2 * math.pi * BANDWIDTH_HZ) / 0.0001)):
+        axis.step(0.0001, 0.051, 0.051, 0.0, 0.0)
+    # critically damped: 1 - (1 + 1) e^-1 = 26 % of the step after one time constant
+    assert (axis.x - 0.05) / 0.001 == pytest.approx(1 - 2 / math.e, abs=0.05)
+
+
+def test_load_profile_validation() -> None:
+    with pytest.raises(Exception, match="strictly increasing"):
+        LoadProfile(np.array([0.0, 0.0]), np.zeros((2, 20)))
+    profile = LoadProfile(np.array([0.0, 1.0]), np.outer([0.0, 10.0], np.ones(20)))
+    assert profile.resampled(3, 0.25) == [0.0, 2.5, 5.0, 7.5, 10.0]
+
+
+@pytest.fixture(scope="module")
+def stand():
+    from solved import exo, solved  # tests/ocp/solved.py: each motion solved once a session
+
+    traj = solved("stand")
+    hybrid = hybrid_model(exo())
+    return traj, hybrid, load_profile_from_trajectory(exo(), traj, hybrid)
+
+
+def test_the_knee_lags_while_standing_up_under_load(stand) -> None:
+    traj, hybrid, profile = stand
+    assert profile.force.shape == (traj.knots + 1, 20)
+    knee_load = np.abs(profile.force[:, KNEE]).max()
+    assert knee_load > 100.0  # N: the knees carry the body while standing up
+    reference = np.array([hybrid.actuator_positions(q[7:]) for q in traj.q])
+    settings = CanSettings.default().with_rate(250)
+    period = settings.period_s
+    t = np.arange(0.0, traj.time_s[-1] - traj.time_s[0] + period / 2, period)
+    ref = np.stack([np.interp(t, traj.time_s - traj.time_s[0], reference[:, j]) for j in range(20)])
+    lag = {}
+    for feed_forward in (False, True):
+        rig = Rig(settings, start_positions=reference[0])
+        try:
+            loads = np.array([profile.resampled(j, period) for j in range(20)])
+            rig.cycle(10, positions=list(reference[0]))
+            rig.robot.apply_load(profile)
+            errors = []
+            for k in range(t.size):
+                forces = list(loads[:, min(k, loads.shape[1] - 1)]) if feed_forward else None
+                rig.cycle(1, positions=list(ref[:, k]), forces=forces)
+                if k > 2:
+                    measured = np.array(rig.exchange.status.position)
+                    errors.append(np.abs(measured - ref[:, k - 2]))
+            lag[feed_forward] = np.max(errors, axis=0)
+        finally:
+            rig.close()
+    without, with_ff = lag[False], lag[True]
+    assert without[KNEE] > 1e-3  # m: the knee deviates by millimetres, as the paper observed
+    assert min(without[KNEE], without[16]) > without[:6].max()  # more than any spine actuator
+    assert with_ff[KNEE] < 0.7 * without[KNEE]  # the feed-forward takes the load share away
