@@ -84,7 +84,7 @@ def hermite(
     return position, velocity, k
 
 
-def _interval_forces(exo: ExoModel, traj: Trajectory) -> NDArray[np.float64]:
+def interval_forces(exo: ExoModel, traj: Trajectory) -> NDArray[np.float64]:
     """Actuator forces (N, 20) [N, Nm] of each interval from actuation inverse dynamics."""
     hybrid = shared_hybrid_model(exo)
     forces = np.zeros((traj.knots, 20))
@@ -126,7 +126,7 @@ def build_setpoints(exo: ExoModel, traj: Trajectory, rate_hz: float) -> Setpoint
         except HybridModelError as error:
             raise SetpointError(f"row {j} (t = {t[j] - t[0]:.4f} s): {error}") from error
     nodes = np.array([hybrid.actuator_positions(traj.q[k, 7:]) for k in range(traj.knots + 1)])
-    forces = _interval_forces(exo, traj)
+    forces = interval_forces(exo, traj)
     return SetpointTable(
         rate_hz=float(rate_hz),
         time_s=t - t[0],
