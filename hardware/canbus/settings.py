@@ -69,7 +69,9 @@ class CanSettings:
     rate_hz: cycle (SYNC) rate in [Hz]; integrity: cyclic PDOs carry counter and CRC (our
     drive profile); max_counter_delta: accepted counter advance 1..this; heartbeat_producer_ms:
     the drives' heartbeat period 0x1017 in [ms]; heartbeat_consumer_ms: the master's timeout
-    in [ms]; rpdo_timeout_ms: the drives' connection-loss time for 0x6007 in [ms];
+    in [ms]; rpdo_timeout_ms: the drives' connection-loss time for 0x6007 in [ms] (50: twice the
+    supervisor's 25 ms loss budget, so the master reacts first and the drives only when it
+    cannot);
     sync_counter_overflow: 0x1019 (SYNC counter 1..this, 0 for a SYNC without counter).
     """
 
@@ -79,7 +81,7 @@ class CanSettings:
     max_counter_delta: int = 3
     heartbeat_producer_ms: int = 20
     heartbeat_consumer_ms: int = 50
-    rpdo_timeout_ms: int = 20
+    rpdo_timeout_ms: int = 50
     sync_counter_overflow: int = 240
 
     @property
@@ -131,7 +133,7 @@ class CanSettings:
             max_counter_delta=_integer("can.max_counter_delta", section, 3, 1, 15),
             heartbeat_producer_ms=_integer("can.heartbeat_producer_ms", section, 20, 1, 65535),
             heartbeat_consumer_ms=_integer("can.heartbeat_consumer_ms", section, 50, 1, 65535),
-            rpdo_timeout_ms=_integer("can.rpdo_timeout_ms", section, 20, 1, 65535),
+            rpdo_timeout_ms=_integer("can.rpdo_timeout_ms", section, 50, 1, 65535),
             sync_counter_overflow=_integer("can.sync_counter_overflow", section, 240, 0, 240),
         )
         _check_layout(settings)

@@ -7,7 +7,7 @@ every limit and against the measured robot.
 """
 
 from hardware.motion.preflight import (
-    ComfortBounds,
+    DriveBounds,
     PreflightReport,
     RobotSnapshot,
     StartTolerance,
@@ -16,7 +16,7 @@ from hardware.motion.preflight import (
 from hardware.motion.setpoints import SetpointTable, build_setpoints
 
 __all__ = [
-    "ComfortBounds",
+    "DriveBounds",
     "PreflightReport",
     "RobotSnapshot",
     "SetpointTable",

@@ -6,10 +6,12 @@ console show one table. Limits:
 - Table I position range, velocity and force of every actuator at every row (values are
   ratios to the limit, except the range: its excess in m or rad, limit 0);
 - Table II range of every independent joint at every row (excess, limit 0);
-- comfort bounds (:class:`ComfortBounds`, Table I gives none): an actuator may reach its
-  Table I speed in no less than ``accel_time_s`` (acceleration <= v_max / accel_time_s) and
-  its acceleration bound in no less than ``jerk_time_s``; both are measured on the
-  trajectory's own node grid by finite differences of the actuator positions, since the
+- drive bounds on acceleration and jerk (:class:`DriveBounds`; Table I gives none): an
+  actuator may reach its Table I speed in no less than ``accel_time_s`` (acceleration <=
+  v_max / accel_time_s) and that acceleration in no less than ``jerk_time_s``. They bound
+  what a drive can follow, not what a patient finds comfortable: comfort limits per joint
+  group are the motion's own validation (docs/ocp.md). Both are measured on the
+  trajectory's node grid by finite differences of the actuator positions, since the
   resampled rows only interpolate between nodes;
 - the start: the table's first row within :class:`StartTolerance` of the measured actuator
   positions, the measured robot standing still and the table starting at rest (Franka
@@ -33,13 +35,13 @@ MAX_BUS_LOAD = 0.7
 
 
 @dataclass(frozen=True)
-class ComfortBounds:
-    """Acceleration and jerk bounds as times: accel_time_s [s] to reach Table I speed,
-    jerk_time_s [s] to reach the acceleration bound (our choice: 0.1 s and 0.05 s, a servo's
-    usual ramp; both are configuration)."""
+class DriveBounds:
+    """Acceleration and jerk bounds of the drives as times: accel_time_s [s] to reach the
+    Table I speed, jerk_time_s [s] to reach the acceleration bound (0.05 s and 0.01 s: a
+    servo drive's current loop and ramp; configuration, not a property of Table I)."""
 
-    accel_time_s: float = 0.1
-    jerk_time_s: float = 0.05
+    accel_time_s: float = 0.05
+    jerk_time_s: float = 0.01
 
 
 @dataclass(frozen=True)
@@ -89,7 +91,7 @@ def _worst(names: tuple[str, ...], values: NDArray[np.float64], unit: str) -> st
 
 
 def _table_checks(
-    table: SetpointTable, comfort: ComfortBounds
+    table: SetpointTable, bounds: DriveBounds
 ) -> tuple[dict[str, dict[str, Any]], dict[str, str]]:
     specs = actuators()
     names = table.actuator_names
@@ -106,10 +108,10 @@ def _table_checks(
     force_ratio = np.abs(table.force) / effort
     dt = float(table.node_time_s[1] - table.node_time_s[0])
     accel = np.diff(table.node_position, n=2, axis=0) / dt**2
-    accel_bound = speed / comfort.accel_time_s
+    accel_bound = speed / bounds.accel_time_s
     accel_ratio = np.abs(accel) / accel_bound
     jerk = np.diff(accel, axis=0) / dt
-    jerk_ratio = np.abs(jerk) / (accel_bound / comfort.jerk_time_s)
+    jerk_ratio = np.abs(jerk) / (accel_bound / bounds.jerk_time_s)
     checks = {
         "actuator_range_excess": _check(excess.max(), 0.0),
         "joint_range_excess": _check(joint_excess.max(), 0.0),
@@ -176,14 +178,14 @@ def _robot_checks(robot: RobotSnapshot) -> tuple[dict[str, dict[str, Any]], dict
 def preflight(
     table: SetpointTable,
     robot: RobotSnapshot,
-    comfort: ComfortBounds | None = None,
+    bounds: DriveBounds | None = None,
     tolerance: StartTolerance | None = None,
 ) -> PreflightReport:
     """Every pre-flight check of ``table`` against the limits and the measured ``robot``."""
     checks: dict[str, dict[str, Any]] = {}
     detail: dict[str, str] = {}
     for part in (
-        _table_checks(table, comfort or ComfortBounds()),
+        _table_checks(table, bounds or DriveBounds()),
         _start_checks(table, robot, tolerance or StartTolerance()),
         _robot_checks(robot),
     ):

@@ -167,6 +167,7 @@ class SimulatedDrive:
             self.node.emcy.reset()
         if state == cia402.OPERATION_ENABLED and self.state != cia402.OPERATION_ENABLED:
             self.x_ref = self.plant.x  # start from where the axis stands
+            self.last_life_s = None  # 0x6007 supervises from the first SYNC or RPDO on
         if state == cia402.QUICK_STOP_ACTIVE and self.state != cia402.QUICK_STOP_ACTIVE:
             self.qs_velocity = self.plant.v
         self.state = state

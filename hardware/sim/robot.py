@@ -207,6 +207,20 @@ class SimulatedRobot:
         for sim_bus in self.buses:
             sim_bus.poll(now_s)
 
+    def place(self, positions: Sequence[float]) -> None:
+        """Put every actuator at rest at ``positions`` (m or rad, Table I order), as if the
+        robot had been powered up there (tests and demos start each scenario from a pose)."""
+        for drive, position in zip(self.drives, positions, strict=True):
+            drive.plant.x, drive.plant.v, drive.x_ref = float(position), 0.0, float(position)
+            drive.load_index = 0
+
+    def set_loads(self, forces: Sequence[float]) -> None:
+        """The load on every actuator from now on (N or Nm, Table I order), held until the
+        next call: the supervisor's loop sets the load of the pose it commands each cycle."""
+        for drive, force in zip(self.drives, forces, strict=True):
+            drive.load = [float(force)]
+            drive.load_index = 0
+
     def apply_load(self, profile: LoadProfile) -> None:
         """Run ``profile`` from each drive's next SYNC on (one sample per cycle period)."""
         for i, drive in enumerate(self.drives):

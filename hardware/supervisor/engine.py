@@ -24,9 +24,9 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+
 from hardware.canbus.cyclic import CyclicExchange
 from hardware.errors import LinkFault
-
 from hardware.supervisor.faults import REACTIONS, Fault, FaultClass
 from hardware.supervisor.lifecycle import Event, Lifecycle, State
 from hardware.supervisor.link_faults import REJECTED, fault_class, is_integrity
@@ -54,7 +54,8 @@ class Command:
 class Engine:
     """The per-cycle state of a running loop over one exchange and one set-point table.
 
-    ``poll(now_s)`` gives the simulated robot its turn (None on hardware); ``emit(event)``
+    ``poll(now_s)`` gives the simulated robot its turn and ``plant(playback)`` sets its load
+    for the commanded pose (both None on hardware); ``emit(event)``
     receives every transition and fault as a dict (called in the loop thread: it must only
     enqueue). ``lifecycle`` is shared with the supervisor, which moves it only while the loop
     is not running.
@@ -69,6 +70,7 @@ class Engine:
         emit: Callable[[dict[str, Any]], None],
         poll: Callable[[float], None] | None = None,
         watchdog: Watchdog | None = None,
+        plant: Callable[[Playback], None] | None = None,
     ) -> None:
         self.exchange = exchange
         self.playback = playback
@@ -77,6 +79,7 @@ class Engine:
         self.emit = emit
         self.poll = poll
         self.watchdog = watchdog
+        self.plant = plant
         self.commands: queue.SimpleQueue[Command] = queue.SimpleQueue()
         self.recorder: SampleRecorder | None = None
         self.session_id: int | None = None
@@ -101,6 +104,7 @@ class Engine:
         self.rejected = 0
         self.extrapolated = 0
         self.faults: list[Fault] = []
+        self._recorded: set[tuple[FaultClass, str | None]] = set()
         self.console_deadline_s = float("inf")
         self.running = True
         self._stop_cycles_left = -1
@@ -152,10 +156,23 @@ class Engine:
         )
 
     def fault(self, code: FaultClass, message: str, now_s: float, actuator: str | None = None):
-        """Record a fault and react as its class says (may be called from the loop only)."""
-        self.faults.append(Fault(code, actuator, message, now_s))
-        self._event("fault", now_s, code=code.value, actuator=actuator, message=message)
+        """Record a fault and react as its class says (called from the loop only).
+
+        A fault of the same class and actuator is recorded once per episode (until the
+        faults are acknowledged): a flag a drive raises every cycle is one fault, not 1000 a
+        second; the reaction applies every time.
+        """
+        key = (code, actuator)
+        if key not in self._recorded:
+            self._recorded.add(key)
+            self.faults.append(Fault(code, actuator, message, now_s))
+            self._event("fault", now_s, code=code.value, actuator=actuator, message=message)
         self._stop(code, message, now_s, actuator)
+
+    def clear_faults(self) -> None:
+        """The faults were acknowledged: forget them (a new episode records them again)."""
+        self.faults.clear()
+        self._recorded.clear()
 
     def _stop(self, code: FaultClass, message: str, now_s: float, actuator: str | None) -> None:
         reaction = REACTIONS[code]
@@ -190,6 +207,8 @@ class Engine:
         self.exchange.send(position, playback.force, now_s)
         if self.watchdog is not None:
             self.watchdog.kick(SENT)
+        if self.plant is not None:
+            self.plant(playback)
         if self.poll is not None:
             self.poll(now_s)
         self._read_status(self.exchange.receive(now_s), now_s)
@@ -282,7 +301,7 @@ class Engine:
             return
         error = np.abs(self.measured_position - self.sent_position)
         over = error > self._tolerance
-        if over.any() and not any(f.code is FaultClass.TRACKING_ERROR for f in self.faults):
+        if over.any():
             i = int(np.flatnonzero(over)[0])
             self.fault(
                 FaultClass.TRACKING_ERROR,

@@ -17,6 +17,9 @@ from hardware.canbus.settings import CanSettings
 from hardware.errors import ConfigError
 
 
+SIMULATED_RATE_HZ = 250.0
+
+
 @dataclass(frozen=True)
 class SupervisorSettings:
     """Runtime safety thresholds and recording of the supervisor.
@@ -29,7 +32,10 @@ class SupervisorSettings:
     checkpoints; deadline_budget_s: the longest a cycle may overrun before a loop-deadline
     stop; stop_cycles: cycles the stop set-point is repeated after standstill; batch_s:
     recording batch length; simulate: run the simulated robot on the buses in this process;
-    start_pose: the simulated robot's posture at power-on (a named posture).
+    start_pose: the simulated robot's posture at power-on (a named posture); sim_load_scale:
+    the simulated load over the planned one (the digital twin's model error: a wearer 10 %
+    heavier than planned, unmodelled friction), so that the simulated drives lag under load
+    as the paper's robot did, most at the knees while standing up.
     """
 
     tracking_tolerance_m: float = 0.015
@@ -42,6 +48,7 @@ class SupervisorSettings:
     batch_s: float = 0.1
     simulate: bool = True
     start_pose: str = "standing"
+    sim_load_scale: float = 1.1
 
     @classmethod
     def from_mapping(cls, data: Mapping[str, Any]) -> SupervisorSettings:
@@ -81,8 +88,12 @@ class RobotConfiguration:
 
     @classmethod
     def default(cls) -> RobotConfiguration:
-        """The embedded default: the simulated robot on the default virtual buses."""
-        return cls(CanSettings.default(), SupervisorSettings())
+        """The embedded default: the simulated robot on the default virtual buses at
+        ``SIMULATED_RATE_HZ``. The layout carries the paper's 1 kHz within its bus budget,
+        but the simulated drives run in the loop's own Python thread, and on a shared 2-core
+        machine that thread sustains 250 Hz without missed deadlines (bench/can_cycle.py,
+        docs/supervisor.md); a robot's configuration file sets its real rate."""
+        return cls(CanSettings.default().with_rate(SIMULATED_RATE_HZ), SupervisorSettings())
 
     @classmethod
     def from_toml(cls, path: str | Path) -> RobotConfiguration:

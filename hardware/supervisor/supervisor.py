@@ -17,22 +17,21 @@ import queue
 import threading
 import time
 from collections import deque
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+
 from hardware.canbus import cia402
 from hardware.canbus.bring_up import CanMaster
 from hardware.canbus.bus_load import layout_budget
 from hardware.canbus.dictionary import VELOCITY_ACTUAL
 from hardware.canbus.recorder import BlfRecorder
 from hardware.errors import HardwareError
-from hardware.pacing import CyclePacer
-from hardware.sim.load_profile import LoadProfile
-from hardware.sim.robot import SimulatedRobot
-
 from hardware.motion import PreflightReport, RobotSnapshot, SetpointTable, preflight
+from hardware.pacing import CyclePacer
+from hardware.sim.robot import SimulatedRobot
 from hardware.supervisor.engine import Command, Engine
 from hardware.supervisor.faults import Fault, FaultClass
 from hardware.supervisor.lifecycle import Event, Lifecycle, State
@@ -213,8 +212,6 @@ class Supervisor:
                 max(1, round(self.settings.batch_s * self.rate_hz)),
                 self.batches,
             )
-            if self.robot is not None:
-                self.robot.apply_load(LoadProfile(table.time_s, table.force))
             if state is State.INACTIVE:
                 self._start_loop(table, recorder)
             else:
@@ -242,12 +239,25 @@ class Supervisor:
             self._emit,
             self.robot.poll if self.robot is not None else None,
             self._watchdog,
+            self._plant_load() if self.robot is not None else None,
         )
         engine.session_id = self.session_id
         engine.recorder = recorder
         self.engine = engine
         self._thread = threading.Thread(target=self._run, name="control-loop", daemon=True)
         self._thread.start()
+
+    def _plant_load(self) -> Callable[[Playback], None]:
+        """The simulated load of each commanded pose: its planned load times sim_load_scale."""
+        robot, scale = self.robot, self.settings.sim_load_scale
+        assert robot is not None
+        load = np.zeros(len(self.config.can.drive_names))
+
+        def set_load(playback: Playback) -> None:
+            np.multiply(playback.force, scale, out=load)
+            robot.set_loads(load)
+
+        return set_load
 
     def _install(self, table: SetpointTable, recorder: SampleRecorder) -> None:
         engine = self.engine
@@ -262,9 +272,10 @@ class Supervisor:
         assert engine is not None
         blf = self._blf
         idle = (lambda until: blf.write_pending(until)) if blf is not None else None
-        self._watchdog.arm()
         try:
             with CyclePacer(1.0 / self.rate_hz, idle=idle) as pacer:
+                engine.cycle(pacer.wait())
+                self._watchdog.arm()  # from the first cycle on: entering the pacer takes long
                 while engine.running:
                     engine.cycle(pacer.wait())
             self.pacing = pacer.stats()
@@ -289,6 +300,8 @@ class Supervisor:
                 raise Refused("not_armed", f"cannot start while {self.lifecycle.state.value}")
             if session_id != self.session_id:
                 raise Refused("wrong_session", f"session {self.session_id} is armed")
+            if self.faults or engine.faults:
+                raise Refused("unacknowledged_faults", "acknowledge the faults first")
             if engine.console_deadline_s < time.perf_counter():
                 raise Refused("no_heartbeat", "the console's heartbeat must run before start")
             engine.request(Command("start", None, actor, time.perf_counter()))
@@ -330,7 +343,7 @@ class Supervisor:
             cleared = [f.code.value for f in self.faults]
             self.faults.clear()
             if self.engine is not None:
-                self.engine.faults.clear()
+                self.engine.clear_faults()
             return {"state": self.lifecycle.state.value, "cleared": cleared}
 
     def release(self, actor: str) -> None:

@@ -51,6 +51,10 @@ class Watchdog:
     def kick(self, checkpoint: int) -> None:
         """The loop passed ``checkpoint`` (SENT or RECEIVED)."""
         now = self._clock()
+        if not self._armed:
+            self._expected = RECEIVED if checkpoint == SENT else SENT
+            self._last_s = now
+            return
         if checkpoint != self._expected:
             self._trip(f"checkpoint {checkpoint} out of sequence (expected {self._expected})")
         elif now - self._last_s > self.window_s:

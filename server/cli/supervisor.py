@@ -16,7 +16,6 @@ from pathlib import Path
 from types import FrameType
 
 from hardware.errors import HardwareError
-
 from hardware.supervisor.settings import RobotConfiguration
 from server.cli.options import add_data_dir, load_settings, migrated_database
 from server.supervisor.channel import ChannelError, socket_path
@@ -45,6 +44,7 @@ def run(args: argparse.Namespace) -> int:
     from server.supervisor.process import SupervisorProcess
 
     logging.basicConfig(level=logging.INFO, format="%(asctime)s supervisor %(message)s")
+    logging.getLogger("canopen").setLevel(logging.WARNING)  # one line per SDO transfer at INFO
     settings = load_settings(args)
     try:
         config = (

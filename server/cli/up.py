@@ -1,4 +1,5 @@
-"""``exo up``: migrate, then run the API server and one worker until Ctrl-C or SIGTERM."""
+"""``exo up``: migrate, then run the API server, one worker and the hardware supervisor
+(each supervised: restarted with backoff) until Ctrl-C or SIGTERM."""
 
 from __future__ import annotations
 
@@ -6,6 +7,7 @@ import argparse
 import secrets
 import signal
 import socket
+from pathlib import Path
 from types import FrameType
 
 from sqlalchemy import func, select
@@ -25,6 +27,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser("up", help="run the whole service (API and a worker)")
     parser.add_argument("--host", default="127.0.0.1", help="address to listen on")
     parser.add_argument("--port", type=int, default=8000, help="TCP port (0: any free one)")
+    parser.add_argument(
+        "--robot-config",
+        type=Path,
+        default=None,
+        help="TOML of the robot's buses and supervisor (default: the simulated robot)",
+    )
     add_data_dir(parser)
     parser.set_defaults(handler=run)
 
@@ -78,8 +86,13 @@ def run(args: argparse.Namespace) -> int:
     sock = _bind(args.host, args.port)
     host, port = sock.getsockname()[:2]
     supervisor = WorkerSupervisor(settings)
+    robot_args = ("--config", str(args.robot_config.resolve())) if args.robot_config else ()
+    robot = WorkerSupervisor(
+        settings, module="server.cli.supervisor", label="hardware supervisor", extra_args=robot_args
+    )
     app = create_app(settings, db)
     app.state.worker_liveness = supervisor.liveness
+    app.state.supervisor_liveness = robot.liveness
     server = uvicorn.Server(uvicorn.Config(app, log_level="info"))
 
     def on_signal(_signum: int, _frame: FrameType | None) -> None:
@@ -89,12 +102,14 @@ def run(args: argparse.Namespace) -> int:
     signal.signal(signal.SIGTERM, on_signal)
     signal.signal(signal.SIGINT, on_signal)
     supervisor.start()
+    robot.start()
     try:
         _print_welcome(
             f"http://{host if ':' not in host else f'[{host}]'}:{port}", one_time_password
         )
         server.run(sockets=[sock])
     finally:
+        robot.stop()
         supervisor.stop()
         sock.close()
     return 0

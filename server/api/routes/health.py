@@ -15,18 +15,26 @@ router = APIRouter(tags=["health"])
 
 @router.get("/health")
 def health(request: Request, session: ReadSession) -> HealthPublic:
-    """``ok`` when the database answers a query (and the supervised worker runs, if any)."""
+    """``ok`` when the database answers a query and the supervised processes (the worker,
+    the hardware supervisor) run, if ``exo up`` supervises them; ``degraded`` otherwise."""
     session.execute(text("SELECT 1"))
-    liveness = getattr(request.app.state, "worker_liveness", None)
-    worker = None
-    if liveness is not None:
-        current = liveness()
-        worker = WorkerLivenessPublic(
-            alive=current.alive, restarts=current.restarts, last_exit_code=current.last_exit_code
-        )
+    worker = _liveness(request, "worker_liveness")
+    supervisor = _liveness(request, "supervisor_liveness")
+    down = any(p is not None and not p.alive for p in (worker, supervisor))
     return HealthPublic(
-        status="degraded" if worker is not None and not worker.alive else "ok",
+        status="degraded" if down else "ok",
         database=session.get_bind().dialect.name,
         version=version("recupera-exo"),
         worker=worker,
+        supervisor=supervisor,
+    )
+
+
+def _liveness(request: Request, name: str) -> WorkerLivenessPublic | None:
+    liveness = getattr(request.app.state, name, None)
+    if liveness is None:
+        return None
+    current = liveness()
+    return WorkerLivenessPublic(
+        alive=current.alive, restarts=current.restarts, last_exit_code=current.last_exit_code
     )

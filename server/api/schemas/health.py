@@ -9,7 +9,7 @@ from pydantic import BaseModel
 
 
 class WorkerLivenessPublic(BaseModel):
-    """The worker process ``exo up`` supervises."""
+    """A process ``exo up`` supervises (the worker, the hardware supervisor)."""
 
     alive: bool
     restarts: int
@@ -19,15 +19,16 @@ class WorkerLivenessPublic(BaseModel):
 class HealthPublic(BaseModel):
     """Liveness of the API, its database and (under ``exo up``) its worker.
 
-    ``status`` is ``degraded`` while the supervised worker is down (it is being restarted);
-    ``worker`` is null when the API runs without a supervised worker (``exo worker``
-    processes elsewhere).
+    ``status`` is ``degraded`` while a supervised process is down (it is being restarted);
+    ``worker`` / ``supervisor`` are null when the API runs without them supervised (``exo
+    worker`` / ``exo supervisor`` processes started elsewhere).
     """
 
     status: Literal["ok", "degraded"]
     database: str
     version: str
     worker: WorkerLivenessPublic | None = None
+    supervisor: WorkerLivenessPublic | None = None
 
 
 class AuditEntryPublic(BaseModel):

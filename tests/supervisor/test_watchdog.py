@@ -1,0 +1,65 @@
+"""The windowed watchdog: a frozen loop and a skipped checkpoint are both detected."""
+
+from __future__ import annotations
+
+import threading
+import time
+
+import pytest
+
+from hardware.supervisor.watchdog import RECEIVED, SENT, Watchdog
+
+WINDOW_S = 0.02
+
+
+@pytest.fixture
+def tripped():
+    reasons: list[str] = []
+    event = threading.Event()
+
+    def on_expire(reason: str) -> None:
+        reasons.append(reason)
+        event.set()
+
+    watchdog = Watchdog(WINDOW_S, on_expire)
+    yield watchdog, reasons, event
+    watchdog.close()
+
+
+def test_a_loop_that_keeps_its_rhythm_never_trips(tripped) -> None:
+    watchdog, reasons, _ = tripped
+    watchdog.arm()
+    for _ in range(50):
+        watchdog.kick(SENT)
+        watchdog.kick(RECEIVED)
+        time.sleep(0.002)
+    assert reasons == []
+
+
+def test_a_frozen_loop_is_detected_within_the_window(tripped) -> None:
+    watchdog, reasons, event = tripped
+    watchdog.arm()
+    watchdog.kick(SENT)
+    frozen_at = time.perf_counter()
+    assert event.wait(1.0)
+    detected_after = time.perf_counter() - frozen_at
+    assert detected_after < WINDOW_S + 0.015  # window + the watchdog's poll and scheduling
+    assert "no checkpoint for" in reasons[0]
+
+
+def test_a_skipped_checkpoint_is_detected_at_once(tripped) -> None:
+    watchdog, reasons, _ = tripped
+    watchdog.arm()
+    watchdog.kick(SENT)
+    watchdog.kick(SENT)  # RECEIVED was skipped
+    assert reasons == ["checkpoint 1 out of sequence (expected 2)"]
+
+
+def test_it_reports_once_and_rearms_clean(tripped) -> None:
+    watchdog, reasons, _ = tripped
+    watchdog.arm()
+    watchdog.kick(RECEIVED)
+    watchdog.kick(RECEIVED)
+    assert len(reasons) == 1 and watchdog.tripped
+    watchdog.arm()
+    assert not watchdog.tripped
