@@ -111,6 +111,7 @@ class Engine:
         self._cycle_start_s: float | None = None
         self.stop_requested_at_s: float | None = None
         self.stop_applied_at_s: float | None = None
+        self.last_stop: tuple[float, float] | None = None  # (requested, first frames sent) [s]
         self.cycles = 0
         self.started = False
 
@@ -139,6 +140,8 @@ class Engine:
                 self._stop_cycles_left = -1
                 done.set()
             elif command.kind == "stop" and command.code is not None:
+                # this cycle's frames are the first ones sent after the stop request
+                self.last_stop = (command.at_s, now_s)
                 if self.stop_requested_at_s is None:
                     self.stop_requested_at_s = command.at_s
                 self._stop(command.code, f"{command.code.value} by {command.actor}", now_s, None)

@@ -16,7 +16,6 @@ from typing import Any
 from hardware.canbus.settings import CanSettings
 from hardware.errors import ConfigError
 
-
 SIMULATED_RATE_HZ = 250.0
 
 
@@ -29,8 +28,9 @@ class SupervisorSettings:
     frames, extrapolated meanwhile) before a communication-loss stop (25 ms: Franka stops
     after 20 lost 1 ms packets); console_timeout_s: the longest the console's liveness token
     may go unrenewed while a motion runs; watchdog_window_s: the longest between two loop
-    checkpoints; deadline_budget_s: the longest a cycle may overrun before a loop-deadline
-    stop; stop_cycles: cycles the stop set-point is repeated after standstill; batch_s:
+    checkpoints; deadline_budget_s: the longest a cycle may start late before a loop-deadline
+    stop (40 ms: below the drives' 50 ms 0x6007 timeout, above the stalls of a shared
+    machine, during which the drives hold their last set-point); stop_cycles: cycles the stop set-point is repeated after standstill; batch_s:
     recording batch length; simulate: run the simulated robot on the buses in this process;
     start_pose: the simulated robot's posture at power-on (a named posture); sim_load_scale:
     the simulated load over the planned one (the digital twin's model error: a wearer 10 %
@@ -43,7 +43,7 @@ class SupervisorSettings:
     loss_budget_s: float = 0.025
     console_timeout_s: float = 1.0
     watchdog_window_s: float = 0.05
-    deadline_budget_s: float = 0.02
+    deadline_budget_s: float = 0.04
     stop_cycles: int = 5
     batch_s: float = 0.1
     simulate: bool = True

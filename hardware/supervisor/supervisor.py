@@ -375,10 +375,15 @@ class Supervisor:
         faults = list(self.faults)
         if self.engine is not None:
             faults += [f for f in self.engine.faults if f not in faults]
+        engine = self.engine
+        last_stop = engine.last_stop if engine is not None else None
         return {
             "state": self.lifecycle.state.value,
             "session_id": self.session_id,
             "rate_hz": self.rate_hz,
+            "last_stop": None
+            if last_stop is None
+            else {"requested_at_s": last_stop[0], "sent_at_s": last_stop[1]},
             "faults": [
                 {"code": f.code.value, "actuator": f.actuator, "message": f.message, "at": f.at_s}
                 for f in faults

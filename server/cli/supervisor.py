@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import logging
+import os
 import signal
 import sys
 import threading
@@ -21,7 +22,9 @@ from server.cli.options import add_data_dir, load_settings, migrated_database
 from server.supervisor.channel import ChannelError, socket_path
 from solver.cli.errors import CommandError
 
-SHUTDOWN_STOP_S = 3.0  # longest wait for a running motion's controlled stop on SIGTERM
+SHUTDOWN_STOP_S = 3.0
+GIL_SWITCH_INTERVAL_S = 0.001
+PROCESS_NICE = -10  # longest wait for a running motion's controlled stop on SIGTERM
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -45,6 +48,7 @@ def run(args: argparse.Namespace) -> int:
 
     logging.basicConfig(level=logging.INFO, format="%(asctime)s supervisor %(message)s")
     logging.getLogger("canopen").setLevel(logging.WARNING)  # one line per SDO transfer at INFO
+    _prioritise(logging.getLogger(__name__))
     settings = load_settings(args)
     try:
         config = (
@@ -78,6 +82,18 @@ def run(args: argparse.Namespace) -> int:
     process.close()
     db.dispose()
     return 0
+
+
+def _prioritise(log: logging.Logger) -> None:
+    """Give this process's threads the CPU and the GIL quickly: the loop thread runs
+    SCHED_FIFO (``hardware.pacing``), but it waits for the GIL whenever another thread of this
+    process holds it, so those threads run at a raised priority (nice -10 where permitted)
+    and hand the GIL over every 1 ms instead of 5 ms."""
+    sys.setswitchinterval(GIL_SWITCH_INTERVAL_S)
+    try:
+        os.setpriority(os.PRIO_PROCESS, 0, PROCESS_NICE)
+    except PermissionError:
+        log.warning("cannot raise the supervisor's priority (nice %d): not permitted", PROCESS_NICE)
 
 
 def main() -> int:

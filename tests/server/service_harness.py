@@ -101,6 +101,7 @@ class Service:
     url: str = ""
     server: subprocess.Popen[bytes] | None = None
     workers: dict[str, subprocess.Popen[bytes]] = field(default_factory=dict)
+    supervisor: subprocess.Popen[bytes] | None = None
 
     @property
     def settings(self) -> Settings:
@@ -180,9 +181,44 @@ class Service:
             else:
                 self.workers.pop(worker_id)
 
+    def start_supervisor(self, timeout_s: float = 60.0) -> subprocess.Popen[bytes]:
+        """Start ``exo supervisor`` (the simulated robot) and wait until its channel answers."""
+        from server.supervisor.channel import ChannelClient, SupervisorUnavailable, socket_path
+
+        log = open(self.data_dir / "supervisor.log", "ab")  # noqa: SIM115
+        self.supervisor = subprocess.Popen(
+            [sys.executable, "-m", "server.cli.supervisor"],
+            env=self.env,
+            stdout=log,
+            stderr=subprocess.STDOUT,
+            preexec_fn=die_with_parent,
+        )
+        client = ChannelClient(socket_path(self.data_dir), timeout_s=1.0)
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            if self.supervisor.poll() is not None:
+                raise RuntimeError(f"supervisor exited with {self.supervisor.returncode}")
+            try:
+                if client.call("status")["state"] == "inactive":
+                    return self.supervisor
+            except SupervisorUnavailable:
+                pass
+            time.sleep(0.1)
+        raise RuntimeError(f"supervisor not inactive within {timeout_s} s")
+
+    def stop_supervisor(self, sig: int = signal.SIGTERM) -> int:
+        """Signal the supervisor and wait for its exit code."""
+        process, self.supervisor = self.supervisor, None
+        if process is None:
+            return 0
+        process.send_signal(sig)
+        return process.wait(30)
+
     def stop(self) -> None:
         """Stop every process started here."""
         self.stop_workers()
+        if self.supervisor is not None and self.supervisor.poll() is None:
+            self.stop_supervisor(signal.SIGKILL)
         if self.server is not None and self.server.poll() is None:
             self.server.terminate()
             self.server.wait(20)

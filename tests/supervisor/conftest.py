@@ -16,6 +16,7 @@ from typing import Any
 import pytest
 
 sys.path.insert(0, str(Path(__file__).parent.parent / "ocp"))  # the shared solved motions
+sys.path.insert(0, str(Path(__file__).parent.parent / "server"))  # the service harness
 
 from solved import exo, solved
 

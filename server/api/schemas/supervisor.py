@@ -14,6 +14,14 @@ class FaultPublic(BaseModel):
     at: float
 
 
+class LastStopPublic(BaseModel):
+    """When the supervisor got the last stop request and when the loop sent the first
+    frames after it, on the supervisor's monotonic clock [s] (``time.perf_counter``)."""
+
+    requested_at_s: float
+    sent_at_s: float
+
+
 class SupervisorPublic(BaseModel):
     """The supervisor's lifecycle state, the loaded session, the loop rate [Hz], faults."""
 
@@ -21,6 +29,7 @@ class SupervisorPublic(BaseModel):
     session_id: int | None
     rate_hz: float
     faults: list[FaultPublic]
+    last_stop: LastStopPublic | None = None
 
 
 class CheckPublic(BaseModel):

@@ -1,0 +1,211 @@
+"""The whole chain over real HTTP: patient -> motion (real solver) -> approval -> session ->
+pre-flight -> arm -> start -> completed on the simulated robot in the supervisor process;
+stops by any role, the console heartbeat, and a supervisor killed with SIGKILL mid-motion."""
+
+from __future__ import annotations
+
+import contextlib
+import signal
+import struct
+import threading
+import time
+import zlib
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import can
+import httpx
+import numpy as np
+import pytest
+from service_harness import Service, prepare_service
+
+from server.settings import DEFAULT_JOB_RUNNER
+from solver.ocp import parse_params
+
+pytestmark = pytest.mark.slow
+PATIENT = {"height_m": 1.60, "body_mass_kg": 50.0}  # the default sit has margin for them
+
+
+class Heartbeat:
+    """The console's liveness token, renewed every 0.25 s from a thread while running."""
+
+    def __init__(self, client: httpx.Client, session_id: int) -> None:
+        self.client, self.session_id = client, session_id
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, daemon=True)
+
+    def _run(self) -> None:
+        while not self._stop.wait(0.25):
+            self.client.post(f"/sessions/{self.session_id}/heartbeat")
+
+    def __enter__(self) -> Heartbeat:
+        self.client.post(f"/sessions/{self.session_id}/heartbeat").raise_for_status()
+        self._thread.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self._stop.set()
+        self._thread.join(2)
+
+
+@pytest.fixture(scope="module")
+def service(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Service]:
+    svc = prepare_service(
+        tmp_path_factory.mktemp("sup"), job_runner=DEFAULT_JOB_RUNNER, lease_s="30"
+    )
+    svc.start_server()
+    svc.start_worker("sup-worker")
+    svc.start_supervisor()
+    yield svc
+    svc.stop()
+
+
+@pytest.fixture(scope="module")
+def sit(service: Service) -> dict[str, Any]:
+    """One sit planned by the real solver for the patient, approved once."""
+    with service.login("ther_a") as client:
+        patient = client.post("/patients", json={"code": "SUP-1", **PATIENT}).json()
+        request = client.post(
+            "/motions", json={"patient_id": patient["id"], "type": "sit", "params": {}}
+        ).json()
+        deadline = time.monotonic() + 600
+        while (job := client.get(f"/jobs/{request['job_id']}").json())["state"] not in (
+            "succeeded",
+            "failed",
+        ):
+            assert time.monotonic() < deadline
+            time.sleep(0.2)
+        assert job["state"] == "succeeded", job
+        trajectory = client.get(f"/trajectories/{job['trajectory_id']}").json()
+        assert trajectory["validation_passed"]
+        client.post(
+            f"/trajectories/{trajectory['id']}/approval",
+            json={"content_hash": trajectory["content_hash"]},
+        ).raise_for_status()
+        return trajectory
+
+
+def _session(client: httpx.Client, trajectory: dict[str, Any]) -> int:
+    answer = client.post("/sessions", json={"trajectory_id": trajectory["id"]})
+    assert answer.status_code == 201, answer.text
+    return answer.json()["id"]
+
+
+def _wait_state(client: httpx.Client, states: set[str], timeout_s: float) -> dict[str, Any]:
+    deadline = time.monotonic() + timeout_s
+    while (status := client.get("/supervisor").json())["state"] not in states:
+        assert time.monotonic() < deadline, status
+        time.sleep(0.05)
+    return status
+
+
+def _fresh_robot(service: Service) -> None:
+    """A new supervisor process: the simulated robot powered up standing again."""
+    service.stop_supervisor()
+    service.start_supervisor()
+
+
+def test_a_sit_runs_to_completion_and_is_recorded(service: Service, sit: dict) -> None:
+    _fresh_robot(service)
+    with service.login("ther_a") as client:
+        session_id = _session(client, sit)
+        report = client.post(f"/sessions/{session_id}/preflight").json()
+        assert report["passed"], {k: v for k, v in report["checks"].items() if not v["passed"]}
+        armed = client.post(f"/sessions/{session_id}/arm")
+        assert armed.status_code == 200, armed.text
+        assert client.get("/supervisor").json()["state"] == "armed"
+        with Heartbeat(client, session_id):
+            started = client.post(f"/sessions/{session_id}/start")
+            assert started.status_code == 200, started.text
+            _wait_state(client, {"holding", "fault"}, 60)
+        status = client.get("/supervisor").json()
+        assert status["state"] == "holding" and status["faults"] == [], status
+        deadline = time.monotonic() + 10
+        while (session := client.get(f"/sessions/{session_id}").json())["state"] == "running":
+            assert time.monotonic() < deadline
+            time.sleep(0.1)
+        assert session["state"] == "completed" and session["end_reason"] == "completed"
+        logs = client.get(f"/sessions/{session_id}/logs", params={"limit": 500}).json()
+    rows = [row for b in logs["batches"] for row in zip(b["reference"], b["measured"], strict=True)]
+    channels = logs["batches"][0]["channels"]
+    assert "right_knee_actuator.position" in channels
+    reference = np.array([r for r, _ in rows])
+    measured = np.array([m for _, m in rows])
+    duration_s = parse_params("sit", {}).duration_s
+    assert len(rows) == pytest.approx(duration_s * 250, abs=3)  # every cycle of the motion
+    error = np.abs(reference - measured)[:, : len(channels) // 3]  # positions
+    knee = channels.index("right_knee_actuator.position")
+    assert error[:, knee].max() < 0.015  # m: within the tracking tolerance
+
+
+def test_stop_is_never_refused_to_any_role_and_holds_the_patient(
+    service: Service, sit: dict
+) -> None:
+    _fresh_robot(service)
+    with service.login("ther_a") as client, service.login("engineer") as engineer:
+        session_id = _session(client, sit)
+        client.post(f"/sessions/{session_id}/arm").raise_for_status()
+        with Heartbeat(client, session_id):
+            client.post(f"/sessions/{session_id}/start").raise_for_status()
+            time.sleep(0.8)
+            assert client.get("/supervisor").json()["state"] == "active"
+            stopped = engineer.post(f"/sessions/{session_id}/stop")
+            assert stopped.status_code == 200, stopped.text
+            _wait_state(client, {"holding"}, 5)
+        deadline = time.monotonic() + 10
+        while (session := client.get(f"/sessions/{session_id}").json())["state"] == "running":
+            assert time.monotonic() < deadline
+            time.sleep(0.1)
+        assert session["state"] == "aborted"
+        assert session["end_reason"].startswith("operator_stop by engineer")
+        assert "stop category 2" in session["end_reason"]
+        # a stopped session is never run again
+        again = client.post(f"/sessions/{session_id}/arm")
+        assert again.status_code == 409 and again.json()["code"] == "session_aborted"
+
+
+def test_a_lost_console_heartbeat_stops_the_motion(service: Service, sit: dict) -> None:
+    _fresh_robot(service)
+    with service.login("ther_a") as client:
+        session_id = _session(client, sit)
+        client.post(f"/sessions/{session_id}/arm").raise_for_status()
+        client.post(f"/sessions/{session_id}/heartbeat").raise_for_status()
+        client.post(f"/sessions/{session_id}/start").raise_for_status()  # then: no heartbeat
+        status = _wait_state(client, {"holding"}, 10)
+        assert [f["code"] for f in status["faults"]] == ["console_heartbeat_lost"]
+
+
+def test_only_the_patients_therapist_arms(service: Service, sit: dict) -> None:
+    with service.login("ther_a") as client, service.login("ther_b") as other:
+        session_id = _session(client, sit)
+        assert other.post(f"/sessions/{session_id}/arm").status_code == 404
+        assert other.post(f"/sessions/{session_id}/preflight").status_code == 404
+    with service.login("engineer") as engineer:
+        assert engineer.post(f"/sessions/{session_id}/arm").status_code == 403
+
+
+def test_a_supervisor_killed_mid_motion_loses_at_most_a_batch(service: Service, sit: dict) -> None:
+    _fresh_robot(service)
+    with service.login("ther_a") as client:
+        session_id = _session(client, sit)
+        client.post(f"/sessions/{session_id}/arm").raise_for_status()
+        with Heartbeat(client, session_id):
+            client.post(f"/sessions/{session_id}/start").raise_for_status()
+            time.sleep(1.0)
+            service.stop_supervisor(signal.SIGKILL)
+        service.start_supervisor()
+        session = client.get(f"/sessions/{session_id}").json()
+        assert session["state"] == "aborted"
+        assert "restarted" in session["end_reason"]
+        logs = client.get(f"/sessions/{session_id}/logs", params={"limit": 500}).json()
+    rows = sum(len(b["reference"]) for b in logs["batches"])
+    assert rows >= 0.5 * 250  # most of the second that ran is there (batches of 0.1 s)
+    blf = Path(service.data_dir) / "can" / f"session-{session_id}.blf"
+    assert blf.exists()
+    # readable up to its last flushed container (SIGKILL leaves no end marker)
+    frames = 0
+    with contextlib.suppress(struct.error, zlib.error, EOFError):
+        for _message in can.LogReader(str(blf)):
+            frames += 1
+    assert frames > 1000
