@@ -30,7 +30,8 @@ class SupervisorSettings:
     may go unrenewed while a motion runs; watchdog_window_s: the longest between two loop
     checkpoints; deadline_budget_s: the longest a cycle may start late before a loop-deadline
     stop (40 ms: below the drives' 50 ms 0x6007 timeout, above the stalls of a shared
-    machine, during which the drives hold their last set-point); stop_cycles: cycles the stop set-point is repeated after standstill; batch_s:
+    machine, during which the drives hold their last set-point); stop_cycles: cycles the
+    stop set-point is repeated after standstill; batch_s:
     recording batch length; simulate: run the simulated robot on the buses in this process;
     start_pose: the simulated robot's posture at power-on (a named posture); sim_load_scale:
     the simulated load over the planned one (the digital twin's model error: a wearer 10 %
