@@ -47,7 +47,9 @@ def run(args: argparse.Namespace) -> int:
     from server.supervisor.process import SupervisorProcess
 
     logging.basicConfig(level=logging.INFO, format="%(asctime)s supervisor %(message)s")
-    logging.getLogger("canopen").setLevel(logging.WARNING)  # one line per SDO transfer at INFO
+    # canopen logs each SDO transfer (INFO) and warns of its SDO fallbacks for our FD PDOs
+    # (WARNING, docs/can-protocol.md): only its errors are news here
+    logging.getLogger("canopen").setLevel(logging.ERROR)
     _prioritise(logging.getLogger(__name__))
     settings = load_settings(args)
     try:
