@@ -5,6 +5,7 @@ stops by any role, the console heartbeat, and a supervisor killed with SIGKILL m
 from __future__ import annotations
 
 import contextlib
+import json
 import signal
 import struct
 import threading
@@ -100,6 +101,21 @@ def _wait_state(client: httpx.Client, states: set[str], timeout_s: float) -> dic
     return status
 
 
+def _telemetry(client: httpx.Client, session_id: int, samples: int) -> list[dict[str, Any]]:
+    """The first ``samples`` events of the session's telemetry stream."""
+    events = []
+    started = time.monotonic()
+    with client.stream("GET", f"/sessions/{session_id}/telemetry", timeout=10) as stream:
+        assert stream.headers["content-type"].startswith("text/event-stream")
+        for line in stream.iter_lines():
+            if line.startswith("data:"):
+                events.append(json.loads(line[5:]))
+                if len(events) == samples:
+                    break
+    assert (time.monotonic() - started) / samples < 0.1  # at least 10 Hz here (20 Hz sent)
+    return events
+
+
 def _fresh_robot(service: Service) -> None:
     """A new supervisor process: the simulated robot powered up standing again."""
     service.stop_supervisor()
@@ -118,7 +134,10 @@ def test_a_sit_runs_to_completion_and_is_recorded(service: Service, sit: dict) -
         with Heartbeat(client, session_id):
             started = client.post(f"/sessions/{session_id}/start")
             assert started.status_code == 200, started.text
+            telemetry = _telemetry(client, session_id, samples=10)
             _wait_state(client, {"holding", "fault"}, 60)
+        assert {t["state"] for t in telemetry} <= {"active", "holding"}
+        assert len(telemetry[-1]["measured"]) == len(telemetry[-1]["reference"]) == 20
         status = client.get("/supervisor").json()
         assert status["state"] == "holding" and status["faults"] == [], status
         deadline = time.monotonic() + 10
@@ -127,6 +146,8 @@ def test_a_sit_runs_to_completion_and_is_recorded(service: Service, sit: dict) -
             time.sleep(0.1)
         assert session["state"] == "completed" and session["end_reason"] == "completed"
         logs = client.get(f"/sessions/{session_id}/logs", params={"limit": 500}).json()
+        blf = client.get(f"/sessions/{session_id}/can-log")
+        assert blf.status_code == 200 and blf.content[:4] == b"LOGG"  # a BLF file
     rows = [row for b in logs["batches"] for row in zip(b["reference"], b["measured"], strict=True)]
     channels = logs["batches"][0]["channels"]
     assert "right_knee_actuator.position" in channels
