@@ -58,6 +58,12 @@ def test_communication_loss_for_25_ms(rig: Rig) -> None:
     lost = faults_of(cycles, MissingFrame)
     assert len({f.drive for f in lost}) == 20
     assert len(lost) >= 20 * 24
+    assert faults_of(cycles, DriveStateMismatch) == []  # shorter than the drives' timeout
+
+
+def test_communication_loss_beyond_the_drives_timeout(rig: Rig) -> None:
+    rig.robot.faults.drop_all(rig.settings.rpdo_timeout_ms / 1000 + 0.010)
+    cycles = rig.cycle(rig.settings.rpdo_timeout_ms + 30)
     # longer than the drives' RPDO timeout: they quick-stopped on their own (0x6007); their
     # EMCY went out while the bus was silent, so the statusword is what tells the master
     assert {m.actual for m in faults_of(cycles[-1:], DriveStateMismatch)} == {
