@@ -17,6 +17,8 @@ from dataclasses import MISSING, fields
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from solver.cli.errors import CommandError
 from solver.errors import Infeasible, InvalidParameters, SolverFailed
 from solver.jobs import DEFAULT_CASADI_CACHE_DIR, parse_wearer
@@ -25,8 +27,9 @@ from solver.ocp import BACKENDS, Progress, build_problem, parse_params, solve
 from solver.ocp.params import PARAMS_OF
 from solver.trajectory import save
 from solver.trajectory.actuator_checks import actuator_positions
+from solver.trajectory.balance_checks import local_wrenches
 from solver.trajectory.meta_schema import finite_json
-from solver.trajectory.plots import actuator_space_plots, joint_space_plots
+from solver.trajectory.plots import actuator_space_plots, contact_plots, joint_space_plots
 
 INFEASIBLE_EXIT = 3
 NOT_VALIDATED_EXIT = 4
@@ -170,6 +173,15 @@ def run(args: argparse.Namespace) -> int:
         plots = joint_space_plots(trajectory, out.parent, stem)
         positions, names = actuator_positions(exo, trajectory)
         plots += actuator_space_plots(trajectory, positions, names, out.parent, stem)
+        dims = exo.description.dimensions
+        plots += contact_plots(
+            trajectory,
+            local_wrenches(exo, trajectory),
+            np.array([dims.sole_length_m / 2, dims.sole_width_m / 2]),
+            float(trajectory.params["cop_margin_m"]),
+            out.parent,
+            stem,
+        )
     result = summary(trajectory, out, plots)
     if args.json:
         print(json.dumps(finite_json(result), indent=1, allow_nan=False))

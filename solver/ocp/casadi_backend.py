@@ -26,7 +26,7 @@ from numpy.typing import NDArray
 from solver.errors import Infeasible, JobCancelled
 from solver.ocp.assemble import assemble_trajectory
 from solver.ocp.casadi_cache import FunctionCache
-from solver.ocp.casadi_stage import MIN_NORMAL_FORCE_N, StageFunction, node_support_planes
+from solver.ocp.casadi_stage import StageFunction, node_support_planes
 from solver.ocp.casadi_terms import SymbolicModel, slot_cost, slot_values, slots
 from solver.ocp.casadi_violations import HARD_TOLERANCE, check_hard_constraints, worst_violations
 from solver.ocp.casadi_warm_start import WARM_START_SHARE, check_cancel, fddp_warm_start
@@ -350,12 +350,13 @@ class _Transcription:
         effort = model.effortLimit[6:]
         for key in self.keys:
             nc = len(key)
-            force_lo = np.tile(
-                [-np.inf, -np.inf, MIN_NORMAL_FORCE_N, -np.inf, -np.inf, -np.inf], nc
-            )
             for k in self.indices[key]:
+                # normal force bounds of the stage (solver.ocp.load_transfer); LOCAL fz
+                force_lo, force_hi = np.full(6 * nc, -np.inf), np.full(6 * nc, np.inf)
+                for i, name in enumerate(key):
+                    force_lo[6 * i + 2], force_hi[6 * i + 2] = self.stages[k].normal_force_n[name]
                 lower.append(np.concatenate([-effort, force_lo]))
-                upper.append(np.concatenate([effort, np.full(6 * nc, np.inf)]))
+                upper.append(np.concatenate([effort, force_hi]))
                 start.append(
                     np.concatenate(
                         [

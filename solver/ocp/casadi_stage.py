@@ -16,16 +16,16 @@ import numpy as np
 from numpy.typing import NDArray
 
 from solver import symbolic
+from solver.model.joint_groups import joint_group
 from solver.model.support import convex_hull
 from solver.ocp.casadi_cache import FunctionCache, package_digest, source_digest
 from solver.ocp.casadi_terms import SymbolicModel, slot_cost, slot_values, slots
 from solver.ocp.problem import Problem
+from solver.ocp.schedule import BOTH_FEET
 from solver.ocp.stages import Stage
 from solver.symbolic import FrameContact, contact_residuals
 from solver.symbolic.joints import read_tree
 
-MIN_NORMAL_FORCE_N = 1.0
-CONE_SHRINK = 0.95  # fraction of the sole half-size the CoP may use
 STATIC_MARGIN_M = 0.005  # CoM margin inside the double-support polygon
 MAX_PLANES = 8  # half-planes of a support polygon (two rectangles: at most 8 hull edges)
 
@@ -80,14 +80,17 @@ def _cache_key(problem: Problem, contacts: tuple[str, ...]) -> str:
     from solver.ocp import casadi_terms
 
     dims = problem.exo.description.dimensions
+    params, weights = problem.params, problem.weights
     constants = (
         contacts,
         problem.time_step_s,
-        float(problem.params.friction_coefficient),
+        float(params.friction_coefficient),
+        float(params.friction_share),
+        float(params.cop_margin_m),
         dims.sole_length_m,
         dims.sole_width_m,
-        MIN_NORMAL_FORCE_N,
-        CONE_SHRINK,
+        tuple(weights.contact_wrench_scale()),
+        weights.smoothness,
         MAX_PLANES,
         ca.__version__,
     )
@@ -115,7 +118,7 @@ class StageFunction:
         nq, nv, nc = model.nq, model.nv, len(contacts)
         self.layout = slots(nq, nv)
         self.nz, self.nu = 2 * nv, 20 + 6 * nc
-        self.np = 2 * nq + sum(s.size for s in self.layout) + 12 * nc + 3 * MAX_PLANES
+        self.np = 2 * nq + sum(s.size for s in self.layout) + 18 * nc + 3 * MAX_PLANES
         self.key = _cache_key(problem, contacts)
         self.function = cache.get(self.key + "|stage", self._build)
         self._hessian: ca.Function | None = None
@@ -157,9 +160,29 @@ class StageFunction:
             holds.append(sym.placement_error(q1, name, rotation, position))
             lands.append(sym.placement_error(q0, name, rotation, position))
         rows += holds + lands + self._contact_limits(lam)
-        planes = ca.reshape(p[offset + 12 * len(self.contacts) :], MAX_PLANES, 3)
+        nc = len(self.contacts)
+        planes = ca.reshape(p[offset + 18 * nc :], MAX_PLANES, 3)
         rows.append(planes[:, :2] @ sym.com_position(q1)[:2] - planes[:, 2])
+        rows.append((v1[6:] - v0[6:]) / dt)
+        rows += [self._sole_corner_heights(sym, q1, name) for name in self._swinging()]
+        references = p[offset + 12 * nc : offset + 18 * nc]
+        scale = ca.DM(np.tile(problem.weights.contact_wrench_scale(), nc))
+        cost += 0.5 * ca.sum1(scale * (lam - references) ** 2)
+        cost += 0.5 * problem.weights.smoothness * ca.sumsqr((v1 - v0) / dt)
         return ca.vertcat(*rows), cost
+
+    def _swinging(self) -> tuple[str, ...]:
+        return tuple(name for name in BOTH_FEET if name not in self.contacts)
+
+    def _sole_corner_heights(self, sym: SymbolicModel, q: ca.SX, frame: str) -> ca.SX:
+        """Heights [m] of the four sole-plate corners of ``frame`` at q."""
+        dims = self.problem.exo.description.dimensions
+        hx, hy = dims.sole_length_m / 2, dims.sole_width_m / 2
+        rotation, position = sym.placement[frame](q)
+        corners = [(sx * hx, sy * hy) for sx in (1, -1) for sy in (1, -1)]
+        return ca.vertcat(
+            *[position[2] + rotation[2, 0] * x + rotation[2, 1] * y for x, y in corners]
+        )
 
     def jacobian(self) -> ca.Function:
         """(z0, z1, u, p) -> (g, dg/d(z0, z1, u))."""
@@ -197,10 +220,13 @@ class StageFunction:
         )
 
     def _contact_limits(self, lam: ca.SX) -> list[ca.SX]:
+        """Friction pyramid inside friction_share x mu (inner, so the ratio stays below it)
+        and the CoP box cop_margin_m inside every sole edge, per contact."""
         dims = self.problem.exo.description.dimensions
-        # Inner pyramid, shrunk like the CoP so the friction ratio stays strictly below mu.
-        mu = CONE_SHRINK * float(self.problem.params.friction_coefficient) / np.sqrt(2.0)
-        hx, hy = CONE_SHRINK * dims.sole_length_m / 2, CONE_SHRINK * dims.sole_width_m / 2
+        params = self.problem.params
+        mu = params.friction_share * float(params.friction_coefficient) / np.sqrt(2.0)
+        hx = dims.sole_length_m / 2 - params.cop_margin_m
+        hy = dims.sole_width_m / 2 - params.cop_margin_m
         friction, cop = [], []
         for i in range(len(self.contacts)):
             fx, fy, fz, mx, my = (lam[6 * i + j] for j in range(5))
@@ -225,6 +251,17 @@ class StageFunction:
         groups += ["CoM in support polygon"] * MAX_PLANES
         lower.append(np.full(MAX_PLANES, -np.inf))
         upper.append(np.where(used, 0.0, np.inf))
+        params = self.problem.params
+        bound = np.array(
+            [params.max_acceleration(joint_group(n)) for n in self.problem.exo.joint_names]
+        )
+        groups += ["joint acceleration"] * len(bound)
+        lower.append(-bound)
+        upper.append(bound)
+        swinging = 4 * len(self._swinging())
+        groups += ["swinging sole above the floor"] * swinging
+        lower.append(np.zeros(swinging))
+        upper.append(np.full(swinging, np.inf))
         return Rows(tuple(groups), np.concatenate(lower), np.concatenate(upper))
 
     def parameters(
@@ -240,12 +277,21 @@ class StageFunction:
             )
             for name in self.contacts
         ]
+        wrenches = [_local(stage, name, stage.wrench_reference[name]) for name in self.contacts]
         return np.concatenate(
             [
                 q_ws0,
                 q_ws1,
                 slot_values(stage.terms, self.layout, neutral_x),
                 *refs,
+                *wrenches,
                 planes.ravel(order="F"),
             ]
         )
+
+
+def _local(stage: Stage, frame: str, wrench: NDArray) -> NDArray[np.float64]:
+    """A world-aligned wrench at a sole centre in the sole's LOCAL axes (its placement in the
+    phase), the axes of the transcription's contact wrenches."""
+    rotation = stage.phase.soles[frame].rotation
+    return np.concatenate([rotation.T @ wrench[:3], rotation.T @ wrench[3:]])

@@ -32,7 +32,14 @@ class CostWeights:
     [1/(m/s or rad/s)^2] (a static motion pauses between phases); limits: barrier on joint
     ranges and velocities;
     wrench_cone: barrier keeping contact wrenches in the friction / CoP cone; com_support:
-    barrier keeping the CoM over the stance sole in swing phases.
+    barrier keeping the CoM over the stance sole in swing phases; contact_force and
+    contact_moment: the load-split cost, on the deviation of every contact wrench from the
+    static distribution of :mod:`solver.ocp.force_distribution`, its forces [1/N^2] and its
+    moments about the sole centre [1/(Nm)^2] (docs/ocp.md, "Margins");
+    floor_clearance: barrier keeping a swinging sole above the floor (fddp; casadi holds the
+    sole corners above it hard); smoothness: 0.5 |a|^2 on the generalised acceleration
+    [1/(m/s^2 or rad/s^2)^2], which removes the knot-to-knot zig-zag of the legs that DDP
+    otherwise leaves at lift-off (docs/ocp.md, "Smoothness").
     """
 
     com: float = 1e4
@@ -49,6 +56,10 @@ class CostWeights:
     limits: float = 1e5
     wrench_cone: float = 1e2
     com_support: float = 1e6
+    contact_force: float = 1e-2
+    contact_moment: float = 1e-1
+    floor_clearance: float = 1e6
+    smoothness: float = 10.0
 
     def posture_scale(self, nv: int) -> NDArray[np.float64]:
         """Per-coordinate posture weights (nv): base 6, then the 20 joints."""
@@ -56,6 +67,11 @@ class CostWeights:
         scale[:6] = self.posture_base
         scale[6:12] = self.posture_spine  # spine joints come first (paper order)
         return scale
+
+    def contact_wrench_scale(self) -> NDArray[np.float64]:
+        """Weights of the wrench deviation [fx, fy, fz, mx, my, mz] of one contact."""
+        f, m = self.contact_force, self.contact_moment
+        return np.array([f, f, f, m, m, m])
 
 
 DEFAULT_WEIGHTS = CostWeights()

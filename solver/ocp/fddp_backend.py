@@ -20,19 +20,26 @@ from solver.errors import JobCancelled
 from solver.ocp.costs import Term
 from solver.ocp.problem import Problem
 from solver.ocp.progress import Progress
+from solver.ocp.schedule import BOTH_FEET
 from solver.ocp.stages import Stage, sole_placements, stages, terminal_terms
 from solver.ocp.targets import RANGE_MARGIN
 
 CONTACT_GAINS = np.array([400.0, 25.0])  # Baumgarte (position [1/s^2], velocity [1/s])
+
+
 UNBOUNDED = 1e5  # stand-in for an infinite barrier bound
 BARRIER_RANGE_MARGIN = RANGE_MARGIN / 4  # fraction of a joint range kept off by the barrier
 VELOCITY_SHRINK = 0.95  # fraction of the velocity limit the barrier allows
-CONE_SHRINK = 0.9  # fraction of the sole size the CoP barrier allows
 CONE_FACETS = 4
+# The barriers are soft: each is set this far inside the limit the validation checks, so the
+# little a barrier bends stays within the limit (docs/ocp.md, "Margins").
+COP_INSET_M = 0.006  # beyond the CoP margin
+FRICTION_INSET = 0.9  # of the friction share
+FORCE_INSET_N = 3.0  # above a normal-force lower bound, below a ramp's upper bound
+FLOOR_CLEARANCE_M = 5e-4  # a swinging sole's frame stays this far above the floor
 # Box-FDDP stops when the expected cost decrease falls below this; our costs are O(10-1000),
 # so the last 1e-3 is below anything the validation can see and halves the iterations.
 STOP_THRESHOLD = 1e-3
-MIN_NORMAL_FORCE_N = 1.0
 
 
 class _Builder:
@@ -101,15 +108,49 @@ class _Builder:
             crocoddyl.ResidualModelState(self.state, reference, self.nu), lower, upper
         )
 
-    def wrench_cone(self, frame: str) -> crocoddyl.CostModelResidual:
+    def wrench_cone(self, frame: str, force_n: tuple[float, float]) -> crocoddyl.CostModelResidual:
+        """Friction pyramid (friction_share of mu), CoP box (cop_margin_m from every edge)
+        and normal-force bounds ``force_n`` [N] of one contact, each with its inset."""
         dims = self.exo.description.dimensions
-        box = CONE_SHRINK * np.array([dims.sole_length_m, dims.sole_width_m])
-        mu = float(self.problem.params.friction_coefficient)
-        cone = crocoddyl.WrenchCone(np.eye(3), mu, box, CONE_FACETS, True, MIN_NORMAL_FORCE_N)
+        params = self.problem.params
+        inset = 2.0 * (params.cop_margin_m + COP_INSET_M)
+        box = np.array([dims.sole_length_m - inset, dims.sole_width_m - inset])
+        mu = FRICTION_INSET * params.friction_share * params.friction_coefficient
+        lower, upper = force_n
+        upper = max(upper - FORCE_INSET_N, lower + FORCE_INSET_N) if np.isfinite(upper) else upper
+        cone = crocoddyl.WrenchCone(
+            np.eye(3), mu, box, CONE_FACETS, True, lower + FORCE_INSET_N, min(upper, UNBOUNDED)
+        )
         residual = crocoddyl.ResidualModelContactWrenchCone(
             self.state, self.exo.frame_id(frame), cone, self.nu, True
         )
         return self.barrier(residual, cone.lb, cone.ub)
+
+    def wrench_regularisation(self, frame: str, reference: NDArray) -> crocoddyl.CostModelResidual:
+        """Load-split cost: the contact wrench (world-aligned at the sole centre, as the
+        LOCAL_WORLD_ALIGNED contact expresses it) against its static reference."""
+        residual = crocoddyl.ResidualModelContactForce(
+            self.state, self.exo.frame_id(frame), pin.Force(reference), 6, self.nu, True
+        )
+        activation = crocoddyl.ActivationModelWeightedQuad(
+            self.problem.weights.contact_wrench_scale()
+        )
+        return crocoddyl.CostModelResidual(self.state, activation, residual)
+
+    def floor_clearance(self, frame: str) -> crocoddyl.CostModelResidual:
+        """A swinging sole's frame above the floor (z >= FLOOR_CLEARANCE_M)."""
+        residual = crocoddyl.ResidualModelFrameTranslation(
+            self.state, self.exo.frame_id(frame), np.zeros(3), self.nu
+        )
+        lower = np.array([-UNBOUNDED, -UNBOUNDED, FLOOR_CLEARANCE_M])
+        return self.barrier(residual, lower, np.full(3, UNBOUNDED))
+
+    def acceleration_cost(self) -> crocoddyl.CostModelResidual:
+        """0.5 |a|^2 on the generalised acceleration (base and joints)."""
+        residual = crocoddyl.ResidualModelJointAcceleration(
+            self.state, np.zeros(self.state.nv), self.nu
+        )
+        return crocoddyl.CostModelResidual(self.state, residual)
 
     def com_box(self, box: tuple[NDArray, NDArray]) -> crocoddyl.CostModelResidual:
         residual = crocoddyl.ResidualModelCoMPosition(self.state, np.zeros(3), self.nu)
@@ -123,7 +164,15 @@ class _Builder:
         costs.addCost("limits", self.limit_barrier(), weights.limits)
         if stage is not None:
             for frame in stage.contacts:
-                costs.addCost(f"{frame}_wrench_cone", self.wrench_cone(frame), weights.wrench_cone)
+                cone = self.wrench_cone(frame, stage.normal_force_n[frame])
+                costs.addCost(f"{frame}_wrench_cone", cone, weights.wrench_cone)
+                regularisation = self.wrench_regularisation(frame, stage.wrench_reference[frame])
+                costs.addCost(f"{frame}_load_split", regularisation, 1.0)
+            for frame in BOTH_FEET:
+                if frame not in stage.contacts:
+                    clearance = self.floor_clearance(frame)
+                    costs.addCost(f"{frame}_clearance", clearance, weights.floor_clearance)
+            costs.addCost("smoothness", self.acceleration_cost(), weights.smoothness)
             if stage.com_box_m is not None:
                 costs.addCost("com_support", self.com_box(stage.com_box_m), weights.com_support)
         return costs

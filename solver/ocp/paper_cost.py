@@ -13,6 +13,7 @@ from numpy.typing import NDArray
 from solver.model import ExoModel
 from solver.ocp.costs import Term
 from solver.ocp.problem import Problem
+from solver.ocp.schedule import BOTH_FEET
 from solver.ocp.stages import stages, terminal_terms
 
 
@@ -68,3 +69,30 @@ def paper_cost(problem: Problem, q: NDArray, v: NDArray, tau: NDArray) -> float:
         for k, stage in enumerate(stages(problem))
     )
     return running + _node_cost(exo, data, terminal_terms(problem), q[-1], v[-1], None)
+
+
+def regularisation_cost(
+    problem: Problem, q: NDArray, a: NDArray, contact_wrench: NDArray, in_contact: NDArray
+) -> float:
+    """The two terms both backends add to eq. (6), summed like it (times dt per interval).
+
+    Load split: 0.5 sum_i |W (lambda_i - lambda_ref,i)|^2 with lambda_i the LOCAL wrench of
+    contact sole i (``contact_wrench`` is world-aligned, rotated here by the sole's placement
+    at q_k) and lambda_ref its static reference (:mod:`solver.ocp.force_distribution`), W
+    ``CostWeights.contact_wrench_scale``; smoothness: 0.5 w |a_k|^2.
+    """
+    exo, data = problem.exo, problem.exo.model.createData()
+    weights, dt = problem.weights, problem.time_step_s
+    scale = weights.contact_wrench_scale()
+    total = 0.0
+    for k, stage in enumerate(stages(problem)):
+        pin.framesForwardKinematics(exo.model, data, q[k])
+        for i, name in enumerate(BOTH_FEET):
+            if not in_contact[k, i]:
+                continue
+            rotation = data.oMf[exo.frame_id(name)].rotation
+            world = contact_wrench[k, i] - stage.wrench_reference[name]
+            local = np.concatenate([rotation.T @ world[:3], rotation.T @ world[3:]])
+            total += dt * 0.5 * float(scale @ local**2)
+        total += dt * 0.5 * weights.smoothness * float(a[k] @ a[k])
+    return total

@@ -35,6 +35,18 @@ _RANGES: dict[str, tuple[float, float, str]] = {
     "swing_duration_s": (0.2, 5.0, "s"),
     "friction_coefficient": (0.1, 1.5, ""),
     "com_margin_m": (0.0, 0.05, "m"),
+    "cop_margin_m": (0.0, 0.055, "m"),
+    "friction_share": (0.1, 1.0, ""),
+    "min_normal_force_n": (1.0, 150.0, "N"),
+    "load_transfer_s": (0.0, 2.0, "s"),
+    "spine_max_acceleration": (0.1, 100.0, "m/s^2 or rad/s^2"),
+    "hip_max_acceleration": (0.1, 100.0, "rad/s^2"),
+    "knee_max_acceleration": (0.1, 100.0, "m/s^2"),
+    "ankle_max_acceleration": (0.1, 100.0, "rad/s^2"),
+    "spine_max_jerk": (1.0, 5000.0, "m/s^3 or rad/s^3"),
+    "hip_max_jerk": (1.0, 5000.0, "rad/s^3"),
+    "knee_max_jerk": (1.0, 5000.0, "m/s^3"),
+    "ankle_max_jerk": (1.0, 5000.0, "rad/s^3"),
 }
 _OPTIONAL = frozenset({"com_rise_m"})  # the only fields that may be None (see StandParams)
 MIN_KNOTS_PER_PHASE = 4
@@ -93,6 +105,39 @@ class _Validated:
         return {item.name: getattr(self, item.name) for item in fields(self)}  # type: ignore[arg-type]
 
 
+@dataclass(frozen=True)
+class MotionLimits(_Validated):
+    """Balance margins and comfort limits every motion honours (docs/ocp.md, "Margins").
+
+    cop_margin_m: distance [m] the centre of pressure of a loaded sole keeps from every sole
+    edge; friction_share: share of the friction coefficient the tangential force may use
+    [-]; min_normal_force_n: smallest normal force [N] of a sole in contact outside the
+    load-transfer ramps of a walk; <group>_max_acceleration and <group>_max_jerk: bounds on
+    |joint acceleration| [rad/s^2; m/s^2 for the knee stroke and the spine translations]
+    and |joint jerk| [rad/s^3; m/s^3] per joint group (spine, hip, knee, ankle).
+    """
+
+    cop_margin_m: float = 0.03
+    friction_share: float = 0.6
+    min_normal_force_n: float = 20.0
+    spine_max_acceleration: float = 2.0
+    hip_max_acceleration: float = 4.0
+    knee_max_acceleration: float = 1.0
+    ankle_max_acceleration: float = 4.0
+    spine_max_jerk: float = 40.0
+    hip_max_jerk: float = 60.0
+    knee_max_jerk: float = 15.0
+    ankle_max_jerk: float = 60.0
+
+    def max_acceleration(self, group: str) -> float:
+        """Acceleration bound of a joint group, in rad/s^2 or m/s^2."""
+        return float(getattr(self, f"{group}_max_acceleration"))
+
+    def max_jerk(self, group: str) -> float:
+        """Jerk bound of a joint group, in rad/s^3 or m/s^3."""
+        return float(getattr(self, f"{group}_max_jerk"))
+
+
 class _SinglePhase(_Validated):
     """A motion of one phase of ``duration_s`` [s] sampled every ``time_step_s`` [s]."""
 
@@ -110,7 +155,7 @@ class _SinglePhase(_Validated):
 
 
 @dataclass(frozen=True)
-class SitParams(_SinglePhase):
+class SitParams(MotionLimits, _SinglePhase):
     """Sitting (paper Sec. III-C-1): one phase from ``standing``, CoM lowered by ``com_drop_m``.
 
     duration_s: phase length in [s]; time_step_s: shooting interval in [s];
@@ -126,7 +171,7 @@ class SitParams(_SinglePhase):
 
 
 @dataclass(frozen=True)
-class StandParams(_SinglePhase):
+class StandParams(MotionLimits, _SinglePhase):
     """Standing (paper Sec. III-C-1): one phase from ``sitting`` back to ``standing``.
 
     com_rise_m: CoM ascent in [m]; None rises to the ``standing`` posture's CoM height.
@@ -141,13 +186,16 @@ class StandParams(_SinglePhase):
 
 
 @dataclass(frozen=True)
-class WalkParams(_Validated):
+class WalkParams(MotionLimits):
     """Static walk (paper Sec. III-C-2): ``steps`` steps, each a support then a swing phase.
 
     steps: number of steps, feet alternating from ``first_foot``; step_length_m: forward
     advance of the swinging foot per step in [m]; step_height_m: swing-foot apex above the
     floor in [m]; support_duration_s / swing_duration_s: phase lengths in [s]; com_margin_m:
-    how far inside the stance sole the CoM is placed for a swing, in [m].
+    how far inside the stance sole the CoM is placed for a swing, in [m]; load_transfer_s:
+    time [s] over which a sole's normal force ramps down to zero before it lifts and up from
+    zero after it lands (at most half a support phase). Margins and comfort limits as
+    :class:`MotionLimits`.
     """
 
     kind: ClassVar[MotionKind] = "walk"
@@ -160,6 +208,7 @@ class WalkParams(_Validated):
     first_foot: Foot = "left"
     friction_coefficient: float = 0.7
     com_margin_m: float = 0.03
+    load_transfer_s: float = 0.3
 
     def __post_init__(self) -> None:
         if isinstance(self.steps, bool) or not isinstance(self.steps, int):
@@ -171,6 +220,12 @@ class WalkParams(_Validated):
         super().__post_init__()
         self._check_knots("support_duration_s", self.support_duration_s)
         self._check_knots("swing_duration_s", self.swing_duration_s)
+        if 2.0 * self.load_transfer_s > self.support_duration_s:
+            raise InvalidParameters(
+                "load_transfer_s",
+                f"{self.load_transfer_s:g} s ramps down and up within one support phase of "
+                f"{self.support_duration_s:g} s; at most half of it is allowed",
+            )
         support = knots_of(self.support_duration_s, self.time_step_s)
         swing = knots_of(self.swing_duration_s, self.time_step_s)
         self._check_total_knots(

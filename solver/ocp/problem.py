@@ -7,7 +7,7 @@ Building is separate from solving: ``solve(build_sit_problem(exo, SitParams()))`
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -17,6 +17,7 @@ from numpy.typing import NDArray
 from solver.model import ExoModel, posture
 from solver.ocp.costs import DEFAULT_WEIGHTS, CostWeights
 from solver.ocp.params import MotionKind, Params, SitParams, StandParams, WalkParams
+from solver.ocp.profiles import lift_profile, smooth_step
 from solver.ocp.schedule import BOTH_FEET, PhaseSpec, sit_schedule, walk_schedule
 from solver.ocp.targets import PostureTarget, solve_posture
 
@@ -36,6 +37,12 @@ WALK_JOINT_WEIGHTS = {
     name: 50.0
     for name in ("spine_x", "spine_y", "spine_z", "spine_roll", "spine_pitch", "spine_yaw")
 }
+
+
+# Sit and stand (one double-support phase, no lift-off) are smooth from their minimum-jerk
+# references alone (peak hip jerk about 1 rad/s^3); the acceleration cost that removes the
+# walk's lift-off zig-zag only held them short of their final posture (0.024-0.12 rad).
+SINGLE_PHASE_WEIGHTS = replace(DEFAULT_WEIGHTS, smoothness=0.1)
 
 
 @dataclass(frozen=True)
@@ -128,7 +135,15 @@ def _single_phase(
     target = solve_posture(exo, PostureTarget(soles, com_target, nominal, SIT_JOINT_WEIGHTS), what)
     (spec,) = sit_schedule(params)
     phase = Phase(spec, com_target, target, soles)
-    return Problem(params.kind, exo, params, _state(exo, q0), (phase,), extra_targets=extra)
+    return Problem(
+        params.kind,
+        exo,
+        params,
+        _state(exo, q0),
+        (phase,),
+        weights=SINGLE_PHASE_WEIGHTS,
+        extra_targets=extra,
+    )
 
 
 def build_sit_problem(exo: ExoModel, params: SitParams) -> Problem:
@@ -171,11 +186,11 @@ def _over_sole(sole: pin.SE3, com_height_m: float, offset_x_m: float) -> NDArray
 
 
 def _swing_reference(start: NDArray, end: NDArray, height_m: float, knots: int) -> NDArray:
-    """Swing-sole path: smooth-step advance, parabolic lift to ``height_m``; (knots, 3) in m."""
+    """Swing-sole path: minimum-jerk advance, C2 lift to ``height_m`` at mid-swing
+    (:mod:`solver.ocp.profiles`); (knots, 3) in m."""
     s = np.arange(1, knots + 1) / knots
-    blend = 3 * s**2 - 2 * s**3
-    path = start + np.outer(blend, end - start)
-    path[:, 2] += 4.0 * height_m * s * (1.0 - s)
+    path = start + np.outer(smooth_step(s), end - start)
+    path[:, 2] += height_m * lift_profile(s)
     return path
 
 

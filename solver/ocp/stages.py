@@ -16,21 +16,30 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from solver.ocp.costs import Term
+from solver.ocp.force_distribution import reference_wrenches
+from solver.ocp.load_transfer import GRAVITY_M_S2, normal_force_bounds
 from solver.ocp.problem import Phase, Problem
+from solver.ocp.profiles import smooth_step
 
 
 @dataclass(frozen=True)
 class Stage:
-    """Interval k: its phase, contacts, cost terms, and the CoM box of a swing phase.
+    """Interval k: its phase, contacts, cost terms, the CoM box of a swing phase and the
+    normal-force bounds of its contacts.
 
     com_box_m: ((x_min, y_min), (x_max, y_max)) the CoM ground projection must stay in
-    (the stance sole shrunk by the margin), or None.
+    (the stance sole shrunk by the margin), or None; normal_force_n: per contact sole the
+    (lower, upper) bound of its normal force in [N] (:mod:`solver.ocp.load_transfer`);
+    wrench_reference: per contact sole the static reference wrench at its centre,
+    world-aligned [N, Nm] (:mod:`solver.ocp.force_distribution`).
     """
 
     phase: Phase
     contacts: tuple[str, ...]
     terms: tuple[Term, ...]
     com_box_m: tuple[NDArray[np.float64], NDArray[np.float64]] | None
+    normal_force_n: dict[str, tuple[float, float]]
+    wrench_reference: dict[str, NDArray[np.float64]]
 
 
 def _state_scale(problem: Problem) -> NDArray[np.float64]:
@@ -75,11 +84,6 @@ def _phase_end_terms(problem: Problem, phase: Phase, factor: float) -> list[Term
             )
         )
     return terms
-
-
-def smooth_step(s: float) -> float:
-    """C1 blend 3 s^2 - 2 s^3 from 0 (s = 0) to 1 (s = 1), zero slope at both ends."""
-    return 3.0 * s**2 - 2.0 * s**3
 
 
 def _running_terms(
@@ -143,6 +147,9 @@ def _com_box(problem: Problem, phase: Phase) -> tuple[NDArray, NDArray] | None:
 def stages(problem: Problem) -> tuple[Stage, ...]:
     """The N interval stages of a problem."""
     dt = problem.time_step_s
+    contacts = [phase.spec.contacts for phase in problem.phase_of_knot()]
+    weight_n = problem.exo.total_mass_kg() * GRAVITY_M_S2
+    bounds = normal_force_bounds(contacts, dt, problem.params, weight_n)
     result: list[Stage] = []
     previous: Phase | None = None
     for phase in problem.phases:
@@ -150,7 +157,16 @@ def stages(problem: Problem) -> tuple[Stage, ...]:
             terms = _running_terms(problem, phase, previous, j)
             if j == 0 and previous is not None:
                 terms += _phase_end_terms(problem, previous, 1.0 / dt)
-            result.append(Stage(phase, phase.spec.contacts, tuple(terms), _com_box(problem, phase)))
+            com_ref = next(term.target for term in terms if term.name == "com")
+            stage = Stage(
+                phase,
+                phase.spec.contacts,
+                tuple(terms),
+                _com_box(problem, phase),
+                bounds[len(result)],
+                reference_wrenches(phase.soles, phase.spec.contacts, com_ref, weight_n),
+            )
+            result.append(stage)
         previous = phase
     return tuple(result)
 

@@ -107,3 +107,50 @@ def downsample(traj: Trajectory, points: int = 200) -> dict[str, list[float]]:
                 name = f"{side}_{kind}"
                 series[name] = traj.joint_positions(name)[::step].tolist()
     return series
+
+
+def contact_plots(
+    traj: Trajectory,
+    local_wrench: NDArray,
+    half_size_m: NDArray,
+    margin_m: float,
+    out_dir: Path,
+    stem: str,
+) -> list[Path]:
+    """``<stem>_cop.png``: each loaded sole's CoP (x forward, y left, in its sole frame [m])
+    over time, with the sole edges and the CoP margin; ``<stem>_normal_force.png``: each
+    sole's normal force [N]. local_wrench: (N, n_soles, 6) LOCAL sole wrenches; half_size_m:
+    the sole's half length and half width [m]."""
+    mid_s = 0.5 * (traj.time_s[:-1] + traj.time_s[1:])
+    fz = local_wrench[:, :, 2]
+    loaded = traj.in_contact & (fz >= 1.0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        cop = np.stack([-local_wrench[:, :, 4], local_wrench[:, :, 3]], axis=-1) / fz[..., None]
+    figure, axes = plt.subplots(2, len(traj.sole_frames), figsize=(9, 5), sharex=True)
+    for column, name in enumerate(traj.sole_frames):
+        for row, (axis_name, half) in enumerate(zip(("x", "y"), half_size_m, strict=True)):
+            axis = axes[row, column]
+            axis.plot(mid_s, np.where(loaded[:, column], cop[:, column, row], np.nan), "b.-", ms=2)
+            for edge, style in ((half, "k-"), (half - margin_m, "r--")):
+                axis.plot(mid_s[[0, -1]], [edge, edge], style, lw=0.8)
+                axis.plot(mid_s[[0, -1]], [-edge, -edge], style, lw=0.8)
+            axis.set_title(f"{name} CoP {axis_name} (edge black, margin red)", fontsize=8)
+            axis.set_ylabel("m")
+            axis.grid(True, alpha=0.3)
+        axes[1, column].set_xlabel("time [s]")
+    figure.tight_layout()
+    cop_path = out_dir / f"{stem}_cop.png"
+    figure.savefig(cop_path, dpi=110)
+    plt.close(figure)
+    figure, axis = plt.subplots(figsize=(9, 3.2))
+    for column, name in enumerate(traj.sole_frames):
+        axis.step(mid_s, np.where(traj.in_contact[:, column], fz[:, column], 0.0), label=name)
+    axis.set_xlabel("time [s]")
+    axis.set_ylabel("normal force [N]")
+    axis.grid(True, alpha=0.3)
+    axis.legend(fontsize=7)
+    figure.tight_layout()
+    force_path = out_dir / f"{stem}_normal_force.png"
+    figure.savefig(force_path, dpi=110)
+    plt.close(figure)
+    return [cop_path, force_path]

@@ -18,6 +18,9 @@ from numpy.typing import NDArray
 from solver.model import ExoModel
 from solver.model.support import margin_in_polygon_m, support_polygon_m
 from solver.trajectory.actuator_checks import actuator_checks
+from solver.trajectory.balance_checks import balance_checks
+from solver.trajectory.replay_checks import replay_checks
+from solver.trajectory.smoothness_checks import smoothness_checks
 from solver.trajectory.trajectory import Trajectory
 
 TARGET_TOLERANCE_M = 0.01  # CoM and foot targets, issue 4 ("within 1 cm")
@@ -30,10 +33,6 @@ INTEGRATION_TOLERANCE = 1e-6  # q[k+1] vs q[k] (+) v[k+1] dt [m or rad]
 ACCELERATION_TOLERANCE = 1e-6  # a[k] vs (v[k+1] - v[k]) / dt [m/s^2 or rad/s^2]
 DRIFT_TOLERANCE_M = 2e-3  # sole motion while in contact [m]
 FINAL_SPEED_TOLERANCE = 0.05  # |v_N| at the end of the motion [m/s or rad/s]
-# The CoP is checked wherever a sole carries at least the 1 N both backends impose as the
-# minimum normal force (fddp_backend.MIN_NORMAL_FORCE_N, casadi's unilateral constraint);
-# below it the sole is effectively unloaded and only the normal force is checked.
-COP_MIN_FORCE_N = 1.0
 Check = dict[str, Any]
 
 
@@ -114,11 +113,11 @@ def _consistency_checks(exo: ExoModel, traj: Trajectory) -> dict[str, Check]:
     }
 
 
-def _contact_checks(exo: ExoModel, traj: Trajectory, mu: float) -> dict[str, Check]:
-    dims = exo.description.dimensions
-    half = np.array([dims.sole_length_m / 2, dims.sole_width_m / 2])
+def _contact_checks(exo: ExoModel, traj: Trajectory) -> dict[str, Check]:
+    """Unilateral contact and sole drift; then the motion's balance margins (CoP from the
+    edges, friction share, normal-force bounds, load split, sole height)."""
     model, data = exo.model, exo.model.createData()
-    min_fz, max_ratio, min_cop, drift = np.inf, 0.0, np.inf, 0.0
+    min_fz, drift = np.inf, 0.0
     anchors: dict[int, pin.SE3] = {}
     for k in range(traj.knots):
         pin.framesForwardKinematics(model, data, traj.q[k + 1])
@@ -129,22 +128,11 @@ def _contact_checks(exo: ExoModel, traj: Trajectory, mu: float) -> dict[str, Che
             placement = data.oMf[exo.frame_id(name)]
             anchor = anchors.setdefault(index, placement.copy())
             drift = max(drift, np.linalg.norm(placement.translation - anchor.translation))
-            wrench = traj.contact_wrench[k, index]
-            force, moment = placement.rotation.T @ wrench[:3], placement.rotation.T @ wrench[3:]
-            min_fz = min(min_fz, force[2])
-            if force[2] <= 0.0:
-                max_ratio = np.inf
-                continue
-            max_ratio = max(max_ratio, np.hypot(force[0], force[1]) / force[2])
-            if force[2] >= COP_MIN_FORCE_N:
-                cop = np.array([-moment[1], moment[0]]) / force[2]
-                min_cop = min(min_cop, float((half - np.abs(cop)).min()))
+            min_fz = min(min_fz, (placement.rotation.T @ traj.contact_wrench[k, index, :3])[2])
     return {
         "min_normal_force_N": check(min_fz, 0.0, at_least=True),
-        "max_friction_ratio": check(max_ratio, mu),
-        # no knot with a CoP to check is a failure, not a pass: NaN fails (null in JSON)
-        "min_cop_margin_m": check(min_cop if np.isfinite(min_cop) else np.nan, 0.0, at_least=True),
         "contact_drift_m": check(drift, DRIFT_TOLERANCE_M),
+        **balance_checks(exo, traj),
     }
 
 
@@ -209,7 +197,6 @@ def validate(exo: ExoModel, traj: Trajectory) -> dict[str, Any]:
     """
     if exo.identity != traj.model_identity:
         raise ValueError("trajectory was made for another model (identity mismatch)")
-    mu = float(traj.params.get("friction_coefficient", 0.7))
     arrays = (traj.q, traj.v, traj.a, traj.tau, traj.contact_wrench)
     non_finite = sum(int(np.size(a) - np.isfinite(a).sum()) for a in arrays)
     if non_finite:  # a diverged solve: nothing else can be evaluated meaningfully
@@ -222,7 +209,7 @@ def validate(exo: ExoModel, traj: Trajectory) -> dict[str, Any]:
         **_joint_checks(exo, traj),
         **_consistency_checks(exo, traj),
         "dynamics_residual": check(dynamics_residual(exo, traj).max(), DYNAMICS_TOLERANCE_N),
-        **_contact_checks(exo, traj, mu),
+        **_contact_checks(exo, traj),
         **_target_checks(exo, traj),
     }
     if traj.kind == "walk":
@@ -230,8 +217,10 @@ def validate(exo: ExoModel, traj: Trajectory) -> dict[str, Any]:
             com_support_margins_m(exo, traj).min(), 0.0, at_least=True
         )
     checks["solver_converged"] = check(1.0 if traj.stats.converged else 0.0, 1.0, at_least=True)
+    checks.update(smoothness_checks(traj))
     hybrid, unavailable = actuator_checks(exo, traj)
     checks.update(hybrid)
+    checks.update(replay_checks(exo, traj))
     return {
         "passed": all(item["passed"] for item in checks.values()),
         "checks": checks,

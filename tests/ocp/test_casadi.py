@@ -9,7 +9,7 @@ from solved import exo, problem, solved
 from solver.errors import JobCancelled
 from solver.ocp.casadi_backend import solve_casadi
 from solver.ocp.casadi_stage import support_planes
-from solver.ocp.paper_cost import paper_cost
+from solver.ocp.paper_cost import paper_cost, regularisation_cost
 from solver.ocp.stages import stages
 
 pytestmark = pytest.mark.slow
@@ -37,10 +37,13 @@ def test_casadi_walk_keeps_the_com_in_the_support_polygon_at_every_node() -> Non
     assert checks["left_sole_advance_error_m"]["value"] < 0.01
 
 
-def test_casadi_objective_is_the_paper_cost() -> None:
-    trajectory = solved("sit", "casadi")
-    recomputed = paper_cost(problem("sit"), trajectory.q, trajectory.v, trajectory.tau)
-    assert trajectory.stats.cost == pytest.approx(recomputed, rel=1e-9)
+@pytest.mark.parametrize("kind", ["sit", "walk"])
+def test_casadi_objective_is_the_paper_cost_plus_load_split_and_smoothness(kind: str) -> None:
+    t = solved(kind, "casadi")
+    recomputed = paper_cost(problem(kind), t.q, t.v, t.tau) + regularisation_cost(
+        problem(kind), t.q, t.a, t.contact_wrench, t.in_contact
+    )
+    assert t.stats.cost == pytest.approx(recomputed, rel=1e-7)
 
 
 def test_support_planes_contain_the_stance_sole_centre() -> None:

@@ -9,7 +9,7 @@ from solved import exo, problem, solved
 from solver.errors import JobCancelled, UnknownBackend
 from solver.model import posture
 from solver.ocp import solve
-from solver.ocp.paper_cost import paper_cost
+from solver.ocp.paper_cost import paper_cost, regularisation_cost
 
 pytestmark = pytest.mark.slow
 
@@ -53,12 +53,14 @@ def test_walk_advances_each_foot_by_two_steps_and_reports_the_com_margin() -> No
     assert margin["limit"] == 0.0 and np.isfinite(margin["value"])
 
 
-def test_paper_cost_matches_the_solver_cost_without_barriers() -> None:
-    trajectory = solved("sit")
-    recomputed = paper_cost(problem("sit"), trajectory.q, trajectory.v, trajectory.tau)
-    assert recomputed == pytest.approx(trajectory.stats.paper_cost, rel=1e-12)
-    assert trajectory.stats.paper_cost <= trajectory.stats.cost + 1e-9
-    assert trajectory.stats.paper_cost == pytest.approx(trajectory.stats.cost, rel=1e-3)
+def test_paper_cost_plus_regularisation_matches_the_solver_cost_without_barriers() -> None:
+    t = solved("sit")
+    recomputed = paper_cost(problem("sit"), t.q, t.v, t.tau)
+    assert recomputed == pytest.approx(t.stats.paper_cost, rel=1e-12)
+    extra = regularisation_cost(problem("sit"), t.q, t.a, t.contact_wrench, t.in_contact)
+    assert extra > 0.0 and t.stats.paper_cost + extra <= t.stats.cost + 1e-9
+    # the barriers are inactive at the solution: Crocoddyl's cost is eq. (6) plus the two terms
+    assert t.stats.paper_cost + extra == pytest.approx(t.stats.cost, rel=1e-3)
 
 
 def test_progress_is_reported_and_cancel_stops_the_solve() -> None:

@@ -21,7 +21,8 @@ def test_unknown_key_is_refused_with_the_known_keys() -> None:
     with pytest.raises(InvalidParameters) as caught:
         parse_params("sit", {"com_drop": 0.05})
     assert caught.value.field == "com_drop"
-    assert "known: duration_s, time_step_s, com_drop_m" in str(caught.value)
+    assert "known: cop_margin_m, friction_share, min_normal_force_n" in str(caught.value)
+    assert "duration_s, time_step_s, com_drop_m" in str(caught.value)
 
 
 def test_out_of_range_value_names_field_range_and_unit() -> None:
