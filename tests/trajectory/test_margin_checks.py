@@ -67,10 +67,10 @@ def test_a_jerk_spike_fails_its_group() -> None:
     traj = solved("walk")
     a = traj.a.copy()
     hip = 6 + traj.joint_names.index("right_hip_pitch")
-    a[50, hip] += 5.0  # +5 rad/s^2 for one interval: jerk 100 rad/s^3 at dt 0.05 s
+    a[50, hip] = 5.0  # 5 rad/s^2 (bound 4) for one interval: a jerk near 100 rad/s^3
     checks = smoothness_checks(dataclasses.replace(traj, a=a))
     assert (
-        checks["max_hip_acceleration"]["value"] > 5.0
+        checks["max_hip_acceleration"]["value"] == pytest.approx(5.0)
         and not checks["max_hip_acceleration"]["passed"]
     )
     assert checks["max_hip_jerk"]["value"] > 95.0 and not checks["max_hip_jerk"]["passed"]
