@@ -23,8 +23,8 @@ from solver.model import build_model
 from solver.ocp import build_problem, parse_params
 from solver.ocp.casadi_backend import solve_casadi
 from solver.ocp.solve import solve
+from solver.ocp.validation import validate
 from solver.trajectory import Trajectory
-from solver.trajectory.validation import validate
 
 # Validation checks that measure a hard constraint, and how to read a violation from them.
 VIOLATIONS = {

@@ -19,8 +19,8 @@ from numpy.typing import NDArray
 
 from solver.hybrid import HybridModelError, actuation_inverse_dynamics, shared_hybrid_model
 from solver.model import ExoModel
+from solver.ocp.validation.actuator_checks import sole_wrenches_local
 from solver.trajectory import Trajectory
-from solver.trajectory.actuator_checks import sole_wrenches_local
 
 MAX_RATE_HZ = 4000.0
 

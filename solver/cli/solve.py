@@ -25,9 +25,9 @@ from solver.jobs import DEFAULT_CASADI_CACHE_DIR, parse_wearer
 from solver.model import build_model
 from solver.ocp import BACKENDS, Progress, build_problem, parse_params, solve
 from solver.ocp.params import PARAMS_OF
+from solver.ocp.validation.actuator_checks import actuator_positions
+from solver.ocp.validation.balance_checks import local_wrenches
 from solver.trajectory import save
-from solver.trajectory.actuator_checks import actuator_positions
-from solver.trajectory.balance_checks import local_wrenches
 from solver.trajectory.meta_schema import finite_json
 from solver.trajectory.plots import actuator_space_plots, contact_plots, joint_space_plots
 

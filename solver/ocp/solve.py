@@ -11,8 +11,8 @@ from solver.ocp.casadi_backend import solve_casadi
 from solver.ocp.fddp_backend import fddp_trajectory
 from solver.ocp.problem import Problem
 from solver.ocp.progress import Progress
+from solver.ocp.validation import validate
 from solver.trajectory import Trajectory
-from solver.trajectory.validation import validate
 
 BACKENDS: tuple[str, ...] = ("fddp", "casadi")
 

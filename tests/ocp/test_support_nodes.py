@@ -9,7 +9,7 @@ from solved import problem
 
 from solver.ocp.casadi_stage import node_support_planes, support_planes
 from solver.ocp.stages import stages
-from solver.trajectory.validation import node_support_frames
+from solver.ocp.validation.report import node_support_frames
 
 
 def test_last_support_interval_constrains_its_end_node_to_the_stance_sole() -> None:

@@ -10,10 +10,10 @@ import pytest
 from solved import exo, solved
 
 from solver.model import build_model
+from solver.ocp.validation import validate
 from solver.replay import ModelMismatch, replay
 from solver.replay.result import COM_ERROR_LIMIT_M
 from solver.replay.simulate import judged_intervals
-from solver.trajectory.validation import validate
 
 MOTIONS = [(kind, backend) for kind in ("sit", "stand", "walk") for backend in ("fddp", "casadi")]
 

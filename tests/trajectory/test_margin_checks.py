@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 from solved import exo, solved
 
-from solver.trajectory.balance_checks import balance_checks
-from solver.trajectory.smoothness_checks import smoothness_checks
+from solver.ocp.validation.balance_checks import balance_checks
+from solver.ocp.validation.smoothness_checks import smoothness_checks
 
 pytestmark = pytest.mark.slow
 

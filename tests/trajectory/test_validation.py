@@ -9,7 +9,7 @@ import pytest
 from solved import exo, solved
 
 from solver.model import joint_range, posture
-from solver.trajectory.validation import validate
+from solver.ocp.validation import validate
 
 pytestmark = pytest.mark.slow
 

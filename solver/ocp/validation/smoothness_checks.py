@@ -15,7 +15,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from solver.model.joint_groups import JOINT_GROUPS, joint_group
-from solver.trajectory.balance_checks import motion_params
+from solver.ocp.validation.balance_checks import motion_params
 from solver.trajectory.trajectory import Trajectory
 
 # A hard bound met by IPOPT to its tolerance (1e-6) must not fail on rounding.

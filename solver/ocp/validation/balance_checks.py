@@ -16,6 +16,9 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from solver.model import ExoModel
+from solver.ocp.force_distribution import reference_wrenches
+from solver.ocp.load_transfer import GRAVITY_M_S2, MIN_CONTACT_FORCE_N, normal_force_bounds
+from solver.ocp.params import parse_params
 from solver.trajectory.trajectory import Trajectory
 
 # solver.ocp imports this package (its solve() validates), so the few solver.ocp functions
@@ -36,7 +39,6 @@ Check = dict[str, Any]
 def motion_params(traj: Trajectory) -> Any:
     """The trajectory's motion parameters (a ``solver.ocp.params`` set), defaults filling
     keys an older file lacks."""
-    from solver.ocp.params import parse_params
 
     return parse_params(traj.kind, traj.params)
 
@@ -74,7 +76,6 @@ def contact_sets(traj: Trajectory) -> list[tuple[str, ...]]:
 
 
 def _force_checks(exo: ExoModel, traj: Trajectory, params: Any, local: NDArray) -> dict[str, Check]:
-    from solver.ocp.load_transfer import GRAVITY_M_S2, normal_force_bounds
 
     weight = exo.total_mass_kg() * GRAVITY_M_S2
     bounds = normal_force_bounds(contact_sets(traj), traj.time_step_s, params, weight)
@@ -94,8 +95,6 @@ def _force_checks(exo: ExoModel, traj: Trajectory, params: Any, local: NDArray) 
 def load_split_errors(exo: ExoModel, traj: Trajectory, local: NDArray) -> NDArray[np.float64]:
     """Per double-support interval, max |fz_i - fz_ref_i| / W over the soles, where fz_ref is
     the static split of the planned CoM (``solver.ocp.force_distribution``) and W the weight."""
-    from solver.ocp.force_distribution import reference_wrenches
-    from solver.ocp.load_transfer import GRAVITY_M_S2
 
     weight = exo.total_mass_kg() * GRAVITY_M_S2
     errors = []
@@ -133,7 +132,6 @@ def lowest_sole_corner_m(exo: ExoModel, traj: Trajectory) -> float:
 
 def balance_checks(exo: ExoModel, traj: Trajectory) -> dict[str, Check]:
     """CoP margin, friction share, normal-force bounds, load split and sole height checks."""
-    from solver.ocp.load_transfer import MIN_CONTACT_FORCE_N
 
     params = motion_params(traj)
     dims = exo.description.dimensions

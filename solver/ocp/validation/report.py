@@ -17,10 +17,10 @@ from numpy.typing import NDArray
 
 from solver.model import ExoModel
 from solver.model.support import margin_in_polygon_m, support_polygon_m
-from solver.trajectory.actuator_checks import actuator_checks
-from solver.trajectory.balance_checks import balance_checks
-from solver.trajectory.replay_checks import replay_checks
-from solver.trajectory.smoothness_checks import smoothness_checks
+from solver.ocp.validation.actuator_checks import actuator_checks
+from solver.ocp.validation.balance_checks import balance_checks
+from solver.ocp.validation.replay_checks import replay_checks
+from solver.ocp.validation.smoothness_checks import smoothness_checks
 from solver.trajectory.trajectory import Trajectory
 
 TARGET_TOLERANCE_M = 0.01  # CoM and foot targets, issue 4 ("within 1 cm")
