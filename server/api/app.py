@@ -13,12 +13,15 @@ from server.api.deps import API_PREFIX
 from server.api.errors import install_error_handlers
 from server.api.payload_limit import PayloadLimitMiddleware
 from server.api.routes import (
+    actuator_series,
     audit,
     auth,
     health,
     jobs,
+    motion_types,
     motions,
     patients,
+    preview,
     sessions,
     trajectories,
     users,
@@ -63,7 +66,10 @@ def create_app(settings: Settings, database: Database | None = None) -> FastAPI:
     api = APIRouter(prefix=API_PREFIX)
     for module in (health, auth, users, patients, motions, jobs, trajectories, sessions, audit):
         api.include_router(module.router)
+    for module in (motion_types, actuator_series):  # the console's; not in OpenAPI yet
+        api.include_router(module.router)
     app.include_router(api)
+    app.include_router(preview.router)  # before the /console mount, which would shadow it
     app.mount(
         "/console",
         StaticFiles(directory=console_static_dir(settings), html=True, check_dir=False),

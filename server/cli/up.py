@@ -1,4 +1,5 @@
-"""``exo up``: migrate, then run the API server and one worker until Ctrl-C or SIGTERM."""
+"""``exo up``: migrate, then run the API server, one worker and the 3D preview process
+(``console.preview``, supervised like the worker) until Ctrl-C or SIGTERM."""
 
 from __future__ import annotations
 
@@ -56,9 +57,10 @@ def _bind(host: str, port: int) -> socket.socket:
 
 def _print_welcome(url: str, one_time_password: str | None) -> None:
     print(f"Recupera-Reha service at {url}  (API {url}/api/v1, docs {url}/docs)")
+    print(f"Therapist console: {url}/console/")
     if one_time_password:
         print(f"First login: user '{FIRST_ADMIN}', one-time password: {one_time_password}")
-        print("  (shown once; change it with POST /api/v1/auth/password before anything else)")
+        print("  (shown once; the console asks you to choose your own password first)")
     else:
         print("Log in with an existing account; add one with: exo user add NAME --role ROLE")
     print("Stop with Ctrl-C.", flush=True)
@@ -78,6 +80,7 @@ def run(args: argparse.Namespace) -> int:
     sock = _bind(args.host, args.port)
     host, port = sock.getsockname()[:2]
     supervisor = WorkerSupervisor(settings)
+    preview = WorkerSupervisor(settings, module="console.preview", label="3D preview")
     app = create_app(settings, db)
     app.state.worker_liveness = supervisor.liveness
     server = uvicorn.Server(uvicorn.Config(app, log_level="info"))
@@ -89,12 +92,14 @@ def run(args: argparse.Namespace) -> int:
     signal.signal(signal.SIGTERM, on_signal)
     signal.signal(signal.SIGINT, on_signal)
     supervisor.start()
+    preview.start()
     try:
         _print_welcome(
             f"http://{host if ':' not in host else f'[{host}]'}:{port}", one_time_password
         )
         server.run(sockets=[sock])
     finally:
+        preview.stop()
         supervisor.stop()
         sock.close()
     return 0

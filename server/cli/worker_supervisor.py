@@ -33,20 +33,18 @@ class WorkerSupervisor:
     while the worker keeps dying quickly, so a crash loop does not spin the CPU.
     """
 
-    def __init__(self, settings: Settings) -> None:
-        self._command = [
-            sys.executable,
-            "-m",
-            "server.cli.worker",
-            "--data-dir",
-            str(settings.data_dir),
-        ]
+    def __init__(
+        self, settings: Settings, *, module: str = "server.cli.worker", label: str = "worker"
+    ) -> None:
+        # ``module``/``label``: another process supervised the same way (the 3D preview).
+        self._command = [sys.executable, "-m", module, "--data-dir", str(settings.data_dir)]
+        self._label = label
         self._lock = threading.Lock()
         self._stopping = threading.Event()
         self._process: subprocess.Popen[bytes] | None = None
         self._restarts = 0
         self._last_exit_code: int | None = None
-        self._thread = threading.Thread(target=self._watch, name="worker-supervisor", daemon=True)
+        self._thread = threading.Thread(target=self._watch, name=f"{label}-supervisor", daemon=True)
 
     def start(self) -> None:
         """Start the worker and its watcher thread."""
@@ -74,7 +72,8 @@ class WorkerSupervisor:
             if time.monotonic() - started > HEALTHY_RUN_S:
                 backoff_s = RESTART_BACKOFF_MIN_S
             print(
-                f"exo up: the worker exited with code {code}; restarting it in {backoff_s:.1f} s",
+                f"exo up: the {self._label} exited with code {code}; "
+                f"restarting it in {backoff_s:.1f} s",
                 file=sys.stderr,
                 flush=True,
             )

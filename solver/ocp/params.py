@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, fields
-from typing import Any, ClassVar, Literal
+from typing import Any, ClassVar, Literal, get_args, get_origin, get_type_hints
 
 from solver.errors import InvalidParameters
 
@@ -35,6 +35,21 @@ _RANGES: dict[str, tuple[float, float, str]] = {
     "swing_duration_s": (0.2, 5.0, "s"),
     "friction_coefficient": (0.1, 1.5, ""),
     "com_margin_m": (0.0, 0.05, "m"),
+}
+# field -> what it means, for people: the therapist console shows it next to the field.
+_HELP: dict[str, str] = {
+    "duration_s": "How long the whole motion takes.",
+    "time_step_s": "Interval between two solver nodes; shorter is smoother but slower to solve.",
+    "com_drop_m": "How far the centre of mass is lowered (sitting is about 0.064 m).",
+    "com_rise_m": "How far the centre of mass rises; empty rises to the standing posture.",
+    "steps": "Number of steps, feet alternating.",
+    "step_length_m": "Forward advance of the swinging foot per step.",
+    "step_height_m": "Highest point of the swinging foot above the floor.",
+    "support_duration_s": "Time with both feet on the floor before each swing.",
+    "swing_duration_s": "Time one foot is in the air.",
+    "first_foot": "Which foot swings first.",
+    "friction_coefficient": "Friction between sole and floor (0.7: rubber on linoleum).",
+    "com_margin_m": "How far inside the stance sole the centre of mass is kept during a swing.",
 }
 _OPTIONAL = frozenset({"com_rise_m"})  # the only fields that may be None (see StandParams)
 MIN_KNOTS_PER_PHASE = 4
@@ -203,3 +218,52 @@ def parse_params(kind: str, values: Mapping[str, Any]) -> Params:
                 key, f"unknown parameter for {kind!r}; known: {', '.join(known)}"
             )
     return cls(**dict(values))
+
+
+@dataclass(frozen=True)
+class ParameterSpec:
+    """What a form needs to ask for one motion parameter.
+
+    kind: "number", "integer", "choice" or "text"; default: the dataclass default (None for an
+    optional field left empty); lower/upper: the inclusive range (None for choices); unit:
+    SI unit of the value ("" when dimensionless); choices: allowed values of a choice;
+    optional: whether the field may be left empty.
+    """
+
+    name: str
+    kind: Literal["number", "integer", "choice", "text"]
+    default: Any
+    lower: float | None
+    upper: float | None
+    unit: str
+    help: str
+    choices: tuple[str, ...] = ()
+    optional: bool = False
+
+
+def _spec_of(name: str, annotation: Any, default: Any) -> ParameterSpec:
+    options = tuple(a for a in get_args(annotation) if a is not type(None))
+    optional = type(None) in get_args(annotation)
+    base = options[0] if optional and len(options) == 1 else annotation
+    help_text = _HELP.get(name, "")
+    if get_origin(base) is Literal:
+        choices = tuple(str(c) for c in get_args(base))
+        return ParameterSpec(name, "choice", default, None, None, "", help_text, choices, optional)
+    if base is str:
+        return ParameterSpec(name, "text", default, None, None, "", help_text, (), optional)
+    lower, upper, unit = _RANGES.get(name, (None, None, ""))
+    kind = "integer" if base is int else "number"
+    return ParameterSpec(name, kind, default, lower, upper, unit, help_text, (), optional)
+
+
+def parameter_specs(kind: str) -> tuple[ParameterSpec, ...]:
+    """Name, type, default, range, unit and help of every parameter of motion ``kind``,
+    in dataclass order: read from the dataclass and ``_RANGES``, so a new field appears.
+
+    Raises InvalidParameters for an unknown kind.
+    """
+    if kind not in PARAMS_OF:
+        raise InvalidParameters("kind", f"unknown motion {kind!r}; known: {', '.join(PARAMS_OF)}")
+    cls = PARAMS_OF[kind]
+    hints = get_type_hints(cls)
+    return tuple(_spec_of(item.name, hints[item.name], item.default) for item in fields(cls))

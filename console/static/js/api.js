@@ -1,0 +1,131 @@
+// The REST API as the console uses it: cookie session, CSRF header, errors as sentences.
+
+const API = "/api/v1";
+const SAFE = new Set(["GET", "HEAD", "OPTIONS"]);
+
+export class ApiError extends Error {
+  // status: HTTP status; sentence: what to tell the person; fields: {name: reason} of a 422.
+  constructor(status, sentence, fields = {}, code = null) {
+    super(sentence);
+    this.status = status;
+    this.sentence = sentence;
+    this.fields = fields;
+    this.code = code;
+  }
+}
+
+export function csrfToken() {
+  const match = document.cookie.match(/(?:^|;\s*)exo_csrf=([^;]+)/);
+  return match ? decodeURIComponent(match[1]) : "";
+}
+
+function sentence(text) {
+  const s = String(text || "").trim();
+  if (!s) return "";
+  const first = s.charAt(0).toUpperCase() + s.slice(1);
+  return /[.!?]$/.test(first) ? first : `${first}.`;
+}
+
+const GENERIC = {
+  400: "The request could not be read. Please try again.",
+  401: "You are not logged in.",
+  403: "Your role does not allow this.",
+  404: "This item does not exist, or it belongs to a patient who is not yours.",
+  409: "This cannot be done in the item's current state.",
+  413: "That is too much data for one request.",
+  422: "Some entries are not valid; see the messages next to the fields.",
+  429: "Too many attempts. Wait a moment and try again.",
+};
+
+function fieldName(loc) {
+  // ["body", "params", "duration_s"] -> "duration_s"; ["body", "code"] -> "code"
+  const parts = (loc || []).filter((p) => p !== "body" && p !== "query" && p !== "path");
+  const params = parts.indexOf("params");
+  if (params >= 0 && parts.length > params + 1) return String(parts[params + 1]);
+  return parts.length ? String(parts[0]) : "";
+}
+
+async function toError(response) {
+  let body = null;
+  try {
+    body = await response.json();
+  } catch {
+    body = null;
+  }
+  const status = response.status;
+  if (status === 422 && body && Array.isArray(body.detail)) {
+    const fields = {};
+    for (const item of body.detail) {
+      const name = fieldName(item.loc) || "_form";
+      fields[name] ||= sentence(item.msg.replace(/^Value error, /, ""));
+    }
+    return new ApiError(status, GENERIC[422], fields, "validation");
+  }
+  let text = body && typeof body.detail === "string" ? sentence(body.detail) : "";
+  if (status === 429 && response.headers.get("Retry-After")) {
+    text = `${text || GENERIC[429]} Try again in ${response.headers.get("Retry-After")} s.`.trim();
+  }
+  if (status >= 500) text = "The service had a problem answering. Please try again; if it repeats, tell the engineer on duty.";
+  const fields = body && body.field ? { [body.field]: text } : {};
+  return new ApiError(status, text || GENERIC[status] || `The service answered with an error (${status}).`, fields, body?.code ?? null);
+}
+
+let onUnauthenticated = () => {};
+let onActivity = () => {};
+export function setHandlers(handlers) {
+  onUnauthenticated = handlers.unauthenticated || onUnauthenticated;
+  onActivity = handlers.activity || onActivity;
+}
+
+export async function api(method, path, body = undefined, { quiet401 = false } = {}) {
+  const headers = { Accept: "application/json" };
+  if (body !== undefined) headers["Content-Type"] = "application/json";
+  if (!SAFE.has(method)) headers["X-CSRF-Token"] = csrfToken();
+  let response;
+  try {
+    response = await fetch(API + path, {
+      method,
+      headers,
+      credentials: "same-origin",
+      body: body === undefined ? undefined : JSON.stringify(body),
+    });
+  } catch {
+    throw new ApiError(0, "The service cannot be reached. Check the network connection and try again.");
+  }
+  if (!response.ok) {
+    const error = await toError(response);
+    if (response.status === 401 && !quiet401) onUnauthenticated(error);
+    throw error;
+  }
+  onActivity();
+  if (response.status === 204) return null;
+  return response.json();
+}
+
+export const get = (path, opts) => api("GET", path, undefined, opts);
+export const post = (path, body, opts) => api("POST", path, body ?? {}, opts);
+export const put = (path, body) => api("PUT", path, body);
+export const patch = (path, body) => api("PATCH", path, body);
+export const del = (path) => api("DELETE", path);
+
+// Server-sent events of a job; calls onJob(job) per event, onEnd() when the stream ends.
+export function jobEvents(jobId, onJob, onEnd) {
+  const source = new EventSource(`${API}/jobs/${jobId}/events`, { withCredentials: true });
+  let ended = false;
+  const end = () => {
+    if (ended) return;
+    ended = true;
+    source.close();
+    onEnd();
+  };
+  for (const name of ["state", "progress"]) {
+    source.addEventListener(name, (event) => {
+      const job = JSON.parse(event.data);
+      onActivity();
+      onJob(job);
+      if (["succeeded", "failed", "cancelled"].includes(job.state)) end();
+    });
+  }
+  source.onerror = end;
+  return { close: end };
+}

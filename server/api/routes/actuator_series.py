@@ -1,0 +1,60 @@
+"""Actuator-space series of a trajectory (the full model's 20 actuators), for plots.
+
+Out of the OpenAPI schema for the reason given in ``server/api/routes/motion_types.py``.
+"""
+
+from __future__ import annotations
+
+import threading
+from collections import OrderedDict
+from typing import Any
+
+from fastapi import APIRouter
+
+from console.actuator_series import actuator_series
+from server.api import access
+from server.api.deps import ReadSession, TherapistOrEngineer
+from server.api.schemas.common import ERROR_RESPONSES, PathId
+from server.api.schemas.console import ActuatorSeriesPublic
+from server.errors import Conflict
+from server.models import Patient
+from solver.errors import SolverError
+from solver.model.errors import ModelError
+
+router = APIRouter(prefix="/trajectories", tags=["trajectories"], responses=ERROR_RESPONSES)
+
+
+_CACHE_SIZE = 16
+_cache: OrderedDict[tuple[str, float, float], Any] = OrderedDict()
+_cache_lock = threading.Lock()
+
+
+def _cached(content_hash: str, file: bytes, wearer: dict[str, float]) -> Any:
+    """The series of a file, kept for the last ``_CACHE_SIZE`` (hash, wearer) pairs."""
+    key = (content_hash, wearer["height_m"], wearer["body_mass_kg"])
+    with _cache_lock:
+        if key in _cache:
+            _cache.move_to_end(key)
+            return _cache[key]
+    computed = actuator_series(file, wearer)
+    with _cache_lock:
+        _cache[key] = computed
+        while len(_cache) > _CACHE_SIZE:
+            _cache.popitem(last=False)
+    return computed
+
+
+@router.get("/{trajectory_id}/actuator-series", include_in_schema=False)
+def get_actuator_series(
+    trajectory_id: PathId, user: TherapistOrEngineer, session: ReadSession
+) -> ActuatorSeriesPublic:
+    """Actuator positions over time through the full series-parallel model."""
+    trajectory = access.trajectory_for(session, user, trajectory_id)
+    wearer = session.get(Patient, trajectory.patient_id).wearer
+    try:
+        computed = _cached(trajectory.content_hash, trajectory.file, wearer)
+    except (SolverError, ModelError) as error:
+        raise Conflict(
+            f"the actuator plot cannot be computed for this trajectory: {error}"
+        ) from error
+    return ActuatorSeriesPublic(trajectory_id=trajectory.id, **computed)
