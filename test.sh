@@ -4,6 +4,17 @@ set -euo pipefail
 cd "$(dirname "$0")"
 EXTRAS=test bash setup.sh
 . .venv/bin/activate
+# The browser tests (tests/console) drive Debian's chromium; Playwright's own download is
+# never used (no network but the package registries).
+if [ ! -x /usr/bin/chromium ]; then
+  if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then
+    echo "test.sh: installing Debian's chromium for the browser tests"
+    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null
+  else
+    echo "test.sh: the browser tests need Debian's chromium: sudo apt-get install -y chromium" >&2
+    exit 1
+  fi
+fi
 ruff check .
 ruff format --check .
 python -m pytest "$@"

@@ -83,7 +83,7 @@ class PreviewScene:
         gui, f = self.client.gui, self.frames
         gui.configure_theme(
             control_layout="floating",
-            control_width="medium",
+            control_width="small",
             show_logo=False,
             show_share_button=False,
         )

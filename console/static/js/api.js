@@ -65,6 +65,7 @@ async function toError(response) {
   if (status === 429 && response.headers.get("Retry-After")) {
     text = `${text || GENERIC[429]} Try again in ${response.headers.get("Retry-After")} s.`.trim();
   }
+  if (status === 404 && text) text = `${text} Either it does not exist, or it belongs to a patient who is not yours.`;
   if (status >= 500) text = "The service had a problem answering. Please try again; if it repeats, tell the engineer on duty.";
   const fields = body && body.field ? { [body.field]: text } : {};
   return new ApiError(status, text || GENERIC[status] || `The service answered with an error (${status}).`, fields, body?.code ?? null);

@@ -1,0 +1,140 @@
+"""The console's routes over HTTP and websocket: roles, objects, origins, one source of truth.
+
+Motion types come from the solver's own definitions; the actuator series and the 3D preview
+(page and websocket) answer exactly as ``GET /trajectories/{id}`` does for each role, with
+HTML sentences instead of JSON where a person sees the answer.
+"""
+
+from __future__ import annotations
+
+import asyncio
+from dataclasses import fields
+
+import httpx
+import pytest
+import websockets
+from conftest import World
+from console_service import password_of
+
+from solver.ocp.params import _RANGES, PARAMS_OF, parameter_specs
+
+ROLES = ("anonymous", "admin", "engineer", "ther_b", "ther_a")
+
+
+def cookie_client(world: World, username: str) -> httpx.Client:
+    """A client holding the console's cookie session of ``username`` (anonymous: none)."""
+    client = httpx.Client(base_url=world.service.url, timeout=30)
+    if username != "anonymous":
+        client.post(
+            "/api/v1/auth/login", json={"username": username, "password": password_of(username)}
+        ).raise_for_status()
+    return client
+
+
+@pytest.fixture(scope="module")
+def clients(world: World) -> dict[str, httpx.Client]:
+    return {role: cookie_client(world, role) for role in ROLES}
+
+
+def test_parameter_specs_cover_every_field_with_its_range() -> None:
+    for kind, cls in PARAMS_OF.items():
+        specs = {spec.name: spec for spec in parameter_specs(kind)}
+        assert list(specs) == [item.name for item in fields(cls)]
+        for name, spec in specs.items():
+            assert spec.help, f"{kind}.{name} has no help text"
+            if name in _RANGES:
+                assert (spec.lower, spec.upper, spec.unit) == _RANGES[name]
+    walk = {spec.name: spec for spec in parameter_specs("walk")}
+    assert walk["steps"].kind == "integer"
+    assert walk["first_foot"].kind == "choice" and walk["first_foot"].choices == ("right", "left")
+    assert {spec.name: spec for spec in parameter_specs("stand")}["com_rise_m"].optional
+
+
+def test_motion_types_are_the_solvers_definitions(clients: dict[str, httpx.Client]) -> None:
+    got = {role: c.get("/api/v1/motion-types").status_code for role, c in clients.items()}
+    assert got == {"anonymous": 401, "admin": 200, "engineer": 200, "ther_b": 200, "ther_a": 200}
+    types = clients["ther_a"].get("/api/v1/motion-types").json()
+    assert [t["name"] for t in types] == list(PARAMS_OF)
+    for motion in types:
+        expected = [spec.name for spec in parameter_specs(motion["name"])]
+        assert [p["name"] for p in motion["parameters"]] == expected
+        assert [b["name"] for b in motion["backends"]] == ["fddp", "casadi"]
+    sit = {p["name"]: p for p in types[0]["parameters"]}
+    assert sit["duration_s"] | {"help": ""} == {
+        "name": "duration_s",
+        "kind": "number",
+        "default": 1.5,
+        "lower": 0.5,
+        "upper": 10.0,
+        "unit": "s",
+        "help": "",
+        "choices": [],
+        "optional": False,
+    }
+
+
+def test_actuator_series_roles(world: World, clients: dict[str, httpx.Client]) -> None:
+    path = f"/api/v1/trajectories/{world.trajectory_id}/actuator-series"
+    got = {role: c.get(path).status_code for role, c in clients.items()}
+    assert got == {"anonymous": 401, "admin": 403, "engineer": 200, "ther_b": 404, "ther_a": 200}
+    data = clients["ther_a"].get(path).json()
+    assert len(data["series"]) == 21 and len(data["series"]["t"]) > 10
+    assert data["limits"]["right_knee_actuator"] == [-0.064, 0.09]
+    assert data["units"]["spine_actuator_1"] == "m"
+
+
+def test_preview_page_roles_answer_in_sentences(
+    world: World, clients: dict[str, httpx.Client]
+) -> None:
+    path = f"/console/preview/{world.trajectory_id}"
+    answers = {role: c.get(path) for role, c in clients.items()}
+    assert {role: a.status_code for role, a in answers.items()} == {
+        "anonymous": 401,
+        "admin": 404,
+        "engineer": 200,
+        "ther_b": 404,
+        "ther_a": 200,
+    }
+    assert "viser" in answers["ther_a"].text.lower()
+    for role in ("anonymous", "admin", "ther_b"):
+        answer = answers[role]
+        assert answer.headers["content-type"].startswith("text/html")
+        assert "{" not in answer.text.split("<body", 1)[1] and "Traceback" not in answer.text
+    assert "not yours" in answers["ther_b"].text
+    assert "not logged in" in answers["anonymous"].text
+
+
+async def _open(world: World, client: httpx.Client, origin: str | None) -> int | None:
+    """Open the preview websocket as ``client``; None when accepted, else the close code."""
+    url = world.service.url.replace("http://", "ws://") + f"/console/preview/{world.trajectory_id}"
+    headers = {"Cookie": "; ".join(f"{k}={v}" for k, v in client.cookies.items())}
+    try:
+        async with websockets.connect(
+            url,
+            additional_headers=headers,
+            origin=origin,
+            subprotocols=[f"viser-v{__import__('viser').__version__}"],
+            open_timeout=20,
+        ) as socket:
+            await asyncio.wait_for(socket.recv(), 20)  # the scene's first messages
+            return None
+    except websockets.InvalidStatus as refused:
+        return refused.response.status_code
+
+
+def test_preview_websocket_refuses_others_and_other_origins(
+    world: World, clients: dict[str, httpx.Client]
+) -> None:
+    origin = world.service.url
+
+    async def run() -> dict[str, int | None]:
+        return {
+            "ther_a": await _open(world, clients["ther_a"], origin),
+            "ther_b": await _open(world, clients["ther_b"], origin),
+            "anonymous": await _open(world, clients["anonymous"], origin),
+            "cross-origin": await _open(world, clients["ther_a"], "http://evil.example"),
+        }
+
+    got = asyncio.run(run())
+    assert got["ther_a"] is None
+    assert got["ther_b"] == got["anonymous"] == got["cross-origin"] == 403

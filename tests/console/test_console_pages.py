@@ -1,0 +1,176 @@
+"""The console in a real browser on the shared service: roles through the UI, CSRF on every
+state-changing request, sentences instead of stack traces or JSON, inactivity expiry, the
+admin's pages and the engineer's view. Screenshots go to build/screenshots/."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import pytest
+from conftest import World, log_in
+from playwright.sync_api import BrowserContext, Page, Request, expect
+
+pytestmark = pytest.mark.browser
+
+RAW = re.compile(r'\{"detail"|Traceback|"code":|Internal Server Error')
+
+
+def assert_no_raw_error(page: Page) -> None:
+    text = page.inner_text("body")
+    assert not RAW.search(text), text[:500]
+
+
+def test_another_therapists_patient_is_refused_in_sentences(
+    world: World, tablet: BrowserContext, screenshots: Path
+) -> None:
+    page = tablet.new_page()
+    log_in(page, world.service.url, "ther_b")
+    expect(page.locator("#patients")).to_contain_text("P-OTHER")
+    expect(page.locator("#patients")).not_to_contain_text(world.patient_code)
+    for hash_path in (
+        f"#/patients/{world.patient_id}",
+        f"#/trajectories/{world.trajectory_id}",
+        f"#/patients/{world.patient_id}/plan",
+    ):
+        page.goto(f"{world.service.url}/console/{hash_path}")
+        expect(page.get_by_role("alert").first).to_contain_text("not yours")
+        assert_no_raw_error(page)
+    page.screenshot(path=screenshots / "20-refused-other-therapists-patient.png")
+    page.goto(f"{world.service.url}/console/preview/{world.trajectory_id}")
+    expect(page.get_by_role("alert")).to_contain_text("not yours")
+    for hash_path in ("#/no/such/page", "#/sessions/999999", "#/admin/users"):
+        page.goto(f"{world.service.url}/console/{hash_path}")
+        expect(page.locator("main h1")).to_be_visible()
+        assert_no_raw_error(page)
+
+
+def test_an_engineer_reviews_but_cannot_approve(
+    world: World, tablet: BrowserContext, screenshots: Path
+) -> None:
+    page = tablet.new_page()
+    log_in(page, world.service.url, "engineer")
+    expect(page.locator("#jobs")).to_be_visible()
+    page.screenshot(path=screenshots / "21-engineer-jobs.png", full_page=True)
+    page.goto(f"{world.service.url}/console/#/trajectories/{world.trajectory_id}")
+    expect(page.locator("#validation")).to_be_visible()
+    expect(page.locator("#approval")).to_contain_text("Only a therapist")
+    expect(page.locator("#approve")).to_have_count(0)
+    page.goto(f"{world.service.url}/console/#/patients")
+    expect(page.locator("main")).to_contain_text("for the therapist role")
+
+
+def test_every_state_changing_request_carries_the_csrf_token(
+    world: World, tablet: BrowserContext, screenshots: Path
+) -> None:
+    page = tablet.new_page()
+    unsafe: list[Request] = []
+    page.on(
+        "request",
+        lambda r: unsafe.append(r) if "/api/v1/" in r.url and r.method != "GET" else None,
+    )
+    log_in(page, world.service.url, "ther_a")
+    page.fill("#f-code", "P-CSRF")
+    page.fill("#f-height_m", "1.6")
+    page.fill("#f-body_mass_kg", "60")
+    page.click("#new-patient button[type=submit]")
+    expect(page.get_by_role("heading", name="Patient P-CSRF")).to_be_visible()
+    page.click("#plan-motion")
+    page.click("#plan-form button[type=submit]")
+    expect(page.get_by_role("heading", name="Solving motion")).to_be_visible()
+    page.click("#cancel-job")
+    expect(page.locator("#outcome")).to_contain_text(re.compile("cancelled|solved"))
+    page.goto(f"{world.service.url}/console/#/trajectories/{world.other_trajectory_id}")
+    page.click("#approve")
+    expect(page.locator("#schedule")).to_be_visible()
+    page.click("#schedule button[type=submit]")
+    expect(page.locator("#supervisor-controls")).to_be_visible()
+    page.click("#logout")
+    expect(page.get_by_text("You have logged out.")).to_be_visible()
+    posts = {(r.method, re.sub(r"/\d+", "/{id}", r.url.split("/api/v1")[1])) for r in unsafe}
+    assert {
+        ("POST", "/auth/login"),
+        ("POST", "/patients"),
+        ("POST", "/motions"),
+        ("POST", "/jobs/{id}/cancel"),
+        ("POST", "/trajectories/{id}/approval"),
+        ("POST", "/sessions"),
+        ("POST", "/auth/logout"),
+    } <= posts
+    for request in unsafe:
+        if request.url.endswith("/auth/login"):
+            continue  # no session yet: nothing to forge
+        assert request.headers.get("x-csrf-token"), f"{request.method} {request.url}"
+    # and a request without it, from the page's own origin, is refused
+    log_in(page, world.service.url, "ther_a")
+    status = page.evaluate(
+        """() => fetch('/api/v1/patients', {method: 'POST', credentials: 'same-origin',
+             headers: {'Content-Type': 'application/json'},
+             body: JSON.stringify({code: 'P-FORGED', height_m: 1.7, body_mass_kg: 70})})
+           .then(r => r.status)"""
+    )
+    assert status == 403
+
+
+def test_admin_pages_use_csrf_and_show_the_verified_audit_log(
+    world: World, tablet: BrowserContext, screenshots: Path
+) -> None:
+    page = tablet.new_page()
+    unsafe: list[Request] = []
+    page.on(
+        "request",
+        lambda r: unsafe.append(r) if "/api/v1/" in r.url and r.method != "GET" else None,
+    )
+    log_in(page, world.service.url, "admin")
+    page.fill("#new-user #f-username", "e.temp")
+    page.fill("#new-user #f-password", "temporary-passphrase")
+    page.select_option("#new-user #f-role", "engineer")
+    page.click("#new-user button[type=submit]")
+    row = page.locator("tr[data-user='e.temp']")
+    expect(row).to_be_visible()
+    row.locator("button[data-action=revoke]").click()
+    expect(page.get_by_text("Every login of e.temp was ended.")).to_be_visible()
+    row.locator("button[data-action=toggle-active]").click()
+    expect(page.locator("tr[data-user='e.temp']")).to_contain_text("deactivated")
+    page.fill("#assign #f-patient_id", str(world.ther_b_patient_id))
+    page.locator("#assign label", has_text="ther_b").locator("input").check()
+    page.click("#assign button[type=submit]")
+    assigned = f"Patient #{world.ther_b_patient_id} now has 1 therapist(s)."
+    expect(page.get_by_text(assigned)).to_be_visible()
+    page.fill("#new-user #f-username", "x")
+    page.click("#new-user button[type=submit]")
+    expect(page.locator("#new-user [data-field=username] .error")).not_to_be_empty()
+    page.screenshot(path=screenshots / "22-admin-users-actions.png", full_page=True)
+    page.click("#nav >> text=Audit log")
+    expect(page.locator(".message.ok")).to_contain_text("The audit chain verifies")
+    expect(page.locator("#audit")).to_contain_text("user.update")
+    page.screenshot(path=screenshots / "23-admin-audit.png", full_page=True)
+    assert unsafe and all(
+        r.headers.get("x-csrf-token") for r in unsafe if not r.url.endswith("/auth/login")
+    )
+
+
+def test_inactivity_expiry_is_shown(
+    world: World, tablet: BrowserContext, screenshots: Path
+) -> None:
+    page = tablet.new_page()
+    page.clock.install()
+    log_in(page, world.service.url, "ther_a")
+    page.clock.run_for(900_000 - 50_000)  # 50 s before the 900 s inactivity timeout
+    expect(page.locator("#banner")).to_contain_text("You will be logged out in")
+    page.screenshot(path=screenshots / "24-inactivity-warning.png")
+    page.clock.run_for(60_000)
+    expect(page.get_by_text("Your login expired after inactivity.")).to_be_visible()
+    expect(page.get_by_role("heading", name="Log in")).to_be_visible()
+    page.screenshot(path=screenshots / "25-inactivity-expired.png")
+
+
+def test_a_revoked_login_is_said_not_silent(world: World, tablet: BrowserContext) -> None:
+    page = tablet.new_page()
+    log_in(page, world.service.url, "ther_b")
+    with world.service.api("admin") as admin:
+        users = {u["username"]: u["id"] for u in admin.get("/users").json()}
+        admin.post(f"/users/{users['ther_b']}/revoke-sessions").raise_for_status()
+    page.click("#nav >> text=Sessions")
+    expect(page.get_by_text("Your login has ended")).to_be_visible()
+    expect(page.get_by_role("heading", name="Log in")).to_be_visible()
