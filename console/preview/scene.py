@@ -76,8 +76,8 @@ class PreviewScene:
             )
             for name in f.sole_frames
         ]
-        self.client.camera.position = (1.9, -1.7, 1.3)
-        self.client.camera.look_at = (0.0, 0.0, 0.55)
+        self.client.camera.position = (1.35, -1.25, 1.05)
+        self.client.camera.look_at = (0.0, 0.0, 0.5)
 
     def _build_controls(self, title: str) -> None:
         gui, f = self.client.gui, self.frames

@@ -81,14 +81,16 @@ class PreviewServer:
 
     def _connect(self, client: viser.ClientHandle) -> None:
         path = request_path(self.viser, client.client_id).partition("?")[0]
+        loading = client.gui.add_markdown("Closing the mechanism's loops at every instant…")
         try:
             if not path.startswith(SCENE_PATH_PREFIX):
                 raise SceneNotFound(path)
             handed = spool.take(self.data_dir, path.removeprefix(SCENE_PATH_PREFIX))
             frames = self.frames_for(handed.trajectory_file, handed.wearer)
         except (PreviewError, HybridModelError, ModelError, ValueError) as error:
-            client.gui.add_markdown(f"**This preview cannot be shown.** {error}")
+            loading.content = f"**This preview cannot be shown.** {error}"
             return
+        loading.remove()
         scene = PreviewScene(client, frames, handed.title)
         with self._lock:
             self._scenes[client.client_id] = scene

@@ -73,6 +73,11 @@ def remove_address(data_dir: Path) -> None:
         return
 
 
+def forget_address(data_dir: Path) -> None:
+    """Remove an address left by a preview process that did not stop cleanly."""
+    (Path(data_dir) / "preview" / "address.json").unlink(missing_ok=True)
+
+
 def read_address(data_dir: Path) -> Address:
     """The preview process's address; PreviewUnavailable when none is published."""
     path = Path(data_dir) / "preview" / "address.json"

@@ -7,6 +7,7 @@ from contextlib import asynccontextmanager
 from pathlib import Path
 
 from fastapi import APIRouter, FastAPI
+from fastapi.responses import RedirectResponse
 from fastapi.staticfiles import StaticFiles
 
 from server.api.deps import API_PREFIX
@@ -70,6 +71,12 @@ def create_app(settings: Settings, database: Database | None = None) -> FastAPI:
         api.include_router(module.router)
     app.include_router(api)
     app.include_router(preview.router)  # before the /console mount, which would shadow it
+
+    @app.get("/", include_in_schema=False)
+    async def root() -> RedirectResponse:
+        """The printed address leads to the console."""
+        return RedirectResponse("/console/")
+
     app.mount(
         "/console",
         StaticFiles(directory=console_static_dir(settings), html=True, check_dir=False),

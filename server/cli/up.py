@@ -1,5 +1,5 @@
-"""``exo up``: migrate, then run the API server, one worker and the 3D preview process
-(``console.preview``, supervised like the worker) until Ctrl-C or SIGTERM."""
+"""``exo up``: migrate, then run the API server and one worker until Ctrl-C or SIGTERM; the
+3D preview process (``console.preview``) starts with the first preview, supervised too."""
 
 from __future__ import annotations
 
@@ -13,6 +13,7 @@ from sqlalchemy import func, select
 
 from server.accounts import create_user
 from server.cli.options import add_data_dir, load_settings, migrated_database
+from server.cli.preview_supervisor import PreviewSupervisor
 from server.cli.worker_supervisor import WorkerSupervisor
 from server.db.sessions import Database
 from server.models import Role, User
@@ -80,9 +81,10 @@ def run(args: argparse.Namespace) -> int:
     sock = _bind(args.host, args.port)
     host, port = sock.getsockname()[:2]
     supervisor = WorkerSupervisor(settings)
-    preview = WorkerSupervisor(settings, module="console.preview", label="3D preview")
+    preview = PreviewSupervisor(settings)
     app = create_app(settings, db)
     app.state.worker_liveness = supervisor.liveness
+    app.state.start_preview = preview.ensure_started
     server = uvicorn.Server(uvicorn.Config(app, log_level="info"))
 
     def on_signal(_signum: int, _frame: FrameType | None) -> None:
@@ -92,7 +94,6 @@ def run(args: argparse.Namespace) -> int:
     signal.signal(signal.SIGTERM, on_signal)
     signal.signal(signal.SIGINT, on_signal)
     supervisor.start()
-    preview.start()
     try:
         _print_welcome(
             f"http://{host if ':' not in host else f'[{host}]'}:{port}", one_time_password

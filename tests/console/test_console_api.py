@@ -114,7 +114,7 @@ async def _open(world: World, client: httpx.Client, origin: str | None) -> int |
             additional_headers=headers,
             origin=origin,
             subprotocols=[f"viser-v{__import__('viser').__version__}"],
-            open_timeout=20,
+            open_timeout=90,
         ) as socket:
             await asyncio.wait_for(socket.recv(), 20)  # the scene's first messages
             return None

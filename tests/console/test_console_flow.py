@@ -126,10 +126,10 @@ def test_first_login_to_scheduled_session(
     expect(page.locator("#validation td.fail")).to_have_count(0)
     expect(page.locator("#joint-plots svg path").first).to_be_visible()
     expect(page.locator("#actuator-plots svg").first).to_be_visible(timeout=60_000)
+    preview = preview_frame(page)
+    expect(preview.get_by_text("Sit for patient P-0042")).to_be_visible(timeout=60_000)
     png = wait_for_drawn_mechanism(page)
     (screenshots / "08-preview-canvas.png").write_bytes(png)
-    preview = preview_frame(page)
-    expect(preview.get_by_text("Sit for patient P-0042")).to_be_visible(timeout=30_000)
     page.screenshot(path=screenshots / "09-review.png", full_page=True)
 
     # Approve what was shown, then schedule it.
@@ -151,3 +151,10 @@ def test_first_login_to_scheduled_session(
     expect(page.locator("#sessions")).to_contain_text("Session #1")
     page.screenshot(path=screenshots / "11-patient-history.png", full_page=True)
     context.close()
+
+    # exo up started the preview process with the first preview and stops it with itself.
+    preview_pid = fresh.preview_pid()
+    fresh.stop()
+    assert fresh.process.returncode == 0, fresh.output()
+    assert not Path(f"/proc/{preview_pid}").exists()
+    assert not (fresh.data_dir / "preview" / "address.json").exists()

@@ -69,14 +69,14 @@ def test_two_browsers_see_their_own_scenes(world: World, browser: Browser) -> No
 
 
 def test_previews_opened_and_closed_in_a_row_leak_nothing(world: World, browser: Browser) -> None:
-    pid = world.service.preview_pid()
-    port = spool.read_address(world.service.data_dir).port
     context = browser.new_context(viewport=VIEWPORT)
     login = context.new_page()
     log_in(login, world.service.url, "ther_a")
     page = context.new_page()
     open_preview(page, world, world.trajectory_id)  # warm-up: pools and caches fill once
     page.close()
+    pid = world.service.preview_pid()
+    port = spool.read_address(world.service.data_dir).port
     assert settled(lambda: established(port), lambda n: n == 0) == 0
     baseline_threads, baseline_fds = threads(pid), descriptors(pid)
     for round_ in range(3):

@@ -19,14 +19,16 @@ export function h(tag, attrs = {}, ...children) {
 
 export function mount(...children) {
   const view = document.getElementById("view");
-  view.replaceChildren(...children);
+  view.replaceChildren(...children.flat().filter((c) => c !== null && c !== undefined && c !== false));
   view.focus({ preventScroll: true });
   return view;
 }
 
 export function toast(text, kind = "ok") {
   const box = h("div", { class: `toast ${kind === "bad" ? "bad" : ""}` }, text);
-  document.getElementById("toasts").append(box);
+  const toasts = document.getElementById("toasts");
+  toasts.append(box);
+  while (toasts.children.length > 2) toasts.firstElementChild.remove();
   setTimeout(() => box.remove(), kind === "bad" ? 8000 : 4000);
 }
 
@@ -42,7 +44,7 @@ export function when(iso) {
 export function number(value, digits = 3) {
   if (value === null || value === undefined) return "—";
   if (typeof value !== "number") return String(value);
-  if (value !== 0 && (Math.abs(value) < 1e-3 || Math.abs(value) >= 1e5)) return value.toExponential(2);
+  if (value !== 0 && (Math.abs(value) < 1e-3 || Math.abs(value) >= 1e5)) return value.toExponential(1);
   return String(Number(value.toFixed(digits)));
 }
 

@@ -1,6 +1,7 @@
 """The 3D preview behind the API: the viser page and its websocket, proxied.
 
-The preview process (``console.preview``) listens on loopback only; the browser reaches it
+The preview process (``console.preview``, started by ``exo up`` with the first preview)
+listens on loopback only; the browser reaches it
 through these two routes at ``/console/preview/{trajectory_id}``, each checking the cookie
 login exactly as the API does (unknown, revoked, deactivated, expired after inactivity, or
 still on its one-time password: refused) and the trajectory's patient as ``GET
@@ -27,6 +28,7 @@ import websockets
 from fastapi import APIRouter, Request, WebSocket, WebSocketDisconnect
 from fastapi.responses import HTMLResponse
 from sqlalchemy import select
+from starlette.applications import Starlette
 from websockets.asyncio.client import ClientConnection
 
 from console.preview import spool
@@ -42,6 +44,7 @@ from server.settings import Settings
 
 router = APIRouter(prefix="/console/preview", include_in_schema=False)
 LOGIN_RECHECK_S = 5.0
+PREVIEW_START_TIMEOUT_S = 60.0
 UPSTREAM_OPEN_TIMEOUT_S = 10.0
 # Application close codes of the websocket (4000-4999), mirroring the HTTP refusals.
 CLOSE_NOT_AUTHENTICATED, CLOSE_NOT_FOUND, CLOSE_UNAVAILABLE = 4401, 4404, 4503
@@ -114,13 +117,22 @@ def _error_page(error: PreviewRefused) -> HTMLResponse:
     return HTMLResponse(body, status_code=error.status, headers={"Cache-Control": "no-store"})
 
 
-def _address(settings: Settings) -> spool.Address:
-    try:
-        return spool.read_address(settings.data_dir)
-    except PreviewUnavailable as error:
-        raise PreviewRefused(
-            503, "The 3D preview is not running right now; it restarts by itself. Reload soon."
-        ) from error
+async def _address(app: Starlette, settings: Settings) -> spool.Address:
+    """The preview process's address; under ``exo up`` it is started on first use and
+    waited for up to ``PREVIEW_START_TIMEOUT_S``."""
+    start = getattr(app.state, "start_preview", None)
+    if start is not None:
+        await anyio.to_thread.run_sync(start)
+    deadline = anyio.current_time() + (PREVIEW_START_TIMEOUT_S if start else 0.0)
+    while True:
+        try:
+            return spool.read_address(settings.data_dir)
+        except PreviewUnavailable as error:
+            if anyio.current_time() >= deadline:
+                raise PreviewRefused(
+                    503, "The 3D preview is not running right now. Reload in a moment."
+                ) from error
+        await anyio.sleep(0.2)
 
 
 @router.get("/{trajectory_id}", response_class=HTMLResponse)
@@ -131,7 +143,7 @@ async def preview_page(trajectory_id: int, request: Request) -> HTMLResponse:
     token = request.cookies.get(SESSION_COOKIE)
     try:
         await anyio.to_thread.run_sync(_subject, db, settings, token, trajectory_id)
-        address = _address(settings)
+        address = await _address(request.app, settings)
         async with httpx.AsyncClient(timeout=10) as client:
             page = await client.get(f"http://127.0.0.1:{address.port}/")
         page.raise_for_status()
@@ -186,7 +198,7 @@ async def preview_socket(websocket: WebSocket, trajectory_id: int) -> None:
         return
     try:
         subject = await anyio.to_thread.run_sync(_subject, db, settings, token, trajectory_id)
-        address = _address(settings)
+        address = await _address(websocket.app, settings)
     except PreviewRefused as error:
         code = {401: CLOSE_NOT_AUTHENTICATED, 403: CLOSE_NOT_AUTHENTICATED, 404: CLOSE_NOT_FOUND}
         await websocket.close(code.get(error.status, CLOSE_UNAVAILABLE), error.sentence)
