@@ -7,18 +7,22 @@ from contextlib import asynccontextmanager
 from pathlib import Path
 
 from fastapi import APIRouter, FastAPI
+from fastapi.responses import RedirectResponse
 from fastapi.staticfiles import StaticFiles
 
 from server.api.deps import API_PREFIX
 from server.api.errors import install_error_handlers
 from server.api.payload_limit import PayloadLimitMiddleware
 from server.api.routes import (
+    actuator_series,
     audit,
     auth,
     health,
     jobs,
+    motion_types,
     motions,
     patients,
+    preview,
     sessions,
     supervisor,
     trajectories,
@@ -67,7 +71,16 @@ def create_app(settings: Settings, database: Database | None = None) -> FastAPI:
     routers = (health, auth, users, patients, motions, jobs, trajectories, sessions, supervisor)
     for module in (*routers, audit):
         api.include_router(module.router)
+    for module in (motion_types, actuator_series):  # the console's; not in OpenAPI yet
+        api.include_router(module.router)
     app.include_router(api)
+    app.include_router(preview.router)  # before the /console mount, which would shadow it
+
+    @app.get("/", include_in_schema=False)
+    async def root() -> RedirectResponse:
+        """The printed address leads to the console."""
+        return RedirectResponse("/console/")
+
     app.mount(
         "/console",
         StaticFiles(directory=console_static_dir(settings), html=True, check_dir=False),

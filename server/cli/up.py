@@ -1,5 +1,6 @@
 """``exo up``: migrate, then run the API server, one worker and the hardware supervisor
-(each supervised: restarted with backoff) until Ctrl-C or SIGTERM."""
+(each supervised: restarted with backoff) until Ctrl-C or SIGTERM; the 3D preview process
+(``console.preview``) starts with the first preview, supervised too."""
 
 from __future__ import annotations
 
@@ -14,6 +15,7 @@ from sqlalchemy import func, select
 
 from server.accounts import create_user
 from server.cli.options import add_data_dir, load_settings, migrated_database
+from server.cli.preview_supervisor import PreviewSupervisor
 from server.cli.worker_supervisor import WorkerSupervisor
 from server.db.sessions import Database
 from server.models import Role, User
@@ -64,9 +66,10 @@ def _bind(host: str, port: int) -> socket.socket:
 
 def _print_welcome(url: str, one_time_password: str | None) -> None:
     print(f"Recupera-Reha service at {url}  (API {url}/api/v1, docs {url}/docs)")
+    print(f"Therapist console: {url}/console/")
     if one_time_password:
         print(f"First login: user '{FIRST_ADMIN}', one-time password: {one_time_password}")
-        print("  (shown once; change it with POST /api/v1/auth/password before anything else)")
+        print("  (shown once; the console asks you to choose your own password first)")
     else:
         print("Log in with an existing account; add one with: exo user add NAME --role ROLE")
     print("Stop with Ctrl-C.", flush=True)
@@ -90,9 +93,11 @@ def run(args: argparse.Namespace) -> int:
     robot = WorkerSupervisor(
         settings, module="server.cli.supervisor", label="hardware supervisor", extra_args=robot_args
     )
+    preview = PreviewSupervisor(settings)
     app = create_app(settings, db)
     app.state.worker_liveness = supervisor.liveness
     app.state.supervisor_liveness = robot.liveness
+    app.state.start_preview = preview.ensure_started
     server = uvicorn.Server(uvicorn.Config(app, log_level="info"))
 
     def on_signal(_signum: int, _frame: FrameType | None) -> None:
@@ -109,6 +114,7 @@ def run(args: argparse.Namespace) -> int:
         )
         server.run(sockets=[sock])
     finally:
+        preview.stop()
         robot.stop()
         supervisor.stop()
         sock.close()
