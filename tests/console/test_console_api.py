@@ -13,8 +13,8 @@ from dataclasses import fields
 import httpx
 import pytest
 import websockets
-from conftest import World
 from console_service import password_of
+from console_world import World
 
 from solver.ocp.params import _RANGES, PARAMS_OF, parameter_specs
 

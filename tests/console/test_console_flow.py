@@ -14,8 +14,8 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
-from conftest import VIEWPORT
 from console_service import RunningService, fresh_env, start_exo_up
+from console_world import VIEWPORT
 from pixels import ROD_ORANGE, SPINE_BLUE, count_colour
 from playwright.sync_api import Browser, Frame, Page, expect
 

@@ -8,7 +8,7 @@ import re
 from pathlib import Path
 
 import pytest
-from conftest import World, log_in
+from console_world import World, log_in
 from playwright.sync_api import BrowserContext, Page, Request, expect
 
 pytestmark = pytest.mark.browser

@@ -7,7 +7,7 @@ import time
 from pathlib import Path
 
 import pytest
-from conftest import VIEWPORT, World, log_in
+from console_world import VIEWPORT, World, log_in
 from playwright.sync_api import Browser, Page, expect
 
 from console.preview import spool

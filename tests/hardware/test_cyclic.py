@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import can
 import pytest
-from conftest import Rig, faults_of
+from can_rig import Rig, faults_of
 
 from hardware.canbus import cia402
 from hardware.errors import DriveStateMismatch, EmergencyReceived, LinkFault, ValueOutOfRange

@@ -6,7 +6,7 @@ from collections.abc import Iterator
 
 import can
 import pytest
-from conftest import Rig, faults_of
+from can_rig import Rig, faults_of
 
 from hardware.canbus import cia402
 from hardware.errors import (

@@ -6,7 +6,7 @@ import time
 from pathlib import Path
 
 import can
-from conftest import Rig
+from can_rig import Rig
 
 from hardware.canbus.recorder import BlfRecorder
 from hardware.pacing import CyclePacer

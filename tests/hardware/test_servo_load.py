@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 import pytest
-from conftest import Rig
+from can_rig import Rig
 
 from hardware.canbus.settings import CanSettings
 from hardware.sim.load_profile import LoadProfile, load_profile_from_trajectory

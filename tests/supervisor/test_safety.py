@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import RATE_HZ, LoopRig
+from loop_rig import RATE_HZ, LoopRig
 
 from hardware.canbus import cia402
 from hardware.supervisor.faults import QUICK_STOP_RAMP_S, STOP_RAMP_S, FaultClass
