@@ -158,8 +158,8 @@ class SupervisorProcess:
                 batch.t_start_s,
                 batch.period_s,
                 batch.channels,
-                batch.reference.tolist(),
-                batch.measured.tolist(),
+                batch.reference,
+                batch.measured,
             )
         except Exception:  # the recorder boundary: log it, keep recording the next ones
             log.exception("session %d: a log batch could not be written", batch.session_id)
