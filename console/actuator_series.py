@@ -24,11 +24,10 @@ def actuator_series(
     Raises solver.errors.InvalidTrajectoryFile for bytes that are no trajectory file and
     solver.model.errors.ModelError for a wearer outside the model's range.
     """
-    from solver.trajectory.actuator_checks import actuator_positions
-
     from solver.model import actuators, build_model
     from solver.model.wearer import Wearer
     from solver.trajectory import from_bytes
+    from solver.trajectory.actuator_checks import actuator_positions
 
     trajectory = from_bytes(trajectory_file)
     exo = build_model(Wearer(**wearer) if wearer else None)

@@ -27,7 +27,6 @@ from hardware.errors import (
     UnexpectedFrame,
     WrongLength,
 )
-
 from hardware.supervisor.faults import FaultClass
 
 REJECTED = (MissingFrame, LateFrame, WrongLength, CrcMismatch, CounterError)
