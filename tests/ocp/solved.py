@@ -22,7 +22,12 @@ def problem(kind: str) -> Problem:
     return build_problem(exo(), parse_params(kind, {}))
 
 
-@cache
 def solved(kind: str, backend: str = "fddp") -> Trajectory:
-    """The default motion solved by a backend (validated)."""
+    """The default motion solved by a backend (validated); ``solved("walk")`` and
+    ``solved("walk", "fddp")`` share one solve."""
+    return _solved(kind, backend)
+
+
+@cache
+def _solved(kind: str, backend: str) -> Trajectory:
     return solve(problem(kind), backend)
