@@ -1,7 +1,7 @@
 """Actuator-space series of a trajectory for the review page's plots.
 
 The 20 actuator positions (paper Table I order) at every node, through the full hybrid
-model (``solver.trajectory.actuator_checks.actuator_positions``: the loops closed node by
+model (``solver.ocp.validation.actuator_checks.actuator_positions``: the loops closed node by
 node), downsampled like the joint-space series. A node the full model refuses is ``None``.
 """
 
@@ -26,8 +26,8 @@ def actuator_series(
     """
     from solver.model import actuators, build_model
     from solver.model.wearer import Wearer
+    from solver.ocp.validation.actuator_checks import actuator_positions
     from solver.trajectory import from_bytes
-    from solver.trajectory.actuator_checks import actuator_positions
 
     trajectory = from_bytes(trajectory_file)
     exo = build_model(Wearer(**wearer) if wearer else None)

@@ -62,6 +62,18 @@ _HELP: dict[str, str] = {
     "first_foot": "Which foot swings first.",
     "friction_coefficient": "Friction between sole and floor (0.7: rubber on linoleum).",
     "com_margin_m": "How far inside the stance sole the centre of mass is kept during a swing.",
+    "cop_margin_m": "How far the centre of pressure stays from every sole edge.",
+    "friction_share": "Share of the friction coefficient a sole may use before it could slip.",
+    "min_normal_force_n": "Least load a sole on the floor carries (outside the load transfer).",
+    "load_transfer_s": "Time over which the load moves off a foot before it lifts, and back on.",
+    "spine_max_acceleration": "Comfort bound on the spine's acceleration.",
+    "hip_max_acceleration": "Comfort bound on the hip joints' acceleration.",
+    "knee_max_acceleration": "Comfort bound on the knee stroke's acceleration.",
+    "ankle_max_acceleration": "Comfort bound on the ankle joints' acceleration.",
+    "spine_max_jerk": "Comfort bound on the spine's jerk (how fast its acceleration changes).",
+    "hip_max_jerk": "Comfort bound on the hip joints' jerk.",
+    "knee_max_jerk": "Comfort bound on the knee stroke's jerk.",
+    "ankle_max_jerk": "Comfort bound on the ankle joints' jerk.",
 }
 _OPTIONAL = frozenset({"com_rise_m"})  # the only fields that may be None (see StandParams)
 MIN_KNOTS_PER_PHASE = 4

@@ -153,6 +153,28 @@ def test_no_function_level_import_hides_a_circle() -> None:
     assert _cycles(_graph(include_function_level=True)) == []
 
 
+def _unresolved() -> list[str]:
+    """Imports of our packages' modules that exist nowhere (moved or misspelt)."""
+    missing = []
+    for name, path in SOURCES.items():
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.ImportFrom) and not node.level:
+                modules = [node.module or ""]
+            elif isinstance(node, ast.Import):
+                modules = [alias.name for alias in node.names]
+            else:
+                continue
+            for module in modules:
+                if module.split(".")[0] in PACKAGES and module not in SOURCES:
+                    missing.append(f"{name} imports {module}")
+    return sorted(missing)
+
+
+def test_every_import_of_our_packages_names_a_module_that_exists() -> None:
+    """Also function-level ones, which no other test may reach."""
+    assert _unresolved() == []
+
+
 def test_the_checker_sees_a_circle_and_a_wrong_direction() -> None:
     """The checks above can fail: a made-up graph with a circle and an upward import."""
     graph = {"solver.a": {"solver.b"}, "solver.b": {"solver.a"}, "solver.c": set()}
