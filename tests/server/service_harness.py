@@ -181,13 +181,21 @@ class Service:
             else:
                 self.workers.pop(worker_id)
 
-    def start_supervisor(self, timeout_s: float = 60.0) -> subprocess.Popen[bytes]:
-        """Start ``exo supervisor`` (the simulated robot) and wait until its channel answers."""
+    def start_supervisor(
+        self, timeout_s: float = 60.0, **supervisor: float
+    ) -> subprocess.Popen[bytes]:
+        """Start ``exo supervisor`` (the simulated robot) and wait until its channel answers;
+        ``supervisor`` overrides keys of its ``[supervisor]`` settings (a config file)."""
         from server.supervisor.channel import ChannelClient, SupervisorUnavailable, socket_path
 
         log = open(self.data_dir / "supervisor.log", "ab")  # noqa: SIM115
+        command = [sys.executable, "-m", "server.cli.supervisor"]
+        if supervisor:
+            config = self.data_dir / "robot.toml"
+            config.write_text(robot_config(supervisor), encoding="utf-8")
+            command += ["--config", str(config)]
         self.supervisor = subprocess.Popen(
-            [sys.executable, "-m", "server.cli.supervisor"],
+            command,
             env=self.env,
             stdout=log,
             stderr=subprocess.STDOUT,
@@ -236,6 +244,28 @@ class Service:
             headers={"Authorization": f"Bearer {token}"},
             timeout=10,
         )
+
+
+def robot_config(supervisor: dict[str, float]) -> str:
+    """A configuration file: the embedded default layout and rate, ``supervisor`` settings."""
+    from hardware.supervisor.settings import RobotConfiguration
+
+    can = RobotConfiguration.default().can
+    lines = ["[can]", f"rate_hz = {can.rate_hz}"]
+    for bus in can.buses:
+        drives = ", ".join(f'"{d}"' for d in bus.drives)
+        lines += [
+            "[[can.bus]]",
+            f'name = "{bus.name}"',
+            f'channel = "{bus.channel}"',
+            f'protocol = "{bus.protocol}"',
+            f"nominal_bitrate = {bus.nominal_bitrate}",
+            f"data_bitrate = {bus.data_bitrate}",
+            f"drives = [{drives}]",
+        ]
+    lines.append("[supervisor]")
+    lines += [f"{key} = {value}" for key, value in supervisor.items()]
+    return "\n".join(lines) + "\n"
 
 
 def prepare_service(data_dir: Path, database_url: str | None = None, **settings: str) -> Service:
