@@ -47,6 +47,10 @@ from hardware.errors import BringUpFailed
 from solver.model.limits import actuators
 
 FOLLOWING_ERROR_WINDOW_SI = {"m": 0.005, "rad": 0.05}  # 0x6065 written at bring-up: m, rad
+# canopen waits 0.3 s for an SDO answer; the simulated drives answer from a thread that a
+# loaded 2-core machine may not schedule that soon. Real drives answer within milliseconds:
+# the longer wait only delays the report of a drive that does not answer at all.
+SDO_RESPONSE_TIMEOUT_S = 2.0
 LISTENER_TIMEOUT_S = 0.01  # canopen listener threads wake this often (stops are this quick)
 SYNCHRONOUS = 1  # PDO transmission type: every SYNC
 
@@ -78,6 +82,7 @@ class CanMaster:
             for name in bus_settings.drives:
                 index, spec = specs[name]
                 node = canopen.BaseNode402(index + 1, load_dictionary(index + 1))
+                node.sdo.RESPONSE_TIMEOUT = SDO_RESPONSE_TIMEOUT_S
                 network.add_node(node)
                 self.nodes[name] = node
                 self._scaling[name] = axis_scaling(spec)
