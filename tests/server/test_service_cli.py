@@ -45,6 +45,17 @@ def _children(pid: int) -> list[int]:
     return [int(child) for path in tasks for child in path.read_text().split()]
 
 
+def _child(pid: int, module: str) -> int:
+    """The one child process of ``pid`` running ``python -m module``."""
+    found = [
+        child
+        for child in _children(pid)
+        if module in Path(f"/proc/{child}/cmdline").read_bytes().decode().split("\0")
+    ]
+    assert len(found) == 1, f"children running {module}: {found}"
+    return found[0]
+
+
 def _alive(pid: int) -> bool:
     try:
         os.kill(pid, 0)
@@ -113,13 +124,14 @@ def test_up_migrates_serves_runs_a_worker_and_stops_cleanly(
         while httpx.get(f"{api}/jobs/{job_id}", headers=auth).json()["state"] != "succeeded":
             assert time.monotonic() < deadline, "the worker of exo up did not run the job"
             time.sleep(0.1)
-        [worker] = _children(process.pid)
+        worker = _child(process.pid, "server.cli.worker")
+        supervisor = _child(process.pid, "server.cli.supervisor")
         if stop_signal == signal.SIGINT:
             os.killpg(process.pid, signal.SIGINT)  # a terminal's Ctrl-C: the whole group
         else:
             process.send_signal(signal.SIGTERM)
         assert process.wait(20) == 0
-        assert not _alive(worker)
+        assert not _alive(worker) and not _alive(supervisor)
     finally:
         if process.poll() is None:
             process.kill()
@@ -196,7 +208,7 @@ def test_up_restarts_a_killed_worker_and_reports_it_in_health(tmp_path: Path) ->
         while httpx.get(f"{api}/jobs/{job_id}", headers=auth).json()["state"] != "running":
             assert time.monotonic() < deadline, "the worker of exo up did not claim the job"
             time.sleep(0.05)
-        [worker] = _children(process.pid)
+        worker = _child(process.pid, "server.cli.worker")
         os.kill(worker, signal.SIGKILL)
         deadline = time.monotonic() + 10
         while (health := httpx.get(f"{api}/health").json())["worker"]["restarts"] < 1:
@@ -212,7 +224,7 @@ def test_up_restarts_a_killed_worker_and_reports_it_in_health(tmp_path: Path) ->
         assert job["attempts"] == 2
         health = httpx.get(f"{api}/health").json()
         assert health["status"] == "ok" and health["worker"]["alive"] is True
-        [restarted] = _children(process.pid)
+        restarted = _child(process.pid, "server.cli.worker")
         assert restarted != worker
     finally:
         process.send_signal(signal.SIGTERM)
