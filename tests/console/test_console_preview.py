@@ -49,6 +49,25 @@ def settled(probe, expected, timeout_s: float = 20):
     return probe()
 
 
+def press_play(page: Page) -> None:
+    """Press Play until the button reads Pause.
+
+    A press can be lost: seen once in CI, the label stayed Play for 5 s while the speed
+    change just before it had arrived. The likely cause is viser's "software WebGL"
+    notification, which slides in over the panel a moment after the scene loads in
+    headless chromium. A press that arrives turns the label within a round trip, so
+    pressing again after 10 s without that answer does not pause a playing scene.
+    """
+    for _ in range(3):
+        page.get_by_role("button", name="Play").click()
+        try:
+            expect(page.get_by_role("button", name="Pause")).to_be_visible(timeout=10_000)
+            return
+        except AssertionError:
+            continue
+    expect(page.get_by_role("button", name="Pause")).to_be_visible()
+
+
 def test_two_browsers_see_their_own_scenes(world: World, browser: Browser) -> None:
     first, second = (browser.new_context(viewport=VIEWPORT) for _ in range(2))
     try:
@@ -60,8 +79,8 @@ def test_two_browsers_see_their_own_scenes(world: World, browser: Browser) -> No
         expect(pages[0].get_by_text(f"trajectory {world.other_trajectory_id}")).to_have_count(0)
         expect(pages[1].get_by_text(f"trajectory {world.trajectory_id}")).to_have_count(0)
         pages[0].get_by_role("button", name="0.25x").click()  # 6 s of play for a 1.5 s sit
-        pages[0].get_by_role("button", name="Play").click()  # one plays, the other does not
-        expect(pages[0].get_by_role("button", name="Pause")).to_be_visible()
+        expect(pages[0].get_by_text("Speed: 0.25x")).to_be_visible()
+        press_play(pages[0])  # one plays, the other does not
         expect(pages[1].get_by_role("button", name="Play")).to_be_visible()
     finally:
         first.close()
