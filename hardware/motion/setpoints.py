@@ -37,7 +37,8 @@ class SetpointTable:
     independent joints (tree-abstraction order, m or rad and rates); position, velocity,
     force (S, 20) the actuators in Table I order ([m] or [rad], [m/s] or [rad/s], feed-forward
     [N] or [Nm]); interval (S) the shooting interval each row lies in; phases the phase
-    label of each interval; node_position (N+1, 20) the actuator positions at the nodes.
+    label of each interval; in_contact (N, soles) which sole of ``sole_frames`` is on the
+    floor in each interval; node_position (N+1, 20) the actuator positions at the nodes.
     """
 
     rate_hz: float
@@ -49,6 +50,8 @@ class SetpointTable:
     force: NDArray[np.float64]
     interval: NDArray[np.int64]
     phases: tuple[str, ...]
+    in_contact: NDArray[np.bool_]
+    sole_frames: tuple[str, ...]
     node_position: NDArray[np.float64]
     node_time_s: NDArray[np.float64]
     actuator_names: tuple[str, ...]
@@ -57,6 +60,11 @@ class SetpointTable:
     def samples(self) -> int:
         """Number of cycles S."""
         return int(self.time_s.shape[0])
+
+    def soles_in_contact(self, row: int) -> tuple[str, ...]:
+        """The soles on the floor at ``row`` (in the interval that row lies in)."""
+        flags = self.in_contact[self.interval[row]]
+        return tuple(frame for frame, on in zip(self.sole_frames, flags, strict=True) if on)
 
     @property
     def duration_s(self) -> float:
@@ -137,6 +145,8 @@ def build_setpoints(exo: ExoModel, traj: Trajectory, rate_hz: float) -> Setpoint
         force=forces[interval],
         interval=interval,
         phases=traj.phases,
+        in_contact=np.asarray(traj.in_contact, dtype=bool),
+        sole_frames=tuple(traj.sole_frames),
         node_position=nodes,
         node_time_s=traj.time_s - traj.time_s[0],
         actuator_names=hybrid.actuator_names,

@@ -39,6 +39,7 @@ from hardware.supervisor.playback import Playback
 from hardware.supervisor.recording import SampleBatch, SampleRecorder
 from hardware.supervisor.settings import RobotConfiguration
 from hardware.supervisor.watchdog import Watchdog
+from solver.model import SOLE_FRAMES
 
 log = logging.getLogger(__name__)
 EVENTS_KEPT = 200
@@ -389,6 +390,17 @@ class Supervisor:
                 for f in faults
             ],
         }
+
+    def soles_in_contact(self) -> tuple[str, ...]:
+        """The soles on the floor where the robot is: those of the held or played row of the
+        motion, or, before any motion since the drives were found, all of them (the robot is
+        switched on standing or sitting: docs/supervisor.md, "Start from the measured
+        pose")."""
+        engine = self.engine
+        if engine is None:
+            return SOLE_FRAMES
+        table = engine.playback.table
+        return table.soles_in_contact(round(engine.playback.s))
 
     def telemetry(self) -> dict[str, Any]:
         """The state and, while the loop runs, reference vs measured per actuator."""

@@ -119,7 +119,8 @@ class SupervisorProcess:
         return self._tables[key]
 
     def pose(self) -> dict[str, Any]:
-        """The measured actuator positions and the independent joints they give."""
+        """The measured actuator positions, the independent joints they give and the soles on
+        the floor (a motion planned from this pose starts there: docs/supervisor.md)."""
         snapshot = self.supervisor.snapshot()
         hybrid = shared_hybrid_model(build_model())
         joints = hybrid.independent_from_actuators(snapshot.position)
@@ -127,6 +128,7 @@ class SupervisorProcess:
             "state": self.supervisor.lifecycle.state.value,
             "actuators": dict(zip(hybrid.actuator_names, snapshot.position.tolist(), strict=True)),
             "joints": dict(zip(hybrid.independent_names, np.asarray(joints).tolist(), strict=True)),
+            "soles_in_contact": list(self.supervisor.soles_in_contact()),
         }
 
     def telemetry(self) -> dict[str, Any]:

@@ -24,6 +24,7 @@ from server.errors import Conflict
 from server.models import Approval, Patient, SessionState, TherapySession, Trajectory, User
 from server.session_logs import append_batch
 from server.supervisor.channel import CommandRefused
+from solver.errors import InvalidTrajectoryFile
 from solver.jobs import parse_wearer
 from solver.model import ExoModel, build_model
 from solver.trajectory import Trajectory as Motion
@@ -75,7 +76,12 @@ def load_runnable(db: Database, session_id: int) -> RunnableSession:
             )
         patient = session.get(Patient, therapy.patient_id)
         exo = build_model(parse_wearer(patient.wearer))
-        motion = from_bytes(trajectory.file)
+        try:
+            motion = from_bytes(trajectory.file)
+        except InvalidTrajectoryFile as error:
+            raise CommandRefused(
+                "unreadable_trajectory", f"the stored trajectory cannot be read: {error}"
+            ) from error
         if motion.model_identity != exo.identity:
             raise CommandRefused(
                 "wrong_model", "the trajectory was planned for another model of this patient"

@@ -7,7 +7,7 @@
 from solver.model.description import TOTAL_MASS_KG, Dimensions, Masses, build_description
 from solver.model.errors import InvalidWearer, ModelError, UnknownPosture
 from solver.model.limits import actuators, independent_joint_names, joint_range
-from solver.model.postures import posture, posture_names
+from solver.model.postures import placed_on_floor, posture, posture_names
 from solver.model.robot import BACKPACK_FRAME, SOLE_FRAMES, ExoModel, build_model
 from solver.model.wearer import Wearer
 
@@ -27,6 +27,7 @@ __all__ = [
     "build_model",
     "independent_joint_names",
     "joint_range",
+    "placed_on_floor",
     "posture",
     "posture_names",
 ]

@@ -39,15 +39,24 @@ def posture(exo: ExoModel, name: str) -> np.ndarray:
     """Configuration q (nq) of a named posture with both soles flat on z = 0."""
     if name not in POSTURE_JOINTS:
         raise UnknownPosture(name, posture_names())
+    joints = np.zeros(len(exo.joint_names))
+    for i, joint_name in enumerate(exo.joint_names):
+        kind = joint_name.removeprefix("right_").removeprefix("left_")
+        joints[i] = POSTURE_JOINTS[name].get(kind, 0.0)
+    return placed_on_floor(exo, joints, SOLE_FRAMES[0])
+
+
+def placed_on_floor(exo: ExoModel, joints: np.ndarray, stance_frame: str) -> np.ndarray:
+    """Configuration q (nq) of the independent joints ``joints`` [m, rad] (in
+    ``exo.joint_names`` order) with the base placed so that the sole ``stance_frame`` lies
+    flat on z = 0 where it lies in the zero posture: the foot stays where it stands and the
+    body moves above it. The other sole goes wherever the joints put it."""
     model = exo.model
     q = pin.neutral(model)
-    for joint_name in exo.joint_names:
-        kind = joint_name.removeprefix("right_").removeprefix("left_")
-        q[exo.joint_q_index(joint_name)] = POSTURE_JOINTS[name].get(kind, 0.0)
-    # Place the base so that the sole is flat at z = 0 where it is in the zero posture: the
-    # feet stay where they stand and the body moves above them.
-    sole_in_base = exo.frame_placement(q, SOLE_FRAMES[0])
-    sole_at_zero = exo.frame_placement(pin.neutral(model), SOLE_FRAMES[0])
+    for joint_name, value in zip(exo.joint_names, joints, strict=True):
+        q[exo.joint_q_index(joint_name)] = value
+    sole_in_base = exo.frame_placement(q, stance_frame)
+    sole_at_zero = exo.frame_placement(pin.neutral(model), stance_frame)
     sole_in_world = pin.SE3(np.eye(3), sole_at_zero.translation - [0.0, 0.0, _sole_z(exo)])
     q[:7] = pin.SE3ToXYZQUAT(sole_in_world * sole_in_base.inverse())
     return q

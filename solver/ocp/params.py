@@ -18,6 +18,10 @@ from solver.errors import InvalidParameters
 
 MotionKind = Literal["sit", "stand", "walk"]
 Foot = Literal["right", "left"]
+# A motion starts at a named posture (solver.model.postures) or at the robot's measured pose.
+StartName = Literal["standing", "sitting", "measured"]
+MEASURED = "measured"
+JOINT_COUNT = 20  # independent joints, in ExoModel.joint_names order (paper Table II)
 
 # field -> (lower, upper, unit); bounds inclusive. The time step's upper bound keeps fddp's
 # Baumgarte contact loop stable (fddp_backend.CONTACT_GAINS: spectral radius 0.64 at 0.05 s,
@@ -74,7 +78,10 @@ _HELP: dict[str, str] = {
     "hip_max_jerk": "Comfort bound on the hip joints' jerk.",
     "knee_max_jerk": "Comfort bound on the knee stroke's jerk.",
     "ankle_max_jerk": "Comfort bound on the ankle joints' jerk.",
+    "start": "Where the motion starts: a named posture, or where the robot is now (measured).",
 }
+# Fields the service fills, not a person: no form field, no CLI option (parameter_specs).
+SERVICE_SET = frozenset({"start_joints_rad"})
 _OPTIONAL = frozenset({"com_rise_m"})  # the only fields that may be None (see StandParams)
 MIN_KNOTS_PER_PHASE = 4
 # Memory grows linearly with the knots (about 1.6 MB per knot in Crocoddyl, more in the casadi
@@ -165,6 +172,49 @@ class MotionLimits(_Validated):
         return float(getattr(self, f"{group}_max_jerk"))
 
 
+@dataclass(frozen=True)
+class StartFrom(_Validated):
+    """Where a motion starts (docs/ocp.md, "Start").
+
+    start: a named posture (both soles flat on the floor) or ``"measured"``, the robot's
+    pose when the motion is planned; start_joints_rad: with ``"measured"``, the 20
+    independent joints [rad; m for the knees and the spine translations] in
+    ``ExoModel.joint_names`` order, which the service reads from the hardware supervisor
+    (both soles on the floor: the base is placed on them).
+    """
+
+    start: StartName = "standing"
+    start_joints_rad: tuple[float, ...] | None = None
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.start not in get_args(StartName):
+            raise InvalidParameters(
+                "start", f"must be one of {', '.join(get_args(StartName))}, got {self.start!r}"
+            )
+        joints = self.start_joints_rad
+        if self.start == MEASURED and joints is None:
+            raise InvalidParameters(
+                "start",
+                "'measured' needs the robot's joint pose (start_joints_rad), which the "
+                "service reads from the hardware supervisor when the motion is planned",
+            )
+        if self.start != MEASURED and joints is not None:
+            raise InvalidParameters(
+                "start_joints_rad", f"given only with start 'measured', not {self.start!r}"
+            )
+        if joints is not None:
+            values = tuple(joints)
+            if len(values) != JOINT_COUNT or not all(
+                isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
+                for v in values
+            ):
+                raise InvalidParameters(
+                    "start_joints_rad", f"must be {JOINT_COUNT} finite numbers, got {joints!r}"
+                )
+            object.__setattr__(self, "start_joints_rad", tuple(float(v) for v in values))
+
+
 class _SinglePhase(_Validated):
     """A motion of one phase of ``duration_s`` [s] sampled every ``time_step_s`` [s]."""
 
@@ -182,7 +232,7 @@ class _SinglePhase(_Validated):
 
 
 @dataclass(frozen=True)
-class SitParams(MotionLimits, _SinglePhase):
+class SitParams(StartFrom, MotionLimits, _SinglePhase):
     """Sitting (paper Sec. III-C-1): one phase from ``standing``, CoM lowered by ``com_drop_m``.
 
     duration_s: phase length in [s]; time_step_s: shooting interval in [s];
@@ -198,7 +248,7 @@ class SitParams(MotionLimits, _SinglePhase):
 
 
 @dataclass(frozen=True)
-class StandParams(MotionLimits, _SinglePhase):
+class StandParams(StartFrom, MotionLimits, _SinglePhase):
     """Standing (paper Sec. III-C-1): one phase from ``sitting`` back to ``standing``.
 
     com_rise_m: CoM ascent in [m]; None rises to the ``standing`` posture's CoM height.
@@ -210,10 +260,11 @@ class StandParams(MotionLimits, _SinglePhase):
     time_step_s: float = 0.03
     com_rise_m: float | None = None
     friction_coefficient: float = 0.7
+    start: StartName = "sitting"
 
 
 @dataclass(frozen=True)
-class WalkParams(MotionLimits):
+class WalkParams(StartFrom, MotionLimits):
     """Static walk (paper Sec. III-C-2): ``steps`` steps, each a support then a swing phase.
 
     steps: number of steps, feet alternating from ``first_foot``; step_length_m: forward
@@ -333,4 +384,8 @@ def parameter_specs(kind: str) -> tuple[ParameterSpec, ...]:
         raise InvalidParameters("kind", f"unknown motion {kind!r}; known: {', '.join(PARAMS_OF)}")
     cls = PARAMS_OF[kind]
     hints = get_type_hints(cls)
-    return tuple(_spec_of(item.name, hints[item.name], item.default) for item in fields(cls))
+    return tuple(
+        _spec_of(item.name, hints[item.name], item.default)
+        for item in fields(cls)
+        if item.name not in SERVICE_SET
+    )

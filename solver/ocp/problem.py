@@ -19,6 +19,7 @@ from solver.ocp.costs import DEFAULT_WEIGHTS, CostWeights
 from solver.ocp.params import MotionKind, Params, SitParams, StandParams, WalkParams
 from solver.ocp.profiles import lift_profile, smooth_step
 from solver.ocp.schedule import BOTH_FEET, PhaseSpec, sit_schedule, walk_schedule
+from solver.ocp.start import start_configuration
 from solver.ocp.targets import PostureTarget, solve_posture
 
 # Sitting and standing move mainly the prismatic knees and the hips (paper Sec. IV-B-1):
@@ -147,11 +148,12 @@ def _single_phase(
 
 
 def build_sit_problem(exo: ExoModel, params: SitParams) -> Problem:
-    """Sitting: from ``standing``, lower the CoM by ``com_drop_m`` over the fixed feet.
+    """Sitting: from ``params.start`` (``standing``), lower the CoM by ``com_drop_m`` over
+    the fixed feet.
 
     Raises Infeasible when no posture within Table II reaches the lowered CoM.
     """
-    q0 = posture(exo, "standing")
+    q0 = start_configuration(exo, params)
     com_target = exo.com_m(q0) - np.array([0.0, 0.0, params.com_drop_m])
     return _single_phase(
         exo,
@@ -165,8 +167,9 @@ def build_sit_problem(exo: ExoModel, params: SitParams) -> Problem:
 
 
 def build_stand_problem(exo: ExoModel, params: StandParams) -> Problem:
-    """Standing: from ``sitting``, raise the CoM (to ``standing`` unless ``com_rise_m``)."""
-    q0 = posture(exo, "sitting")
+    """Standing: from ``params.start`` (``sitting``), raise the CoM (to ``standing`` unless
+    ``com_rise_m``); from the measured pose after a stop this is the return to standing."""
+    q0 = start_configuration(exo, params)
     q_standing = posture(exo, "standing")
     com_standing = exo.com_m(q_standing)
     com_target = exo.com_m(q0).copy()
@@ -199,9 +202,10 @@ def build_walk_problem(exo: ExoModel, params: WalkParams) -> Problem:
 
     Each step: a support phase moving the CoM over the stance sole, then a swing phase moving
     the other sole forward by ``step_length_m`` (lifted ``step_height_m``); a last support
-    phase re-centres the CoM between the feet. Raises Infeasible if a stance is unreachable.
+    phase re-centres the CoM between the feet. Starts at ``params.start`` (``standing``).
+    Raises Infeasible if a stance is unreachable.
     """
-    q0 = posture(exo, "standing")
+    q0 = start_configuration(exo, params)
     com0 = exo.com_m(q0)
     soles = _soles(exo, q0)
     initial_x = float(np.mean([p.translation[0] for p in soles.values()]))

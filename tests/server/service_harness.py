@@ -41,6 +41,11 @@ USERS = {
 PR_SET_PDEATHSIG = 1
 
 
+# uvicorn imports the app (FastAPI, SQLAlchemy, the solver's parameter definitions) in a few
+# seconds on a quiet machine; a loaded 2-core one took over 20 s.
+SERVER_START_TIMEOUT_S = 60
+
+
 def die_with_parent() -> None:
     """In a child: get SIGTERM when the test process dies, even by SIGKILL (Linux), so a
     killed test run leaves no server or worker behind on a shared machine."""
@@ -143,7 +148,7 @@ class Service:
             stderr=subprocess.STDOUT,
             preexec_fn=die_with_parent,
         )
-        deadline = time.monotonic() + 20
+        deadline = time.monotonic() + SERVER_START_TIMEOUT_S
         while time.monotonic() < deadline:
             if self.server.poll() is not None:
                 raise RuntimeError(f"server exited: {(self.data_dir / 'server.log').read_text()}")
@@ -152,7 +157,7 @@ class Service:
                     return
             except httpx.TransportError:
                 time.sleep(0.1)
-        raise RuntimeError("server did not answer /health within 20 s")
+        raise RuntimeError(f"server did not answer /health within {SERVER_START_TIMEOUT_S} s")
 
     def start_worker(self, worker_id: str) -> subprocess.Popen[bytes]:
         """Start ``exo worker`` as its own process."""

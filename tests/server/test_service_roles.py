@@ -16,8 +16,10 @@ from typing import Any
 import httpx
 import pytest
 import service_runner
-from service_harness import Service, password_of
+from service_harness import Service, password_of, prepare_service
+from sqlalchemy import update
 
+from server.models import SessionState, TherapySession
 from server.queue.worker import Worker
 
 ROLES = ("anonymous", "admin", "engineer", "ther_b", "ther_a")
@@ -33,9 +35,21 @@ class World:
     job: int
     trajectory: int
     session: int
+    aborted_session: int
     ther_a: int
     ther_b: int
     victim: int
+
+
+@pytest.fixture(scope="module")
+def service(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Service]:
+    """The API server with the hardware supervisor (the simulated robot), so that its routes
+    answer by role rather than 503; event streams end after 1 s."""
+    svc = prepare_service(tmp_path_factory.mktemp("roles"), sse_max_s="1")
+    svc.start_server()
+    svc.start_supervisor()
+    yield svc
+    svc.stop()
 
 
 @pytest.fixture(scope="module")
@@ -57,7 +71,6 @@ def world(service: Service) -> World:
         ).json()
         db = service.database()
         Worker(db, service.settings, runner=service_runner.run_motion).run_one()
-        db.dispose()
         job = a.get(f"/jobs/{motion['job_id']}").json()
         trajectory = a.get(f"/trajectories/{job['trajectory_id']}").json()
         a.post(
@@ -65,6 +78,14 @@ def world(service: Service) -> World:
             json={"content_hash": trajectory["content_hash"]},
         ).raise_for_status()
         session = a.post("/sessions", json={"trajectory_id": trajectory["id"]}).json()["id"]
+        aborted = a.post("/sessions", json={"trajectory_id": trajectory["id"]}).json()["id"]
+    with db.transaction() as tx:  # the supervisor routes of ther_a are refused for it: 409
+        tx.execute(
+            update(TherapySession)
+            .where(TherapySession.id == aborted)
+            .values(state=SessionState.ABORTED, end_reason="aborted for the role matrix")
+        )
+    db.dispose()
     return World(
         patient,
         doomed,
@@ -72,6 +93,7 @@ def world(service: Service) -> World:
         job["id"],
         trajectory["id"],
         session,
+        aborted,
         users["ther_a"],
         users["ther_b"],
         victim,
@@ -95,6 +117,7 @@ class Case:
             job_id=w.job,
             trajectory_id=w.trajectory,
             session_id=w.session,
+            aborted_id=w.aborted_session,
             user_id=w.ther_b,
             victim_id=w.victim,
             doomed_id=w.patient_to_delete,
@@ -179,6 +202,21 @@ CASES = [
     ),
     Case("GET", "/sessions/{session_id}", OWNER_ONLY),
     Case("GET", "/sessions/{session_id}/logs", OWNER_ONLY),
+    # The hardware supervisor (the simulated robot, inactive): arm, start and heartbeat are
+    # asked of an aborted session, which the supervisor refuses (409), so the robot never
+    # moves here; stop and emergency stop are never refused to a logged-in user.
+    Case("GET", "/supervisor", roles(401, 200, 200, 200, 200)),
+    Case("POST", "/supervisor/acknowledge", roles(engineer=200, ther_b=200, ther_a=200)),
+    Case("POST", "/supervisor/release", roles(ther_b=409, ther_a=409)),
+    Case("GET", "/supervisor/pose", roles(engineer=200, ther_b=200, ther_a=200)),
+    Case("POST", "/sessions/{aborted_id}/preflight", roles(ther_b=404, ther_a=409)),
+    Case("POST", "/sessions/{aborted_id}/arm", roles(ther_b=404, ther_a=409)),
+    Case("POST", "/sessions/{aborted_id}/start", roles(ther_b=404, ther_a=409)),
+    Case("POST", "/sessions/{aborted_id}/heartbeat", roles(ther_b=404, ther_a=409)),
+    Case("POST", "/sessions/{session_id}/stop", roles(401, 200, 200, 200, 200)),
+    Case("POST", "/sessions/{session_id}/estop", roles(401, 200, 200, 200, 200)),
+    Case("GET", "/sessions/{session_id}/telemetry", OWNER_ONLY),
+    Case("GET", "/sessions/{session_id}/can-log", roles(ther_b=404, ther_a=404)),
     Case("GET", "/audit", ADMIN),
     Case("GET", "/audit/verify", ADMIN),
 ]
@@ -213,7 +251,9 @@ def test_the_matrix_covers_every_operation(service: Service) -> None:
     covered = {
         (
             c.method,
-            c.path.replace("{victim_id}", "{user_id}").replace("{doomed_id}", "{patient_id}"),
+            c.path.replace("{victim_id}", "{user_id}")
+            .replace("{doomed_id}", "{patient_id}")
+            .replace("{aborted_id}", "{session_id}"),
         )
         for c in CASES
     }

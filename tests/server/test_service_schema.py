@@ -59,9 +59,11 @@ class Seeded:
 
 @pytest.fixture(scope="module")
 def fuzzed(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Service]:
-    """A server whose event streams end after 1 s and whose login throttle is generous."""
+    """A server whose event streams end after 1 s and whose login throttle is generous, with
+    the hardware supervisor (the simulated robot) behind its routes."""
     svc = prepare_service(tmp_path_factory.mktemp("fuzz"), sse_max_s="1", login_max_failures="1000")
     svc.start_server()
+    svc.start_supervisor()
     yield svc
     svc.stop()
 

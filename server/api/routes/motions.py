@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 from fastapi import APIRouter, Query, Request
 from fastapi.exceptions import RequestValidationError
 from sqlalchemy import func, select, text
@@ -13,10 +15,12 @@ from server.api.routes.jobs import job_public
 from server.api.schemas.common import ERROR_RESPONSES, MAX_ID, ErrorPublic, PathId
 from server.api.schemas.jobs import JobPublic
 from server.api.schemas.motions import MotionCreate, MotionPublic
-from server.errors import TooManyJobs
+from server.errors import SupervisorUnavailable, TooManyJobs
 from server.models import Job, JobState, MotionRequest, User
 from server.motion_params import invalid_field
+from server.motion_start import StartRefused, wants_measured_start, with_measured_start
 from server.queue import claims
+from server.supervisor import channel
 
 # Namespace of the per-user advisory locks of the job quota (any constant).
 _PG_QUOTA_LOCK_SPACE = 0x4A4F42
@@ -42,17 +46,39 @@ def _public(job: Job) -> MotionPublic:
     )
 
 
-def _check_params(request: Request, body: MotionCreate) -> None:
+def _invalid(field: str, reason: str) -> RequestValidationError:
+    return RequestValidationError(
+        [{"loc": ("body", "params", field), "msg": reason, "type": "invalid_parameter"}]
+    )
+
+
+def _start_params(request: Request, user: User, params: dict[str, Any]) -> dict[str, Any]:
+    """``params``, with the robot's measured joints when the motion starts from them."""
+    if not wants_measured_start(params):
+        return params
+    client = request.app.state.supervisor
     try:
-        request.app.state.params_checker(body.type.value, dict(body.params))
+        pose = client.call("pose", actor=user.username, actor_id=user.id)
+    except channel.SupervisorUnavailable as error:
+        raise SupervisorUnavailable(
+            f"a motion from the measured pose needs the hardware supervisor: {error}"
+        ) from error
+    except channel.CommandRefused as refused:
+        raise _invalid("start", f"the robot's pose cannot be read: {refused.message}") from refused
+    try:
+        return with_measured_start(params, pose)
+    except StartRefused as refused:
+        raise _invalid("start", refused.reason) from refused
+
+
+def _check_params(request: Request, kind: str, params: dict[str, Any]) -> None:
+    try:
+        request.app.state.params_checker(kind, dict(params))
     except Exception as error:  # a checker's InvalidParameters becomes a 422; others propagate
         bad = invalid_field(error)
         if bad is None:
             raise
-        field, reason = bad
-        raise RequestValidationError(
-            [{"loc": ("body", "params", field), "msg": reason, "type": "invalid_parameter"}]
-        ) from error
+        raise _invalid(*bad) from error
 
 
 def _check_job_quota(session: Session, user: User, limit: int) -> None:
@@ -87,14 +113,20 @@ def create_motion(
 
     ``params`` are checked first by the solver's own parser (``Settings.params_checker``):
     bad ones answer 422 naming the parameter, and nothing is queued. A user with
-    ``max_active_jobs_per_user`` jobs queued or running gets 429.
+    ``max_active_jobs_per_user`` jobs queued or running gets 429. With ``start:
+    "measured"`` the robot's joints are read from the hardware supervisor now and stored
+    as ``start_joints_rad`` (503 when it does not answer; 422 on ``start`` when the robot
+    does not stand on both soles).
     """
-    _check_params(request, body)
+    with db.transaction("read") as session:  # no pose read for a patient not theirs
+        access.patient_for(session, user, body.patient_id)
+    params = _start_params(request, user, dict(body.params))
+    _check_params(request, body.type.value, params)
     with db.transaction("write") as session:
         access.patient_for(session, user, body.patient_id)
         _check_job_quota(session, user, settings.max_active_jobs_per_user)
         motion = MotionRequest(
-            patient_id=body.patient_id, type=body.type, params=body.params, requested_by_id=user.id
+            patient_id=body.patient_id, type=body.type, params=params, requested_by_id=user.id
         )
         session.add(motion)
         session.flush()

@@ -32,10 +32,6 @@ from server.errors import NotFound, SupervisorRefused, SupervisorUnavailable
 from server.models import User
 from server.supervisor import channel
 
-# Not in the OpenAPI document yet: the role matrix of tests/server/test_service_roles.py and
-# the schemathesis run must cover every documented operation, and these routes need a
-# running supervisor (503 without one) that those tests do not start; docs/supervisor.md
-# documents them meanwhile.
 router = APIRouter(tags=["supervisor"], responses=ERROR_RESPONSES)
 ARM_TIMEOUT_S = 120.0  # arming builds the set-point table: seconds for a long walk
 STOP_TIMEOUT_S = 2.0
@@ -59,26 +55,26 @@ def _call(client: channel.ChannelClient, command: str, user: User, **args: Any) 
         raise SupervisorUnavailable(str(error)) from error
 
 
-@router.get("/supervisor", include_in_schema=False)
+@router.get("/supervisor")
 def get_supervisor(user: CurrentUser, client: Channel) -> SupervisorPublic:
     """State, loaded session, loop rate [Hz] and the faults not yet acknowledged."""
     return SupervisorPublic.model_validate(_call(client, "status", user))
 
 
-@router.post("/supervisor/acknowledge", include_in_schema=False)
+@router.post("/supervisor/acknowledge")
 def acknowledge(user: TherapistOrEngineer, client: Channel) -> SupervisorPublic:
     """A person acknowledges the faults (from ``fault``: the drives are reset, inactive)."""
     _call(client, "acknowledge", user)
     return SupervisorPublic.model_validate(_call(client, "status", user))
 
 
-@router.post("/supervisor/release", include_in_schema=False)
+@router.post("/supervisor/release")
 def release(user: Therapist, client: Channel) -> SupervisorPublic:
     """Holding -> inactive: the drives are switched off (secure the wearer first)."""
     return SupervisorPublic.model_validate(_call(client, "release", user))
 
 
-@router.get("/supervisor/pose", include_in_schema=False)
+@router.get("/supervisor/pose")
 def measured_pose(user: TherapistOrEngineer, client: Channel) -> PosePublic:
     """The robot's measured pose, actuators and independent joints [m, rad]."""
     return PosePublic.model_validate(_call(client, "pose", user))
@@ -91,41 +87,41 @@ def _own_session(session: ReadSession, user: Therapist, session_id: PathId) -> i
 OwnSession = Annotated[int, Depends(_own_session)]
 
 
-@router.post("/sessions/{session_id}/preflight", include_in_schema=False)
+@router.post("/sessions/{session_id}/preflight")
 def preflight(session_id: OwnSession, user: Therapist, client: Channel) -> PreflightPublic:
     """Every pre-flight check of the session against the limits and the measured robot."""
     result = _call(client, "preflight", user, session_id=session_id, timeout_s=ARM_TIMEOUT_S)
     return PreflightPublic.model_validate(result)
 
 
-@router.post("/sessions/{session_id}/arm", include_in_schema=False)
+@router.post("/sessions/{session_id}/arm")
 def arm(session_id: OwnSession, user: Therapist, client: Channel) -> ArmPublic:
     """Pre-flight again and, if it passes, enable the drives holding the start pose."""
     result = _call(client, "arm", user, session_id=session_id, timeout_s=ARM_TIMEOUT_S)
     return ArmPublic.model_validate(result)
 
 
-@router.post("/sessions/{session_id}/start", include_in_schema=False)
+@router.post("/sessions/{session_id}/start")
 def start(session_id: OwnSession, user: Therapist, client: Channel) -> SupervisorPublic:
     """Start the armed session (send a heartbeat first: it must be fresh)."""
     return SupervisorPublic.model_validate(_call(client, "start", user, session_id=session_id))
 
 
-@router.post("/sessions/{session_id}/heartbeat", include_in_schema=False)
+@router.post("/sessions/{session_id}/heartbeat")
 def heartbeat(session_id: OwnSession, user: Therapist, client: Channel) -> HeartbeatPublic:
     """Renew the console's liveness token; without it a running motion stops by itself."""
     result = _call(client, "heartbeat", user, session_id=session_id)
     return HeartbeatPublic.model_validate(result)
 
 
-@router.post("/sessions/{session_id}/stop", include_in_schema=False)
+@router.post("/sessions/{session_id}/stop")
 def stop(session_id: PathId, user: CurrentUser, client: Channel) -> StopPublic:
     """A controlled stop into a held posture (category 2); never refused to a logged-in user."""
     del session_id  # the robot runs one session: any stop stops it
     return StopPublic.model_validate(_call(client, "stop", user, timeout_s=STOP_TIMEOUT_S))
 
 
-@router.post("/sessions/{session_id}/estop", include_in_schema=False)
+@router.post("/sessions/{session_id}/estop")
 def estop(session_id: PathId, user: CurrentUser, client: Channel) -> StopPublic:
     """The emergency stop: the fastest controlled stop into a held posture; never refused."""
     del session_id
@@ -134,7 +130,6 @@ def estop(session_id: PathId, user: CurrentUser, client: Channel) -> StopPublic:
 
 @router.get(
     "/sessions/{session_id}/can-log",
-    include_in_schema=False,
     response_class=Response,
     responses={200: {"content": {"application/octet-stream": {}}, "description": "BLF file"}},
 )
@@ -166,7 +161,6 @@ _JSON_ERRORS = {
 
 @router.get(
     "/sessions/{session_id}/telemetry",
-    include_in_schema=False,
     response_class=EventSourceResponse,
     responses=_JSON_ERRORS,
 )

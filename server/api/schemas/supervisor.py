@@ -69,8 +69,10 @@ class HeartbeatPublic(BaseModel):
 
 
 class PosePublic(BaseModel):
-    """The measured actuator positions and the independent joints they give [m, rad]."""
+    """The measured actuator positions and the independent joints they give [m, rad], and
+    the soles on the floor (those of the motion's row the robot holds or plays)."""
 
     state: str
     actuators: dict[str, float]
     joints: dict[str, float]
+    soles_in_contact: list[str]
