@@ -40,6 +40,10 @@ class Playback:
         """Whether the reference no longer moves."""
         return self.rate == 0.0
 
+    def soles_in_contact(self) -> tuple[str, ...]:
+        """The soles on the floor at the current row (a hold mid-swing: the stance sole)."""
+        return self.table.soles_in_contact(min(math.floor(self.s), self._last))
+
     def start(self) -> None:
         """Run the motion from the current row at full rate."""
         self.rate, self._decrement = 1.0, 0.0

@@ -87,6 +87,16 @@ class RobotConfiguration:
     can: CanSettings
     supervisor: SupervisorSettings
 
+    def __post_init__(self) -> None:
+        # A master later than the drives' connection-loss time makes them quick-stop on
+        # their own (0x6007) before the loop's own deadline check stops it in a controlled way.
+        if self.supervisor.deadline_budget_s * 1000.0 >= self.can.rpdo_timeout_ms:
+            raise ConfigError(
+                "supervisor.deadline_budget_s",
+                f"{self.supervisor.deadline_budget_s:g} s must be shorter than the drives' "
+                f"connection-loss time can.rpdo_timeout_ms = {self.can.rpdo_timeout_ms} ms",
+            )
+
     @classmethod
     def default(cls) -> RobotConfiguration:
         """The embedded default: the simulated robot on the default virtual buses at

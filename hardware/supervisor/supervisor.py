@@ -399,8 +399,7 @@ class Supervisor:
         engine = self.engine
         if engine is None:
             return SOLE_FRAMES
-        table = engine.playback.table
-        return table.soles_in_contact(round(engine.playback.s))
+        return engine.playback.soles_in_contact()
 
     def telemetry(self) -> dict[str, Any]:
         """The state and, while the loop runs, reference vs measured per actuator."""

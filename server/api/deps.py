@@ -72,7 +72,8 @@ def get_auth_session(
 
     Cookie-carried sessions must echo the CSRF token in ``X-CSRF-Token`` on unsafe methods
     (compared in constant time) and get their cookies' ``Max-Age`` renewed. Activity older
-    than a twentieth of the inactivity timeout is refreshed.
+    than a twentieth of the inactivity timeout is refreshed, except by a stop (the fastest
+    path: it waits on no database write; the next request renews).
     """
     token = credentials.credentials if credentials else request.cookies.get(SESSION_COOKIE)
     if not token:
@@ -102,7 +103,7 @@ def get_auth_session(
         and not stopping
     ):
         raise Forbidden("change the one-time password first: POST /api/v1/auth/password")
-    if now - auth.last_seen_at > timeout / 20:
+    if now - auth.last_seen_at > timeout / 20 and not stopping:  # a stop waits on no write
         with db.transaction("write") as session:
             session.get(AuthSession, auth.id).last_seen_at = now
     if credentials is None:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import logging
+import os
 import signal
 import sys
 from types import FrameType
@@ -12,6 +13,11 @@ from server.cli.options import add_data_dir, load_settings, migrated_database
 from server.errors import RunnerNotFound
 from server.queue.worker import Worker
 from solver.cli.errors import CommandError
+
+# Solving is batch work: on the robot's computer the hardware supervisor's loop and the API
+# come first (a solve at nice 0 beside a holding loop made it start cycles 44 ms late on a
+# loaded 2-core machine). Raising one's own niceness needs no privilege.
+WORKER_NICE = 10
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -31,6 +37,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     """Work the queue until SIGTERM/SIGINT; a running job is handed back on the way out."""
     logging.basicConfig(level=logging.INFO, format="%(asctime)s worker %(message)s")
+    os.setpriority(os.PRIO_PROCESS, 0, max(WORKER_NICE, os.getpriority(os.PRIO_PROCESS, 0)))
     settings = load_settings(args)
     db = migrated_database(settings)
     try:

@@ -18,7 +18,8 @@ from typing import Any
 
 import numpy as np
 
-from hardware.motion import SetpointTable, build_setpoints
+from hardware.motion import SetpointTable
+from hardware.motion.builder import SetpointBuilder
 from hardware.motion.setpoints import SetpointError
 from hardware.supervisor.recording import SampleBatch
 from hardware.supervisor.settings import RobotConfiguration
@@ -59,6 +60,7 @@ class SupervisorProcess:
         self._closing = threading.Event()
         self._writer = threading.Thread(target=self._write, name="recorder", daemon=True)
         self._writer.start()
+        self.builder = SetpointBuilder()  # its process warms up while the channel serves
         self.channel = ChannelServer(socket_path(self.data_dir), self.handle, self.telemetry)
 
     # -- commands -----------------------------------------------------------------------
@@ -112,7 +114,9 @@ class SupervisorProcess:
         key = (session_id, runnable.content_hash)
         if key not in self._tables:
             try:
-                table = build_setpoints(runnable.exo, runnable.motion, self.supervisor.rate_hz)
+                table = self.builder.build(
+                    runnable.wearer, runnable.trajectory_file, self.supervisor.rate_hz
+                )
             except SetpointError as error:
                 raise CommandRefused("setpoints_failed", str(error)) from error
             self._tables = {key: (table, runnable)}  # one session's table kept at a time
@@ -208,3 +212,4 @@ class SupervisorProcess:
         self.supervisor.close()
         self._closing.set()
         self._writer.join(5.0)
+        self.builder.close()

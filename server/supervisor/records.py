@@ -42,6 +42,8 @@ class RunnableSession:
     kind: str
     motion: Motion
     exo: ExoModel
+    wearer: dict[str, float] | None
+    trajectory_file: bytes
 
 
 _REFUSED_STATES = {
@@ -94,6 +96,8 @@ def load_runnable(db: Database, session_id: int) -> RunnableSession:
             motion.kind,
             motion,
             exo,
+            patient.wearer,
+            trajectory.file,
         )
 
 

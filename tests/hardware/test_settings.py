@@ -79,3 +79,13 @@ def test_missing_section_and_bad_file(tmp_path: Path) -> None:
     path.write_text("[can\n", encoding="utf-8")
     with pytest.raises(ConfigError, match="cannot read"):
         CanSettings.from_toml(path)
+
+
+def test_a_loop_deadline_beyond_the_drives_connection_loss_time_is_refused() -> None:
+    from hardware.supervisor.settings import RobotConfiguration, SupervisorSettings
+
+    can = CanSettings.default()
+    assert can.rpdo_timeout_ms == 50
+    RobotConfiguration(can, SupervisorSettings(deadline_budget_s=0.049))
+    with pytest.raises(ConfigError, match=r"0.05 s must be shorter than .* = 50 ms"):
+        RobotConfiguration(can, SupervisorSettings(deadline_budget_s=0.05))

@@ -187,17 +187,21 @@ class Service:
                 self.workers.pop(worker_id)
 
     def start_supervisor(
-        self, timeout_s: float = 60.0, **supervisor: float
+        self,
+        timeout_s: float = 60.0,
+        can_keys: dict[str, int] | None = None,
+        **supervisor: float,
     ) -> subprocess.Popen[bytes]:
         """Start ``exo supervisor`` (the simulated robot) and wait until its channel answers;
-        ``supervisor`` overrides keys of its ``[supervisor]`` settings (a config file)."""
+        ``supervisor`` overrides keys of its ``[supervisor]`` settings and ``can_keys`` of
+        its ``[can]`` table (a config file)."""
         from server.supervisor.channel import ChannelClient, SupervisorUnavailable, socket_path
 
         log = open(self.data_dir / "supervisor.log", "ab")  # noqa: SIM115
         command = [sys.executable, "-m", "server.cli.supervisor"]
-        if supervisor:
+        if supervisor or can_keys:
             config = self.data_dir / "robot.toml"
-            config.write_text(robot_config(supervisor), encoding="utf-8")
+            config.write_text(robot_config(supervisor, can_keys), encoding="utf-8")
             command += ["--config", str(config)]
         self.supervisor = subprocess.Popen(
             command,
@@ -251,12 +255,14 @@ class Service:
         )
 
 
-def robot_config(supervisor: dict[str, float]) -> str:
-    """A configuration file: the embedded default layout and rate, ``supervisor`` settings."""
+def robot_config(supervisor: dict[str, float], can_keys: dict[str, int] | None = None) -> str:
+    """A configuration file: the embedded default layout and rate plus ``can_keys``, and
+    ``supervisor`` settings."""
     from hardware.supervisor.settings import RobotConfiguration
 
     can = RobotConfiguration.default().can
     lines = ["[can]", f"rate_hz = {can.rate_hz}"]
+    lines += [f"{key} = {value}" for key, value in (can_keys or {}).items()]
     for bus in can.buses:
         drives = ", ".join(f'"{d}"' for d in bus.drives)
         lines += [

@@ -3,6 +3,7 @@ robot: each fault is detected within its bound and answered by its stop category
 
 from __future__ import annotations
 
+import loop_rig
 import numpy as np
 import pytest
 from loop_rig import RATE_HZ, LoopRig
@@ -11,6 +12,7 @@ from hardware.canbus import cia402
 from hardware.supervisor.faults import QUICK_STOP_RAMP_S, STOP_RAMP_S, FaultClass
 from hardware.supervisor.lifecycle import State
 from hardware.supervisor.settings import SupervisorSettings
+from solver.model.support import margin_in_polygon_m, support_polygon_m
 
 KNEE = "right_knee_actuator"
 PERIOD = 1.0 / RATE_HZ
@@ -160,3 +162,31 @@ def test_nothing_restarts_after_a_stop(rig: LoopRig) -> None:
     rig.cycle(20)
     assert rig.lifecycle.state is State.HOLDING  # start is only accepted when armed
     assert rig.engine.playback.standstill
+
+
+def test_an_emergency_stop_mid_swing_holds_the_com_over_the_stance_sole() -> None:
+    """The hold is planned, not frozen: the reference slows along the walk's path, so the
+    held pose is one of the plan's, in single support with the CoM over the stance sole."""
+    rig = LoopRig("walk")
+    try:
+        table = rig.table
+        swing_rows = [j for j in range(table.samples) if len(table.soles_in_contact(j)) == 1]
+        rig.start()
+        rig.run_until(lambda: rig.engine.playback.s >= swing_rows[0] + 0.1 * RATE_HZ, 5.0)
+        (stance,) = rig.engine.playback.soles_in_contact()
+        rig.engine.request(rig_command("stop", FaultClass.EMERGENCY_STOP, rig))
+        rig.run_until(lambda: rig.lifecycle.state is State.HOLDING, 1.0)
+        playback = rig.engine.playback
+        assert playback.soles_in_contact() == (stance,)
+        held = round(playback.s)
+        np.testing.assert_allclose(playback.position, table.position[held], atol=2e-3)
+        exo, traj = loop_rig.exo(), loop_rig.solved("walk")
+        q = traj.q[table.interval[held]].copy()  # the base of the plan at the hold
+        q[7:] = table.joint_position[held]
+        polygon = support_polygon_m(exo, q, (stance,))
+        margin_m = margin_in_polygon_m(exo.com_m(q)[:2], polygon)
+        assert margin_m > 0.02, f"CoM {margin_m * 1000:.1f} mm inside the {stance} only"
+        errors = np.abs(rig.engine.measured_position - playback.position)
+        assert errors.max() < 0.015  # the robot holds where the reference holds
+    finally:
+        rig.close()

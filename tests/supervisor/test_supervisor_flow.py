@@ -21,15 +21,21 @@ import numpy as np
 import pytest
 from service_harness import Service, prepare_service
 
+from server.api.routes.supervisor import ARM_TIMEOUT_S
 from server.settings import DEFAULT_JOB_RUNNER
 from solver.ocp import parse_params
 
 pytestmark = pytest.mark.slow
 PATIENT = {"height_m": 1.60, "body_mass_kg": 50.0}  # the default sit has margin for them
-# The console heartbeat goes over HTTP every 0.25 s; on a loaded 2-core test machine a
-# request can take most of a second, so these tests give the console 3 s instead of 1 s
-# (tests/supervisor/test_safety.py tests the reaction itself on virtual time).
-SUPERVISOR = {"console_timeout_s": 3.0}
+# These tests check the flow, on a shared 2-core machine: the console heartbeat goes over
+# HTTP every 0.25 s and a request can take most of a second, so the console gets 3 s
+# instead of 1 s; a solve of the next motion beside a holding loop delayed cycles by
+# 44-47 ms and froze the loop for 50 ms at load average 11-13, so the loop gets 0.2 s
+# instead of 40 ms (deadline) and 50 ms (watchdog), with the drives' connection-loss time
+# above it (0x6007: 250 ms instead of 50 ms). tests/supervisor/test_safety.py and
+# test_watchdog.py test each reaction at its default on virtual time.
+SUPERVISOR = {"console_timeout_s": 3.0, "deadline_budget_s": 0.2, "watchdog_window_s": 0.2}
+CAN_KEYS = {"rpdo_timeout_ms": 250}
 
 
 class Heartbeat:
@@ -61,9 +67,35 @@ def service(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Service]:
     )
     svc.start_server()
     svc.start_worker("sup-worker")
-    svc.start_supervisor(**SUPERVISOR)
+    svc.start_supervisor(can_keys=CAN_KEYS, **SUPERVISOR)
     yield svc
     svc.stop()
+
+
+def _plan(
+    client: httpx.Client, patient_id: int, kind: str, params: dict[str, Any]
+) -> dict[str, Any]:
+    """A motion planned by the real solver through the queue, validated and approved."""
+    answer = client.post(
+        "/motions", json={"patient_id": patient_id, "type": kind, "params": params}
+    )
+    assert answer.status_code == 201, answer.text
+    request = answer.json()
+    deadline = time.monotonic() + 600
+    while (job := client.get(f"/jobs/{request['job_id']}").json())["state"] not in (
+        "succeeded",
+        "failed",
+    ):
+        assert time.monotonic() < deadline
+        time.sleep(0.2)
+    assert job["state"] == "succeeded", job
+    trajectory = client.get(f"/trajectories/{job['trajectory_id']}").json()
+    assert trajectory["validation_passed"]
+    client.post(
+        f"/trajectories/{trajectory['id']}/approval",
+        json={"content_hash": trajectory["content_hash"]},
+    ).raise_for_status()
+    return {**trajectory, "motion": request}
 
 
 @pytest.fixture(scope="module")
@@ -71,24 +103,7 @@ def sit(service: Service) -> dict[str, Any]:
     """One sit planned by the real solver for the patient, approved once."""
     with service.login("ther_a") as client:
         patient = client.post("/patients", json={"code": "SUP-1", **PATIENT}).json()
-        request = client.post(
-            "/motions", json={"patient_id": patient["id"], "type": "sit", "params": {}}
-        ).json()
-        deadline = time.monotonic() + 600
-        while (job := client.get(f"/jobs/{request['job_id']}").json())["state"] not in (
-            "succeeded",
-            "failed",
-        ):
-            assert time.monotonic() < deadline
-            time.sleep(0.2)
-        assert job["state"] == "succeeded", job
-        trajectory = client.get(f"/trajectories/{job['trajectory_id']}").json()
-        assert trajectory["validation_passed"]
-        client.post(
-            f"/trajectories/{trajectory['id']}/approval",
-            json={"content_hash": trajectory["content_hash"]},
-        ).raise_for_status()
-        return trajectory
+        return _plan(client, patient["id"], "sit", {})
 
 
 def _session(client: httpx.Client, trajectory: dict[str, Any]) -> int:
@@ -123,16 +138,16 @@ def _telemetry(client: httpx.Client, session_id: int, samples: int) -> list[dict
 def _fresh_robot(service: Service, **supervisor: float) -> None:
     """A new supervisor process: the simulated robot powered up standing again."""
     service.stop_supervisor()
-    service.start_supervisor(**(supervisor or SUPERVISOR))
+    service.start_supervisor(can_keys=CAN_KEYS, **{**SUPERVISOR, **supervisor})
 
 
 def test_a_sit_runs_to_completion_and_is_recorded(service: Service, sit: dict) -> None:
     _fresh_robot(service)
     with service.login("ther_a") as client:
         session_id = _session(client, sit)
-        report = client.post(f"/sessions/{session_id}/preflight").json()
+        report = client.post(f"/sessions/{session_id}/preflight", timeout=ARM_TIMEOUT_S).json()
         assert report["passed"], {k: v for k, v in report["checks"].items() if not v["passed"]}
-        armed = client.post(f"/sessions/{session_id}/arm")
+        armed = client.post(f"/sessions/{session_id}/arm", timeout=ARM_TIMEOUT_S)
         assert armed.status_code == 200, armed.text
         assert client.get("/supervisor").json()["state"] == "armed"
         with Heartbeat(client, session_id):
@@ -170,7 +185,7 @@ def test_stop_is_never_refused_to_any_role_and_holds_the_patient(
     _fresh_robot(service)
     with service.login("ther_a") as client, service.login("engineer") as engineer:
         session_id = _session(client, sit)
-        client.post(f"/sessions/{session_id}/arm").raise_for_status()
+        client.post(f"/sessions/{session_id}/arm", timeout=ARM_TIMEOUT_S).raise_for_status()
         with Heartbeat(client, session_id):
             client.post(f"/sessions/{session_id}/start").raise_for_status()
             time.sleep(0.8)
@@ -186,7 +201,7 @@ def test_stop_is_never_refused_to_any_role_and_holds_the_patient(
         assert session["end_reason"].startswith("operator_stop by engineer")
         assert "stop category 2" in session["end_reason"]
         # a stopped session is never run again
-        again = client.post(f"/sessions/{session_id}/arm")
+        again = client.post(f"/sessions/{session_id}/arm", timeout=ARM_TIMEOUT_S)
         assert again.status_code == 409 and again.json()["code"] == "session_aborted"
 
 
@@ -194,7 +209,7 @@ def test_a_lost_console_heartbeat_stops_the_motion(service: Service, sit: dict) 
     _fresh_robot(service, console_timeout_s=1.0)  # the default; no heartbeat is sent here
     with service.login("ther_a") as client:
         session_id = _session(client, sit)
-        client.post(f"/sessions/{session_id}/arm").raise_for_status()
+        client.post(f"/sessions/{session_id}/arm", timeout=ARM_TIMEOUT_S).raise_for_status()
         client.post(f"/sessions/{session_id}/heartbeat").raise_for_status()
         client.post(f"/sessions/{session_id}/start").raise_for_status()  # then: no heartbeat
         status = _wait_state(client, {"holding"}, 10)
@@ -214,12 +229,12 @@ def test_a_supervisor_killed_mid_motion_loses_at_most_a_batch(service: Service, 
     _fresh_robot(service)
     with service.login("ther_a") as client:
         session_id = _session(client, sit)
-        client.post(f"/sessions/{session_id}/arm").raise_for_status()
+        client.post(f"/sessions/{session_id}/arm", timeout=ARM_TIMEOUT_S).raise_for_status()
         with Heartbeat(client, session_id):
             client.post(f"/sessions/{session_id}/start").raise_for_status()
             time.sleep(1.0)
             service.stop_supervisor(signal.SIGKILL)
-        service.start_supervisor(**SUPERVISOR)
+        service.start_supervisor(can_keys=CAN_KEYS, **SUPERVISOR)
         session = client.get(f"/sessions/{session_id}").json()
         assert session["state"] == "aborted"
         assert "restarted" in session["end_reason"]
@@ -234,3 +249,83 @@ def test_a_supervisor_killed_mid_motion_loses_at_most_a_batch(service: Service, 
         for _message in can.LogReader(str(blf)):
             frames += 1
     assert frames > 1000
+
+
+def _run(
+    client: httpx.Client, trajectory: dict[str, Any], stop_at_s: float | None = None
+) -> tuple[dict[str, Any], dict[str, Any]]:
+    """Run ``trajectory`` in a new session (stopped ``stop_at_s`` [s] into the motion);
+    the session when it has ended, and its logs."""
+    session_id = _session(client, trajectory)
+    # building the set-point table takes seconds (minutes on a loaded machine)
+    report = client.post(f"/sessions/{session_id}/preflight", timeout=ARM_TIMEOUT_S).json()
+    assert report["passed"], {k: v for k, v in report["checks"].items() if not v["passed"]}
+    armed = client.post(f"/sessions/{session_id}/arm", timeout=ARM_TIMEOUT_S)
+    assert armed.status_code == 200, (armed.text, client.get("/supervisor").json())
+    with Heartbeat(client, session_id):
+        started = client.post(f"/sessions/{session_id}/start")
+        assert started.status_code == 200, (started.text, client.get("/supervisor").json())
+        if stop_at_s is not None:
+            with client.stream("GET", f"/sessions/{session_id}/telemetry", timeout=30) as stream:
+                for line in stream.iter_lines():
+                    if line.startswith("data:") and json.loads(line[5:]).get("t_s", 0) >= stop_at_s:
+                        break
+            client.post(f"/sessions/{session_id}/stop").raise_for_status()
+        _wait_state(client, {"holding", "fault"}, 60)
+    deadline = time.monotonic() + 10
+    while (session := client.get(f"/sessions/{session_id}").json())["state"] == "running":
+        assert time.monotonic() < deadline
+        time.sleep(0.1)
+    logs = client.get(f"/sessions/{session_id}/logs", params={"limit": 500}).json()
+    return session, logs
+
+
+def _knee_lag_m(logs: dict[str, Any]) -> float:
+    """Largest |reference - measured| of the right knee actuator [m] over a session."""
+    channels = logs["batches"][0]["channels"]
+    knee = channels.index("right_knee_actuator.position")
+    return max(
+        abs(r[knee] - m[knee])
+        for b in logs["batches"]
+        for r, m in zip(b["reference"], b["measured"], strict=True)
+    )
+
+
+def test_motions_chain_from_the_measured_pose_and_return_to_standing_after_a_stop(
+    service: Service, sit: dict
+) -> None:
+    """sit -> stand from where the sit ended -> a sit stopped halfway -> a return to standing
+    from the held pose, on one simulated robot without a reset. (The walk joins the chain
+    when a walk for a patient passes validation: the patient-motions issue.)"""
+    _fresh_robot(service)
+    patient_id = sit["patient_id"]
+    with service.login("ther_a") as client:
+        powered_on = client.get("/supervisor/pose").json()  # standing
+        session, sit_logs = _run(client, sit)
+        assert session["state"] == "completed", session
+        pose = client.get("/supervisor/pose").json()
+        assert sorted(pose["soles_in_contact"]) == ["left_sole", "right_sole"]
+        stand = _plan(client, patient_id, "stand", {"start": "measured"})
+        planned = stand["motion"]["params"]["start_joints_rad"]
+        # the pose the API read when it planned (the servo moves the held pose by microns)
+        assert planned == pytest.approx(list(pose["joints"].values()), abs=1e-3)
+        session, stand_logs = _run(client, stand)
+        assert session["state"] == "completed", session
+        # the knee lags most while standing up (the paper's Fig. 8; sim_load_scale 1.1)
+        print(
+            f"knee lag: sit {_knee_lag_m(sit_logs) * 1e3:.2f} mm, "
+            f"stand {_knee_lag_m(stand_logs) * 1e3:.2f} mm"
+        )
+
+        halfway = _plan(client, patient_id, "sit", {"start": "measured"})
+        session, _ = _run(client, halfway, stop_at_s=0.6)
+        assert session["state"] == "aborted" and "operator_stop" in session["end_reason"]
+        held = client.get("/supervisor/pose").json()
+        back = _plan(client, patient_id, "stand", {"start": "measured"})
+        session, _ = _run(client, back)
+        assert session["state"] == "completed", session
+        standing = client.get("/supervisor/pose").json()
+    knee = "right_knee"
+    # the stop held the patient partway down; the return brought them back up
+    assert held["joints"][knee] > standing["joints"][knee] + 0.005
+    assert abs(standing["joints"][knee] - powered_on["joints"][knee]) < 0.01
