@@ -205,7 +205,7 @@ class Supervisor:
             if not report.passed:
                 raise Refused("preflight_failed", "the pre-flight failed", report.to_dict())
             self.session_id = session_id
-            self._open_blf(session_id)
+            previous_blf = self._open_blf(session_id)
             recorder = SampleRecorder(
                 session_id,
                 self.config.can.drive_names,
@@ -217,16 +217,20 @@ class Supervisor:
                 self._start_loop(table, recorder)
             else:
                 self._install(table, recorder)
+            if previous_blf is not None:  # the loop records into the new file now
+                previous_blf.close()
             self._transition(Event.ARM, actor, preflight_passed=True)
             return report
 
-    def _open_blf(self, session_id: int) -> None:
-        if self._blf is not None:
-            self._blf.close()
-            self._blf = None
+    def _open_blf(self, session_id: int) -> BlfRecorder | None:
+        """Open the session's BLF file; the previous session's recorder, which the caller
+        closes once the loop has switched to the new one (the loop's idle time writes the
+        current one: two threads never write one file)."""
+        previous, self._blf = self._blf, None
         if self.blf_dir is not None:
             self.blf_dir.mkdir(parents=True, exist_ok=True)
             self._blf = BlfRecorder(self.blf_dir / f"session-{session_id}.blf")
+        return previous
 
     def _start_loop(self, table: SetpointTable, recorder: SampleRecorder) -> None:
         with self._sdo() as master:
@@ -271,8 +275,13 @@ class Supervisor:
     def _run(self) -> None:
         engine = self.engine
         assert engine is not None
-        blf = self._blf
-        idle = (lambda until: blf.write_pending(until)) if blf is not None else None
+        exchange = engine.exchange
+
+        def idle(until_s: float) -> None:  # the current session's file, swapped by install
+            blf = exchange.recorder
+            if blf is not None:
+                blf.write_pending(until_s)
+
         try:
             with CyclePacer(1.0 / self.rate_hz, idle=idle) as pacer:
                 engine.cycle(pacer.wait())

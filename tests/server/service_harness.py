@@ -245,6 +245,7 @@ class Service:
         answer = httpx.post(
             f"{self.url}/api/v1/auth/login",
             json={"username": username, "password": password_of(username)},
+            timeout=30,  # Argon2 is slow on purpose; a loaded 2-core machine took over 5 s
         )
         answer.raise_for_status()
         token = answer.json()["access_token"]

@@ -28,13 +28,13 @@ from solver.ocp import parse_params
 pytestmark = pytest.mark.slow
 PATIENT = {"height_m": 1.60, "body_mass_kg": 50.0}  # the default sit has margin for them
 # These tests check the flow, on a shared 2-core machine: the console heartbeat goes over
-# HTTP every 0.25 s and a request can take most of a second, so the console gets 3 s
+# HTTP every 0.25 s and a request took seconds at load average 11, so the console gets 5 s
 # instead of 1 s; a solve of the next motion beside a holding loop delayed cycles by
 # 44-47 ms and froze the loop for 50 ms at load average 11-13, so the loop gets 0.2 s
 # instead of 40 ms (deadline) and 50 ms (watchdog), with the drives' connection-loss time
 # above it (0x6007: 250 ms instead of 50 ms). tests/supervisor/test_safety.py and
 # test_watchdog.py test each reaction at its default on virtual time.
-SUPERVISOR = {"console_timeout_s": 3.0, "deadline_budget_s": 0.2, "watchdog_window_s": 0.2}
+SUPERVISOR = {"console_timeout_s": 5.0, "deadline_budget_s": 0.2, "watchdog_window_s": 0.2}
 CAN_KEYS = {"rpdo_timeout_ms": 250}
 
 
@@ -232,7 +232,7 @@ def test_a_supervisor_killed_mid_motion_loses_at_most_a_batch(service: Service, 
         client.post(f"/sessions/{session_id}/arm", timeout=ARM_TIMEOUT_S).raise_for_status()
         with Heartbeat(client, session_id):
             client.post(f"/sessions/{session_id}/start").raise_for_status()
-            time.sleep(1.0)
+            ran_s = _motion_time(client, session_id, 0.8)
             service.stop_supervisor(signal.SIGKILL)
         service.start_supervisor(can_keys=CAN_KEYS, **SUPERVISOR)
         session = client.get(f"/sessions/{session_id}").json()
@@ -240,7 +240,8 @@ def test_a_supervisor_killed_mid_motion_loses_at_most_a_batch(service: Service, 
         assert "restarted" in session["end_reason"]
         logs = client.get(f"/sessions/{session_id}/logs", params={"limit": 500}).json()
     rows = sum(len(b["reference"]) for b in logs["batches"])
-    assert rows >= 0.5 * 250  # most of the second that ran is there (batches of 0.1 s)
+    # all but the batch being filled and one still queued (batches of 0.1 s at 250 Hz)
+    assert rows >= (ran_s - 0.2) * 250
     blf = Path(service.data_dir) / "can" / f"session-{session_id}.blf"
     assert blf.exists()
     # readable up to its last flushed container (SIGKILL leaves no end marker)
@@ -266,10 +267,7 @@ def _run(
         started = client.post(f"/sessions/{session_id}/start")
         assert started.status_code == 200, (started.text, client.get("/supervisor").json())
         if stop_at_s is not None:
-            with client.stream("GET", f"/sessions/{session_id}/telemetry", timeout=30) as stream:
-                for line in stream.iter_lines():
-                    if line.startswith("data:") and json.loads(line[5:]).get("t_s", 0) >= stop_at_s:
-                        break
+            _motion_time(client, session_id, stop_at_s)
             client.post(f"/sessions/{session_id}/stop").raise_for_status()
         _wait_state(client, {"holding", "fault"}, 60)
     deadline = time.monotonic() + 10
@@ -278,6 +276,17 @@ def _run(
         time.sleep(0.1)
     logs = client.get(f"/sessions/{session_id}/logs", params={"limit": 500}).json()
     return session, logs
+
+
+def _motion_time(client: httpx.Client, session_id: int, at_least_s: float) -> float:
+    """Wait until the running motion is ``at_least_s`` [s] along (telemetry); its time [s]."""
+    with client.stream("GET", f"/sessions/{session_id}/telemetry", timeout=30) as stream:
+        for line in stream.iter_lines():
+            if line.startswith("data:"):
+                t_s = json.loads(line[5:]).get("t_s", 0.0)
+                if t_s >= at_least_s:
+                    return t_s
+    raise AssertionError(f"the motion did not reach {at_least_s} s")
 
 
 def _knee_lag_m(logs: dict[str, Any]) -> float:
@@ -311,6 +320,7 @@ def test_motions_chain_from_the_measured_pose_and_return_to_standing_after_a_sto
         assert planned == pytest.approx(list(pose["joints"].values()), abs=1e-3)
         session, stand_logs = _run(client, stand)
         assert session["state"] == "completed", session
+        stand_blf = Path(service.data_dir) / "can" / f"session-{session['id']}.blf"
         # the knee lags most while standing up (the paper's Fig. 8; sim_load_scale 1.1)
         print(
             f"knee lag: sit {_knee_lag_m(sit_logs) * 1e3:.2f} mm, "
@@ -325,6 +335,8 @@ def test_motions_chain_from_the_measured_pose_and_return_to_standing_after_a_sto
         session, _ = _run(client, back)
         assert session["state"] == "completed", session
         standing = client.get("/supervisor/pose").json()
+    # a session armed from holding records its own CAN traffic (closed by the next arm)
+    assert sum(1 for _ in can.LogReader(str(stand_blf))) > 1.5 * 250 * 20
     knee = "right_knee"
     # the stop held the patient partway down; the return brought them back up
     assert held["joints"][knee] > standing["joints"][knee] + 0.005
