@@ -10,8 +10,11 @@ worker process instead; the loop's process only unpickles the result (a few ms f
 
 from __future__ import annotations
 
+import ctypes
 import multiprocessing
 import os
+import signal
+import sys
 from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures import TimeoutError as FutureTimeout
 from concurrent.futures.process import BrokenProcessPool
@@ -27,6 +30,7 @@ BUILD_TIMEOUT_S = 120.0  # a long walk on a loaded machine; arming waits this lo
 # The builder is batch work beside the loop: it must not inherit the supervisor's raised
 # priority (nice -10), or it competes with the loop's other threads for the CPU.
 BUILDER_NICE = 5
+PR_SET_PDEATHSIG = 1  # linux/prctl.h
 
 
 @cache
@@ -43,8 +47,13 @@ def build_table(
     return build_setpoints(_model(key), from_bytes(trajectory_file), rate_hz)
 
 
-def _lower_priority() -> None:
+def _start_builder(supervisor_pid: int) -> None:
+    """In the builder process: below the supervisor's priority, and ended with it."""
     os.setpriority(os.PRIO_PROCESS, 0, BUILDER_NICE)
+    if sys.platform == "linux":  # a supervisor killed with SIGKILL leaves no builder behind
+        ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
+    if os.getppid() != supervisor_pid:  # it died before the line above took effect
+        os._exit(0)
 
 
 def _warm_up() -> None:
@@ -62,7 +71,10 @@ class SetpointBuilder:
     def _new_pool() -> ProcessPoolExecutor:
         # spawn, not fork: the supervisor has threads (loop, channel, recorder) when it forks
         pool = ProcessPoolExecutor(
-            1, mp_context=multiprocessing.get_context("spawn"), initializer=_lower_priority
+            1,
+            mp_context=multiprocessing.get_context("spawn"),
+            initializer=_start_builder,
+            initargs=(os.getpid(),),
         )
         pool.submit(_warm_up)
         return pool
