@@ -15,6 +15,16 @@ if [ ! -x /usr/bin/chromium ]; then
     exit 1
   fi
 fi
+# The report tests (tests/reports) read the PDFs with poppler's pdftotext and pdftoppm.
+if ! command -v pdftotext >/dev/null 2>&1 || ! command -v pdftoppm >/dev/null 2>&1; then
+  if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then
+    echo "test.sh: installing poppler-utils (pdftotext, pdftoppm) for the report tests"
+    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq poppler-utils >/dev/null
+  else
+    echo "test.sh: the report tests need pdftotext and pdftoppm: sudo apt-get install -y poppler-utils" >&2
+    exit 1
+  fi
+fi
 ruff check .
 ruff format --check .
 python -m pytest "$@"

@@ -84,9 +84,12 @@ def trajectory_for(
     return trajectory
 
 
-def therapy_session_for(session: Session, user: User, session_id: int) -> TherapySession:
-    """Therapy session ``session_id`` if its patient is assigned to ``user``."""
+def therapy_session_for(
+    session: Session, user: User, session_id: int, *, engineers: bool = False
+) -> TherapySession:
+    """Therapy session ``session_id`` if its patient is assigned to ``user`` (or, with
+    ``engineers``, the user is an engineer: the pseudonymous technical exports)."""
     therapy = session.get(TherapySession, session_id)
-    if therapy is None or not _reaches(session, user, therapy.patient_id, engineers=False):
+    if therapy is None or not _reaches(session, user, therapy.patient_id, engineers=engineers):
         raise NotFound("session", session_id)
     return therapy

@@ -23,6 +23,7 @@ from server.api.routes import (
     motions,
     patients,
     preview,
+    reports,
     sessions,
     supervisor,
     trajectories,
@@ -68,7 +69,18 @@ def create_app(settings: Settings, database: Database | None = None) -> FastAPI:
     install_error_handlers(app)
     app.add_middleware(PayloadLimitMiddleware, limit_bytes=settings.payload_limit_bytes)
     api = APIRouter(prefix=API_PREFIX)
-    routers = (health, auth, users, patients, motions, jobs, trajectories, sessions, supervisor)
+    routers = (
+        health,
+        auth,
+        users,
+        patients,
+        motions,
+        jobs,
+        trajectories,
+        sessions,
+        reports,
+        supervisor,
+    )
     for module in (*routers, audit):
         api.include_router(module.router)
     for module in (motion_types, actuator_series):  # the console's; not in OpenAPI yet

@@ -10,13 +10,14 @@ from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import selectinload
 
 from server.api import access
-from server.api.deps import Admin, DatabaseDep, ReadSession, Therapist
+from server.api.deps import Admin, DatabaseDep, ReadSession, SettingsDep, Therapist
 from server.api.schemas.common import ERROR_RESPONSES, PathId
 from server.api.schemas.patients import PatientCreate, PatientPublic, TherapistAssignment
 from server.audit import chain
 from server.errors import Conflict, InvalidInput, NotFound
-from server.models import Patient, Role, User
+from server.models import Patient, Role, TherapySession, User
 from server.patient_export import export_patient
+from server.reports.can_log import can_log_path
 
 router = APIRouter(prefix="/patients", tags=["patients"], responses=ERROR_RESPONSES)
 
@@ -93,15 +94,26 @@ def assign_therapists(
 
 
 @router.get("/{patient_id}/export")
-def export(patient_id: PathId, user: Therapist, session: ReadSession) -> dict[str, Any]:
-    """Everything stored about one patient, as JSON (data portability)."""
-    return export_patient(session, access.patient_for(session, user, patient_id))
+def export(patient_id: PathId, user: Therapist, db: DatabaseDep) -> dict[str, Any]:
+    """Everything stored about one patient, as JSON (data portability); audited."""
+    with db.transaction("durable") as session:
+        exported = export_patient(session, access.patient_for(session, user, patient_id))
+        chain.append(session, "patient.export", actor=user, target=f"patient:{patient_id}")
+    return exported
 
 
 @router.delete("/{patient_id}", status_code=204)
-def delete_patient(patient_id: PathId, user: Therapist, db: DatabaseDep) -> None:
-    """Erase a patient and everything derived (requests, jobs, trajectories, sessions, logs)."""
+def delete_patient(
+    patient_id: PathId, user: Therapist, db: DatabaseDep, settings: SettingsDep
+) -> None:
+    """Erase a patient and everything derived (requests, jobs, trajectories, sessions, logs,
+    the sessions' CAN logs); the audit trail keeps its pseudonymous entries."""
     with db.transaction("durable") as session:
         patient = access.patient_for(session, user, patient_id)
+        session_ids = session.scalars(
+            select(TherapySession.id).where(TherapySession.patient_id == patient_id)
+        ).all()
         chain.append(session, "patient.delete", actor=user, target=f"patient:{patient_id}")
         session.delete(patient)
+    for session_id in session_ids:  # after the commit: a rolled-back delete keeps its files
+        can_log_path(settings.data_dir, session_id).unlink(missing_ok=True)

@@ -14,7 +14,7 @@ from collections.abc import AsyncIterator
 from typing import Annotated, Any
 
 import anyio
-from fastapi import APIRouter, Depends, Request, Response
+from fastapi import APIRouter, Depends, Request
 from fastapi.sse import EventSourceResponse, ServerSentEvent
 
 from server.api import access
@@ -28,7 +28,7 @@ from server.api.schemas.supervisor import (
     StopPublic,
     SupervisorPublic,
 )
-from server.errors import NotFound, SupervisorRefused, SupervisorUnavailable
+from server.errors import SupervisorRefused, SupervisorUnavailable
 from server.models import User
 from server.supervisor import channel
 
@@ -130,29 +130,6 @@ def estop(session_id: PathId, user: CurrentUser, client: Channel) -> StopPublic:
     """The emergency stop: the fastest controlled stop into a held posture; never refused."""
     del session_id
     return StopPublic.model_validate(_call(client, "estop", user, timeout_s=STOP_TIMEOUT_S))
-
-
-@router.get(
-    "/sessions/{session_id}/can-log",
-    include_in_schema=False,
-    response_class=Response,
-    responses={200: {"content": {"application/octet-stream": {}}, "description": "BLF file"}},
-)
-def can_log(
-    session_id: PathId, user: Therapist, session: ReadSession, request: Request
-) -> Response:
-    """The session's raw CAN traffic as python-can's BLF file (``can.LogReader`` reads it):
-    as written so far while the robot still holds after the session, complete once the
-    supervisor is released or the next session is armed."""
-    access.therapy_session_for(session, user, session_id)
-    path = request.app.state.settings.data_dir / "can" / f"session-{session_id}.blf"
-    if not path.is_file():
-        raise NotFound("CAN log of session", session_id)
-    return Response(
-        path.read_bytes(),  # a snapshot: the file may still grow while it is written
-        media_type="application/octet-stream",
-        headers={"Content-Disposition": f'attachment; filename="{path.name}"'},
-    )
 
 
 # Errors come as JSON before the stream starts.

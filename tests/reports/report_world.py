@@ -1,0 +1,155 @@
+"""The reports' world: one sit planned by the real solver for a 1.60 m / 50 kg patient, run
+to completion on the simulated robot, run again and stopped by the therapist mid-motion,
+and a third session scheduled but never run; all over real HTTP."""
+
+from __future__ import annotations
+
+import sys
+import threading
+import time
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import httpx
+import pytest
+
+sys.path.insert(0, str(Path(__file__).parent.parent / "server"))  # the service harness
+from service_harness import Service, prepare_service
+
+from server.settings import DEFAULT_JOB_RUNNER
+
+PATIENT = {"code": "REP-7", "height_m": 1.60, "body_mass_kg": 50.0}
+# The console heartbeat goes over HTTP; a loaded 2-core machine can take most of a second
+# per request (as in tests/supervisor/test_supervisor_flow.py).
+SUPERVISOR = {"console_timeout_s": 3.0}
+
+
+@dataclass(frozen=True)
+class World:
+    """The running service and the ids of what it holds."""
+
+    service: Service
+    patient: int
+    trajectory: dict[str, Any]
+    completed: int
+    stopped: int
+    never_ran: int
+    empty_patient: int
+
+
+class Heartbeat:
+    """The console's liveness token, renewed every 0.25 s from a thread while running."""
+
+    def __init__(self, client: httpx.Client, session_id: int) -> None:
+        self.client, self.session_id = client, session_id
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, daemon=True)
+
+    def _run(self) -> None:
+        while not self._stop.wait(0.25):
+            self.client.post(f"/sessions/{self.session_id}/heartbeat")
+
+    def __enter__(self) -> Heartbeat:
+        self.client.post(f"/sessions/{self.session_id}/heartbeat").raise_for_status()
+        self._thread.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self._stop.set()
+        self._thread.join(2)
+
+
+def wait_for(check: Any, timeout_s: float, what: str) -> Any:
+    """Poll ``check()`` until it returns something true; AssertionError after the timeout."""
+    deadline = time.monotonic() + timeout_s
+    while not (value := check()):
+        assert time.monotonic() < deadline, f"{what} not within {timeout_s} s"
+        time.sleep(0.1)
+    return value
+
+
+def _planned_sit(client: httpx.Client, patient_id: int) -> dict[str, Any]:
+    request = client.post(
+        "/motions", json={"patient_id": patient_id, "type": "sit", "params": {}}
+    ).json()
+
+    def finished() -> dict[str, Any] | None:
+        job = client.get(f"/jobs/{request['job_id']}").json()
+        return job if job["state"] in ("succeeded", "failed") else None
+
+    job = wait_for(finished, 900, "the sit solve")
+    assert job["state"] == "succeeded", job
+    trajectory = client.get(f"/trajectories/{job['trajectory_id']}").json()
+    client.post(
+        f"/trajectories/{trajectory['id']}/approval",
+        json={"content_hash": trajectory["content_hash"]},
+    ).raise_for_status()
+    return trajectory
+
+
+def _ended(client: httpx.Client, session_id: int) -> dict[str, Any]:
+    def done() -> dict[str, Any] | None:
+        session = client.get(f"/sessions/{session_id}").json()
+        return session if session["state"] in ("completed", "aborted") else None
+
+    return wait_for(done, 30, f"session {session_id} ending")
+
+
+def _state(client: httpx.Client, states: set[str]) -> bool:
+    return client.get("/supervisor").json()["state"] in states
+
+
+def run_session(
+    service: Service, client: httpx.Client, trajectory: dict, stop_after_s: float | None
+) -> int:
+    """Schedule, arm and start a session; stop it after ``stop_after_s`` [s] (None: let it
+    complete); release the robot so that its CAN log is closed. Its id."""
+    session_id = client.post("/sessions", json={"trajectory_id": trajectory["id"]}).json()["id"]
+    armed = client.post(f"/sessions/{session_id}/arm")
+    assert armed.status_code == 200, armed.text
+    with Heartbeat(client, session_id):
+        client.post(f"/sessions/{session_id}/start").raise_for_status()
+        if stop_after_s is not None:
+            time.sleep(stop_after_s)
+            client.post(f"/sessions/{session_id}/stop").raise_for_status()
+        wait_for(lambda: _state(client, {"holding", "fault"}), 60, "holding")
+    _ended(client, session_id)
+    client.post("/supervisor/release").raise_for_status()
+    return session_id
+
+
+def prepared(data_dir: Path) -> Service:
+    """A migrated service whose worker runs the real solver."""
+    return prepare_service(data_dir, job_runner=DEFAULT_JOB_RUNNER, lease_s="30")
+
+
+def build_world(service: Service) -> World:
+    """Start the service (API, a real-solver worker, the supervisor) and run the sessions;
+    the worker and the supervisor are stopped afterwards (the API keeps serving)."""
+    service.start_server()
+    service.start_worker("report-worker")
+    service.start_supervisor(**SUPERVISOR)
+    with service.login("ther_a") as client:
+        patient = client.post("/patients", json=PATIENT).json()["id"]
+        empty = client.post("/patients", json={**PATIENT, "code": "REP-EMPTY"}).json()["id"]
+        trajectory = _planned_sit(client, patient)
+        completed = run_session(service, client, trajectory, None)
+        service.stop_supervisor()  # a fresh robot, standing again (the sit ends seated)
+        service.start_supervisor(**SUPERVISOR)
+        stopped = run_session(service, client, trajectory, 0.8)
+        never_ran = client.post("/sessions", json={"trajectory_id": trajectory["id"]}).json()["id"]
+    service.stop_worker("report-worker")
+    service.stop_supervisor()
+    return World(service, patient, trajectory, completed, stopped, never_ran, empty)
+
+
+@pytest.fixture(scope="module")
+def world(tmp_path_factory: pytest.TempPathFactory) -> Iterator[World]:
+    """The world, built once per module (a sit solve and two runs: a minute or more)."""
+    service = prepared(tmp_path_factory.mktemp("reports"))
+    try:
+        yield build_world(service)
+    finally:
+        service.stop()
