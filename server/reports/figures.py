@@ -1,15 +1,18 @@
 """The report's figures as PNG bytes, drawn with matplotlib's Agg canvas (no pyplot state,
 so request threads do not share a figure) and written without a date or software tag, so
-the same data give the same bytes."""
+the same data give the same bytes.
+
+matplotlib is imported with the first figure, not with the API: it would add about a
+second to every API process's start-up (measured with ``python -X importtime``).
+"""
 
 from __future__ import annotations
 
 import io
 from collections.abc import Sequence
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from matplotlib.backends.backend_agg import FigureCanvasAgg
-from matplotlib.figure import Figure
 
 from server.reports.session_data import Gap
 from server.reports.tracking import Signals
@@ -19,8 +22,21 @@ SIDES = ("right", "left")
 _PNG_METADATA = {"Software": None}
 
 
-def _png(figure: Figure) -> bytes:
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
+
+def _new_figure(**options: Any) -> Figure:
+    """A figure on its own Agg canvas."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg  # see the module docstring
+    from matplotlib.figure import Figure
+
+    figure = Figure(**options)
     FigureCanvasAgg(figure)
+    return figure
+
+
+def _png(figure: Figure) -> bytes:
     buffer = io.BytesIO()
     figure.savefig(buffer, format="png", dpi=DPI, metadata=_PNG_METADATA)
     return buffer.getvalue()
@@ -58,7 +74,7 @@ def group_figure(signals: Signals, group: str, unit: str) -> bytes:
     """Reference (dashed) vs measured (solid) positions of one actuator group over motion
     time, right and left side by side (the spine in one panel), gaps shaded."""
     panels = _panels(group, signals.actuators)
-    figure = Figure(figsize=(7.2, 2.5), layout="constrained")
+    figure = _new_figure(figsize=(7.2, 2.5), layout="constrained")
     axes = figure.subplots(1, len(panels), sharey=True, squeeze=False)[0]
     colors = ("#1f77b4", "#ff7f0e", "#2ca02c", "#9467bd", "#8c564b", "#17becf")
     for axis, (title, members) in zip(axes, panels, strict=True):
@@ -87,7 +103,7 @@ def progress_figure(
 ) -> bytes:
     """Per session: the share of the motion executed [%] (green completed, orange stopped)
     and the worst knee [mm] and hip [mrad] tracking error."""
-    figure = Figure(figsize=(7.2, 3.4), layout="constrained")
+    figure = _new_figure(figsize=(7.2, 3.4), layout="constrained")
     top, bottom = figure.subplots(2, 1, sharex=True)
     x = np.arange(len(labels))
     top.bar(x, executed_percent, color=["#2ca02c" if c else "#ff7f0e" for c in completed])

@@ -187,9 +187,12 @@ def _tracking_table(pdf: ReportPdf, signals: Signals) -> None:
     for t in signals.tracking:
         rms, unit = milli(t.rms, t.unit)
         peak, _ = milli(t.max, t.unit)
-        rows.append((t.actuator, t.group, rms, peak, unit, f"{t.max_at_s:.2f}"))
+        reached, _ = milli(t.measured_max - t.measured_min, t.unit)
+        rows.append((t.actuator, t.group, rms, peak, unit, f"{t.max_at_s:.2f}", reached))
     pdf.grid(
-        ("actuator", "group", "RMS", "max", "unit", "max at [s]"), rows, (50, 18, 22, 22, 16, 22)
+        ("actuator", "group", "RMS", "max", "unit", "max at [s]", "measured range"),
+        rows,
+        (46, 16, 20, 20, 14, 20, 28),
     )
     pdf.ln(4)
 

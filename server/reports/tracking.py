@@ -62,8 +62,6 @@ class Signals:
     tracking: tuple[ActuatorTracking, ...]
     gaps: tuple[Gap, ...]
     rows: int
-    first_s: float
-    last_s: float
     end_s: float
     path_end_s: float
 
@@ -79,7 +77,6 @@ class _Accumulator:
         self.high = np.full(width, -np.inf)
         self.rows = 0
         self.stride = stride
-        self.first_s, self.last_s = math.inf, -math.inf
         self.plot_t: list[NDArray[np.float64]] = []
         self.plot_ref: list[NDArray[np.float64]] = []
         self.plot_meas: list[NDArray[np.float64]] = []
@@ -100,8 +97,6 @@ class _Accumulator:
         self.plot_ref.append(reference[pick].astype(float))
         self.plot_meas.append(measured[pick].astype(float))
         self.rows += len(time_s)
-        self.first_s = min(self.first_s, float(time_s.min()))
-        self.last_s = max(self.last_s, float(time_s.max()))
 
     def break_line(self, gap: Gap, width: int) -> None:
         self.plot_t.append(np.array([gap.from_s]))
@@ -154,8 +149,6 @@ def read_signals(db: Database, session_id: int, max_points: int = MAX_PLOT_POINT
         tracking,
         tuple(gaps),
         acc.rows,
-        acc.first_s if acc.rows else 0.0,
-        acc.last_s if acc.rows else 0.0,
         previous.end_s if previous is not None else 0.0,
         path_end_s,
     )

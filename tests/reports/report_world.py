@@ -13,11 +13,15 @@ from pathlib import Path
 from typing import Any
 
 import httpx
+import numpy as np
 import pytest
+from sqlalchemy import select
 
 sys.path.insert(0, str(Path(__file__).parent.parent / "server"))  # the service harness
 from service_harness import Service, prepare_service
 
+from server.models import SessionLog, SessionState, TherapySession
+from server.session_logs import append_batch, read_batches
 from server.settings import DEFAULT_JOB_RUNNER
 
 PATIENT = {"code": "REP-7", "height_m": 1.60, "body_mass_kg": 50.0}
@@ -101,13 +105,13 @@ def _state(client: httpx.Client, states: set[str]) -> bool:
     return client.get("/supervisor").json()["state"] in states
 
 
-def run_session(
-    service: Service, client: httpx.Client, trajectory: dict, stop_after_s: float | None
-) -> int:
+def run_session(client: httpx.Client, trajectory: dict, stop_after_s: float | None) -> int:
     """Schedule, arm and start a session; stop it after ``stop_after_s`` [s] (None: let it
     complete); release the robot so that its CAN log is closed. Its id."""
     session_id = client.post("/sessions", json={"trajectory_id": trajectory["id"]}).json()["id"]
-    armed = client.post(f"/sessions/{session_id}/arm")
+    # arming builds the set-point table: tens of seconds on a loaded machine (the API
+    # itself waits up to ARM_TIMEOUT_S = 120 s)
+    armed = client.post(f"/sessions/{session_id}/arm", timeout=150)
     assert armed.status_code == 200, armed.text
     with Heartbeat(client, session_id):
         client.post(f"/sessions/{session_id}/start").raise_for_status()
@@ -135,10 +139,10 @@ def build_world(service: Service) -> World:
         patient = client.post("/patients", json=PATIENT).json()["id"]
         empty = client.post("/patients", json={**PATIENT, "code": "REP-EMPTY"}).json()["id"]
         trajectory = _planned_sit(client, patient)
-        completed = run_session(service, client, trajectory, None)
+        completed = run_session(client, trajectory, None)
         service.stop_supervisor()  # a fresh robot, standing again (the sit ends seated)
         service.start_supervisor(**SUPERVISOR)
-        stopped = run_session(service, client, trajectory, 0.8)
+        stopped = run_session(client, trajectory, 0.8)
         never_ran = client.post("/sessions", json={"trajectory_id": trajectory["id"]}).json()["id"]
     service.stop_worker("report-worker")
     service.stop_supervisor()
@@ -153,3 +157,76 @@ def world(tmp_path_factory: pytest.TempPathFactory) -> Iterator[World]:
         yield build_world(service)
     finally:
         service.stop()
+
+
+def recorded_session(
+    service: Service, like: int, batches: Iterator[tuple[float, float, np.ndarray, np.ndarray]]
+) -> int:
+    """A completed session of ``like``'s patient and trajectory whose logs are ``batches``
+    of ``(t_start_s, period_s, reference, measured)`` on ``like``'s channels; its id."""
+    db = service.database()
+    try:
+        with db.transaction("write") as session:
+            model = session.get(TherapySession, like)
+            channels = session.scalar(
+                select(SessionLog.channels).where(SessionLog.session_id == like).limit(1)
+            )
+            therapy = TherapySession(
+                patient_id=model.patient_id,
+                trajectory_id=model.trajectory_id,
+                approval_id=model.approval_id,
+                state=SessionState.COMPLETED,
+                started_at=model.started_at,
+                ended_at=model.ended_at,
+                end_reason="completed",
+                created_by_id=model.created_by_id,
+            )
+            session.add(therapy)
+            session.flush()
+            session_id = therapy.id
+        for t_start_s, period_s, reference, measured in batches:
+            with db.transaction("write") as session:
+                append_batch(
+                    session,
+                    session_id,
+                    t_start_s=t_start_s,
+                    period_s=period_s,
+                    channels=channels,
+                    reference=reference,
+                    measured=measured,
+                )
+        return session_id
+    finally:
+        db.dispose()
+
+
+def logged_batches(service: Service, session_id: int) -> list[tuple[float, float, Any, Any]]:
+    """The batches of a session as stored: ``(t_start_s, period_s, reference, measured)``."""
+    db = service.database()
+    try:
+        with db.session("read") as session:
+            return [
+                (row.t_start_s, row.period_s, reference, measured)
+                for row, reference, measured in read_batches(
+                    session, session_id, after_seq=-1, limit=100_000
+                )
+            ]
+    finally:
+        db.dispose()
+
+
+LONGEST_S = 30.0  # MAX_KNOTS (600) x MAX_TIME_STEP_S (0.05 s): the longest motion planned
+FASTEST_HZ = 1000  # the paper's rate, the fastest the CAN layout carries
+
+
+def longest_batches(
+    width: int, duration_s: float = LONGEST_S, rate_hz: int = FASTEST_HZ, rows: int = 100
+) -> Iterator[tuple[float, float, np.ndarray, np.ndarray]]:
+    """Batches of ``rows`` samples of ``width`` channels at ``rate_hz`` for ``duration_s``:
+    smooth references and measurements 1e-3 off them."""
+    period = 1.0 / rate_hz
+    phase = np.linspace(0.0, 1.0, width)
+    for k in range(round(duration_s * rate_hz / rows)):
+        t = (k * rows + np.arange(rows))[:, None] * period
+        reference = 0.05 * np.sin(2 * np.pi * 0.3 * t + phase)
+        yield k * rows * period, period, reference, reference + 1e-3 * np.cos(5 * t + phase)

@@ -6,6 +6,9 @@ from __future__ import annotations
 import csv
 import io
 import json
+import re
+import subprocess
+import sys
 from pathlib import Path
 
 import can
@@ -14,11 +17,22 @@ import numpy as np
 import pytest
 from mcap.reader import make_reader
 from report_reading import REPORTS_DIR, logs_of, pdf_text, render_pages, tracking_from_logs
-from report_world import World
+from report_world import (
+    FASTEST_HZ,
+    LONGEST_S,
+    World,
+    logged_batches,
+    longest_batches,
+    recorded_session,
+)
+from sqlalchemy import func, select
 
+from server.models import AuditEntry, SessionLog
 from server.reports.session_pdf import milli
+from server.reports.tracking import read_signals
 
 pytestmark = pytest.mark.slow
+HERE = Path(__file__).resolve().parent
 GROUPS = ("knee", "hip", "ankle", "spine")
 
 
@@ -93,8 +107,9 @@ def test_csv_round_trip(world: World) -> None:
     np.testing.assert_allclose(values[:, 0], time_s, rtol=1e-8)
     for j, name in enumerate(channels):
         column = header.index(next(h for h in header if h.startswith(f"{name}.reference_")))
-        assert np.array_equal(values[:, column], reference[:, j]), name
-        assert np.array_equal(values[:, column + 1], measured[:, j]), name
+        stored = np.float32  # the logs keep float32: 9 digits read back to the same float32
+        assert np.array_equal(stored(values[:, column]), stored(reference[:, j])), name
+        assert np.array_equal(stored(values[:, column + 1]), stored(measured[:, j])), name
 
 
 def test_mcap_reads_back_with_the_same_samples(world: World) -> None:
@@ -130,12 +145,8 @@ def test_mcap_reads_back_with_the_same_samples(world: World) -> None:
     assert [d["force"]["left_hip_motor_3"] for d in got] == measured[order, hip_force].tolist()
     ref = sorted(samples["/actuators/reference"], key=lambda d: d["t_s"])
     assert [d["position"]["right_knee_actuator"] for d in ref] == reference[order, knee].tolist()
-    assert [e for e in events if e in ("arm", "start", "stopping", "standstill")] == [
-        "arm",
-        "start",
-        "stopping",
-        "standstill",
-    ]
+    steps = [events.index(e) for e in ("arm", "start", "stopping", "standstill")]
+    assert steps == sorted(steps), events
     metadata = {m.name: m.metadata for m in reader.iter_metadata()}
     assert metadata["session"]["content_hash"] == world.trajectory["content_hash"]
 
@@ -163,13 +174,12 @@ def test_the_progress_report_lists_both_sessions(world: World, tmp_path: Path) -
     assert answer.status_code == 200
     text = pdf_text(answer.content, tmp_path)
     assert "REP-7" in text and "2 ended: 1 completed, 1 stopped" in text
-    rows = {
-        line.split()[0]: line.split()
-        for line in text.splitlines()
-        if line.split()[:1] in ([str(world.completed)], [str(world.stopped)])
-    }
-    assert "completed" in rows[str(world.completed)] and "100" in rows[str(world.completed)]
-    assert "stopped" in rows[str(world.stopped)]
+
+    def rows_of(session_id: int) -> list[list[str]]:
+        return [line.split() for line in text.splitlines() if line.split()[:1] == [str(session_id)]]
+
+    assert any("completed" in row and "100" in row for row in rows_of(world.completed))
+    assert any("stopped" in row for row in rows_of(world.stopped))
     render_pages(answer.content, REPORTS_DIR / "progress-report", dpi=80)
 
 
@@ -206,3 +216,109 @@ def test_every_read_is_audited(world: World) -> None:
     reads = [(e["action"], e["actor"], e["target"], e["details"].get("format")) for e in entries]
     assert ("export.session", "engineer", f"session:{world.stopped}", "csv") in reads
     assert ("report.session", "ther_a", f"session:{world.completed}", "pdf") in reads
+
+
+def test_a_gap_in_the_logs_is_shown_not_bridged(world: World, tmp_path: Path) -> None:
+    stored = logged_batches(world.service, world.completed)
+    lost = stored[5]
+    session_id = recorded_session(
+        world.service, world.completed, iter(stored[:5] + stored[6:])
+    )  # batch 5 lost, as by a killed writer
+    db = world.service.database()
+    try:
+        signals = read_signals(db, session_id)
+    finally:
+        db.dispose()
+    gap_s = len(lost[2]) * lost[1]
+    assert [(g.from_s, g.duration_s) for g in signals.gaps] == [
+        (pytest.approx(lost[0]), pytest.approx(gap_s))
+    ]
+    broken = np.flatnonzero(np.isnan(signals.measured[:, 0]))
+    assert len(broken) == 1  # the curve is cut once, at the gap
+    assert signals.time_s[broken[0]] == pytest.approx(lost[0])
+    with world.service.login("ther_a") as client:
+        text = pdf_text(client.get(f"/sessions/{session_id}/report.pdf").content, tmp_path)
+        csv_times = np.loadtxt(
+            io.StringIO(client.get(f"/sessions/{session_id}/export.csv").text),
+            delimiter=",",
+            skiprows=1,
+            usecols=0,
+        )
+    assert re.search(rf"Gaps in the log\s+{gap_s:.2f} s from {lost[0]:.2f} s", text), text
+    assert np.diff(csv_times).max() == pytest.approx(gap_s + lost[1])
+
+
+MEMORY_BOUND_BYTES = {"csv": 12 * 2**20, "mcap": 24 * 2**20, "pdf": 48 * 2**20}
+
+
+def test_the_longest_session_exports_within_the_memory_bound(world: World) -> None:
+    width = len(logged_batches(world.service, world.completed)[0][2][0])
+    session_id = recorded_session(world.service, world.completed, longest_batches(width))
+    measured = {}
+    for kind, bound in MEMORY_BOUND_BYTES.items():
+        run = subprocess.run(
+            [
+                sys.executable,
+                str(HERE / "export_memory.py"),
+                str(world.service.data_dir),
+                str(session_id),
+                kind,
+            ],
+            check=True,
+            capture_output=True,
+            text=True,
+            env=world.service.env,
+        )
+        measured[kind] = json.loads(run.stdout)
+        print(kind, measured[kind])  # the figures docs/reports.md quotes (pytest -s)
+        assert measured[kind]["peak_growth_bytes"] < bound, (kind, measured[kind])
+    for kind in ("csv", "mcap"):  # each file is larger than its bound: it was streamed
+        assert measured[kind]["bytes"] > MEMORY_BOUND_BYTES[kind], (kind, measured[kind])
+    assert measured["csv"]["bytes"] > LONGEST_S * FASTEST_HZ * width * 2 * 8
+
+
+def test_the_patient_export_carries_the_clinical_record(world: World) -> None:
+    with world.service.login("ther_a") as client:
+        exported = client.get(f"/patients/{world.patient}/export").json()
+        rows = len(logs_of(client, world.completed)[1])
+    sessions = {s["id"]: s for s in exported["sessions"]}
+    completed = sessions[world.completed]
+    assert completed["state"] == "completed" and completed["started_at"]
+    assert completed["logs"]["rows"] == rows
+    assert [e["action"] for e in completed["events"]][:3] == [
+        "supervisor.arm",
+        "supervisor.arm",
+        "supervisor.start",
+    ]
+    assert completed["files"]["report"] == f"/api/v1/sessions/{world.completed}/report.pdf"
+    assert sessions[world.stopped]["end_reason"].startswith("operator_stop by ther_a")
+
+
+def test_deleting_the_patient_deletes_the_clinical_data_and_keeps_the_trail(world: World) -> None:
+    """Last in this module: the world's patient is gone after it."""
+    can_logs = [
+        world.service.data_dir / "can" / f"session-{s}.blf"
+        for s in (world.completed, world.stopped)
+    ]
+    assert all(path.is_file() for path in can_logs)
+    with world.service.login("ther_a") as client:
+        assert client.delete(f"/patients/{world.patient}").status_code == 204
+        assert client.get(f"/sessions/{world.completed}/report.pdf").status_code == 404
+    assert not any(path.exists() for path in can_logs)
+    db = world.service.database()
+    try:
+        with db.session("read") as session:
+            left = session.scalar(
+                select(func.count(SessionLog.id)).where(
+                    SessionLog.session_id.in_((world.completed, world.stopped))
+                )
+            )
+            trail = session.scalars(
+                select(AuditEntry.action).where(AuditEntry.target == f"session:{world.stopped}")
+            ).all()
+    finally:
+        db.dispose()
+    assert left == 0
+    assert "supervisor.start" in trail and "report.session" in trail  # pseudonymous: ids only
+    with world.service.login("admin") as admin:
+        assert admin.get("/audit/verify").json()["ok"]

@@ -39,6 +39,7 @@ USERS = {
 
 
 PR_SET_PDEATHSIG = 1
+SERVER_START_S = 60
 
 
 def die_with_parent() -> None:
@@ -143,7 +144,9 @@ class Service:
             stderr=subprocess.STDOUT,
             preexec_fn=die_with_parent,
         )
-        deadline = time.monotonic() + 20
+        # Importing the API takes 5 s on an idle 2-core machine and 15 s or more at a load
+        # average of 10 (several test runs at once).
+        deadline = time.monotonic() + SERVER_START_S
         while time.monotonic() < deadline:
             if self.server.poll() is not None:
                 raise RuntimeError(f"server exited: {(self.data_dir / 'server.log').read_text()}")
@@ -152,7 +155,7 @@ class Service:
                     return
             except httpx.TransportError:
                 time.sleep(0.1)
-        raise RuntimeError("server did not answer /health within 20 s")
+        raise RuntimeError(f"server did not answer /health within {SERVER_START_S} s")
 
     def start_worker(self, worker_id: str) -> subprocess.Popen[bytes]:
         """Start ``exo worker`` as its own process."""

@@ -179,6 +179,13 @@ CASES = [
     ),
     Case("GET", "/sessions/{session_id}", OWNER_ONLY),
     Case("GET", "/sessions/{session_id}/logs", OWNER_ONLY),
+    # reports and exports of a session that never ran: 409 once the caller may read them
+    # (tests/reports runs real sessions and checks the 200s)
+    Case("GET", "/sessions/{session_id}/report.pdf", roles(ther_b=404, ther_a=409)),
+    Case("GET", "/sessions/{session_id}/export.csv", roles(engineer=409, ther_b=404, ther_a=409)),
+    Case("GET", "/sessions/{session_id}/export.mcap", roles(engineer=409, ther_b=404, ther_a=409)),
+    Case("GET", "/sessions/{session_id}/can.blf", roles(engineer=404, ther_b=404, ther_a=404)),
+    Case("GET", "/patients/{patient_id}/progress.pdf", roles(ther_b=404, ther_a=409)),
     Case("GET", "/audit", ADMIN),
     Case("GET", "/audit/verify", ADMIN),
 ]
