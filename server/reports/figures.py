@@ -74,7 +74,9 @@ def group_figure(signals: Signals, group: str, unit: str) -> bytes:
     """Reference (dashed) vs measured (solid) positions of one actuator group over motion
     time, right and left side by side (the spine in one panel), gaps shaded."""
     panels = _panels(group, signals.actuators)
-    figure = _new_figure(figsize=(7.2, 2.5), layout="constrained")
+    figure = _new_figure(figsize=(7.2, 2.5))
+    # fixed margins: a layout engine draws every figure twice (a third of the time)
+    figure.subplots_adjust(left=0.09, right=0.99, bottom=0.17, top=0.9, wspace=0.06)
     axes = figure.subplots(1, len(panels), sharey=True, squeeze=False)[0]
     colors = ("#1f77b4", "#ff7f0e", "#2ca02c", "#9467bd", "#8c564b", "#17becf")
     for axis, (title, members) in zip(axes, panels, strict=True):
@@ -88,7 +90,7 @@ def group_figure(signals: Signals, group: str, unit: str) -> bytes:
         axis.tick_params(labelsize=7)
         axis.grid(True, alpha=0.3)
         axis.legend(
-            fontsize=6, loc="best", title="solid measured, dashed reference", title_fontsize=6
+            fontsize=6, loc="upper left", title="solid measured, dashed reference", title_fontsize=6
         )
     axes[0].set_ylabel(f"position [{unit}]", fontsize=8)
     return _png(figure)
@@ -103,7 +105,8 @@ def progress_figure(
 ) -> bytes:
     """Per session: the share of the motion executed [%] (green completed, orange stopped)
     and the worst knee [mm] and hip [mrad] tracking error."""
-    figure = _new_figure(figsize=(7.2, 3.4), layout="constrained")
+    figure = _new_figure(figsize=(7.2, 3.4))
+    figure.subplots_adjust(left=0.09, right=0.99, bottom=0.2, top=0.93, hspace=0.12)
     top, bottom = figure.subplots(2, 1, sharex=True)
     x = np.arange(len(labels))
     top.bar(x, executed_percent, color=["#2ca02c" if c else "#ff7f0e" for c in completed])

@@ -33,6 +33,15 @@ from server.reports.tracking import read_signals
 
 pytestmark = pytest.mark.slow
 HERE = Path(__file__).resolve().parent
+# A report renders four figures: seconds on an idle machine, tens of them on a loaded one.
+PDF_TIMEOUT_S = 120
+
+
+def get_pdf(client: httpx.Client, path: str) -> httpx.Response:
+    """GET a report, waiting as long as a loaded machine needs to render it."""
+    return client.get(path, timeout=PDF_TIMEOUT_S)
+
+
 GROUPS = ("knee", "hip", "ankle", "spine")
 
 
@@ -40,7 +49,7 @@ def test_the_report_names_patient_motion_groups_and_the_numbers_of_the_logs(
     world: World, tmp_path: Path
 ) -> None:
     with world.service.login("ther_a") as client:
-        answer = client.get(f"/sessions/{world.completed}/report.pdf")
+        answer = get_pdf(client, f"/sessions/{world.completed}/report.pdf")
         expected = tracking_from_logs(client, world.completed)
     assert answer.status_code == 200 and answer.headers["content-type"] == "application/pdf"
     text = pdf_text(answer.content, tmp_path)
@@ -63,7 +72,10 @@ def test_a_stopped_session_says_who_stopped_it_and_the_category(
     world: World, tmp_path: Path
 ) -> None:
     with world.service.login("ther_a") as client:
-        text = pdf_text(client.get(f"/sessions/{world.stopped}/report.pdf").content, tmp_path)
+        text = pdf_text(
+            get_pdf(client, f"/sessions/{world.stopped}/report.pdf").content,
+            tmp_path,
+        )
     assert "ABORTED" in text and "operator_stop" in text
     assert "stopped by ther_a" in text and "stop category 2" in text
     assert "stopping" in text and "standstill" in text  # the events timeline
@@ -71,9 +83,11 @@ def test_a_stopped_session_says_who_stopped_it_and_the_category(
 
 def test_the_same_session_gives_the_same_pdf(world: World) -> None:
     with world.service.login("ther_a") as client:
-        first = client.get(f"/sessions/{world.stopped}/report.pdf").content
-        second = client.get(f"/sessions/{world.stopped}/report.pdf").content
-        progress = [client.get(f"/patients/{world.patient}/progress.pdf").content for _ in "ab"]
+        first = get_pdf(client, f"/sessions/{world.stopped}/report.pdf").content
+        second = get_pdf(client, f"/sessions/{world.stopped}/report.pdf").content
+        progress = [
+            get_pdf(client, f"/patients/{world.patient}/progress.pdf").content for _ in "ab"
+        ]
     assert first == second and progress[0] == progress[1]
 
 
@@ -170,7 +184,7 @@ def test_the_can_log_reads_back_frame_for_frame(world: World, tmp_path: Path) ->
 
 def test_the_progress_report_lists_both_sessions(world: World, tmp_path: Path) -> None:
     with world.service.login("ther_a") as client:
-        answer = client.get(f"/patients/{world.patient}/progress.pdf")
+        answer = get_pdf(client, f"/patients/{world.patient}/progress.pdf")
     assert answer.status_code == 200
     text = pdf_text(answer.content, tmp_path)
     assert "REP-7" in text and "2 ended: 1 completed, 1 stopped" in text
@@ -199,7 +213,7 @@ def test_who_reads_what(world: World, route: str, engineer: int) -> None:
     got = {}
     for name in expected:
         with world.service.login(name) as client:
-            got[name] = client.get(url).status_code
+            got[name] = client.get(url, timeout=PDF_TIMEOUT_S).status_code
     got["anonymous"] = httpx.get(f"{world.service.url}/api/v1{url}").status_code
     assert got == {**expected, "anonymous": 401}
 
@@ -237,7 +251,10 @@ def test_a_gap_in_the_logs_is_shown_not_bridged(world: World, tmp_path: Path) ->
     assert len(broken) == 1  # the curve is cut once, at the gap
     assert signals.time_s[broken[0]] == pytest.approx(lost[0])
     with world.service.login("ther_a") as client:
-        text = pdf_text(client.get(f"/sessions/{session_id}/report.pdf").content, tmp_path)
+        text = pdf_text(
+            get_pdf(client, f"/sessions/{session_id}/report.pdf").content,
+            tmp_path,
+        )
         csv_times = np.loadtxt(
             io.StringIO(client.get(f"/sessions/{session_id}/export.csv").text),
             delimiter=",",
@@ -303,7 +320,7 @@ def test_deleting_the_patient_deletes_the_clinical_data_and_keeps_the_trail(worl
     assert all(path.is_file() for path in can_logs)
     with world.service.login("ther_a") as client:
         assert client.delete(f"/patients/{world.patient}").status_code == 204
-        assert client.get(f"/sessions/{world.completed}/report.pdf").status_code == 404
+        assert get_pdf(client, f"/sessions/{world.completed}/report.pdf").status_code == 404
     assert not any(path.exists() for path in can_logs)
     db = world.service.database()
     try:
