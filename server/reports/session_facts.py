@@ -12,6 +12,7 @@ import numpy as np
 from sqlalchemy import select
 from sqlalchemy.orm import Session
 
+from hardware.supervisor.faults import FaultClass
 from server.errors import Conflict
 from server.models import (
     Approval,
@@ -26,6 +27,7 @@ from solver.trajectory import Trajectory as Motion
 from solver.trajectory import from_bytes
 
 PRISMATIC_JOINTS = ("spine_x", "spine_y", "spine_z")  # and the knees: strokes in [m]
+FAULT_CLASSES = frozenset(fault.value for fault in FaultClass)
 MOVING_JOINT = 1e-4  # a joint whose planned range is below this [m or rad] did not move
 
 
@@ -166,20 +168,24 @@ def _event(entry: AuditEntry) -> Event:
     return Event(entry.at, action, entry.actor, "; ".join(words), dict(details))
 
 
-def parse_outcome(state: SessionState, end_reason: str | None) -> Outcome:
+def parse_outcome(
+    state: SessionState, end_reason: str | None, first_fault: str | None = None
+) -> Outcome:
     """Who or what stopped the session and the stop category, from its ``end_reason``
-    (``"operator_stop by ther_a (stop category 2)"``, ``"completed"``, ...)."""
+    (``"operator_stop by ther_a (stop category 2)"``, ``"completed"``, ...); the fault class
+    is the reason's first word when it names one, else ``first_fault`` (the code of the
+    session's first audited fault)."""
     reason = end_reason or state.value
     if state is not SessionState.ABORTED:
         return Outcome(state.value, reason, None, None, None)
     by = re.search(r" by (\S+)", reason)
     category = re.search(r"stop category (\d)", reason)
-    first = re.match(r"([a-z_]+)\b", reason)
+    first = reason.split(" ", 1)[0]
     return Outcome(
         state.value,
         reason,
         by.group(1) if by else None,
-        first.group(1) if first and "_" in first.group(1) else None,
+        first if first in FAULT_CLASSES else first_fault,
         int(category.group(1)) if category else None,
     )
 
@@ -206,6 +212,7 @@ def session_facts(session: Session, therapy: TherapySession) -> SessionFacts:
     ).all()
     starter = next((e.actor for e in entries if e.action == "supervisor.start"), None)
     checks = _checks(trajectory.validation)
+    events = tuple(_event(e) for e in entries)
     motion = from_bytes(trajectory.file)
     return SessionFacts(
         session_id=therapy.id,
@@ -224,7 +231,11 @@ def session_facts(session: Session, therapy: TherapySession) -> SessionFacts:
         validation_passed=trajectory.validation_passed,
         checks_passed=sum(ok for _, ok in checks),
         checks_failed=tuple(name for name, ok in checks if not ok),
-        outcome=parse_outcome(therapy.state, therapy.end_reason),
-        events=tuple(_event(e) for e in entries),
+        outcome=parse_outcome(
+            therapy.state,
+            therapy.end_reason,
+            next((e.details.get("code") for e in events if e.action == "fault"), None),
+        ),
+        events=events,
         motion=motion,
     )

@@ -28,6 +28,9 @@ PATIENT = {"code": "REP-7", "height_m": 1.60, "body_mass_kg": 50.0}
 # The console heartbeat goes over HTTP; a loaded 2-core machine can take most of a second
 # per request (as in tests/supervisor/test_supervisor_flow.py).
 SUPERVISOR = {"console_timeout_s": 3.0}
+# The supervisor configures 20 simulated drives by SDO before it answers: about 10 s on an
+# idle machine, more than a minute at a load average of 13.
+SUPERVISOR_START_S = 240.0
 
 
 @dataclass(frozen=True)
@@ -134,14 +137,14 @@ def build_world(service: Service) -> World:
     the worker and the supervisor are stopped afterwards (the API keeps serving)."""
     service.start_server()
     service.start_worker("report-worker")
-    service.start_supervisor(**SUPERVISOR)
+    service.start_supervisor(SUPERVISOR_START_S, **SUPERVISOR)
     with service.login("ther_a") as client:
         patient = client.post("/patients", json=PATIENT).json()["id"]
         empty = client.post("/patients", json={**PATIENT, "code": "REP-EMPTY"}).json()["id"]
         trajectory = _planned_sit(client, patient)
         completed = run_session(client, trajectory, None)
         service.stop_supervisor()  # a fresh robot, standing again (the sit ends seated)
-        service.start_supervisor(**SUPERVISOR)
+        service.start_supervisor(SUPERVISOR_START_S, **SUPERVISOR)
         stopped = run_session(client, trajectory, 0.8)
         never_ran = client.post("/sessions", json={"trajectory_id": trajectory["id"]}).json()["id"]
     service.stop_worker("report-worker")
