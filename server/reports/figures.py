@@ -90,7 +90,7 @@ def group_figure(signals: Signals, group: str, unit: str) -> bytes:
         axis.tick_params(labelsize=7)
         axis.grid(True, alpha=0.3)
         axis.legend(
-            fontsize=6, loc="upper left", title="solid measured, dashed reference", title_fontsize=6
+            fontsize=6, loc="best", title="solid measured, dashed reference", title_fontsize=6
         )
     axes[0].set_ylabel(f"position [{unit}]", fontsize=8)
     return _png(figure)

@@ -76,6 +76,7 @@ class ReportPdf(FPDF):
             0, 7, latin(text), fill=True, align="L", new_x=XPos.LMARGIN, new_y=YPos.NEXT
         )
         self.set_text_color(0, 0, 0)
+        self.set_fill_color(255, 255, 255)  # tables fill their cells with the current colour
         self.set_font(FONT, size=9)
 
     def grid(

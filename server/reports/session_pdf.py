@@ -20,6 +20,7 @@ from server.reports.session_facts import Event, SessionFacts, session_facts
 from server.reports.tracking import Signals, read_signals
 
 FIGURE_WIDTH_MM = 180
+FIGURE_HEIGHT_MM = FIGURE_WIDTH_MM * 2.5 / 7.2  # figures.group_figure is 7.2 x 2.5 in
 # The supervisor's tracking tolerances (docs/supervisor.md): the worst actuator is the one
 # closest to its tolerance, which compares lengths with angles.
 TOLERANCE = {"m": 0.015, "rad": 0.15}
@@ -138,6 +139,8 @@ def _figure(pdf: ReportPdf, signals: Signals, group: str) -> None:
     if not members or signals.rows == 0:
         pdf.heading(f"{group} actuators: no samples recorded", 10)
         return
+    if pdf.get_y() + FIGURE_HEIGHT_MM + 8 > pdf.page_break_trigger:
+        pdf.add_page()  # keep the heading with its figure
     pdf.heading(f"Reference vs measured: {group} actuators", 10)
     png = figures.group_figure(signals, group, members[0].unit)
     pdf.image(png, w=FIGURE_WIDTH_MM)
