@@ -18,7 +18,8 @@ from typing import Any
 
 import numpy as np
 
-from hardware.motion import SetpointTable, build_setpoints
+from hardware.motion import SetpointTable
+from hardware.motion.builder import SetpointBuilder
 from hardware.motion.setpoints import SetpointError
 from hardware.supervisor.recording import SampleBatch
 from hardware.supervisor.settings import RobotConfiguration
@@ -59,6 +60,7 @@ class SupervisorProcess:
         self._closing = threading.Event()
         self._writer = threading.Thread(target=self._write, name="recorder", daemon=True)
         self._writer.start()
+        self.builder = SetpointBuilder()  # its process warms up while the channel serves
         self.channel = ChannelServer(socket_path(self.data_dir), self.handle, self.telemetry)
 
     # -- commands -----------------------------------------------------------------------
@@ -112,14 +114,17 @@ class SupervisorProcess:
         key = (session_id, runnable.content_hash)
         if key not in self._tables:
             try:
-                table = build_setpoints(runnable.exo, runnable.motion, self.supervisor.rate_hz)
+                table = self.builder.build(
+                    runnable.wearer, runnable.trajectory_file, self.supervisor.rate_hz
+                )
             except SetpointError as error:
                 raise CommandRefused("setpoints_failed", str(error)) from error
             self._tables = {key: (table, runnable)}  # one session's table kept at a time
         return self._tables[key]
 
     def pose(self) -> dict[str, Any]:
-        """The measured actuator positions and the independent joints they give."""
+        """The measured actuator positions, the independent joints they give and the soles on
+        the floor (a motion planned from this pose starts there: docs/supervisor.md)."""
         snapshot = self.supervisor.snapshot()
         hybrid = shared_hybrid_model(build_model())
         joints = hybrid.independent_from_actuators(snapshot.position)
@@ -127,6 +132,7 @@ class SupervisorProcess:
             "state": self.supervisor.lifecycle.state.value,
             "actuators": dict(zip(hybrid.actuator_names, snapshot.position.tolist(), strict=True)),
             "joints": dict(zip(hybrid.independent_names, np.asarray(joints).tolist(), strict=True)),
+            "soles_in_contact": list(self.supervisor.soles_in_contact()),
         }
 
     def telemetry(self) -> dict[str, Any]:
@@ -206,3 +212,4 @@ class SupervisorProcess:
         self.supervisor.close()
         self._closing.set()
         self._writer.join(5.0)
+        self.builder.close()

@@ -39,7 +39,11 @@ USERS = {
 
 
 PR_SET_PDEATHSIG = 1
-SERVER_START_S = 60
+
+
+# uvicorn imports the app (FastAPI, SQLAlchemy, the solver's parameter definitions) in a few
+# seconds on a quiet machine; a loaded 2-core one took over 20 s.
+SERVER_START_TIMEOUT_S = 60
 
 
 def die_with_parent() -> None:
@@ -144,9 +148,7 @@ class Service:
             stderr=subprocess.STDOUT,
             preexec_fn=die_with_parent,
         )
-        # Importing the API takes 5 s on an idle 2-core machine and 15 s or more at a load
-        # average of 10 (several test runs at once).
-        deadline = time.monotonic() + SERVER_START_S
+        deadline = time.monotonic() + SERVER_START_TIMEOUT_S
         while time.monotonic() < deadline:
             if self.server.poll() is not None:
                 raise RuntimeError(f"server exited: {(self.data_dir / 'server.log').read_text()}")
@@ -155,7 +157,7 @@ class Service:
                     return
             except httpx.TransportError:
                 time.sleep(0.1)
-        raise RuntimeError(f"server did not answer /health within {SERVER_START_S} s")
+        raise RuntimeError(f"server did not answer /health within {SERVER_START_TIMEOUT_S} s")
 
     def start_worker(self, worker_id: str) -> subprocess.Popen[bytes]:
         """Start ``exo worker`` as its own process."""
@@ -185,17 +187,21 @@ class Service:
                 self.workers.pop(worker_id)
 
     def start_supervisor(
-        self, timeout_s: float = 60.0, **supervisor: float
+        self,
+        timeout_s: float = 60.0,
+        can_keys: dict[str, int] | None = None,
+        **supervisor: float,
     ) -> subprocess.Popen[bytes]:
         """Start ``exo supervisor`` (the simulated robot) and wait until its channel answers;
-        ``supervisor`` overrides keys of its ``[supervisor]`` settings (a config file)."""
+        ``supervisor`` overrides keys of its ``[supervisor]`` settings and ``can_keys`` of
+        its ``[can]`` table (a config file)."""
         from server.supervisor.channel import ChannelClient, SupervisorUnavailable, socket_path
 
         log = open(self.data_dir / "supervisor.log", "ab")  # noqa: SIM115
         command = [sys.executable, "-m", "server.cli.supervisor"]
-        if supervisor:
+        if supervisor or can_keys:
             config = self.data_dir / "robot.toml"
-            config.write_text(robot_config(supervisor), encoding="utf-8")
+            config.write_text(robot_config(supervisor, can_keys), encoding="utf-8")
             command += ["--config", str(config)]
         self.supervisor = subprocess.Popen(
             command,
@@ -249,12 +255,14 @@ class Service:
         )
 
 
-def robot_config(supervisor: dict[str, float]) -> str:
-    """A configuration file: the embedded default layout and rate, ``supervisor`` settings."""
+def robot_config(supervisor: dict[str, float], can_keys: dict[str, int] | None = None) -> str:
+    """A configuration file: the embedded default layout and rate plus ``can_keys``, and
+    ``supervisor`` settings."""
     from hardware.supervisor.settings import RobotConfiguration
 
     can = RobotConfiguration.default().can
     lines = ["[can]", f"rate_hz = {can.rate_hz}"]
+    lines += [f"{key} = {value}" for key, value in (can_keys or {}).items()]
     for bus in can.buses:
         drives = ", ".join(f'"{d}"' for d in bus.drives)
         lines += [
