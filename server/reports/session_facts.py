@@ -23,6 +23,7 @@ from server.models import (
     Trajectory,
     User,
 )
+from solver.errors import InvalidTrajectoryFile
 from solver.trajectory import Trajectory as Motion
 from solver.trajectory import from_bytes
 
@@ -45,6 +46,19 @@ class SessionNotRun(Conflict):
         super().__init__(f"session {session_id} {reason}", field="session_id")
         self.session_id = session_id
         self.state = state
+
+
+class UnreadableTrajectory(Conflict):
+    """The session's stored trajectory file cannot be read (damaged or not a trajectory)."""
+
+    code = "unreadable_trajectory"
+
+    def __init__(self, session_id: int, error: InvalidTrajectoryFile) -> None:
+        super().__init__(
+            f"the stored trajectory of session {session_id} cannot be read: {error}",
+            field="session_id",
+        )
+        self.session_id = session_id
 
 
 @dataclass(frozen=True)
@@ -213,7 +227,10 @@ def session_facts(session: Session, therapy: TherapySession) -> SessionFacts:
     starter = next((e.actor for e in entries if e.action == "supervisor.start"), None)
     checks = _checks(trajectory.validation)
     events = tuple(_event(e) for e in entries)
-    motion = from_bytes(trajectory.file)
+    try:
+        motion = from_bytes(trajectory.file)
+    except InvalidTrajectoryFile as error:
+        raise UnreadableTrajectory(therapy.id, error) from error
     return SessionFacts(
         session_id=therapy.id,
         patient_id=patient.id,
