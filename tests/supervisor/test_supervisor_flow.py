@@ -229,7 +229,8 @@ def test_a_supervisor_killed_mid_motion_loses_at_most_a_batch(service: Service, 
     _fresh_robot(service)
     with service.login("ther_a") as client:
         session_id = _session(client, sit)
-        client.post(f"/sessions/{session_id}/arm", timeout=ARM_TIMEOUT_S).raise_for_status()
+        armed = client.post(f"/sessions/{session_id}/arm", timeout=ARM_TIMEOUT_S)
+        assert armed.status_code == 200, (armed.text, client.get("/supervisor").json())
         with Heartbeat(client, session_id):
             client.post(f"/sessions/{session_id}/start").raise_for_status()
             ran_s = _motion_time(client, session_id, 0.8)
@@ -311,7 +312,7 @@ def test_motions_chain_from_the_measured_pose_and_return_to_standing_after_a_sto
     with service.login("ther_a") as client:
         powered_on = client.get("/supervisor/pose").json()  # standing
         session, sit_logs = _run(client, sit)
-        assert session["state"] == "completed", session
+        assert session["state"] == "completed", session["end_reason"]
         pose = client.get("/supervisor/pose").json()
         assert sorted(pose["soles_in_contact"]) == ["left_sole", "right_sole"]
         stand = _plan(client, patient_id, "stand", {"start": "measured"})
@@ -319,7 +320,7 @@ def test_motions_chain_from_the_measured_pose_and_return_to_standing_after_a_sto
         # the pose the API read when it planned (the servo moves the held pose by microns)
         assert planned == pytest.approx(list(pose["joints"].values()), abs=1e-3)
         session, stand_logs = _run(client, stand)
-        assert session["state"] == "completed", session
+        assert session["state"] == "completed", session["end_reason"]
         stand_blf = Path(service.data_dir) / "can" / f"session-{session['id']}.blf"
         # the knee lags most while standing up (the paper's Fig. 8; sim_load_scale 1.1)
         print(
@@ -333,7 +334,7 @@ def test_motions_chain_from_the_measured_pose_and_return_to_standing_after_a_sto
         held = client.get("/supervisor/pose").json()
         back = _plan(client, patient_id, "stand", {"start": "measured"})
         session, _ = _run(client, back)
-        assert session["state"] == "completed", session
+        assert session["state"] == "completed", session["end_reason"]
         standing = client.get("/supervisor/pose").json()
     # a session armed from holding records its own CAN traffic (closed by the next arm)
     assert sum(1 for _ in can.LogReader(str(stand_blf))) > 1.5 * 250 * 20
