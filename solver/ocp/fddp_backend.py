@@ -17,6 +17,7 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from solver.errors import JobCancelled
+from solver.model.harness import Harness
 from solver.ocp.assemble import assemble_trajectory, check_finite
 from solver.ocp.costs import Term
 from solver.ocp.problem import Problem
@@ -44,6 +45,39 @@ FLOOR_CLEARANCE_M = 5e-4  # a swinging sole's frame stays this far above the flo
 STOP_THRESHOLD = 1e-3
 
 
+class HarnessActuation(crocoddyl.ActuationModelAbstract):
+    """Floating-base actuation plus the harness's generalised force (body-weight support).
+
+    tau = [0_6; u] + tau_h(q), tau_h = [R^T f; p x R^T f; 0] (:mod:`solver.model.harness`):
+    the support is a known external force, and Crocoddyl's contact dynamics take the
+    generalised force from the actuation model, so it enters eq. (5) here, with its
+    derivative on the base orientation.
+    """
+
+    def __init__(self, state: crocoddyl.StateMultibody, harness: Harness):
+        super().__init__(state, state.nv - 6)
+        self.harness = harness
+        self.nq, self.nv = state.nq, state.nv
+
+    def calc(self, data, x, u=None) -> None:  # noqa: ANN001 (Crocoddyl's data types)
+        tau = self.harness.generalized_force(x[: self.nq], self.nv)
+        if u is not None:
+            tau[6:] += u
+        data.tau[:] = tau
+
+    def calcDiff(self, data, x, u=None) -> None:  # noqa: ANN001, N802 (Crocoddyl's name)
+        dtau_dx = np.zeros((self.nv, 2 * self.nv))
+        dtau_dx[:6, 3:6] = self.harness.base_derivative(x[: self.nq])
+        data.dtau_dx[:, :] = dtau_dx
+        data.dtau_du[:, :] = np.vstack([np.zeros((6, self.nu)), np.eye(self.nu)])
+
+    def commands(self, data, x, tau) -> None:  # noqa: ANN001
+        data.u[:] = tau[6:] - self.harness.generalized_force(x[: self.nq], self.nv)[6:]
+
+    def torqueTransform(self, data, x, u) -> None:  # noqa: ANN001, N802
+        data.Mtau[:, :] = np.vstack([np.zeros((6, self.nu)), np.eye(self.nu)]).T
+
+
 class _Builder:
     """Turns stages and terms into Crocoddyl models for one problem."""
 
@@ -51,7 +85,12 @@ class _Builder:
         self.problem = problem
         self.exo = problem.exo
         self.state = crocoddyl.StateMultibody(problem.exo.model)
-        self.actuation = crocoddyl.ActuationModelFloatingBase(self.state)
+        support = float(problem.params.body_weight_support)
+        self.actuation = (
+            HarnessActuation(self.state, Harness.of(problem.exo, support))
+            if support > 0.0
+            else crocoddyl.ActuationModelFloatingBase(self.state)
+        )
         self.nu = self.actuation.nu
 
     def residual(self, term: Term) -> crocoddyl.ResidualModelAbstract:

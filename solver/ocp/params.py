@@ -23,6 +23,8 @@ Foot = Literal["right", "left"]
 # Baumgarte contact loop stable (fddp_backend.CONTACT_GAINS: spectral radius 0.64 at 0.05 s,
 # 1.32 at 0.06 s; docs/ocp.md), so with the shortest phase (0.2 s) every phase has >= 4 knots.
 MAX_TIME_STEP_S = 0.05
+# Share of the wearer-plus-robot weight an overhead harness may carry (docs/wearer.md).
+MAX_BODY_WEIGHT_SUPPORT = 0.8
 _RANGES: dict[str, tuple[float, float, str]] = {
     "duration_s": (0.5, 10.0, "s"),
     "time_step_s": (0.005, MAX_TIME_STEP_S, "s"),
@@ -47,6 +49,7 @@ _RANGES: dict[str, tuple[float, float, str]] = {
     "hip_max_jerk": (1.0, 5000.0, "rad/s^3"),
     "knee_max_jerk": (1.0, 5000.0, "m/s^3"),
     "ankle_max_jerk": (1.0, 5000.0, "rad/s^3"),
+    "body_weight_support": (0.0, MAX_BODY_WEIGHT_SUPPORT, ""),
 }
 # field -> what it means, for people: the therapist console shows it next to the field.
 _HELP: dict[str, str] = {
@@ -74,6 +77,9 @@ _HELP: dict[str, str] = {
     "hip_max_jerk": "Comfort bound on the hip joints' jerk.",
     "knee_max_jerk": "Comfort bound on the knee stroke's jerk.",
     "ankle_max_jerk": "Comfort bound on the ankle joints' jerk.",
+    "body_weight_support": (
+        "Share of the patient-plus-robot weight the overhead harness carries (0: none)."
+    ),
 }
 _OPTIONAL = frozenset({"com_rise_m"})  # the only fields that may be None (see StandParams)
 MIN_KNOTS_PER_PHASE = 4
@@ -141,7 +147,9 @@ class MotionLimits(_Validated):
     [-]; min_normal_force_n: smallest normal force [N] of a sole in contact outside the
     load-transfer ramps of a walk; <group>_max_acceleration and <group>_max_jerk: bounds on
     |joint acceleration| [rad/s^2; m/s^2 for the knee stroke and the spine translations]
-    and |joint jerk| [rad/s^3; m/s^3] per joint group (spine, hip, knee, ankle).
+    and |joint jerk| [rad/s^3; m/s^3] per joint group (spine, hip, knee, ankle);
+    body_weight_support: share [-] of the wearer-plus-robot weight an overhead harness
+    carries at the pelvis (:mod:`solver.model.harness`, docs/wearer.md).
     """
 
     cop_margin_m: float = 0.03
@@ -155,6 +163,7 @@ class MotionLimits(_Validated):
     hip_max_jerk: float = 60.0
     knee_max_jerk: float = 15.0
     ankle_max_jerk: float = 60.0
+    body_weight_support: float = 0.0
 
     def max_acceleration(self, group: str) -> float:
         """Acceleration bound of a joint group, in rad/s^2 or m/s^2."""

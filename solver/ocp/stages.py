@@ -148,7 +148,10 @@ def stages(problem: Problem) -> tuple[Stage, ...]:
     """The N interval stages of a problem."""
     dt = problem.time_step_s
     contacts = [phase.spec.contacts for phase in problem.phase_of_knot()]
-    weight_n = problem.exo.total_mass_kg() * GRAVITY_M_S2
+    # The soles carry what the harness does not (solver.model.harness: the harness point is
+    # above the standing CoM, so the static split keeps the CoM as its load centre).
+    support = float(problem.params.body_weight_support)
+    weight_n = (1.0 - support) * problem.exo.total_mass_kg() * GRAVITY_M_S2
     bounds = normal_force_bounds(contacts, dt, problem.params, weight_n)
     result: list[Stage] = []
     previous: Phase | None = None

@@ -4,7 +4,9 @@ Over interval k the drives get the planned torques tau_k as feed-forward and tra
 q_ref(t) = q_k + (t - t_k) (q_{k+1} - q_k) / dt (joint part; the semi-implicit Euler step
 of both backends moves q at v_{k+1} over the interval) with v_ref = v_{k+1}. The base is
 not actuated: only the soles' simulated contacts with the floor hold the robot up. After the
-last node the final reference is held for HOLD_S with the last torques. MuJoCo does the
+last node the final reference is held for HOLD_S with the last torques. A body-weight
+support (``body_weight_support``) is the harness's vertical world force at its point on the
+pelvis (:mod:`solver.model.harness`), applied every step. MuJoCo does the
 physics (:mod:`solver.replay.scene`); Pinocchio gives the planned CoM and sole placements.
 """
 
@@ -16,6 +18,7 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from solver.model import ExoModel
+from solver.model.harness import Harness
 from solver.replay.errors import ModelMismatch
 from solver.replay.gains import PdGains, default_gains
 from solver.replay.result import (
@@ -103,6 +106,19 @@ class _Run:
         self.slip = 0.0
         self.anchors: dict[int, NDArray] = {}
         self.fell_at: float | None = None
+        self.harness = Harness.of(exo, float(traj.params.get("body_weight_support", 0.0)))
+        self.pelvis = scene.model.body("pelvis").id
+
+    def _apply_harness(self) -> None:
+        """The harness force (world z) at its pelvis point, as MuJoCo's applied wrench about
+        the pelvis CoM."""
+        if self.harness.force_n == 0.0:
+            return
+        data, body = self.data, self.pelvis
+        point = data.xpos[body] + data.xmat[body].reshape(3, 3) @ self.harness.point_m
+        force = np.array([0.0, 0.0, self.harness.force_n])
+        data.xfrc_applied[body, :3] = force
+        data.xfrc_applied[body, 3:] = np.cross(point - data.xipos[body], force)
 
     def advance(self, q_from: NDArray, q_to: NDArray, v_ref: NDArray, tau: NDArray, steps: int):
         """Integrate ``steps`` time steps tracking the joint segment q_from -> q_to."""
@@ -110,6 +126,7 @@ class _Run:
         for step in range(1, steps + 1):
             q_ref = q_from + (step / steps) * (q_to - q_from)
             data.ctrl[:] = drive_command(self.gains, q_ref, v_ref, tau)
+            self._apply_harness()
             mujoco.mj_step(model, data)
         share = np.abs(data.actuator_force) / self.gains.effort
         self.peak_effort = max(self.peak_effort, float(share.max()))

@@ -21,6 +21,7 @@ from solver.hybrid import (
     shared_hybrid_model,
 )
 from solver.model import ExoModel, actuators
+from solver.model.harness import Harness
 from solver.trajectory.trajectory import Trajectory
 
 
@@ -47,12 +48,25 @@ def sole_wrenches_local(exo: ExoModel, traj: Trajectory, k: int) -> dict[str, np
     return wrenches
 
 
+def external_wrenches(
+    exo: ExoModel, traj: Trajectory, k: int, harness: Harness
+) -> dict[str, np.ndarray]:
+    """Sole wrenches of interval k (LOCAL) and, with a support, the harness's wrench on the
+    pelvis (LOCAL, at the pelvis origin)."""
+    wrenches = sole_wrenches_local(exo, traj, k)
+    if harness.force_n != 0.0:
+        force = harness.force_in_base(traj.q[k])
+        wrenches["pelvis"] = np.concatenate([force, np.cross(harness.point_m, force)])
+    return wrenches
+
+
 def _violations(hybrid: HybridModel, exo: ExoModel, traj: Trajectory) -> dict[str, float]:
     """Worst excess over Table I of actuator range [m, rad], speed [m/s, rad/s] and force
     [N, Nm] over the nodes 0..N (forces over the intervals 0..N-1 only: node N has no
     acceleration or wrench); a node the hybrid model refuses as out of its actuator range
     counts with that excess."""
     lower, upper, speed, effort = _limits()
+    harness = Harness.of(exo, float(traj.params.get("body_weight_support", 0.0)))
     worst = {
         "actuator_range_violation": 0.0,
         "actuator_velocity_violation": 0.0,
@@ -76,7 +90,7 @@ def _violations(hybrid: HybridModel, exo: ExoModel, traj: Trajectory) -> dict[st
                         y,
                         yd,
                         traj.a[k, 6:],
-                        sole_wrenches_local(exo, traj, k),
+                        external_wrenches(exo, traj, k, harness),
                     ),
                     dtype=float,
                 )

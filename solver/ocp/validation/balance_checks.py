@@ -75,9 +75,14 @@ def contact_sets(traj: Trajectory) -> list[tuple[str, ...]]:
     ]
 
 
-def _force_checks(exo: ExoModel, traj: Trajectory, params: Any, local: NDArray) -> dict[str, Check]:
+def sole_weight_n(exo: ExoModel, traj: Trajectory) -> float:
+    """Weight [N] the soles carry: what the harness (``body_weight_support``) leaves."""
+    support = float(motion_params(traj).body_weight_support)
+    return (1.0 - support) * exo.total_mass_kg() * GRAVITY_M_S2
 
-    weight = exo.total_mass_kg() * GRAVITY_M_S2
+
+def _force_checks(exo: ExoModel, traj: Trajectory, params: Any, local: NDArray) -> dict[str, Check]:
+    weight = sole_weight_n(exo, traj)
     bounds = normal_force_bounds(contact_sets(traj), traj.time_step_s, params, weight)
     lower_margin, ramp_margin = np.inf, np.inf
     for k, per_sole in enumerate(bounds):
@@ -94,9 +99,9 @@ def _force_checks(exo: ExoModel, traj: Trajectory, params: Any, local: NDArray) 
 
 def load_split_errors(exo: ExoModel, traj: Trajectory, local: NDArray) -> NDArray[np.float64]:
     """Per double-support interval, max |fz_i - fz_ref_i| / W over the soles, where fz_ref is
-    the static split of the planned CoM (``solver.ocp.force_distribution``) and W the weight."""
-
-    weight = exo.total_mass_kg() * GRAVITY_M_S2
+    the static split of the planned CoM (``solver.ocp.force_distribution``) and W the weight
+    the soles carry (:func:`sole_weight_n`)."""
+    weight = sole_weight_n(exo, traj)
     errors = []
     model, data = exo.model, exo.model.createData()
     for k, contacts in enumerate(contact_sets(traj)):

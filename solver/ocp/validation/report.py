@@ -16,9 +16,10 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from solver.model import ExoModel
+from solver.model.harness import Harness
 from solver.model.support import margin_in_polygon_m, support_polygon_m
 from solver.ocp.validation.actuator_checks import actuator_checks
-from solver.ocp.validation.balance_checks import balance_checks
+from solver.ocp.validation.balance_checks import balance_checks, motion_params
 from solver.ocp.validation.replay_checks import replay_checks
 from solver.ocp.validation.smoothness_checks import smoothness_checks
 from solver.trajectory.trajectory import Trajectory
@@ -59,17 +60,20 @@ def _joint_checks(exo: ExoModel, traj: Trajectory) -> dict[str, Check]:
 
 
 def dynamics_residual(exo: ExoModel, traj: Trajectory) -> NDArray[np.float64]:
-    """Per interval, max |M a + b - S^T tau - sum_k J_k^T f_k| of eq. (2), in [N or Nm].
+    """Per interval, max |M a + b - S^T tau - sum_k J_k^T f_k - tau_h| of eq. (2), [N or Nm].
 
-    J_k is the world-aligned Jacobian of sole k at its centre, the dual of the stored wrench.
+    J_k is the world-aligned Jacobian of sole k at its centre, the dual of the stored wrench;
+    tau_h the harness's generalised force (``body_weight_support``, solver.model.harness).
     """
     model, data = exo.model, exo.model.createData()
+    harness = Harness.of(exo, motion_params(traj).body_weight_support)
     ids = [exo.frame_id(name) for name in traj.sole_frames]
     residual = np.zeros(traj.knots)
     for k in range(traj.knots):
         q, v = traj.q[k], traj.v[k]
         generalized = pin.rnea(model, data, q, v, traj.a[k]).copy()
         generalized[6:] -= traj.tau[k]
+        generalized -= harness.generalized_force(q, model.nv)
         pin.computeJointJacobians(model, data, q)
         pin.updateFramePlacements(model, data)
         for index, frame_id in enumerate(ids):
