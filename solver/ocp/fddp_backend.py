@@ -59,22 +59,22 @@ class HarnessActuation(crocoddyl.ActuationModelAbstract):
         self.harness = harness
         self.nq, self.nv = state.nq, state.nv
 
-    def calc(self, data, x, u=None) -> None:  # noqa: ANN001 (Crocoddyl's data types)
+    def calc(self, data, x, u=None) -> None:
         tau = self.harness.generalized_force(x[: self.nq], self.nv)
         if u is not None:
             tau[6:] += u
         data.tau[:] = tau
 
-    def calcDiff(self, data, x, u=None) -> None:  # noqa: ANN001, N802 (Crocoddyl's name)
+    def calcDiff(self, data, x, u=None) -> None:
         dtau_dx = np.zeros((self.nv, 2 * self.nv))
         dtau_dx[:6, 3:6] = self.harness.base_derivative(x[: self.nq])
         data.dtau_dx[:, :] = dtau_dx
         data.dtau_du[:, :] = np.vstack([np.zeros((6, self.nu)), np.eye(self.nu)])
 
-    def commands(self, data, x, tau) -> None:  # noqa: ANN001
+    def commands(self, data, x, tau) -> None:
         data.u[:] = tau[6:] - self.harness.generalized_force(x[: self.nq], self.nv)[6:]
 
-    def torqueTransform(self, data, x, u) -> None:  # noqa: ANN001, N802
+    def torqueTransform(self, data, x, u) -> None:
         data.Mtau[:, :] = np.vstack([np.zeros((6, self.nu)), np.eye(self.nu)]).T
 
 
