@@ -47,7 +47,9 @@ HERE = Path(__file__).resolve().parent
 LOAD_BEFORE = ""
 
 
-def check_params(_kind: str, _params: dict[str, Any]) -> None:
+def check_params(
+    _kind: str, _params: dict[str, Any], *, wearer: dict[str, float] | None = None
+) -> None:
     """``POST /motions``'s parameter check for :func:`run_motion`: any params are fine."""
 
 

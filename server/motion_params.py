@@ -15,9 +15,12 @@ from solver.jobs import InvalidParameters
 
 
 class ParamsChecker(Protocol):
-    """``check(kind, params)``: returns for good parameters, raises for bad ones."""
+    """``check(kind, params, wearer=...)``: returns for good parameters, raises for bad
+    ones (``wearer``: the patient's {"height_m", "body_mass_kg"})."""
 
-    def __call__(self, kind: str, params: dict[str, Any]) -> Any: ...
+    def __call__(
+        self, kind: str, params: dict[str, Any], *, wearer: dict[str, float] | None
+    ) -> Any: ...
 
 
 def resolve_params_checker(import_path: str) -> ParamsChecker:

@@ -64,3 +64,20 @@ class InvalidTrajectoryFile(SolverError):
     def __init__(self, reason: str):
         self.reason = reason
         super().__init__(f"invalid trajectory file: {reason}")
+
+
+class InsufficientSupport(InvalidParameters, Infeasible):
+    """The motion needs more body-weight support than requested: an actuator limit binds.
+
+    Both a bad parameter (``field`` = "body_weight_support", so the service answers 422
+    naming it) and an infeasible motion (``limit`` names the Table I actuator). ``required``:
+    the least support fraction that makes the motion feasible, None when none does.
+    """
+
+    def __init__(self, limit: str, detail: str, required: float | None):
+        self.field = "body_weight_support"
+        self.limit = limit
+        self.detail = detail
+        self.reason = f"{limit}: {detail}"
+        self.required = required
+        SolverError.__init__(self, f"infeasible: {limit}: {detail}")

@@ -2,7 +2,7 @@
 
 Contract with the server (``server`` codes against exactly this module)::
 
-    check_params(kind, params) -> None             # POST /motions answers 422 at once
+    check_params(kind, params, *, wearer) -> None  # POST /motions answers 422 at once
     run_motion(kind, params, *, wearer, on_progress, should_cancel) -> MotionResult
 
 kind in {"sit", "stand", "walk"}; ``params`` are the motion parameters of
@@ -11,8 +11,11 @@ kind in {"sit", "stand", "walk"}; ``params`` are the motion parameters of
 {"iteration", "cost", "feasibility", "fraction"} per solver iteration; ``should_cancel`` is
 polled each iteration and True raises :class:`JobCancelled`. Bad parameters raise
 InvalidParameters(field, reason); an unreachable motion raises Infeasible(limit, detail); a
-diverged solve raises SolverFailed(backend, detail). All derive from SolverError.
-``check_params`` applies exactly the parsing that ``run_motion`` starts with.
+motion the wearer's load makes infeasible with the requested ``body_weight_support`` raises
+InsufficientSupport (both an InvalidParameters on "body_weight_support" and an Infeasible
+naming the Table I actuator, :mod:`solver.feasibility`); a diverged solve raises
+SolverFailed(backend, detail). All derive from SolverError. ``check_params`` applies
+exactly the parsing and the feasibility analysis that ``run_motion`` starts with.
 
 Pinocchio, Crocoddyl, CasADi and matplotlib are imported when a motion is first checked or
 run, not when this module is: the API process and the worker import the result and error
@@ -28,7 +31,14 @@ from pathlib import Path
 from typing import Any
 
 from solver.cache import cache_dir
-from solver.errors import Infeasible, InvalidParameters, JobCancelled, SolverError, SolverFailed
+from solver.errors import (
+    Infeasible,
+    InsufficientSupport,
+    InvalidParameters,
+    JobCancelled,
+    SolverError,
+    SolverFailed,
+)
 from solver.model.errors import ModelError
 from solver.model.wearer import Wearer
 
@@ -38,6 +48,7 @@ DEFAULT_CASADI_CACHE_DIR = cache_dir("casadi")
 
 __all__ = [
     "Infeasible",
+    "InsufficientSupport",
     "InvalidParameters",
     "JobCancelled",
     "MotionResult",
@@ -110,15 +121,32 @@ def split_backend(params: Mapping[str, Any]) -> tuple[str, dict[str, Any]]:
     return backend, values
 
 
-def check_params(kind: str, params: Mapping[str, Any]) -> tuple[str, Any]:
+def check_params(
+    kind: str, params: Mapping[str, Any], *, wearer: Mapping[str, Any] | None = None
+) -> tuple[str, Any]:
     """Parse job ``params`` of motion ``kind`` as :func:`run_motion` does: (backend, parsed).
 
-    Raises InvalidParameters(field, reason) naming the first bad parameter.
+    With a ``wearer``, the feasibility analysis runs too (:mod:`solver.feasibility`, about
+    0.1-10 s: the reference postures and, once per process, the kinematic hybrid model).
+    Raises InvalidParameters(field, reason) naming the first bad parameter, and
+    InsufficientSupport when the requested ``body_weight_support`` is below what the
+    wearer's load needs (a motion out of kinematic reach is left to the job, which reports
+    its Infeasible).
     """
     from solver.ocp import parse_params
 
     backend, motion_params = split_backend(params)
-    return backend, parse_params(kind, motion_params)
+    parsed = parse_params(kind, motion_params)
+    if wearer is not None:
+        from solver.feasibility import analyse_motion
+        from solver.model import build_model
+
+        answer = analyse_motion(build_model(parse_wearer(wearer)), parsed)
+        if not answer.feasible and answer.limiting_share is not None:
+            raise InsufficientSupport(
+                answer.limiting, answer.detail, answer.min_body_weight_support
+            )
+    return backend, parsed
 
 
 def run_motion(
@@ -134,6 +162,7 @@ def run_motion(
 
     casadi_cache_dir: cache of the casadi backend's stage functions (None: no cache).
     """
+    from solver.feasibility import require_feasible
     from solver.model import build_model
     from solver.ocp import build_problem, solve
     from solver.trajectory import to_bytes
@@ -142,6 +171,7 @@ def run_motion(
     backend, parsed = check_params(kind, params)
     exo = build_model(parse_wearer(wearer))
     problem = build_problem(exo, parsed)
+    require_feasible(problem)
     trajectory = solve(
         problem,
         backend,

@@ -12,12 +12,24 @@ from collections.abc import Sequence
 
 from hardware.cli import can
 from server.cli import audit, migrate, supervisor, up, user, worker
-from solver.cli import hybrid, model, solve
+from solver.cli import feasibility, hybrid, model, solve
 from solver.cli.errors import CommandError
 
 # Every package plugs its subcommands in here, in the order `exo --help` lists them; imports
 # run one way (server -> hardware -> solver), so the root lives in the server.
-COMMAND_MODULES = (model, solve, hybrid, can, up, worker, supervisor, user, migrate, audit)
+COMMAND_MODULES = (
+    model,
+    solve,
+    feasibility,
+    hybrid,
+    can,
+    up,
+    worker,
+    supervisor,
+    user,
+    migrate,
+    audit,
+)
 
 
 def build_parser() -> argparse.ArgumentParser:

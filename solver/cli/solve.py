@@ -21,6 +21,7 @@ import numpy as np
 
 from solver.cli.errors import CommandError
 from solver.errors import Infeasible, InvalidParameters, SolverFailed
+from solver.feasibility import require_feasible
 from solver.jobs import DEFAULT_CASADI_CACHE_DIR, parse_wearer
 from solver.model import build_model
 from solver.ocp import BACKENDS, Progress, build_problem, parse_params, solve
@@ -35,7 +36,7 @@ INFEASIBLE_EXIT = 3
 NOT_VALIDATED_EXIT = 4
 
 
-def _add_param_options(parser: argparse.ArgumentParser, kind: str) -> None:
+def add_param_options(parser: argparse.ArgumentParser, kind: str) -> None:
     """One --option per motion parameter, typed from the dataclass default."""
     for item in fields(PARAMS_OF[kind]):
         default = item.default if item.default is not MISSING else None
@@ -76,11 +77,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         )
         sub.add_argument("--wearer-height", type=float, default=None, help="stature [m]")
         sub.add_argument("--wearer-mass", type=float, default=None, help="body mass [kg]")
-        _add_param_options(sub, kind)
+        add_param_options(sub, kind)
         sub.set_defaults(handler=run, motion=kind)
 
 
-def _wearer(args: argparse.Namespace) -> dict[str, float] | None:
+def wearer_argument(args: argparse.Namespace) -> dict[str, float] | None:
+    """The wearer of --wearer-height and --wearer-mass, None without them."""
     if args.wearer_height is None and args.wearer_mass is None:
         return None
     if args.wearer_height is None or args.wearer_mass is None:
@@ -140,19 +142,28 @@ def _report_infeasible(error: Infeasible, as_json: bool) -> int:
     return INFEASIBLE_EXIT
 
 
-def run(args: argparse.Namespace) -> int:
-    """Handler of `exo solve MOTION`."""
-    values = {
+def param_values(args: argparse.Namespace) -> dict[str, Any]:
+    """The motion parameters given on the command line (the others take their defaults)."""
+    return {
         item.name: getattr(args, item.name)
         for item in fields(PARAMS_OF[args.motion])
         if getattr(args, item.name) is not None
     }
+
+
+def run(args: argparse.Namespace) -> int:
+    """Handler of `exo solve MOTION`."""
+    values = param_values(args)
     out = args.out or Path(f"{args.motion}_{args.backend}.traj")
     try:
-        exo = build_model(parse_wearer(_wearer(args)))
+        exo = build_model(parse_wearer(wearer_argument(args)))
         problem = build_problem(exo, parse_params(args.motion, values))
     except InvalidParameters as error:
         raise CommandError(str(error)) from error
+    except Infeasible as error:
+        return _report_infeasible(error, args.json)
+    try:
+        require_feasible(problem)  # the wearer's load against Table I, before any solve
     except Infeasible as error:
         return _report_infeasible(error, args.json)
     try:

@@ -14,7 +14,7 @@ from solver.hybrid.actuation_dynamics import (
     actuation_inverse_dynamics_details,
     actuation_inverse_dynamics_fixed,
 )
-from solver.hybrid.build import build_hybrid_model, shared_hybrid_model
+from solver.hybrid.build import build_hybrid_model, shared_hybrid_model, shared_kinematic_model
 from solver.hybrid.errors import (
     ActuatorOutOfRange,
     AssemblyModeError,
@@ -52,4 +52,5 @@ __all__ = [
     "reachable_share",
     "sample_reachable",
     "shared_hybrid_model",
+    "shared_kinematic_model",
 ]

@@ -37,6 +37,12 @@ def build_hybrid_model(exo: ExoModel | None = None, build_dir: Path | None = Non
     return HybridModel(exo, matched, load(library, functions), library)
 
 
+def shared_kinematic_model(exo: ExoModel) -> HybridModel:
+    """The shared hybrid model of ``exo``'s geometry without its wearer: actuator positions,
+    velocities and Jacobians depend on the geometry only, so every wearer shares one build."""
+    return shared_hybrid_model(build_model(dimensions=exo.description.dimensions))
+
+
 def shared_hybrid_model(exo: ExoModel) -> HybridModel:
     """The process's one `build_hybrid_model(exo)` per model identity (not thread-safe:
     a `HybridModel` keeps its warm start in its buffers)."""

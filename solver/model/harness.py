@@ -1,19 +1,23 @@
-"""Body-weight support: an overhead harness lifting the pelvis (docs/wearer.md).
+"""Body-weight support: an overhead harness lifting the pelvis and the trunk (docs/wearer.md).
 
-Gait rehabilitation unloads a patient with an overhead harness (a pelvic harness on a rope
-to a counterweight or a motor above the treadmill or the floor; Hesse et al. 1995, Lokomat,
-Andago): a vertical, upward force of a set fraction of the body weight. Here the fraction is
-of the whole weight in the harness, wearer plus robot, since the harness carries both: the
-force is ``F = s (m_robot + m_wearer) g`` [N], vertical in the world, constant over the
-motion (a counterweight or a force-controlled winch), acting at the harness point.
+Gait rehabilitation unloads a patient with an overhead harness (a pelvic belt and a trunk
+vest hung from a spreader bar on a rope to a counterweight or a motor; Hesse et al. 1995,
+Lokomat, Andago): a vertical, upward force of a set fraction of the body weight. Here the
+fraction s is of the whole weight in the harness, wearer plus robot, since the harness
+carries both, and the force is constant over the motion (a counterweight or a
+force-controlled winch), ``F = s (m_robot + m_wearer) g`` [N].
 
-Harness point: on the pelvis (the floating base), vertically above the whole-body CoM of
-the ``standing`` posture. The support then lifts the standing body without tilting it, and
-the load it takes off the soles leaves their CoP where it was. Because the pelvis is the
-base body, the force enters the equations of motion through the six base coordinates only:
-with R the pelvis orientation and p the harness point in the pelvis frame, the generalised
-force is ``[R^T f; p x R^T f; 0_20]`` (Pinocchio's free flyer: base velocity in the base
-frame), f = (0, 0, F).
+Two attachments share it, each lifting the same fraction s of the weight it holds: the trunk
+vest on the backpack link (the spine platform, which carries the wearer's upper body,
+:mod:`solver.model.wearer_segments`) takes ``s m_upper g``, the pelvic belt on the pelvis the
+rest. Each attachment point is vertically above the CoM of the mass it holds in the
+``standing`` posture, at its link's origin height. So every actuator's static load falls
+with the same factor (1 - s): the spine's Stewart actuators as much as the legs', which a
+pelvic belt alone would leave carrying the whole upper body.
+
+The generalised force of a vertical world force f at a point x(q) of a link is J(q)^T f
+(J the point's Jacobian, LOCAL_WORLD_ALIGNED); on the pelvis, the floating base, it is
+[R^T f; p x R^T f; 0] in Pinocchio's free-flyer coordinates.
 """
 
 from __future__ import annotations
@@ -28,55 +32,100 @@ from solver.model.postures import posture
 from solver.model.robot import ExoModel
 
 GRAVITY_M_S2 = 9.81
+TRUNK_LINK = "backpack_link"  # the trunk vest's link; its subtree is the upper body
+PELVIS_LINK = "pelvis"
+
+
+@dataclass(frozen=True)
+class Attachment:
+    """One harness attachment: link (frame) name, point in its frame [m], upward force [N]."""
+
+    link: str
+    point_m: NDArray[np.float64]
+    force_n: float
+
+    def wrench_local(self, rotation: NDArray) -> NDArray[np.float64]:
+        """The attachment's wrench in its link frame at the link origin, for the link's world
+        rotation: force R^T (0, 0, F) [N], torque p x force [Nm]."""
+        force = np.asarray(rotation).T @ np.array([0.0, 0.0, self.force_n])
+        return np.concatenate([force, np.cross(self.point_m, force)])
 
 
 @dataclass(frozen=True)
 class Harness:
-    """The overhead harness of a motion: upward force [N] at a point of the pelvis [m]."""
+    """The overhead harness of a motion: its attachments (empty without support)."""
 
-    force_n: float
-    point_m: NDArray[np.float64]
+    attachments: tuple[Attachment, ...]
+
+    @property
+    def force_n(self) -> float:
+        """Total upward force [N]."""
+        return float(sum(a.force_n for a in self.attachments))
 
     @classmethod
     def of(cls, exo: ExoModel, fraction: float) -> Harness:
         """Harness carrying ``fraction`` of the total weight of ``exo`` (robot + wearer)."""
-        return cls(support_force_n(exo, fraction), harness_point_m(exo))
+        if fraction == 0.0:
+            return cls(())
+        model, data = exo.model, exo.model.createData()
+        q = posture(exo, "standing")
+        pin.centerOfMass(model, data, q, True)  # with the CoM of every subtree
+        pin.framesForwardKinematics(model, data, q)
+        trunk_joint = model.frames[model.getFrameId(TRUNK_LINK)].parentJoint
+        total, upper = float(data.mass[0]), float(data.mass[trunk_joint])
+        upper_com, com = np.array(data.com[trunk_joint]), np.array(data.com[0])
+        rest_com = (total * com - upper * upper_com) / (total - upper)
+        weight = fraction * GRAVITY_M_S2
+        return cls(
+            (
+                _attachment(exo, data, PELVIS_LINK, rest_com, weight * (total - upper)),
+                _attachment(exo, data, TRUNK_LINK, upper_com, weight * upper),
+            )
+        )
 
-    def force_in_base(self, q: NDArray) -> NDArray[np.float64]:
-        """The harness force in the pelvis frame at configuration q, R^T (0, 0, F) [N]."""
-        rotation = pin.XYZQUATToSE3(np.asarray(q[:7], dtype=float)).rotation
-        return rotation.T @ np.array([0.0, 0.0, self.force_n])
-
-    def generalized_force(self, q: NDArray, nv: int) -> NDArray[np.float64]:
-        """Generalised force (nv) at configuration q: [R^T f; p x R^T f; 0] [N, Nm]."""
-        tau = np.zeros(nv)
-        if self.force_n == 0.0:
+    def generalized_force(self, exo: ExoModel, q: NDArray) -> NDArray[np.float64]:
+        """Generalised force (nv) at configuration q: sum of J_i(q)^T f_i [N, Nm]."""
+        model = exo.model
+        tau = np.zeros(model.nv)
+        if not self.attachments:
             return tau
-        force = self.force_in_base(q)
-        tau[:3] = force
-        tau[3:6] = np.cross(self.point_m, force)
+        data = model.createData()
+        pin.computeJointJacobians(model, data, q)
+        pin.updateFramePlacements(model, data)
+        for attachment in self.attachments:
+            frame_id = exo.frame_id(attachment.link)
+            rotation = data.oMf[frame_id].rotation
+            jacobian = pin.getFrameJacobian(model, data, frame_id, pin.LOCAL)
+            tau += jacobian.T @ attachment.wrench_local(rotation)
         return tau
 
-    def base_derivative(self, q: NDArray) -> NDArray[np.float64]:
-        """d(generalised force)/d(base orientation), the 6 x 3 block on the base's angular
-        tangent: a local rotation dtheta turns R^T f into R^T f + (R^T f) x dtheta."""
-        linear = _skew(self.force_in_base(q))
-        return np.vstack([linear, _skew(self.point_m) @ linear])
+    def generalized_force_derivative(
+        self, exo: ExoModel, q: NDArray, step: float = 1e-6
+    ) -> NDArray[np.float64]:
+        """d(generalised force)/dq on the tangent space (nv x nv), by central differences
+        (the force moves with the pelvis and the spine only, so 12 columns are non-zero)."""
+        model = exo.model
+        result = np.zeros((model.nv, model.nv))
+        if not self.attachments:
+            return result
+        for i in range(12):
+            dq = np.zeros(model.nv)
+            dq[i] = step
+            plus = self.generalized_force(exo, pin.integrate(model, q, dq))
+            minus = self.generalized_force(exo, pin.integrate(model, q, -dq))
+            result[:, i] = (plus - minus) / (2.0 * step)
+        return result
+
+
+def _attachment(
+    exo: ExoModel, data: pin.Data, link: str, com_m: NDArray, force_n: float
+) -> Attachment:
+    """Attachment on ``link`` above the world point ``com_m``, at the link origin's height."""
+    placement = data.oMf[exo.frame_id(link)]
+    above = np.array([com_m[0], com_m[1], placement.translation[2]])
+    return Attachment(link, np.array(placement.actInv(above)), float(force_n))
 
 
 def support_force_n(exo: ExoModel, fraction: float) -> float:
     """Upward harness force [N] for a support ``fraction`` of the total weight."""
     return float(fraction) * exo.total_mass_kg() * GRAVITY_M_S2
-
-
-def harness_point_m(exo: ExoModel) -> NDArray[np.float64]:
-    """Harness point in the pelvis frame [m]: above the standing CoM, at the pelvis origin."""
-    q = posture(exo, "standing")
-    pelvis = pin.XYZQUATToSE3(q[:7])
-    point = np.array(pelvis.actInv(exo.com_m(q)))
-    point[2] = 0.0
-    return point
-
-
-def _skew(x: NDArray) -> NDArray[np.float64]:
-    return np.array([[0.0, -x[2], x[1]], [x[2], 0.0, -x[0]], [-x[1], x[0], 0.0]])

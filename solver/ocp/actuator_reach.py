@@ -13,7 +13,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from solver.errors import Infeasible
-from solver.hybrid import ActuatorOutOfRange, shared_hybrid_model
+from solver.hybrid import ActuatorOutOfRange, shared_kinematic_model
 from solver.model import ExoModel
 
 
@@ -23,7 +23,7 @@ def check_actuator_reach(exo: ExoModel, q: NDArray[np.float64], what: str) -> No
     ``what`` describes the requested motion and posture for the message.
     """
     try:
-        shared_hybrid_model(exo).actuator_positions(np.asarray(q[7:], dtype=float))
+        shared_kinematic_model(exo).actuator_positions(np.asarray(q[7:], dtype=float))
     except ActuatorOutOfRange as error:
         raise Infeasible(
             f"{error.actuator} range [{error.lower:g}, {error.upper:g}] (Table I)",

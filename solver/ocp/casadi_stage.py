@@ -16,6 +16,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from solver import symbolic
+from solver.model.harness import Harness
 from solver.model.joint_groups import joint_group
 from solver.model.support import convex_hull
 from solver.ocp import casadi_terms
@@ -24,7 +25,7 @@ from solver.ocp.casadi_terms import SymbolicModel, slot_cost, slot_values, slots
 from solver.ocp.problem import Problem
 from solver.ocp.schedule import BOTH_FEET
 from solver.ocp.stages import Stage
-from solver.symbolic import FrameContact, contact_residuals
+from solver.symbolic import FrameContact, contact_residuals, frame_placement_function
 from solver.symbolic.joints import read_tree
 
 STATIC_MARGIN_M = 0.005  # CoM margin inside the double-support polygon
@@ -86,6 +87,7 @@ def _cache_key(problem: Problem, contacts: tuple[str, ...]) -> str:
         float(params.friction_coefficient),
         float(params.friction_share),
         float(params.cop_margin_m),
+        float(params.body_weight_support),
         dims.sole_length_m,
         dims.sole_width_m,
         tuple(weights.contact_wrench_scale()),
@@ -151,7 +153,7 @@ class StageFunction:
             [FrameContact(name) for name in self.contacts],
             "floating_base",
         )
-        rows = [sym.difference(sym.integrate(q0, v1 * dt), q1), dynamics]
+        rows = [sym.difference(sym.integrate(q0, v1 * dt), q1), dynamics - self._harness(sym, q0)]
         holds, lands = [], []
         for i, name in enumerate(self.contacts):
             ref = p[offset + 12 * i : offset + 12 * i + 12]
@@ -169,6 +171,23 @@ class StageFunction:
         cost += 0.5 * ca.sum1(scale * (lam - references) ** 2)
         cost += 0.5 * problem.weights.smoothness * ca.sumsqr((v1 - v0) / dt)
         return ca.vertcat(*rows), cost
+
+    def _harness(self, sym: SymbolicModel, q: ca.SX) -> ca.SX:
+        """The harness's generalised force at q (:mod:`solver.model.harness`), so eq. (2)
+        reads M a + b = S^T tau + J^T lambda + tau_h: tau_h = d/d(delta) of the work
+        sum_i F_i z_i(q (+) delta) at delta = 0, z_i the height of attachment point i."""
+        exo = self.problem.exo
+        harness = Harness.of(exo, float(self.problem.params.body_weight_support))
+        if not harness.attachments:
+            return ca.SX.zeros(sym.nv, 1)
+        delta = ca.SX.sym("delta", sym.nv)
+        moved = sym.integrate(q, delta)
+        work = 0
+        for attachment in harness.attachments:
+            rotation, position = frame_placement_function(exo.model, attachment.link)(moved)
+            height = position[2] + rotation[2, :] @ ca.DM(attachment.point_m)
+            work += attachment.force_n * height
+        return ca.substitute(ca.gradient(work, delta), delta, ca.DM.zeros(sym.nv, 1))
 
     def _swinging(self) -> tuple[str, ...]:
         return tuple(name for name in BOTH_FEET if name not in self.contacts)

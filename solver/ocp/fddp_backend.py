@@ -17,6 +17,7 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from solver.errors import JobCancelled
+from solver.model import ExoModel
 from solver.model.harness import Harness
 from solver.ocp.assemble import assemble_trajectory, check_finite
 from solver.ocp.costs import Term
@@ -48,31 +49,31 @@ STOP_THRESHOLD = 1e-3
 class HarnessActuation(crocoddyl.ActuationModelAbstract):
     """Floating-base actuation plus the harness's generalised force (body-weight support).
 
-    tau = [0_6; u] + tau_h(q), tau_h = [R^T f; p x R^T f; 0] (:mod:`solver.model.harness`):
+    tau = [0_6; u] + tau_h(q), tau_h = sum_i J_i(q)^T f_i (:mod:`solver.model.harness`):
     the support is a known external force, and Crocoddyl's contact dynamics take the
     generalised force from the actuation model, so it enters eq. (5) here, with its
-    derivative on the base orientation.
+    derivative on the pelvis and spine coordinates (central differences).
     """
 
-    def __init__(self, state: crocoddyl.StateMultibody, harness: Harness):
+    def __init__(self, state: crocoddyl.StateMultibody, exo: ExoModel, harness: Harness):
         super().__init__(state, state.nv - 6)
-        self.harness = harness
+        self.exo, self.harness = exo, harness
         self.nq, self.nv = state.nq, state.nv
 
     def calc(self, data, x, u=None) -> None:
-        tau = self.harness.generalized_force(x[: self.nq], self.nv)
+        tau = self.harness.generalized_force(self.exo, x[: self.nq])
         if u is not None:
             tau[6:] += u
         data.tau[:] = tau
 
     def calcDiff(self, data, x, u=None) -> None:
         dtau_dx = np.zeros((self.nv, 2 * self.nv))
-        dtau_dx[:6, 3:6] = self.harness.base_derivative(x[: self.nq])
+        dtau_dx[:, : self.nv] = self.harness.generalized_force_derivative(self.exo, x[: self.nq])
         data.dtau_dx[:, :] = dtau_dx
         data.dtau_du[:, :] = np.vstack([np.zeros((6, self.nu)), np.eye(self.nu)])
 
     def commands(self, data, x, tau) -> None:
-        data.u[:] = tau[6:] - self.harness.generalized_force(x[: self.nq], self.nv)[6:]
+        data.u[:] = tau[6:] - self.harness.generalized_force(self.exo, x[: self.nq])[6:]
 
     def torqueTransform(self, data, x, u) -> None:
         data.Mtau[:, :] = np.vstack([np.zeros((6, self.nu)), np.eye(self.nu)]).T
@@ -87,7 +88,7 @@ class _Builder:
         self.state = crocoddyl.StateMultibody(problem.exo.model)
         support = float(problem.params.body_weight_support)
         self.actuation = (
-            HarnessActuation(self.state, Harness.of(problem.exo, support))
+            HarnessActuation(self.state, problem.exo, Harness.of(problem.exo, support))
             if support > 0.0
             else crocoddyl.ActuationModelFloatingBase(self.state)
         )

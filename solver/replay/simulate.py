@@ -107,18 +107,17 @@ class _Run:
         self.anchors: dict[int, NDArray] = {}
         self.fell_at: float | None = None
         self.harness = Harness.of(exo, float(traj.params.get("body_weight_support", 0.0)))
-        self.pelvis = scene.model.body("pelvis").id
+        self.harness_bodies = [(scene.model.body(a.link).id, a) for a in self.harness.attachments]
 
     def _apply_harness(self) -> None:
-        """The harness force (world z) at its pelvis point, as MuJoCo's applied wrench about
-        the pelvis CoM."""
-        if self.harness.force_n == 0.0:
-            return
-        data, body = self.data, self.pelvis
-        point = data.xpos[body] + data.xmat[body].reshape(3, 3) @ self.harness.point_m
-        force = np.array([0.0, 0.0, self.harness.force_n])
-        data.xfrc_applied[body, :3] = force
-        data.xfrc_applied[body, 3:] = np.cross(point - data.xipos[body], force)
+        """Each harness force (world z) at its point, as MuJoCo's applied wrench about the
+        body's CoM."""
+        data = self.data
+        for body, attachment in self.harness_bodies:
+            point = data.xpos[body] + data.xmat[body].reshape(3, 3) @ attachment.point_m
+            force = np.array([0.0, 0.0, attachment.force_n])
+            data.xfrc_applied[body, :3] = force
+            data.xfrc_applied[body, 3:] = np.cross(point - data.xipos[body], force)
 
     def advance(self, q_from: NDArray, q_to: NDArray, v_ref: NDArray, tau: NDArray, steps: int):
         """Integrate ``steps`` time steps tracking the joint segment q_from -> q_to."""

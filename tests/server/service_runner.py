@@ -51,7 +51,9 @@ def _lock_database_for(seconds: float) -> None:
     locked.wait(5)
 
 
-def check_params(kind: str, params: dict[str, Any]) -> None:
+def check_params(
+    kind: str, params: dict[str, Any], *, wearer: dict[str, float] | None = None
+) -> None:
     """The synchronous check of ``POST /motions``: ``reject`` names a field to refuse."""
     if params.get("reject"):
         raise InvalidParameters(str(params["reject"]), f"rejected for {kind} by the test checker")

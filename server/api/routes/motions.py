@@ -13,6 +13,7 @@ from server.api.routes.jobs import job_public
 from server.api.schemas.common import ERROR_RESPONSES, MAX_ID, ErrorPublic, PathId
 from server.api.schemas.jobs import JobPublic
 from server.api.schemas.motions import MotionCreate, MotionPublic
+from server.db.sessions import Database
 from server.errors import TooManyJobs
 from server.models import Job, JobState, MotionRequest, User
 from server.motion_params import invalid_field
@@ -42,9 +43,16 @@ def _public(job: Job) -> MotionPublic:
     )
 
 
-def _check_params(request: Request, body: MotionCreate) -> None:
+def _wearer_of(db: Database, user: User, patient_id: int) -> dict[str, float]:
+    """The patient's wearer (404 if not the caller's patient), read before the write
+    transaction so the feasibility check holds no lock."""
+    with db.transaction("read") as session:
+        return access.patient_for(session, user, patient_id).wearer
+
+
+def _check_params(request: Request, body: MotionCreate, wearer: dict[str, float]) -> None:
     try:
-        request.app.state.params_checker(body.type.value, dict(body.params))
+        request.app.state.params_checker(body.type.value, dict(body.params), wearer=wearer)
     except Exception as error:  # a checker's InvalidParameters becomes a 422; others propagate
         bad = invalid_field(error)
         if bad is None:
@@ -85,11 +93,13 @@ def create_motion(
 ) -> MotionPublic:
     """Request a motion for one of the caller's patients; its job is queued at once.
 
-    ``params`` are checked first by the solver's own parser (``Settings.params_checker``):
-    bad ones answer 422 naming the parameter, and nothing is queued. A user with
+    ``params`` are checked first by the solver's own parser (``Settings.params_checker``)
+    with the patient as wearer: bad ones, and a ``body_weight_support`` too low for the
+    patient (the message names the Table I actuator that binds), answer 422 naming the
+    parameter, and nothing is queued. A user with
     ``max_active_jobs_per_user`` jobs queued or running gets 429.
     """
-    _check_params(request, body)
+    _check_params(request, body, _wearer_of(db, user, body.patient_id))
     with db.transaction("write") as session:
         access.patient_for(session, user, body.patient_id)
         _check_job_quota(session, user, settings.max_active_jobs_per_user)

@@ -51,12 +51,15 @@ def sole_wrenches_local(exo: ExoModel, traj: Trajectory, k: int) -> dict[str, np
 def external_wrenches(
     exo: ExoModel, traj: Trajectory, k: int, harness: Harness
 ) -> dict[str, np.ndarray]:
-    """Sole wrenches of interval k (LOCAL) and, with a support, the harness's wrench on the
-    pelvis (LOCAL, at the pelvis origin)."""
+    """Sole wrenches of interval k and, with a support, the harness's on the pelvis and the
+    backpack link (:mod:`solver.model.harness`), each LOCAL at its frame's origin."""
     wrenches = sole_wrenches_local(exo, traj, k)
-    if harness.force_n != 0.0:
-        force = harness.force_in_base(traj.q[k])
-        wrenches["pelvis"] = np.concatenate([force, np.cross(harness.point_m, force)])
+    if harness.attachments:
+        data = exo.model.createData()
+        pin.framesForwardKinematics(exo.model, data, traj.q[k])
+        for attachment in harness.attachments:
+            rotation = data.oMf[exo.frame_id(attachment.link)].rotation
+            wrenches[attachment.link] = attachment.wrench_local(rotation)
     return wrenches
 
 

@@ -73,7 +73,7 @@ def dynamics_residual(exo: ExoModel, traj: Trajectory) -> NDArray[np.float64]:
         q, v = traj.q[k], traj.v[k]
         generalized = pin.rnea(model, data, q, v, traj.a[k]).copy()
         generalized[6:] -= traj.tau[k]
-        generalized -= harness.generalized_force(q, model.nv)
+        generalized -= harness.generalized_force(exo, q)
         pin.computeJointJacobians(model, data, q)
         pin.updateFramePlacements(model, data)
         for index, frame_id in enumerate(ids):
