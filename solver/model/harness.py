@@ -83,38 +83,30 @@ class Harness:
             )
         )
 
+    def point_mass_model(self, exo: ExoModel) -> pin.Model:
+        """``exo``'s kinematic tree carrying only a point mass F_i / g at each attachment.
+
+        The generalised force of an upward world force F at a point is J^T (F e_z): the
+        torque that holds a point mass F / g against gravity. So Pinocchio's generalised
+        gravity of this model is tau_h(q), and its gravity derivatives are d tau_h / dq.
+        """
+        model = exo.model.copy()
+        for joint in range(len(model.inertias)):
+            model.inertias[joint] = pin.Inertia.Zero()
+        for attachment in self.attachments:
+            frame = model.frames[exo.frame_id(attachment.link)]
+            point = frame.placement.act(attachment.point_m)
+            mass = pin.Inertia(attachment.force_n / GRAVITY_M_S2, point, np.zeros((3, 3)))
+            model.inertias[frame.parentJoint] = model.inertias[frame.parentJoint] + mass
+        model.gravity = pin.Motion(np.array([0.0, 0.0, -GRAVITY_M_S2, 0.0, 0.0, 0.0]))
+        return model
+
     def generalized_force(self, exo: ExoModel, q: NDArray) -> NDArray[np.float64]:
         """Generalised force (nv) at configuration q: sum of J_i(q)^T f_i [N, Nm]."""
-        model = exo.model
-        tau = np.zeros(model.nv)
         if not self.attachments:
-            return tau
-        data = model.createData()
-        pin.computeJointJacobians(model, data, q)
-        pin.updateFramePlacements(model, data)
-        for attachment in self.attachments:
-            frame_id = exo.frame_id(attachment.link)
-            rotation = data.oMf[frame_id].rotation
-            jacobian = pin.getFrameJacobian(model, data, frame_id, pin.LOCAL)
-            tau += jacobian.T @ attachment.wrench_local(rotation)
-        return tau
-
-    def generalized_force_derivative(
-        self, exo: ExoModel, q: NDArray, step: float = 1e-6
-    ) -> NDArray[np.float64]:
-        """d(generalised force)/dq on the tangent space (nv x nv), by central differences
-        (the force moves with the pelvis and the spine only, so 12 columns are non-zero)."""
-        model = exo.model
-        result = np.zeros((model.nv, model.nv))
-        if not self.attachments:
-            return result
-        for i in range(12):
-            dq = np.zeros(model.nv)
-            dq[i] = step
-            plus = self.generalized_force(exo, pin.integrate(model, q, dq))
-            minus = self.generalized_force(exo, pin.integrate(model, q, -dq))
-            result[:, i] = (plus - minus) / (2.0 * step)
-        return result
+            return np.zeros(exo.model.nv)
+        model = self.point_mass_model(exo)
+        return pin.computeGeneralizedGravity(model, model.createData(), q).copy()
 
 
 def _attachment(

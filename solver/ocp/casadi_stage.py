@@ -19,13 +19,14 @@ from solver import symbolic
 from solver.model.harness import Harness
 from solver.model.joint_groups import joint_group
 from solver.model.support import convex_hull
-from solver.ocp import casadi_terms
+from solver.ocp import casadi_terms, harness_terms
 from solver.ocp.casadi_cache import FunctionCache, package_digest, source_digest
 from solver.ocp.casadi_terms import SymbolicModel, slot_cost, slot_values, slots
+from solver.ocp.harness_terms import harness_force
 from solver.ocp.problem import Problem
 from solver.ocp.schedule import BOTH_FEET
 from solver.ocp.stages import Stage
-from solver.symbolic import FrameContact, contact_residuals, frame_placement_function
+from solver.symbolic import FrameContact, contact_residuals
 from solver.symbolic.joints import read_tree
 
 STATIC_MARGIN_M = 0.005  # CoM margin inside the double-support polygon
@@ -95,7 +96,9 @@ def _cache_key(problem: Problem, contacts: tuple[str, ...]) -> str:
         MAX_PLANES,
         ca.__version__,
     )
-    code = source_digest(sys.modules[__name__], casadi_terms) + package_digest(symbolic)
+    code = source_digest(sys.modules[__name__], casadi_terms, harness_terms) + package_digest(
+        symbolic
+    )
     return f"{problem.exo.identity}|{constants!r}|{code}"
 
 
@@ -153,7 +156,7 @@ class StageFunction:
             [FrameContact(name) for name in self.contacts],
             "floating_base",
         )
-        rows = [sym.difference(sym.integrate(q0, v1 * dt), q1), dynamics - self._harness(sym, q0)]
+        rows = [sym.difference(sym.integrate(q0, v1 * dt), q1), dynamics - self._harness(q0)]
         holds, lands = [], []
         for i, name in enumerate(self.contacts):
             ref = p[offset + 12 * i : offset + 12 * i + 12]
@@ -172,22 +175,11 @@ class StageFunction:
         cost += 0.5 * problem.weights.smoothness * ca.sumsqr((v1 - v0) / dt)
         return ca.vertcat(*rows), cost
 
-    def _harness(self, sym: SymbolicModel, q: ca.SX) -> ca.SX:
-        """The harness's generalised force at q (:mod:`solver.model.harness`), so eq. (2)
-        reads M a + b = S^T tau + J^T lambda + tau_h: tau_h = d/d(delta) of the work
-        sum_i F_i z_i(q (+) delta) at delta = 0, z_i the height of attachment point i."""
-        exo = self.problem.exo
-        harness = Harness.of(exo, float(self.problem.params.body_weight_support))
-        if not harness.attachments:
-            return ca.SX.zeros(sym.nv, 1)
-        delta = ca.SX.sym("delta", sym.nv)
-        moved = sym.integrate(q, delta)
-        work = 0
-        for attachment in harness.attachments:
-            rotation, position = frame_placement_function(exo.model, attachment.link)(moved)
-            height = position[2] + rotation[2, :] @ ca.DM(attachment.point_m)
-            work += attachment.force_n * height
-        return ca.substitute(ca.gradient(work, delta), delta, ca.DM.zeros(sym.nv, 1))
+    def _harness(self, q: ca.SX) -> ca.SX:
+        """The harness's generalised force at q (:mod:`solver.ocp.harness_terms`), so
+        eq. (2) reads M a + b = S^T tau + J^T lambda + tau_h."""
+        support = float(self.problem.params.body_weight_support)
+        return harness_force(self.problem.exo, Harness.of(self.problem.exo, support), q)
 
     def _swinging(self) -> tuple[str, ...]:
         return tuple(name for name in BOTH_FEET if name not in self.contacts)

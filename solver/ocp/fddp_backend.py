@@ -51,32 +51,40 @@ class HarnessActuation(crocoddyl.ActuationModelAbstract):
 
     tau = [0_6; u] + tau_h(q), tau_h = sum_i J_i(q)^T f_i (:mod:`solver.model.harness`):
     the support is a known external force, and Crocoddyl's contact dynamics take the
-    generalised force from the actuation model, so it enters eq. (5) here, with its
-    derivative on the pelvis and spine coordinates (central differences).
+    generalised force from the actuation model, so it enters eq. (5) here. tau_h and its
+    derivative are Pinocchio's generalised gravity (and its derivatives) of the harness's
+    point-mass model (``Harness.point_mass_model``).
     """
 
     def __init__(self, state: crocoddyl.StateMultibody, exo: ExoModel, harness: Harness):
         super().__init__(state, state.nv - 6)
-        self.exo, self.harness = exo, harness
+        self.model = harness.point_mass_model(exo)
+        self.data = self.model.createData()
         self.nq, self.nv = state.nq, state.nv
+        self.selection = np.vstack([np.zeros((6, self.nu)), np.eye(self.nu)])
+
+    def _force(self, x: NDArray) -> NDArray:
+        return pin.computeGeneralizedGravity(self.model, self.data, x[: self.nq])
 
     def calc(self, data, x, u=None) -> None:
-        tau = self.harness.generalized_force(self.exo, x[: self.nq])
+        tau = self._force(x).copy()
         if u is not None:
             tau[6:] += u
         data.tau[:] = tau
 
     def calcDiff(self, data, x, u=None) -> None:
         dtau_dx = np.zeros((self.nv, 2 * self.nv))
-        dtau_dx[:, : self.nv] = self.harness.generalized_force_derivative(self.exo, x[: self.nq])
+        dtau_dx[:, : self.nv] = pin.computeGeneralizedGravityDerivatives(
+            self.model, self.data, x[: self.nq]
+        )
         data.dtau_dx[:, :] = dtau_dx
-        data.dtau_du[:, :] = np.vstack([np.zeros((6, self.nu)), np.eye(self.nu)])
+        data.dtau_du[:, :] = self.selection
 
     def commands(self, data, x, tau) -> None:
-        data.u[:] = tau[6:] - self.harness.generalized_force(self.exo, x[: self.nq])[6:]
+        data.u[:] = tau[6:] - self._force(x)[6:]
 
     def torqueTransform(self, data, x, u) -> None:
-        data.Mtau[:, :] = np.vstack([np.zeros((6, self.nu)), np.eye(self.nu)]).T
+        data.Mtau[:, :] = self.selection.T
 
 
 class _Builder:
