@@ -1,0 +1,90 @@
+"""The harness force: its size, its split, and three independent computations of it."""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+import pinocchio as pin
+import pytest
+from wearer_grid import exo_of
+
+from solver.model import posture
+from solver.model.harness import GRAVITY_M_S2, Harness
+from solver.ocp.harness_terms import harness_force
+
+
+@pytest.fixture(scope="module")
+def exo():
+    return exo_of(1.75, 70.0)
+
+
+def _moved(exo, seed: int) -> np.ndarray:
+    """A sitting posture with every joint and the base orientation moved a little."""
+    rng = np.random.default_rng(seed)
+    dq = np.concatenate([np.zeros(3), rng.uniform(-0.2, 0.2, 3), rng.uniform(-0.05, 0.05, 20)])
+    return pin.integrate(exo.model, posture(exo, "sitting"), dq)
+
+
+def test_the_harness_lifts_its_fraction_of_the_whole_weight(exo) -> None:
+    harness = Harness.of(exo, 0.3)
+    assert harness.force_n == pytest.approx(0.3 * exo.total_mass_kg() * GRAVITY_M_S2)
+    pelvis, trunk = harness.attachments
+    # The trunk vest lifts 30 % of the upper body (backpack and the wearer's trunk, head, arms).
+    model, data = exo.model, exo.model.createData()
+    pin.computeSubtreeMasses(model, data)
+    upper = data.mass[model.frames[exo.frame_id("backpack_link")].parentJoint]
+    assert trunk.force_n == pytest.approx(0.3 * upper * GRAVITY_M_S2)
+    assert pelvis.link == "pelvis" and trunk.link == "backpack_link"
+    assert Harness.of(exo, 0.0).attachments == ()
+
+
+def test_standing_the_harness_acts_above_the_centre_of_mass(exo) -> None:
+    """The net support passes through the standing CoM: the soles keep their CoP."""
+    q = posture(exo, "standing")
+    harness = Harness.of(exo, 0.4)
+    moment = np.zeros(3)
+    com = exo.com_m(q)
+    for attachment in harness.attachments:
+        point = exo.frame_placement(q, attachment.link).act(attachment.point_m)
+        moment += np.cross(point - com, [0.0, 0.0, attachment.force_n])
+    assert np.abs(moment).max() < 1e-9
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_generalised_force_is_j_transpose_f_in_pinocchio_and_casadi(exo, seed: int) -> None:
+    q = _moved(exo, seed)
+    harness = Harness.of(exo, 0.35)
+    model, data = exo.model, exo.model.createData()
+    pin.computeJointJacobians(model, data, q)
+    pin.updateFramePlacements(model, data)
+    expected = np.zeros(model.nv)
+    for attachment in harness.attachments:
+        frame = exo.frame_id(attachment.link)
+        point = data.oMf[frame].act(attachment.point_m)
+        jacobian = pin.getFrameJacobian(model, data, frame, pin.LOCAL_WORLD_ALIGNED)[:3]
+        lever = point - data.oMf[frame].translation
+        jacobian_point = (
+            jacobian
+            - pin.skew(lever)
+            @ pin.getFrameJacobian(model, data, frame, pin.LOCAL_WORLD_ALIGNED)[3:]
+        )
+        expected += jacobian_point.T @ np.array([0.0, 0.0, attachment.force_n])
+    assert np.allclose(harness.generalized_force(exo, q), expected, atol=1e-9)
+    symbol = ca.SX.sym("q", model.nq)
+    function = ca.Function("harness", [symbol], [harness_force(exo, harness, symbol)])
+    assert np.allclose(np.array(function(q)).ravel(), expected, atol=1e-9)
+    assert np.abs(expected[12:]).max() == 0.0  # the legs carry none of it directly
+
+
+def test_the_fddp_derivative_matches_finite_differences(exo) -> None:
+    q = _moved(exo, 2)
+    harness = Harness.of(exo, 0.35)
+    model = harness.point_mass_model(exo)
+    derivative = pin.computeGeneralizedGravityDerivatives(model, model.createData(), q)
+    step = 1e-6
+    columns = []
+    for direction in np.eye(exo.model.nv):
+        plus = harness.generalized_force(exo, pin.integrate(exo.model, q, step * direction))
+        minus = harness.generalized_force(exo, pin.integrate(exo.model, q, -step * direction))
+        columns.append((plus - minus) / (2 * step))
+    assert np.allclose(derivative, np.column_stack(columns), atol=1e-5)
