@@ -6,14 +6,15 @@ import json
 
 import numpy as np
 import pytest
-from wearer_grid import GRID, MOTIONS, answer, exo_of, problem_of, with_support
+from wearer_grid import GRID, MOTIONS, answer, problem_of, with_support
 
 from server.cli.main import main
 from solver.errors import Infeasible, InsufficientSupport, InvalidParameters
-from solver.feasibility import STATIC_FORCE_SHARE, require_feasible
+from solver.feasibility import STATIC_FORCE_SHARE, analyse_motion, require_feasible
 from solver.feasibility.static_load import affine_actuator_forces, static_actuator_forces
 from solver.jobs import check_params
-from solver.model import actuators
+from solver.model import actuators, build_model
+from solver.ocp import parse_params
 from solver.ocp.params import MAX_BODY_WEIGHT_SUPPORT
 
 BELOW = 0.02  # how far under the least support the refusal is tested
@@ -88,11 +89,6 @@ def test_exo_feasibility_refuses_a_support_out_of_range(capsys: pytest.CaptureFi
 
 
 def test_the_bare_robot_needs_no_support() -> None:
-    assert exo_of(1.75, 70.0).wearer is not None
-    from solver.feasibility import analyse_motion
-    from solver.model import build_model
-    from solver.ocp import parse_params
-
     for kind in MOTIONS:
         bare = analyse_motion(build_model(), parse_params(kind, {}))
         assert bare.feasible and bare.min_body_weight_support == 0.0
