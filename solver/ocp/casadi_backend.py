@@ -23,8 +23,9 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from solver.errors import Infeasible, JobCancelled
+from solver.errors import Infeasible, JobCancelled, SolverFailed
 from solver.ocp.assemble import assemble_trajectory
+from solver.ocp.casadi_actuators import EXACT_TOLERANCE, MAX_ROUNDS, exact_excess
 from solver.ocp.casadi_cache import FunctionCache
 from solver.ocp.casadi_stage import StageFunction, node_support_planes
 from solver.ocp.casadi_terms import SymbolicModel, slot_cost, slot_values, slots
@@ -438,15 +439,48 @@ def solve_casadi(
     constrained problem locally infeasible; SolverFailed naming the constraint group if the
     returned point violates a hard constraint by more than HARD_TOLERANCE (e.g. after
     Maximum_Iterations_Exceeded); JobCancelled if asked to stop. A point within the
-    tolerance that IPOPT did not call optimal is returned with converged False.
+    tolerance that IPOPT did not call optimal is returned with converged False. The Table I
+    actuator rows are linearised about the warm start (:mod:`solver.ocp.casadi_actuators`)
+    and transcribed again around the solution while the exact loop closures exceed them
+    (at most MAX_ROUNDS solves; SolverFailed if still exceeded).
     """
     fraction_start = 0.0
     if warm is None:
         warm = fddp_warm_start(problem, on_iteration, should_cancel)
         fraction_start = WARM_START_SHARE
+    cache = FunctionCache(cache_dir)
+    rounds = 0
+    while True:
+        rounds += 1
+        trajectory = _solve_around(
+            problem, warm, cache, on_iteration, should_cancel, fraction_start
+        )
+        excess = exact_excess(problem.exo, trajectory.q, trajectory.v, trajectory.tau)
+        if excess <= EXACT_TOLERANCE or rounds == MAX_ROUNDS:
+            break
+        warm = trajectory  # the actuator rows are transcribed again around this solution
+    trajectory.stats.extra.update(actuator_rounds=rounds, actuator_exact_excess=excess)
+    if excess > EXACT_TOLERANCE:
+        raise SolverFailed(
+            "casadi",
+            f"the Table I actuator rows, linearised {MAX_ROUNDS} times, still leave "
+            f"{excess:.3g} (m, rad, N or Nm) of excess at the exact loop closures",
+        )
+    return trajectory
+
+
+def _solve_around(
+    problem: Problem,
+    warm: Trajectory,
+    cache: FunctionCache,
+    on_iteration: Callable[[Progress], None] | None,
+    should_cancel: Callable[[], bool] | None,
+    fraction_start: float,
+) -> Trajectory:
+    """One IPOPT solve of the transcription around ``warm`` (see :func:`solve_casadi`)."""
     check_cancel(should_cancel)
     build_start = time.perf_counter()
-    nlp = _Transcription(problem, warm, FunctionCache(cache_dir))
+    nlp = _Transcription(problem, warm, cache)
     check_cancel(should_cancel)
     lbx, ubx, x0, x_groups = nlp.bounds()
     lbg, ubg, g_groups = nlp.constraint_bounds()

@@ -19,7 +19,10 @@ from solver import symbolic
 from solver.model.harness import Harness
 from solver.model.joint_groups import joint_group
 from solver.model.support import convex_hull
-from solver.ocp import casadi_terms, harness_terms
+from solver.ocp import casadi_actuators, casadi_terms, harness_terms
+from solver.ocp.casadi_actuators import PARAMETERS as ACTUATOR_PARAMS
+from solver.ocp.casadi_actuators import limits as actuator_limits
+from solver.ocp.casadi_actuators import linearisation
 from solver.ocp.casadi_cache import FunctionCache, package_digest, source_digest
 from solver.ocp.casadi_terms import SymbolicModel, slot_cost, slot_values, slots
 from solver.ocp.harness_terms import harness_force
@@ -96,9 +99,9 @@ def _cache_key(problem: Problem, contacts: tuple[str, ...]) -> str:
         MAX_PLANES,
         ca.__version__,
     )
-    code = source_digest(sys.modules[__name__], casadi_terms, harness_terms) + package_digest(
-        symbolic
-    )
+    code = source_digest(
+        sys.modules[__name__], casadi_terms, harness_terms, casadi_actuators
+    ) + package_digest(symbolic)
     return f"{problem.exo.identity}|{constants!r}|{code}"
 
 
@@ -122,7 +125,9 @@ class StageFunction:
         nq, nv, nc = model.nq, model.nv, len(contacts)
         self.layout = slots(nq, nv)
         self.nz, self.nu = 2 * nv, 20 + 6 * nc
-        self.np = 2 * nq + sum(s.size for s in self.layout) + 18 * nc + 3 * MAX_PLANES
+        self.np = (
+            2 * nq + sum(s.size for s in self.layout) + 18 * nc + 3 * MAX_PLANES + ACTUATOR_PARAMS
+        )
         self.key = _cache_key(problem, contacts)
         self.function = cache.get(self.key + "|stage", self._build)
         self._hessian: ca.Function | None = None
@@ -165,10 +170,12 @@ class StageFunction:
             lands.append(sym.placement_error(q0, name, rotation, position))
         rows += holds + lands + self._contact_limits(lam)
         nc = len(self.contacts)
-        planes = ca.reshape(p[offset + 18 * nc :], MAX_PLANES, 3)
+        planes_at = offset + 18 * nc
+        planes = ca.reshape(p[planes_at : planes_at + 3 * MAX_PLANES], MAX_PLANES, 3)
         rows.append(planes[:, :2] @ sym.com_position(q1)[:2] - planes[:, 2])
         rows.append((v1[6:] - v0[6:]) / dt)
         rows += [self._sole_corner_heights(sym, q1, name) for name in self._swinging()]
+        rows += self._actuator_rows(z1, tau, p[planes_at + 3 * MAX_PLANES :])
         references = p[offset + 12 * nc : offset + 18 * nc]
         scale = ca.DM(np.tile(problem.weights.contact_wrench_scale(), nc))
         cost += 0.5 * ca.sum1(scale * (lam - references) ** 2)
@@ -180,6 +187,18 @@ class StageFunction:
         eq. (2) reads M a + b = S^T tau + J^T lambda + tau_h."""
         support = float(self.problem.params.body_weight_support)
         return harness_force(self.problem.exo, Harness.of(self.problem.exo, support), q)
+
+    def _actuator_rows(self, z1: ca.SX, tau: ca.SX, linear: ca.SX) -> list[ca.SX]:
+        """Table I rows through the linearised loop closures (:mod:`casadi_actuators`):
+        actuator positions and speeds at node k+1, forces over the interval."""
+        nv = self.problem.exo.model.nv
+        position, jacobian = linear[:20], ca.reshape(linear[20:420], 20, 20)
+        force_map = ca.reshape(linear[420:820], 20, 20)
+        return [
+            position + jacobian @ z1[6:nv],
+            jacobian @ z1[nv + 6 :],
+            force_map @ tau,
+        ]
 
     def _swinging(self) -> tuple[str, ...]:
         return tuple(name for name in BOTH_FEET if name not in self.contacts)
@@ -272,12 +291,18 @@ class StageFunction:
         groups += ["swinging sole above the floor"] * swinging
         lower.append(np.zeros(swinging))
         upper.append(np.full(swinging, np.inf))
+        act_lower, act_upper, act_speed, act_force = actuator_limits()
+        groups += ["actuator range (Table I)"] * 20 + ["actuator speed (Table I)"] * 20
+        groups += ["actuator force (Table I)"] * 20
+        lower += [act_lower, -act_speed, -act_force]
+        upper += [act_upper, act_speed, act_force]
         return Rows(tuple(groups), np.concatenate(lower), np.concatenate(upper))
 
     def parameters(
         self, stage: Stage, q_ws0: NDArray, q_ws1: NDArray, neutral_x: NDArray, planes: NDArray
     ) -> NDArray:
-        """Numeric parameter vector of one interval."""
+        """Numeric parameter vector of one interval (the actuator rows linearised about the
+        warm-start nodes q_ws0, q_ws1)."""
         refs = [
             np.concatenate(
                 [
@@ -296,6 +321,7 @@ class StageFunction:
                 *refs,
                 *wrenches,
                 planes.ravel(order="F"),
+                linearisation(self.problem.exo, q_ws0, q_ws1),
             ]
         )
 

@@ -1,0 +1,91 @@
+"""Table I actuator limits inside the casadi OCP, through the explicit loop closures.
+
+Formulation: the compiled resolution with its derivatives (``solver.hybrid``), linearised
+about the transcription's own warm start and re-linearised until the exact map agrees.
+Each node's joints are y = y_ws + dy (the transcription's variables are the deviation from
+the warm start), so with a = act(y_ws) and G_a = d act / dy at y_ws, the rows
+
+    lower <= a + G_a dy <= upper          (positions, Table I range, node k+1)
+    |G_a yd| <= v_max                     (speeds, node k+1)
+    |G_a(y_k)^-T tau_k| <= F_max          (forces by virtual power, interval k)
+
+are linear in the variables, so they add nothing to the Lagrangian Hessian and their
+Jacobian is exact; ``tau_k`` are the tree abstraction's joint torques, which carry the
+contact wrenches and the harness already, so u = G_a^-T tau is actuation-space inverse
+dynamics with the trajectory's own forces. After a solve, the exact map
+(:func:`exact_excess`) is evaluated at the solution; if it exceeds a limit the problem is
+transcribed again around that solution (at most MAX_ROUNDS times). Forces are bounded at
+FORCE_SHARE of Table I, so that the full hybrid model's inverse dynamics, which the
+validation uses (its rods' and links' own inertia differ slightly from the tree
+abstraction's), stay within Table I.
+
+Why not the other formulation (the dependent joints as variables with the implicit loop
+equations phi(q) = 0 as constraints): the hips and ankles alone add 4 x 18 = 72 dependent
+coordinates and 72 equality rows per node, the knees 12, the spine 18: about 100 extra
+variables and rows per node (the walk's 184 nodes: 18,000 more), each with the second
+derivatives of the loop kinematics in the Hessian; and the hybrid model's loops live in
+its own spanning tree (122 joints), not in the 20-joint tree the OCP's symbolic dynamics
+are built from. The linearised compiled resolution reuses the hybrid model as the
+validation does, adds 60 linear rows per interval, and converges in one or two rounds
+because the warm start (the fddp solution) is already close.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from solver.hybrid import HybridModelError, shared_kinematic_model
+from solver.model import ExoModel, actuators
+
+MAX_ROUNDS = 3
+FORCE_SHARE = 0.98
+EXACT_TOLERANCE = 1e-4  # [m, rad, m/s, rad/s, N, Nm]: what the exact check lets through
+PARAMETERS = 20 + 400 + 400  # a, G_a (node k+1), G_a^-T (node k), column-major
+
+
+def limits() -> tuple[NDArray, NDArray, NDArray, NDArray]:
+    """(lower, upper, speed, force) of the 20 actuators (Table I order)."""
+    specs = actuators()
+    return (
+        np.array([s.lower for s in specs]),
+        np.array([s.upper for s in specs]),
+        np.array([s.max_velocity for s in specs]),
+        FORCE_SHARE * np.array([s.limit for s in specs]),
+    )
+
+
+def linearisation(exo: ExoModel, q0: NDArray, q1: NDArray) -> NDArray[np.float64]:
+    """Parameters of one interval: act(y_1), G_a(y_1), G_a(y_0)^-T, flattened column-major.
+
+    Raises HybridModelError when the warm start itself is outside the actuators' reach.
+    """
+    hybrid = shared_kinematic_model(exo)
+    y0, y1 = np.asarray(q0[7:], dtype=float), np.asarray(q1[7:], dtype=float)
+    position = hybrid.actuator_positions(y1)
+    jacobian1 = hybrid.actuator_jacobian(y1)
+    force_map = np.linalg.inv(hybrid.actuator_jacobian(y0)).T
+    return np.concatenate([position, jacobian1.ravel(order="F"), force_map.ravel(order="F")])
+
+
+def exact_excess(exo: ExoModel, q: NDArray, v: NDArray, tau: NDArray) -> float:
+    """Largest excess over the rows' limits of the exact map at a solution: positions and
+    speeds at nodes 1..N, forces over the intervals; inf where the hybrid model refuses."""
+    hybrid = shared_kinematic_model(exo)
+    lower, upper, speed, force = limits()
+    worst = 0.0
+    for k in range(1, q.shape[0]):
+        y = np.asarray(q[k, 7:], dtype=float)
+        try:
+            position = hybrid.actuator_positions(y)
+            jacobian = hybrid.actuator_jacobian(y)
+            force_map = np.linalg.inv(hybrid.actuator_jacobian(q[k - 1, 7:])).T
+        except HybridModelError:
+            return float("inf")
+        excess = (
+            np.maximum(position - upper, lower - position).max(),
+            (np.abs(jacobian @ v[k, 6:]) - speed).max(),
+            (np.abs(force_map @ tau[k - 1]) - force).max(),
+        )
+        worst = max(worst, *excess)
+    return float(worst)
