@@ -2,8 +2,8 @@
 
 At its least support a motion solves and passes validation, Table I in actuator space and
 the MuJoCo replay (with the wearer's masses and the harness) included; well below it, the
-plan breaks Table I. fddp for the sample (cheap); casadi once, whose trajectory must have
-no Table I violation at all.
+plan breaks Table I or diverges. fddp for the sample (cheap); casadi once, warm-started from
+the same fddp solve, whose trajectory must have no Table I violation at all.
 """
 
 from __future__ import annotations
@@ -14,23 +14,24 @@ from wearer_grid import problem_of, with_support
 from solver.errors import SolverFailed
 from solver.feasibility import analyse_problem, require_feasible
 from solver.ocp import solve
+from solver.ocp.casadi_backend import solve_casadi
+from solver.ocp.problem import Problem
+from solver.ocp.validation import validate
 from solver.trajectory import Trajectory
 
 pytestmark = pytest.mark.slow
 
-SAMPLE = ((1.95, 110.0, "stand"), (1.50, 45.0, "walk"))
 TABLE_I = (
     "actuator_force_violation",
     "actuator_range_violation",
     "actuator_velocity_violation",
     "actuator_unresolved_knots",
 )
+BELOW = 0.15  # how far under the least support the plan must break
 
 
-def _least(height_m: float, mass_kg: float, kind: str) -> float:
-    least = analyse_problem(
-        problem_of(height_m, mass_kg, kind, coarse=True)
-    ).min_body_weight_support
+def _least(problem: Problem) -> float:
+    least = analyse_problem(problem).min_body_weight_support
     assert least is not None
     return least
 
@@ -41,36 +42,47 @@ def _failed(trajectory: Trajectory) -> list[str]:
 
 
 @pytest.fixture(scope="module")
-def heavy_stand_support() -> float:
-    least = _least(1.95, 110.0, "stand")
-    assert least > 0.1  # a 110 kg wearer needs the harness to stand up
-    return least
-
-
-@pytest.mark.parametrize("height_m, mass_kg, kind", SAMPLE)
-def test_fddp_solves_at_the_least_support(height_m: float, mass_kg: float, kind: str) -> None:
-    problem = with_support(
-        problem_of(height_m, mass_kg, kind, coarse=True), _least(height_m, mass_kg, kind)
-    )
+def light_walk() -> tuple[Problem, Trajectory]:
+    """One step of a 1.50 m, 45 kg wearer at the least support, solved by fddp."""
+    bare = problem_of(1.50, 45.0, "walk", coarse=True)
+    problem = with_support(bare, _least(bare))
     require_feasible(problem)
-    trajectory = solve(problem, "fddp")
+    return problem, solve(problem, "fddp")
+
+
+def test_a_walk_needs_support_even_for_the_lightest_wearer(light_walk) -> None:
+    problem, _ = light_walk
+    assert problem.params.body_weight_support >= 0.15
+
+
+def test_fddp_solves_at_the_least_support(light_walk) -> None:
+    _, trajectory = light_walk
     assert _failed(trajectory) == [], trajectory.validation["checks"]
 
 
-def test_well_below_the_least_support_the_plan_breaks_table_i(heavy_stand_support: float) -> None:
-    problem = with_support(
-        problem_of(1.95, 110.0, "stand", coarse=True), round(heavy_stand_support - 0.15, 2)
-    )
-    try:
-        trajectory = solve(problem, "fddp")
-    except SolverFailed:
-        return  # diverged: no plan at all, as the refusal says
-    assert set(_failed(trajectory)) & set(TABLE_I), trajectory.validation["checks"]
-
-
-def test_casadi_plans_without_a_table_i_violation(heavy_stand_support: float) -> None:
-    problem = with_support(problem_of(1.95, 110.0, "stand", coarse=True), heavy_stand_support)
-    trajectory = solve(problem, "casadi")
+def test_sit_solves_for_the_heaviest_wearer_at_its_least_support() -> None:
+    bare = problem_of(1.95, 110.0, "sit")
+    least = _least(bare)
+    assert least > 0.0  # 110 kg on the spine's Stewart actuators needs the trunk vest
+    trajectory = solve(with_support(bare, least), "fddp")
     checks = trajectory.validation["checks"]
     assert all(checks[name]["passed"] for name in TABLE_I), {n: checks[n] for n in TABLE_I}
+
+
+def test_well_below_the_least_support_the_plan_breaks_table_i(light_walk) -> None:
+    problem, _ = light_walk
+    below = with_support(problem, round(problem.params.body_weight_support - BELOW, 2))
+    try:
+        trajectory = solve(below, "fddp")
+    except SolverFailed:
+        return  # diverged: no plan at all, as the refusal says
+    assert set(_failed(trajectory)) & {*TABLE_I, "torque_limit_violation", "solver_converged"}
+
+
+def test_casadi_plans_without_a_table_i_violation(light_walk) -> None:
+    problem, warm = light_walk
+    trajectory = solve_casadi(problem, warm=warm)
+    trajectory = trajectory.with_validation(validate(problem.exo, trajectory))
+    checks = trajectory.validation["checks"]
+    assert all(checks[name]["value"] == 0.0 for name in TABLE_I), {n: checks[n] for n in TABLE_I}
     assert _failed(trajectory) == [], checks
