@@ -56,9 +56,8 @@ def main() -> None:
             what = row.get("error") or ", ".join(
                 name for name in row["table_i"] if name in row["failed"]
             )
-            print(
-                f"|  | {row['height_m']:.2f} m, {row['mass_kg']:.0f} kg {row['motion']} | {what} | | |"
-            )
+            wearer = f"{row['height_m']:.2f} m, {row['mass_kg']:.0f} kg"
+            print(f"|  | {wearer} {row['motion']} | {what} | | |")
 
 
 if __name__ == "__main__":
