@@ -27,6 +27,11 @@ COARSE = {
 }
 
 
+# The feasibility tests load the reference postures only: two steps hold every posture of
+# the default four (each foot swings once), at half the inverse-kinematics cost.
+ANALYSED = {"sit": {}, "stand": {}, "walk": {"steps": 2}}
+
+
 @cache
 def exo_of(height_m: float, mass_kg: float) -> ExoModel:
     """The model loaded with one wearer."""
@@ -35,8 +40,8 @@ def exo_of(height_m: float, mass_kg: float) -> ExoModel:
 
 @cache
 def problem_of(height_m: float, mass_kg: float, kind: str, coarse: bool = False) -> Problem:
-    """The motion's problem for a wearer, without support."""
-    values = COARSE[kind] if coarse else {}
+    """The motion's problem for a wearer, without support (``coarse``: for solving)."""
+    values = COARSE[kind] if coarse else ANALYSED[kind]
     return build_problem(exo_of(height_m, mass_kg), parse_params(kind, values))
 
 
@@ -47,5 +52,5 @@ def with_support(problem: Problem, support: float) -> Problem:
 
 @cache
 def answer(height_m: float, mass_kg: float, kind: str, support: float = 0.0) -> Feasibility:
-    """The feasibility answer for a wearer, motion and support (default motion)."""
+    """The feasibility answer for a wearer, motion and support."""
     return analyse_problem(with_support(problem_of(height_m, mass_kg, kind), support))
