@@ -276,6 +276,13 @@ class HybridModel:
         self.resolve(y, yd)
         return self._resolve.outputs["act_d"].copy()
 
+    def actuator_map(self, y: object) -> tuple[np.ndarray, np.ndarray]:
+        """(actuator positions, d(actuator positions)/dy) without the Table I range check:
+        an optimiser linearising about a point slightly past a stroke needs the excess."""
+        self.resolve(y, check_actuators=False)
+        outputs = self._resolve
+        return outputs.outputs["act"].copy(), outputs.matrix("G")[self.actuated_index, :].copy()
+
     def actuator_jacobian(self, y: object) -> np.ndarray:
         """d(actuator positions)/dy, 20 x 20, block-diagonal over S1..S7."""
         self.resolve(y)

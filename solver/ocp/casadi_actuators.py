@@ -58,13 +58,13 @@ def limits() -> tuple[NDArray, NDArray, NDArray, NDArray]:
 def linearisation(exo: ExoModel, q0: NDArray, q1: NDArray) -> NDArray[np.float64]:
     """Parameters of one interval: act(y_1), G_a(y_1), G_a(y_0)^-T, flattened column-major.
 
-    Raises HybridModelError when the warm start itself is outside the actuators' reach.
+    A warm start slightly past a stroke is linearised there (the rows pull it back); raises
+    HybridModelError when the loops cannot be closed at all.
     """
     hybrid = shared_kinematic_model(exo)
     y0, y1 = np.asarray(q0[7:], dtype=float), np.asarray(q1[7:], dtype=float)
-    position = hybrid.actuator_positions(y1)
-    jacobian1 = hybrid.actuator_jacobian(y1)
-    force_map = np.linalg.inv(hybrid.actuator_jacobian(y0)).T
+    position, jacobian1 = hybrid.actuator_map(y1)
+    force_map = np.linalg.inv(hybrid.actuator_map(y0)[1]).T
     return np.concatenate([position, jacobian1.ravel(order="F"), force_map.ravel(order="F")])
 
 
@@ -77,9 +77,8 @@ def exact_excess(exo: ExoModel, q: NDArray, v: NDArray, tau: NDArray) -> float:
     for k in range(1, q.shape[0]):
         y = np.asarray(q[k, 7:], dtype=float)
         try:
-            position = hybrid.actuator_positions(y)
-            jacobian = hybrid.actuator_jacobian(y)
-            force_map = np.linalg.inv(hybrid.actuator_jacobian(q[k - 1, 7:])).T
+            position, jacobian = hybrid.actuator_map(y)
+            force_map = np.linalg.inv(hybrid.actuator_map(q[k - 1, 7:])[1]).T
         except HybridModelError:
             return float("inf")
         excess = (
