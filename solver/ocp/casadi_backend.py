@@ -38,6 +38,9 @@ from solver.ocp.stages import stages, terminal_terms
 from solver.trajectory import Trajectory
 
 MAX_ITERATIONS = 300
+# |v_N| of the last node [m/s, rad/s]: the motion ends at rest. The validation's final-speed
+# check allows 0.05; the rest terms alone left the casadi walk at 0.054 (issue 14).
+FINAL_SPEED_BOUND = 0.04
 IPOPT_OPTIONS = {
     "tol": 1e-6,
     "acceptable_tol": 1e-4,
@@ -338,6 +341,8 @@ class _Transcription:
                 dq_lo = dq_hi = np.zeros(nv)
                 v_lo = v_hi = problem.x0[model.nq :]
             else:
+                if k == problem.knots:
+                    v_hi = np.minimum(v_hi, FINAL_SPEED_BOUND)
                 v_lo = -v_hi
             lower_z.append(np.concatenate([dq_lo, v_lo]))
             upper_z.append(np.concatenate([dq_hi, v_hi]))
