@@ -17,6 +17,8 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from solver.errors import JobCancelled
+from solver.model import ExoModel
+from solver.model.harness import Harness
 from solver.ocp.assemble import assemble_trajectory, check_finite
 from solver.ocp.costs import Term
 from solver.ocp.problem import Problem
@@ -44,6 +46,47 @@ FLOOR_CLEARANCE_M = 5e-4  # a swinging sole's frame stays this far above the flo
 STOP_THRESHOLD = 1e-3
 
 
+class HarnessActuation(crocoddyl.ActuationModelAbstract):
+    """Floating-base actuation plus the harness's generalised force (body-weight support).
+
+    tau = [0_6; u] + tau_h(q), tau_h = sum_i J_i(q)^T f_i (:mod:`solver.model.harness`):
+    the support is a known external force, and Crocoddyl's contact dynamics take the
+    generalised force from the actuation model, so it enters eq. (5) here. tau_h and its
+    derivative are Pinocchio's generalised gravity (and its derivatives) of the harness's
+    point-mass model (``Harness.point_mass_model``).
+    """
+
+    def __init__(self, state: crocoddyl.StateMultibody, exo: ExoModel, harness: Harness):
+        super().__init__(state, state.nv - 6)
+        self.model = harness.point_mass_model(exo)
+        self.data = self.model.createData()
+        self.nq, self.nv = state.nq, state.nv
+        self.selection = np.vstack([np.zeros((6, self.nu)), np.eye(self.nu)])
+
+    def _force(self, x: NDArray) -> NDArray:
+        return pin.computeGeneralizedGravity(self.model, self.data, x[: self.nq])
+
+    def calc(self, data, x, u=None) -> None:
+        tau = self._force(x).copy()
+        if u is not None:
+            tau[6:] += u
+        data.tau[:] = tau
+
+    def calcDiff(self, data, x, u=None) -> None:
+        dtau_dx = np.zeros((self.nv, 2 * self.nv))
+        dtau_dx[:, : self.nv] = pin.computeGeneralizedGravityDerivatives(
+            self.model, self.data, x[: self.nq]
+        )
+        data.dtau_dx[:, :] = dtau_dx
+        data.dtau_du[:, :] = self.selection
+
+    def commands(self, data, x, tau) -> None:
+        data.u[:] = tau[6:] - self._force(x)[6:]
+
+    def torqueTransform(self, data, x, u) -> None:
+        data.Mtau[:, :] = self.selection.T
+
+
 class _Builder:
     """Turns stages and terms into Crocoddyl models for one problem."""
 
@@ -51,7 +94,12 @@ class _Builder:
         self.problem = problem
         self.exo = problem.exo
         self.state = crocoddyl.StateMultibody(problem.exo.model)
-        self.actuation = crocoddyl.ActuationModelFloatingBase(self.state)
+        support = float(problem.params.body_weight_support)
+        self.actuation = (
+            HarnessActuation(self.state, problem.exo, Harness.of(problem.exo, support))
+            if support > 0.0
+            else crocoddyl.ActuationModelFloatingBase(self.state)
+        )
         self.nu = self.actuation.nu
 
     def residual(self, term: Term) -> crocoddyl.ResidualModelAbstract:

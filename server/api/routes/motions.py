@@ -15,6 +15,7 @@ from server.api.routes.jobs import job_public
 from server.api.schemas.common import ERROR_RESPONSES, MAX_ID, ErrorPublic, PathId
 from server.api.schemas.jobs import JobPublic
 from server.api.schemas.motions import MotionCreate, MotionPublic
+from server.db.sessions import Database
 from server.errors import SupervisorUnavailable, TooManyJobs
 from server.models import Job, JobState, MotionRequest, User
 from server.motion_params import invalid_field
@@ -71,9 +72,18 @@ def _start_params(request: Request, user: User, params: dict[str, Any]) -> dict[
         raise _invalid("start", refused.reason) from refused
 
 
-def _check_params(request: Request, kind: str, params: dict[str, Any]) -> None:
+def _wearer_of(db: Database, user: User, patient_id: int) -> dict[str, float]:
+    """The patient's wearer (404 if not the caller's patient), read before the write
+    transaction so the feasibility check holds no lock."""
+    with db.transaction("read") as session:
+        return access.patient_for(session, user, patient_id).wearer
+
+
+def _check_params(
+    request: Request, kind: str, params: dict[str, Any], wearer: dict[str, float]
+) -> None:
     try:
-        request.app.state.params_checker(kind, dict(params))
+        request.app.state.params_checker(kind, dict(params), wearer=wearer)
     except Exception as error:  # a checker's InvalidParameters becomes a 422; others propagate
         bad = invalid_field(error)
         if bad is None:
@@ -111,17 +121,17 @@ def create_motion(
 ) -> MotionPublic:
     """Request a motion for one of the caller's patients; its job is queued at once.
 
-    ``params`` are checked first by the solver's own parser (``Settings.params_checker``):
-    bad ones answer 422 naming the parameter, and nothing is queued. A user with
-    ``max_active_jobs_per_user`` jobs queued or running gets 429. With ``start:
-    "measured"`` the robot's joints are read from the hardware supervisor now and stored
-    as ``start_joints_rad`` (503 when it does not answer; 422 on ``start`` when the robot
-    does not stand on both soles).
+    ``params`` are checked first by the solver's own parser (``Settings.params_checker``)
+    with the patient as wearer: bad ones, and a ``body_weight_support`` too low for the
+    patient (the message names the Table I actuator that binds), answer 422 naming the
+    parameter, and nothing is queued. A user with ``max_active_jobs_per_user`` jobs queued
+    or running gets 429. With ``start: "measured"`` the robot's joints are read from the
+    hardware supervisor now and stored as ``start_joints_rad`` (503 when it does not
+    answer; 422 on ``start`` when the robot does not stand on both soles).
     """
-    with db.transaction("read") as session:  # no pose read for a patient not theirs
-        access.patient_for(session, user, body.patient_id)
+    wearer = _wearer_of(db, user, body.patient_id)  # no pose read for a patient not theirs
     params = _start_params(request, user, dict(body.params))
-    _check_params(request, body.type.value, params)
+    _check_params(request, body.type.value, params, wearer)
     with db.transaction("write") as session:
         access.patient_for(session, user, body.patient_id)
         _check_job_quota(session, user, settings.max_active_jobs_per_user)

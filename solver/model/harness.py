@@ -1,0 +1,123 @@
+"""Body-weight support: an overhead harness lifting the pelvis and the trunk (docs/wearer.md).
+
+Gait rehabilitation unloads a patient with an overhead harness (a pelvic belt and a trunk
+vest hung from a spreader bar on a rope to a counterweight or a motor; Hesse et al. 1995,
+Lokomat, Andago): a vertical, upward force of a set fraction of the body weight. Here the
+fraction s is of the whole weight in the harness, wearer plus robot, since the harness
+carries both, and the force is constant over the motion (a counterweight or a
+force-controlled winch), ``F = s (m_robot + m_wearer) g`` [N].
+
+Two attachments share it, each lifting the same fraction s of the weight it holds: the trunk
+vest on the backpack link (the spine platform, which carries the wearer's upper body,
+:mod:`solver.model.wearer_segments`) takes ``s m_upper g``, the pelvic belt on the pelvis the
+rest. Each attachment point is vertically above the CoM of the mass it holds in the
+``standing`` posture, at its link's origin height. So every actuator's static load falls
+with the same factor (1 - s): the spine's Stewart actuators as much as the legs', which a
+pelvic belt alone would leave carrying the whole upper body.
+
+The generalised force of a vertical world force f at a point x(q) of a link is J(q)^T f
+(J the point's Jacobian, LOCAL_WORLD_ALIGNED); on the pelvis, the floating base, it is
+[R^T f; p x R^T f; 0] in Pinocchio's free-flyer coordinates.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import NDArray
+
+from solver.model.postures import posture
+from solver.model.robot import ExoModel
+
+GRAVITY_M_S2 = 9.81
+TRUNK_LINK = "backpack_link"  # the trunk vest's link; its subtree is the upper body
+PELVIS_LINK = "pelvis"
+
+
+@dataclass(frozen=True)
+class Attachment:
+    """One harness attachment: link (frame) name, point in its frame [m], upward force [N]."""
+
+    link: str
+    point_m: NDArray[np.float64]
+    force_n: float
+
+    def wrench_local(self, rotation: NDArray) -> NDArray[np.float64]:
+        """The attachment's wrench in its link frame at the link origin, for the link's world
+        rotation: force R^T (0, 0, F) [N], torque p x force [Nm]."""
+        force = np.asarray(rotation).T @ np.array([0.0, 0.0, self.force_n])
+        return np.concatenate([force, np.cross(self.point_m, force)])
+
+
+@dataclass(frozen=True)
+class Harness:
+    """The overhead harness of a motion: its attachments (empty without support)."""
+
+    attachments: tuple[Attachment, ...]
+
+    @property
+    def force_n(self) -> float:
+        """Total upward force [N]."""
+        return float(sum(a.force_n for a in self.attachments))
+
+    @classmethod
+    def of(cls, exo: ExoModel, fraction: float) -> Harness:
+        """Harness carrying ``fraction`` of the total weight of ``exo`` (robot + wearer)."""
+        if fraction == 0.0:
+            return cls(())
+        model, data = exo.model, exo.model.createData()
+        q = posture(exo, "standing")
+        pin.centerOfMass(model, data, q, True)  # with the CoM of every subtree
+        pin.framesForwardKinematics(model, data, q)
+        trunk_joint = model.frames[model.getFrameId(TRUNK_LINK)].parentJoint
+        total, upper = float(data.mass[0]), float(data.mass[trunk_joint])
+        upper_com, com = np.array(data.com[trunk_joint]), np.array(data.com[0])
+        rest_com = (total * com - upper * upper_com) / (total - upper)
+        weight = fraction * GRAVITY_M_S2
+        return cls(
+            (
+                _attachment(exo, data, PELVIS_LINK, rest_com, weight * (total - upper)),
+                _attachment(exo, data, TRUNK_LINK, upper_com, weight * upper),
+            )
+        )
+
+    def point_mass_model(self, exo: ExoModel) -> pin.Model:
+        """``exo``'s kinematic tree carrying only a point mass F_i / g at each attachment.
+
+        The generalised force of an upward world force F at a point is J^T (F e_z): the
+        torque that holds a point mass F / g against gravity. So Pinocchio's generalised
+        gravity of this model is tau_h(q), and its gravity derivatives are d tau_h / dq.
+        """
+        model = exo.model.copy()
+        for joint in range(len(model.inertias)):
+            model.inertias[joint] = pin.Inertia.Zero()
+        for attachment in self.attachments:
+            frame = model.frames[exo.frame_id(attachment.link)]
+            point = frame.placement.act(attachment.point_m)
+            mass = pin.Inertia(attachment.force_n / GRAVITY_M_S2, point, np.zeros((3, 3)))
+            model.inertias[frame.parentJoint] = model.inertias[frame.parentJoint] + mass
+        model.gravity = pin.Motion(np.array([0.0, 0.0, -GRAVITY_M_S2, 0.0, 0.0, 0.0]))
+        return model
+
+    def generalized_force(self, exo: ExoModel, q: NDArray) -> NDArray[np.float64]:
+        """Generalised force (nv) at configuration q: sum of J_i(q)^T f_i [N, Nm]."""
+        if not self.attachments:
+            return np.zeros(exo.model.nv)
+        model = self.point_mass_model(exo)
+        return pin.computeGeneralizedGravity(model, model.createData(), q).copy()
+
+
+def _attachment(
+    exo: ExoModel, data: pin.Data, link: str, com_m: NDArray, force_n: float
+) -> Attachment:
+    """Attachment on ``link`` above the world point ``com_m``, at the link origin's height."""
+    placement = data.oMf[exo.frame_id(link)]
+    above = np.array([com_m[0], com_m[1], placement.translation[2]])
+    return Attachment(link, np.array(placement.actInv(above)), float(force_n))
+
+
+def support_force_n(exo: ExoModel, fraction: float) -> float:
+    """Upward harness force [N] for a support ``fraction`` of the total weight."""
+    return float(fraction) * exo.total_mass_kg() * GRAVITY_M_S2
