@@ -21,6 +21,7 @@ _IN_CONTACT = (22, 163, 74)
 _IN_AIR = (160, 160, 160)
 _SPEEDS = {"0.25x": 0.25, "0.5x": 0.5, "1x": 1.0, "2x": 2.0}
 _FLOOR_Z_M = 0.002  # drawings on the floor sit just above the grid
+PANEL_WIDTH_PX = 230  # the docked control panel: slider, play, speed
 
 
 def _loop(points_xy: np.ndarray, z: float) -> np.ndarray:
@@ -81,12 +82,11 @@ class PreviewScene:
 
     def _build_controls(self, title: str) -> None:
         gui, f = self.client.gui, self.frames
-        gui.configure_theme(
-            control_layout="floating",
-            control_width="small",
-            show_logo=False,
-            show_share_button=False,
-        )
+        gui.configure_theme(control_width="small", show_logo=False, show_share_button=False)
+        # Docked at the right edge, the panel sits beside the 3D view instead of over it,
+        # so the whole mechanism stays visible; the therapist can still minimize it.
+        gui.main_panel.dock_right()
+        gui.main_panel.set_width(PANEL_WIDTH_PX)
         gui.add_markdown(f"**{title}**")
         step = float(f.time_s[1] - f.time_s[0]) if f.nodes > 1 else 1.0
         self._slider = gui.add_slider(

@@ -11,7 +11,7 @@ from __future__ import annotations
 import threading
 
 from console.preview import spool
-from server.cli.worker_supervisor import WorkerSupervisor
+from server.cli.worker_supervisor import WorkerLiveness, WorkerSupervisor
 from server.settings import Settings
 
 
@@ -30,6 +30,11 @@ class PreviewSupervisor:
             if not self._started:
                 self._supervisor.start()
                 self._started = True
+
+    def liveness(self) -> WorkerLiveness | None:
+        """What ``/health`` reports: None until the first preview started the process."""
+        with self._lock:
+            return self._supervisor.liveness() if self._started else None
 
     def stop(self) -> None:
         """Stop the preview process if it was started."""

@@ -98,6 +98,7 @@ def run(args: argparse.Namespace) -> int:
     app.state.worker_liveness = supervisor.liveness
     app.state.supervisor_liveness = robot.liveness
     app.state.start_preview = preview.ensure_started
+    app.state.preview_liveness = preview.liveness
     server = uvicorn.Server(uvicorn.Config(app, log_level="info"))
 
     def on_signal(_signum: int, _frame: FrameType | None) -> None:

@@ -1,4 +1,5 @@
-"""The console's routes over HTTP and websocket: roles, objects, origins, one source of truth.
+"""The console's routes over HTTP and websocket: roles, objects, origins, one source of truth;
+/health reporting the preview process.
 
 Motion types come from the solver's own definitions; the actuator series and the 3D preview
 (page and websocket) answer exactly as ``GET /trajectories/{id}`` does for each role, with
@@ -9,6 +10,7 @@ from __future__ import annotations
 
 import asyncio
 from dataclasses import fields
+from pathlib import Path
 
 import httpx
 import pytest
@@ -90,7 +92,7 @@ def test_preview_page_roles_answer_in_sentences(
     answers = {role: c.get(path) for role, c in clients.items()}
     assert {role: a.status_code for role, a in answers.items()} == {
         "anonymous": 401,
-        "admin": 404,
+        "admin": 403,  # the role may not preview, as on GET /trajectories/{id}
         "engineer": 200,
         "ther_b": 404,
         "ther_a": 200,
@@ -102,6 +104,17 @@ def test_preview_page_roles_answer_in_sentences(
         assert "{" not in answer.text.split("<body", 1)[1] and "Traceback" not in answer.text
     assert "not yours" in answers["ther_b"].text
     assert "not logged in" in answers["anonymous"].text
+    assert "role does not allow" in answers["admin"].text
+
+
+def test_health_reports_the_preview_process_once_started(
+    world: World, clients: dict[str, httpx.Client]
+) -> None:
+    assert clients["ther_a"].get(f"/console/preview/{world.trajectory_id}").status_code == 200
+    health = httpx.get(f"{world.service.url}/api/v1/health").json()
+    assert health["preview"] == {"alive": True, "restarts": 0, "last_exit_code": None}, health
+    pid = world.service.preview_pid()
+    assert Path(f"/proc/{pid}").exists()
 
 
 async def _open(world: World, client: httpx.Client, origin: str | None) -> int | None:

@@ -141,7 +141,8 @@ def test_first_login_to_scheduled_session(
     page.fill("#schedule #f-notes", "first sit with the exoskeleton")
     page.click("#schedule button[type=submit]")
     expect(page.get_by_role("heading", name="Session #1 for P-0042")).to_be_visible()
-    expect(page.locator("#supervisor-controls[data-pending=hardware-supervisor]")).to_be_visible()
+    expect(page.locator("#supervisor-controls")).to_be_visible()
+    expect(page.locator("#stop")).to_be_visible()  # the session page's stop bar
     expect(page.locator("#session-state")).to_have_text("scheduled")
     page.screenshot(path=screenshots / "10-session.png", full_page=True)
 

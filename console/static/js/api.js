@@ -78,10 +78,17 @@ export function setHandlers(handlers) {
   onActivity = handlers.activity || onActivity;
 }
 
-export async function api(method, path, body = undefined, { quiet401 = false } = {}) {
+// Every request in flight, so a stop can clear the way: a browser opens at most six
+// connections to one host and queues the rest, so a stop must never wait behind a hung one.
+const inFlight = new Set();  // {abort()} of requests and event streams
+
+export async function api(method, path, body = undefined, { quiet401 = false, timeoutS = null } = {}) {
   const headers = { Accept: "application/json" };
   if (body !== undefined) headers["Content-Type"] = "application/json";
   if (!SAFE.has(method)) headers["X-CSRF-Token"] = csrfToken();
+  const controller = new AbortController();
+  const timer = timeoutS ? setTimeout(() => controller.abort("timeout"), timeoutS * 1000) : null;
+  inFlight.add(controller);
   let response;
   try {
     response = await fetch(API + path, {
@@ -89,9 +96,20 @@ export async function api(method, path, body = undefined, { quiet401 = false } =
       headers,
       credentials: "same-origin",
       body: body === undefined ? undefined : JSON.stringify(body),
+      signal: controller.signal,
     });
   } catch {
-    throw new ApiError(0, "The service cannot be reached. Check the network connection and try again.");
+    if (controller.signal.aborted && controller.signal.reason !== "timeout") {
+      const error = new ApiError(0, "The request was interrupted to send a stop first.", {}, "aborted");
+      error.aborted = true;
+      throw error;
+    }
+    throw new ApiError(0, controller.signal.aborted
+      ? "The service did not answer in time. Check the network connection and try again."
+      : "The service cannot be reached. Check the network connection and try again.");
+  } finally {
+    clearTimeout(timer);
+    inFlight.delete(controller);
   }
   if (!response.ok) {
     const error = await toError(response);
@@ -101,6 +119,58 @@ export async function api(method, path, body = undefined, { quiet401 = false } =
   onActivity();
   if (response.status === 204) return null;
   return response.json();
+}
+
+// Stop or emergency-stop the robot (kind "stop" | "estop"). Sent at once, before anything
+// else: every other request and stream in flight is aborted right after it is handed to the
+// browser, so it gets a connection even when those hang. Never queued, never deduplicated:
+// each press sends one. Resolves to the supervisor's answer {state, requested}.
+export async function sendStop(sessionId, kind = "stop", timeoutS = 5) {
+  const controller = new AbortController();
+  const timer = setTimeout(() => controller.abort(), timeoutS * 1000);
+  const sent = fetch(`${API}/sessions/${sessionId}/${kind}`, {
+    method: "POST",
+    headers: { Accept: "application/json", "Content-Type": "application/json", "X-CSRF-Token": csrfToken() },
+    credentials: "same-origin",
+    body: "{}",
+    signal: controller.signal,
+    priority: "high",
+  });
+  for (const other of [...inFlight]) other.abort();
+  inFlight.clear();
+  let response;
+  try {
+    response = await sent;
+  } catch {
+    throw new ApiError(0, controller.signal.aborted
+      ? `No answer to the stop within ${timeoutS} s. Press STOP again; if the robot still moves, use the robot's own emergency stop switch.`
+      : "The stop could not be sent: the service cannot be reached. Use the robot's own emergency stop switch.");
+  } finally {
+    clearTimeout(timer);
+  }
+  if (!response.ok) throw await toError(response);
+  onActivity();
+  return response.json();
+}
+
+// Server-sent telemetry of a session (20 Hz: state, reference and measured actuator
+// positions); onSample(sample) per event, onEnd() when the stream ends or is aborted.
+export function telemetryEvents(sessionId, onSample, onEnd) {
+  const source = new EventSource(`${API}/sessions/${sessionId}/telemetry`, { withCredentials: true });
+  let ended = false;
+  const handle = {
+    abort() {
+      if (ended) return;
+      ended = true;
+      source.close();
+      inFlight.delete(handle);
+      onEnd();
+    },
+  };
+  inFlight.add(handle);
+  source.addEventListener("telemetry", (event) => onSample(JSON.parse(event.data)));
+  source.onerror = () => handle.abort();
+  return handle;
 }
 
 export const get = (path, opts) => api("GET", path, undefined, opts);

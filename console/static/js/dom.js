@@ -54,7 +54,7 @@ export function humanize(name) {
 }
 
 export function stateBadge(state) {
-  const kind = { succeeded: "ok", failed: "bad", cancelled: "warn", running: "", queued: "" }[state] ?? "";
+  const kind = { succeeded: "ok", completed: "ok", failed: "bad", aborted: "warn", cancelled: "warn", running: "", queued: "" }[state] ?? "";
   return h("span", { class: `badge ${kind}` }, state.replaceAll("_", " "));
 }
 

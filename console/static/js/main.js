@@ -54,8 +54,10 @@ function drawChrome(user) {
 }
 
 let rendering = 0;
+let leaving = [];  // what the shown page undoes when another is shown (timers, streams, keys)
 async function render() {
   const ticket = ++rendering;
+  for (const undo of leaving.splice(0)) undo();
   const path = location.hash.replace(/^#/, "") || "/";
   const user = session.currentUser();
   drawChrome(user);
@@ -82,7 +84,7 @@ async function render() {
       return mount(h("h1", {}, "Not available"), message(`This page is for the ${roles.join(" or ")} role; you are logged in as ${user.role}.`, "bad"), h("a", { href: home() }, "Go to your start page"));
     }
     try {
-      await page(...match.slice(1).map(Number), { ticket: () => ticket === rendering });
+      await page(...match.slice(1).map(Number), { ticket: () => ticket === rendering, onLeave: (undo) => leaving.push(undo) });
     } catch (error) {
       if (error.status === 401) return;
       if (error.status === 403 && /one-time password/i.test(error.sentence)) {
@@ -105,6 +107,7 @@ window.addEventListener("hashchange", render);
 window.addEventListener("unhandledrejection", (event) => {
   if (event.reason && event.reason.sentence) {
     event.preventDefault();
+    if (event.reason.aborted) return;  // interrupted on purpose (a stop clears the way)
     import("./dom.js").then(({ toast }) => toast(event.reason.sentence, "bad"));
   }
 });

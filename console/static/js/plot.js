@@ -1,7 +1,7 @@
 // Line plots as SVG: time on x, one or more curves, optional horizontal limit lines.
 
 const NS = "http://www.w3.org/2000/svg";
-const COLOURS = ["#1f5fbf", "#d9480f", "#2b8a3e", "#862e9c", "#c2255c", "#0b7285"];
+export const COLOURS = ["#1f5fbf", "#d9480f", "#2b8a3e", "#862e9c", "#c2255c", "#0b7285"];
 const W = 560, H = 260, M = { left: 62, right: 14, top: 12, bottom: 40 };
 
 function el(tag, attrs, text) {
@@ -24,8 +24,9 @@ function label(v) {
   return Math.abs(v) >= 1000 || (Math.abs(v) < 0.01 && v !== 0) ? v.toExponential(1) : String(Number(v.toFixed(3)));
 }
 
-// curves: [{name, values}] sharing ``t``; limits: [lower, upper] drawn dashed, or null.
-export function linePlot({ title, t, curves, unit, limits = null }) {
+// curves: [{name, values, colour?, dashed?}] sharing ``t`` (a curve without a name is left out
+// of the legend); limits: [lower, upper] drawn dashed, or null; note: a legend line of its own.
+export function linePlot({ title, t, curves, unit, limits = null, note = null }) {
   const finite = curves.flatMap((c) => c.values.filter((v) => v !== null && Number.isFinite(v)));
   if (limits) finite.push(...limits);
   let lo = Math.min(...finite), hi = Math.max(...finite);
@@ -58,13 +59,15 @@ export function linePlot({ title, t, curves, unit, limits = null }) {
       d += `${pen}${x(t[k]).toFixed(1)},${y(v).toFixed(1)} `;
       pen = "L";
     });
-    svg.append(el("path", { d, fill: "none", stroke: COLOURS[i % COLOURS.length], "stroke-width": 2 }));
+    const stroke = curve.colour || COLOURS[i % COLOURS.length];
+    svg.append(el("path", { d, fill: "none", stroke, "stroke-width": 2, ...(curve.dashed ? { "stroke-dasharray": "7 5" } : {}) }));
   });
   const legend = document.createElement("div");
   legend.className = "legend";
   curves.forEach((curve, i) => {
+    if (!curve.name) return;
     const item = document.createElement("span");
-    item.style.setProperty("--c", COLOURS[i % COLOURS.length]);
+    item.style.setProperty("--c", curve.colour || COLOURS[i % COLOURS.length]);
     item.textContent = curve.name;
     legend.append(item);
   });
@@ -72,6 +75,11 @@ export function linePlot({ title, t, curves, unit, limits = null }) {
     const item = document.createElement("span");
     item.style.setProperty("--c", "#b3261e");
     item.textContent = "limit";
+    legend.append(item);
+  }
+  if (note) {
+    const item = document.createElement("em");
+    item.textContent = note;
     legend.append(item);
   }
   const box = document.createElement("figure");

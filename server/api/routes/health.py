@@ -16,17 +16,20 @@ router = APIRouter(tags=["health"])
 @router.get("/health")
 def health(request: Request, session: ReadSession) -> HealthPublic:
     """``ok`` when the database answers a query and the supervised processes (the worker,
-    the hardware supervisor) run, if ``exo up`` supervises them; ``degraded`` otherwise."""
+    the hardware supervisor and, once the first preview started it, the 3D preview) run, if
+    ``exo up`` supervises them; ``degraded`` otherwise."""
     session.execute(text("SELECT 1"))
     worker = _liveness(request, "worker_liveness")
     supervisor = _liveness(request, "supervisor_liveness")
-    down = any(p is not None and not p.alive for p in (worker, supervisor))
+    preview = _liveness(request, "preview_liveness")
+    down = any(p is not None and not p.alive for p in (worker, supervisor, preview))
     return HealthPublic(
         status="degraded" if down else "ok",
         database=session.get_bind().dialect.name,
         version=version("recupera-exo"),
         worker=worker,
         supervisor=supervisor,
+        preview=preview,
     )
 
 
@@ -35,6 +38,8 @@ def _liveness(request: Request, name: str) -> WorkerLivenessPublic | None:
     if liveness is None:
         return None
     current = liveness()
+    if current is None:  # supervised, not started yet (the preview starts on first use)
+        return None
     return WorkerLivenessPublic(
         alive=current.alive, restarts=current.restarts, last_exit_code=current.last_exit_code
     )

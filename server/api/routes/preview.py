@@ -4,8 +4,9 @@ The preview process (``console.preview``, started by ``exo up`` with the first p
 listens on loopback only; the browser reaches it
 through these two routes at ``/console/preview/{trajectory_id}``, each checking the cookie
 login exactly as the API does (unknown, revoked, deactivated, expired after inactivity, or
-still on its one-time password: refused) and the trajectory's patient as ``GET
-/trajectories/{id}`` does (another therapist's patient: refused like an unknown id). The
+still on its one-time password: refused), the role as ``GET /trajectories/{id}`` does (an
+admin: 403) and the trajectory's patient as it does (another therapist's patient: refused
+like an unknown id, 404). The
 websocket also requires a same-origin ``Origin``. For each websocket the trajectory is
 handed to the preview process under a fresh random token (``console.preview.spool``) and
 the connection is opened at ``/scene/<token>``, so every browser gets its own scene. The
@@ -38,12 +39,13 @@ from server.api.cookies import SESSION_COOKIE
 from server.db.sessions import Database
 from server.db.types import utc_now
 from server.errors import NotFound
-from server.models import AuthSession, Job, MotionRequest, Patient
+from server.models import AuthSession, Job, MotionRequest, Patient, Role
 from server.security.tokens import token_digest
 from server.settings import Settings
 
 router = APIRouter(prefix="/console/preview", include_in_schema=False)
 LOGIN_RECHECK_S = 5.0
+PREVIEW_ROLES = (Role.THERAPIST, Role.ENGINEER)  # as GET /trajectories/{id}
 PREVIEW_START_TIMEOUT_S = 60.0
 UPSTREAM_OPEN_TIMEOUT_S = 10.0
 # Application close codes of the websocket (4000-4999), mirroring the HTTP refusals.
@@ -91,6 +93,12 @@ def _subject(
     db: Database, settings: Settings, token: str | None, trajectory_id: int
 ) -> PreviewSubject:
     auth = live_auth(db, settings, token)
+    if auth.user.role not in PREVIEW_ROLES:
+        # the API's rule: a role that may not use a route is refused as such (403), before
+        # any object is looked up; another therapist's patient answers like an unknown id
+        raise PreviewRefused(
+            403, "Your role does not allow this: previews are for therapists and engineers."
+        )
     with db.session("read") as session:
         try:
             trajectory = access.trajectory_for(session, auth.user, trajectory_id)

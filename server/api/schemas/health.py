@@ -9,7 +9,7 @@ from pydantic import BaseModel
 
 
 class WorkerLivenessPublic(BaseModel):
-    """A process ``exo up`` supervises (the worker, the hardware supervisor)."""
+    """A process ``exo up`` supervises (the worker, the hardware supervisor, the preview)."""
 
     alive: bool
     restarts: int
@@ -21,7 +21,8 @@ class HealthPublic(BaseModel):
 
     ``status`` is ``degraded`` while a supervised process is down (it is being restarted);
     ``worker`` / ``supervisor`` are null when the API runs without them supervised (``exo
-    worker`` / ``exo supervisor`` processes started elsewhere).
+    worker`` / ``exo supervisor`` processes started elsewhere); ``preview`` is null until the
+    first preview starts the 3D preview process, and without ``exo up``.
     """
 
     status: Literal["ok", "degraded"]
@@ -29,6 +30,7 @@ class HealthPublic(BaseModel):
     version: str
     worker: WorkerLivenessPublic | None = None
     supervisor: WorkerLivenessPublic | None = None
+    preview: WorkerLivenessPublic | None = None
 
 
 class AuditEntryPublic(BaseModel):

@@ -5,6 +5,8 @@ import { get, post } from "../api.js";
 import { h, humanize, mount, message, number, toast, when } from "../dom.js";
 import { currentUser } from "../session.js";
 import { linePlot } from "../plot.js";
+import { checkCell } from "../checks.js";
+import { parameterTable } from "../params_table.js";
 import { field, formValues, showErrors } from "./forms.js";
 
 const SIDES = ["right", "left"];
@@ -55,7 +57,7 @@ function validationTable(validation) {
     h("table", { id: "validation" },
       h("thead", {}, h("tr", {}, h("th", {}, "Check"), h("th", {}, "Value"), h("th", {}, "Limit"), h("th", {}, "Result"))),
       h("tbody", {}, ...checks.map(([name, c]) => h("tr", { dataset: { check: name } },
-        h("td", {}, humanize(name)),
+        checkCell(name),
         h("td", { class: "num" }, number(c.value, 4)),
         h("td", { class: "num" }, number(c.limit, 4)),
         h("td", { class: c.passed ? "pass" : "fail" }, c.passed ? "✓ passed" : "✗ failed"),
@@ -136,8 +138,9 @@ export async function reviewPage(id, ctx) {
   const [series, job] = await Promise.all([get(`/trajectories/${id}/series`), get(`/jobs/${trajectory.job_id}`)]);
   let patient = null;
   let motion = null;
+  let types = [];
   if (user.role === "therapist") {
-    [patient, motion] = await Promise.all([get(`/patients/${trajectory.patient_id}`), get(`/motions/${job.motion_request_id}`)]);
+    [patient, motion, types] = await Promise.all([get(`/patients/${trajectory.patient_id}`), get(`/motions/${job.motion_request_id}`), get("/motion-types")]);
   }
   if (!ctx.ticket()) return;
   const s = trajectory.summary;
@@ -166,9 +169,9 @@ export async function reviewPage(id, ctx) {
           h("dt", {}, "Iterations"), h("dd", {}, s.iterations ?? "—"),
           h("dt", {}, "Solve time"), h("dd", {}, `${number(s.solve_time_s, 2)} s`),
           h("dt", {}, "Cost"), h("dd", {}, number(s.cost)),
-          motion ? [h("dt", {}, "Parameters"), h("dd", {}, Object.entries(motion.params).map(([k, v]) => `${humanize(k)} ${v}`).join(", ") || "defaults")] : null,
           h("dt", {}, "Created"), h("dd", {}, when(trajectory.created_at)),
         ),
+        motion ? [h("h2", {}, "Motion parameters"), parameterTable(motion, types)] : null,
         h("h2", {}, "Validation"),
         validationTable(trajectory.validation),
         h("h2", {}, "Approval"),

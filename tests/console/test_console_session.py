@@ -1,0 +1,196 @@
+"""The session page in a real browser against the API, a worker (real fddp solve) and the
+hardware supervisor process on the simulated robot (tests/server/service_harness.py).
+
+A therapist plans a sit, approves and schedules it, runs the pre-flight, arms, starts, and
+presses STOP mid-motion (while the supervisor is ``active``) with a console request still
+hanging; the robot holds and the stop is recorded; the return to standing is planned from
+the held pose; the robot is released. Then, on a freshly powered robot, a second session is
+stopped from the keyboard (Space). Screenshots of each state go to build/screenshots/.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+from console_service import REAL_SOLVER, TEST_SETTINGS
+from console_world import log_in
+from playwright.sync_api import Browser, Page, Route, expect
+from service_harness import Service, prepare_service
+
+pytestmark = [pytest.mark.browser, pytest.mark.slow]
+PATIENT = {"code": "P-ROBOT", "height_m": 1.60, "body_mass_kg": 50.0}
+# A console heartbeat over a loaded 2-core machine's HTTP can take most of a second: the
+# supervisor gives the console 3 s here, as in tests/supervisor/test_supervisor_flow.py.
+# The browser shares the 2 cores with the loop, which then starts a cycle 50 ms late now
+# and then: the deadline and the watchdog get 0.25 s here. tests/supervisor/test_safety.py
+# and test_watchdog.py test the reactions with their defaults on virtual time.
+SUPERVISOR = {"console_timeout_s": 3.0, "deadline_budget_s": 0.25, "watchdog_window_s": 0.25}
+SIT_DURATION_S = 4.0  # long enough to press STOP while it moves, on a loaded machine
+ARM_TIMEOUT_MS = 150_000
+TABLET = {"width": 1280, "height": 800}
+DESKTOP = {"width": 1920, "height": 1080}
+
+
+@pytest.fixture(scope="module")
+def robot_service(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Service]:
+    """API, one worker with the real solver, and the supervisor on the simulated robot."""
+    service = prepare_service(
+        tmp_path_factory.mktemp("console-robot"), **TEST_SETTINGS, **REAL_SOLVER, lease_s="30"
+    )
+    try:
+        service.start_server()
+        service.start_worker("console-robot-worker")
+        service.start_supervisor(**SUPERVISOR)
+        yield service
+    finally:
+        service.stop()
+
+
+def shoot(
+    page: Page, folder: Path, name: str, *, desktop: bool = False, full: bool = False
+) -> None:
+    """What the window shows at tablet size (the stop bar at its bottom) and, with
+    ``desktop``, at 1920x1080; with ``full``, the whole page as well."""
+    page.screenshot(path=folder / f"{name}.png")
+    if full:
+        page.screenshot(path=folder / f"{name}-full.png", full_page=True)
+    if desktop:
+        page.set_viewport_size(DESKTOP)
+        page.screenshot(path=folder / f"{name}-1920.png")
+        page.set_viewport_size(TABLET)
+
+
+def robot_state(page: Page, state: str, timeout_ms: float = 30_000) -> None:
+    expect(page.locator("#robot-state")).to_have_text(state, timeout=timeout_ms)
+
+
+def test_session_page_runs_stops_and_returns_to_standing(
+    robot_service: Service, browser: Browser, screenshots: Path
+) -> None:
+    with robot_service.login("ther_a") as api:
+        patient = api.post("/patients", json=PATIENT).json()
+    context = browser.new_context(viewport=TABLET)
+    page = context.new_page()
+    log_in(page, robot_service.url, "ther_a")
+
+    # Plan a sit in the form, follow the solve, review: parameters as a table with units,
+    # every validation check in a plain sentence with its engineering name beside it.
+    page.goto(f"{robot_service.url}/console/#/patients/{patient['id']}/plan")
+    page.fill("#p-duration_s", str(SIT_DURATION_S))
+    page.click("#start-solve")
+    expect(page.locator("#review")).to_be_visible(timeout=300_000)
+    page.click("#review")
+    expect(page.locator("#validation")).to_be_visible()
+    expect(page.locator("#validation td.fail")).to_have_count(0)
+    expect(page.locator("#validation td.unexplained")).to_have_count(0)
+    expect(page.locator("#validation [data-check=replay_fell] td.check")).to_contain_text(
+        "nobody falls"
+    )
+    duration = page.locator("#motion-params tr[data-param=duration_s] td")
+    expect(duration.nth(1)).to_have_text("4")
+    expect(duration.nth(2)).to_have_text("s")
+    expect(duration.nth(3)).to_have_text("changed (default 1.5)")
+    page.screenshot(path=screenshots / "30-review-parameters-and-checks.png", full_page=True)
+
+    # Approve and schedule: the session page with its stop bar.
+    page.click("#approve")
+    expect(page.locator("#approval")).to_contain_text("Approved")
+    page.click("#schedule button[type=submit]")
+    expect(page.locator("h1")).to_contain_text("for P-ROBOT")
+    session_id = int(page.url.rsplit("/", 1)[1])
+    expect(page.locator("#stop")).to_be_visible()
+    expect(page.locator("#estop")).to_be_visible()
+    robot_state(page, "inactive")
+    expect(page.locator("#start")).to_be_disabled()
+    expect(page.locator("#report")).to_contain_text("once the session has run")
+    shoot(page, screenshots, "31-session-inactive", desktop=True)
+
+    # Pre-flight: every check passed, each in a sentence, its name and where beside it.
+    page.click("#preflight-run")
+    expect(page.locator("#preflight")).to_contain_text("Pre-flight passed", timeout=ARM_TIMEOUT_MS)
+    rows = page.locator("#preflight-checks tbody tr")
+    assert rows.count() >= 12
+    expect(page.locator("#preflight-checks tr[data-passed=false]")).to_have_count(0)
+    expect(page.locator("#preflight-checks td.unexplained")).to_have_count(0)
+    expect(page.locator("[data-check=start_offset_ratio] td.check")).to_contain_text(
+        "stands where the motion begins"
+    )
+    expect(page.locator("[data-check=start_offset_ratio] .check-name")).to_have_text(
+        "start_offset_ratio"
+    )
+    shoot(page, screenshots, "32-session-preflight", full=True)
+
+    # Arm, then start: the live view draws reference and measured per group.
+    page.click("#arm")
+    robot_state(page, "armed", ARM_TIMEOUT_MS)
+    expect(page.locator("#live-plots figure[data-group]")).to_have_count(4)
+    shoot(page, screenshots, "33-session-armed")
+    held: list[Route] = []
+    page.click("#start")
+    robot_state(page, "active", 20_000)
+    # From now on every heartbeat hangs: STOP must not wait behind it (the supervisor would
+    # stop by itself only after its 3 s console timeout).
+    page.route("**/api/v1/sessions/*/heartbeat", lambda route: held.append(route))
+    deadline = time.monotonic() + 2
+    while not held and time.monotonic() < deadline:
+        page.wait_for_timeout(20)
+    assert held, "no heartbeat was sent while the motion ran"
+    page.click("#stop")
+    answer = page.locator("#stop-answer")
+    expect(answer).to_contain_text("controlled stop", timeout=5_000)
+    assert answer.get_attribute("data-state") == "active"  # the stop came mid-motion
+    page.unroute("**/api/v1/sessions/*/heartbeat")
+    robot_state(page, "holding", 20_000)
+    expect(page.locator("#session-state")).to_have_text("aborted", timeout=20_000)
+    expect(page.locator("#end-reason")).to_contain_text("operator_stop by ther_a")
+    expect(page.locator("#session-events")).to_contain_text("Stopped: operator_stop by ther_a")
+    expect(page.locator("#recorded-plots figure[data-group]")).to_have_count(4, timeout=20_000)
+    expect(page.locator("#report")).to_contain_text("not available")
+    expect(page.locator("#release")).to_be_disabled()  # until the wearer is secured
+    shoot(page, screenshots, "34-session-holding-after-stop", desktop=True, full=True)
+
+    # The return to standing: a stand planned from the robot's measured pose.
+    with page.expect_request(lambda r: r.url.endswith("/api/v1/motions")) as request:
+        page.click("#return-to-standing")
+    body = request.value.post_data_json
+    assert body["type"] == "stand" and body["patient_id"] == patient["id"]
+    assert body["params"]["start"] == "measured"
+    page.wait_for_function(
+        "location.hash.startsWith('#/jobs/') || "
+        "document.querySelector('#return-to-standing-message .message') !== null"
+    )
+    page.screenshot(path=screenshots / "35-return-to-standing.png", full_page=True)
+    if not page.url.split("#", 1)[1].startswith("/jobs/"):
+        # the planner does not offer a start from the measured pose on this branch yet
+        expect(page.locator("#return-to-standing-message")).to_contain_text("measured pose")
+    page.goto(f"{robot_service.url}/console/#/sessions/{session_id}")
+
+    # Release, once the wearer is secured: the drives go off.
+    robot_state(page, "holding")
+    page.check("#secured")
+    page.click("#release")
+    robot_state(page, "inactive")
+    shoot(page, screenshots, "36-session-released")
+
+    # A freshly powered robot, standing again; a new session is stopped with Space.
+    robot_service.stop_supervisor()
+    robot_service.start_supervisor(**SUPERVISOR)
+    with robot_service.login("ther_a") as api:
+        therapy = api.get(f"/sessions/{session_id}").json()
+        second = api.post("/sessions", json={"trajectory_id": therapy["trajectory_id"]}).json()
+    page.goto(f"{robot_service.url}/console/#/sessions/{second['id']}")
+    robot_state(page, "inactive")
+    page.click("#arm")
+    robot_state(page, "armed", ARM_TIMEOUT_MS)
+    page.click("#start")
+    robot_state(page, "active", 20_000)
+    page.keyboard.press("Space")  # the focus is still on the (now disabled) Start button
+    expect(answer).to_contain_text("controlled stop", timeout=5_000)
+    assert answer.get_attribute("data-state") == "active"
+    robot_state(page, "holding", 20_000)
+    expect(page.locator("#end-reason")).to_contain_text("operator_stop by ther_a", timeout=20_000)
+    shoot(page, screenshots, "37-session-keyboard-stop")
+    context.close()
