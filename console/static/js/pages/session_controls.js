@@ -250,7 +250,8 @@ export function sessionControls(therapy, { ticket, onChange }) {
       const motion = await post("/motions", { patient_id: therapy.patient_id, type: "stand", params: { backend: "fddp", start: "measured" } });
       location.hash = `#/jobs/${motion.job_id}`;
     } catch (failure) {
-      const why = failure.fields?.start || failure.sentence;
+      // the API's sentence, without the list of every known parameter it may append
+      const why = (failure.fields?.start || failure.sentence).replace(/;\s*known:.*$/s, ".").replace(/\.\.$/, ".");
       box.replaceChildren(message(offered
         ? `The stand-up could not be planned: ${why}`
         : `The planner cannot start a motion from the robot's measured pose yet (it answered: ${why}). Until it can, keep holding the wearer and ask the engineer on duty.`, "bad"));
