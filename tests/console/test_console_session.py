@@ -4,8 +4,9 @@ hardware supervisor process on the simulated robot (tests/server/service_harness
 A therapist plans a sit, approves and schedules it, runs the pre-flight, arms, starts, and
 presses STOP mid-motion (while the supervisor is ``active``) with a console request still
 hanging; the robot holds and the stop is recorded; the return to standing is planned from
-the held pose; the robot is released. Then, on a freshly powered robot, a second session is
-stopped from the keyboard (Space). Screenshots of each state go to build/screenshots/.
+the held pose; the robot is released and the stop acknowledged. Then, on a freshly powered
+robot, a second session is stopped from the keyboard (Space). Screenshots of each state go
+to build/screenshots/.
 """
 
 from __future__ import annotations
@@ -22,13 +23,14 @@ from service_harness import Service, prepare_service
 
 pytestmark = [pytest.mark.browser, pytest.mark.slow]
 PATIENT = {"code": "P-ROBOT", "height_m": 1.60, "body_mass_kg": 50.0}
-# A console heartbeat over a loaded 2-core machine's HTTP can take most of a second: the
-# supervisor gives the console 3 s here, as in tests/supervisor/test_supervisor_flow.py.
-# The browser shares the 2 cores with the loop, which then starts a cycle 50 ms late now
-# and then: the deadline and the watchdog get 0.25 s here. tests/supervisor/test_safety.py
-# and test_watchdog.py test the reactions with their defaults on virtual time.
-SUPERVISOR = {"console_timeout_s": 3.0, "deadline_budget_s": 0.25, "watchdog_window_s": 0.25}
-SIT_DURATION_S = 4.0  # long enough to press STOP while it moves, on a loaded machine
+# This test holds the console's heartbeats back on purpose while it presses STOP (a request
+# that hangs must not delay the stop), and a click takes seconds on a loaded 2-core machine:
+# the console gets 10 s here (tests/supervisor/test_supervisor_flow.py gives 3 s for plain
+# HTTP). The browser shares the cores with the loop, which then starts a cycle 50 ms late now
+# and then: the deadline and the watchdog get 0.25 s. tests/supervisor/test_safety.py and
+# test_watchdog.py test these reactions with their defaults on virtual time.
+SUPERVISOR = {"console_timeout_s": 10.0, "deadline_budget_s": 0.25, "watchdog_window_s": 0.25}
+SIT_DURATION_S = 6.0  # long enough to press STOP while it moves, on a loaded machine
 ARM_TIMEOUT_MS = 150_000
 TABLET = {"width": 1280, "height": 800}
 DESKTOP = {"width": 1920, "height": 1080}
@@ -54,6 +56,7 @@ def shoot(
 ) -> None:
     """What the window shows at tablet size (the stop bar at its bottom) and, with
     ``desktop``, at 1920x1080; with ``full``, the whole page as well."""
+    page.evaluate("window.scrollTo(0, 0)")
     page.screenshot(path=folder / f"{name}.png")
     if full:
         page.screenshot(path=folder / f"{name}-full.png", full_page=True)
@@ -90,7 +93,7 @@ def test_session_page_runs_stops_and_returns_to_standing(
         "nobody falls"
     )
     duration = page.locator("#motion-params tr[data-param=duration_s] td")
-    expect(duration.nth(1)).to_have_text("4")
+    expect(duration.nth(1)).to_have_text("6")
     expect(duration.nth(2)).to_have_text("s")
     expect(duration.nth(3)).to_have_text("changed (default 1.5)")
     page.screenshot(path=screenshots / "30-review-parameters-and-checks.png", full_page=True)
@@ -152,20 +155,21 @@ def test_session_page_runs_stops_and_returns_to_standing(
     expect(page.locator("#release")).to_be_disabled()  # until the wearer is secured
     shoot(page, screenshots, "34-session-holding-after-stop", desktop=True, full=True)
 
-    # The return to standing: a stand planned from the robot's measured pose.
+    # The return to standing: a stand planned from the robot's measured pose (the API reads
+    # the joints from the supervisor); its solve is cancelled, one solve is enough here.
     with page.expect_request(lambda r: r.url.endswith("/api/v1/motions")) as request:
         page.click("#return-to-standing")
     body = request.value.post_data_json
     assert body["type"] == "stand" and body["patient_id"] == patient["id"]
     assert body["params"]["start"] == "measured"
-    page.wait_for_function(
-        "location.hash.startsWith('#/jobs/') || "
-        "document.querySelector('#return-to-standing-message .message') !== null"
-    )
-    page.screenshot(path=screenshots / "35-return-to-standing.png", full_page=True)
-    if not page.url.split("#", 1)[1].startswith("/jobs/"):
-        # the planner does not offer a start from the measured pose on this branch yet
-        expect(page.locator("#return-to-standing-message")).to_contain_text("measured pose")
+    expect(page.get_by_role("heading", name="Solving motion")).to_be_visible()
+    job_id = int(page.url.rsplit("/", 1)[1])
+    page.screenshot(path=screenshots / "35-return-to-standing-job.png")
+    with robot_service.login("ther_a") as api:
+        stand = api.get(f"/motions/{api.get(f'/jobs/{job_id}').json()['motion_request_id']}")
+        assert stand.json()["params"]["start"] == "measured"
+        assert len(stand.json()["params"]["start_joints_rad"]) == 20  # the held pose
+        api.post(f"/jobs/{job_id}/cancel").raise_for_status()
     page.goto(f"{robot_service.url}/console/#/sessions/{session_id}")
 
     # Release, once the wearer is secured: the drives go off.
@@ -173,7 +177,12 @@ def test_session_page_runs_stops_and_returns_to_standing(
     page.check("#secured")
     page.click("#release")
     robot_state(page, "inactive")
+    # The stop is on the supervisor's record until a person acknowledges it.
+    expect(page.locator("#faults [data-fault=operator_stop]")).to_be_visible()
+    expect(page.locator("#acknowledge")).to_have_text("Acknowledge the stop")
     shoot(page, screenshots, "36-session-released")
+    page.click("#acknowledge")
+    expect(page.locator("#faults [data-fault]")).to_have_count(0, timeout=10_000)
 
     # A freshly powered robot, standing again; a new session is stopped with Space.
     robot_service.stop_supervisor()

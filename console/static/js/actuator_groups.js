@@ -4,11 +4,12 @@
 import { h } from "./dom.js";
 import { COLOURS, linePlot } from "./plot.js";
 
+// scale: from the telemetry's SI unit (m, rad) to the plotted one (mm reads better than m)
 export const GROUPS = [
-  { key: "knee", title: "Knee actuators", unit: "stroke [m]", test: (n) => n.endsWith("knee_actuator") },
-  { key: "hip", title: "Hip motors", unit: "angle [rad]", test: (n) => n.includes("_hip_motor_") },
-  { key: "ankle", title: "Ankle motors", unit: "angle [rad]", test: (n) => n.includes("_ankle_motor_") },
-  { key: "spine", title: "Spine actuators (Stewart legs)", unit: "length [m]", test: (n) => n.startsWith("spine_actuator") },
+  { key: "knee", title: "Knee actuators", unit: "stroke [mm]", scale: 1000, test: (n) => n.endsWith("knee_actuator") },
+  { key: "hip", title: "Hip motors", unit: "angle [rad]", scale: 1, test: (n) => n.includes("_hip_motor_") },
+  { key: "ankle", title: "Ankle motors", unit: "angle [rad]", scale: 1, test: (n) => n.includes("_ankle_motor_") },
+  { key: "spine", title: "Spine actuators (Stewart legs)", unit: "length [mm]", scale: 1000, test: (n) => n.startsWith("spine_actuator") },
 ];
 const NOTE = "dashed: reference (planned), solid: measured";
 
@@ -23,8 +24,8 @@ export function groupPlots(names, t, reference, measured) {
     const curves = members.flatMap(([name, i], j) => {
       const colour = COLOURS[j % COLOURS.length];
       return [
-        { name: shortName(name), colour, values: measured.map((row) => row[i]) },
-        { name: "", colour, dashed: true, values: reference.map((row) => row[i]) },
+        { name: shortName(name), colour, values: measured.map((row) => row[i] * group.scale) },
+        { name: "", colour, dashed: true, values: reference.map((row) => row[i] * group.scale) },
       ];
     });
     const plot = linePlot({ title: group.title, t, curves, unit: group.unit, note: NOTE });
@@ -45,7 +46,8 @@ export function liveView(windowS = 12, redrawS = 0.25) {
     element: box,
     add(sample) {
       // no loop yet (nothing armed), or the loop's first instant before any set-point went out
-      if (!sample.actuators || sample.reference.every((v) => v === 0)) return;
+      const unset = (values) => values.every((v) => v === 0);
+      if (!sample.actuators || unset(sample.reference) || unset(sample.measured)) return;
       const now = performance.now() / 1000;
       t0 ??= now;
       names = sample.actuators;

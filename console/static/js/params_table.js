@@ -19,12 +19,13 @@ export function parameterTable(motion, types) {
       h("td", { class: changed ? "changed" : "muted" }, changed ? `changed (default ${spec.default ?? "none"})` : "default"),
     );
   });
-  // anything the request carried that the definitions do not name (e.g. the backend)
+  // what the request carried that no form field defines: the backend, and what the service
+  // filled in (start_joints_rad: the measured pose a motion starts from [rad; m])
   for (const [name, value] of Object.entries(asked)) {
     if (known.has(name)) continue;
     rows.push(h("tr", { dataset: { param: name } },
       h("td", {}, humanize(name), h("div", { class: "check-name mono" }, name)),
-      h("td", {}, typeof value === "object" ? JSON.stringify(value) : String(value)),
+      h("td", { class: Array.isArray(value) ? "vector" : "" }, Array.isArray(value) ? value.map((v) => number(v, 3)).join(", ") : typeof value === "object" ? JSON.stringify(value) : String(value)),
       h("td", {}, ""),
       h("td", { class: "muted" }, "")));
   }

@@ -18,6 +18,7 @@ const STATE_WORDS = {
   fault: ["Fault: the robot stopped because of a problem (below) and holds the wearer.", "bad"],
 };
 const HEARTBEAT_STATES = new Set(["armed", "active", "stopping"]);
+const STOPS = new Set(["operator_stop", "emergency_stop"]);  // a person's, recorded like faults
 const STATUS_POLL_S = 2;
 
 function unavailable(failure) {
@@ -182,7 +183,7 @@ export function sessionControls(therapy, { ticket, onChange }) {
     stateBadge.dataset.state = state;
     stateText.textContent = busyElsewhere ? `${words} The robot is busy with session #${status.session_id}.` : words;
     faults.replaceChildren(...status.faults.map((f) =>
-      h("div", { class: "message bad", dataset: { fault: f.code } }, `${f.code.replaceAll("_", " ")}${f.actuator ? ` (${f.actuator.replaceAll("_", " ")})` : ""}: ${f.message}`)));
+      h("div", { class: `message ${STOPS.has(f.code) ? "info" : "bad"}`, dataset: { fault: f.code } }, `${f.code.replaceAll("_", " ")}${f.actuator ? ` (${f.actuator.replaceAll("_", " ")})` : ""}: ${f.message}`)));
     const runnable = therapy.state === "scheduled" && (state === "inactive" || state === "holding") && !busyElsewhere;
     preflightButton.disabled = !runnable;
     armButton.disabled = !runnable;
@@ -196,20 +197,21 @@ export function sessionControls(therapy, { ticket, onChange }) {
   function afterStop(state, faulted) {
     const parts = [];
     if (faulted) {
-      const ack = h("button", { type: "button", class: "primary", id: "acknowledge" }, "Acknowledge the faults");
+      const onlyStops = status.faults.every((f) => STOPS.has(f.code));
+      const ack = h("button", { type: "button", class: "primary", id: "acknowledge" }, onlyStops ? "Acknowledge the stop" : "Acknowledge the faults");
       ack.addEventListener("click", () => busy(ack, async () => {
         try {
           update(await post("/supervisor/acknowledge"));
-          toast("Faults acknowledged: the drives are reset and off.");
+          toast(state === "fault" ? "Faults acknowledged: the drives are reset and off." : "Acknowledged.");
         } catch (failure) {
           say(unavailable(failure), "bad");
         }
       }));
       parts.push(h("div", { class: "card" },
-        h("h3", {}, "Acknowledge the faults"),
+        h("h3", {}, onlyStops ? "Acknowledge the stop" : "Acknowledge the faults"),
         h("p", {}, state === "fault"
           ? "Read the faults above and make sure the wearer is safe. Acknowledging resets the drives; they are then off."
-          : "Read the faults above. Nothing starts until they are acknowledged; acknowledging clears them and leaves the robot as it is."),
+          : `Nothing starts until ${onlyStops ? "the stop is" : "they are"} acknowledged; acknowledging clears the record above and leaves the robot as it is.`),
         ack));
     }
     if (state === "holding") {
