@@ -20,9 +20,12 @@ from console_service import (
     prepared_env,
     start_exo_up,
 )
-from playwright.sync_api import Browser, BrowserContext, Page
+from playwright.sync_api import Browser, BrowserContext, Page, expect
 
 CHROMIUM = os.environ.get("EXO_CHROMIUM", "/usr/bin/chromium")
+# A login or a page's first requests took over 5 s (Playwright's default) on a 2-core machine
+# at load average 12; no test here measures time with these waits.
+expect.set_options(timeout=20_000)
 SCREENSHOTS = ROOT / "build" / "screenshots"
 VIEWPORT = {"width": 1280, "height": 800}  # a tablet in landscape
 

@@ -18,7 +18,7 @@ import websockets
 from console_service import password_of
 from console_world import World
 
-from solver.ocp.params import _RANGES, PARAMS_OF, parameter_specs
+from solver.ocp.params import _RANGES, PARAMS_OF, SERVICE_SET, parameter_specs
 
 ROLES = ("anonymous", "admin", "engineer", "ther_b", "ther_a")
 
@@ -41,7 +41,9 @@ def clients(world: World) -> dict[str, httpx.Client]:
 def test_parameter_specs_cover_every_field_with_its_range() -> None:
     for kind, cls in PARAMS_OF.items():
         specs = {spec.name: spec for spec in parameter_specs(kind)}
-        assert list(specs) == [item.name for item in fields(cls)]
+        # every field a person sets; the service's own (start_joints_rad) has no form field
+        assert list(specs) == [item.name for item in fields(cls) if item.name not in SERVICE_SET]
+        assert not SERVICE_SET & set(specs)
         for name, spec in specs.items():
             assert spec.help, f"{kind}.{name} has no help text"
             if name in _RANGES:
@@ -49,7 +51,9 @@ def test_parameter_specs_cover_every_field_with_its_range() -> None:
     walk = {spec.name: spec for spec in parameter_specs("walk")}
     assert walk["steps"].kind == "integer"
     assert walk["first_foot"].kind == "choice" and walk["first_foot"].choices == ("right", "left")
-    assert {spec.name: spec for spec in parameter_specs("stand")}["com_rise_m"].optional
+    stand = {spec.name: spec for spec in parameter_specs("stand")}
+    assert stand["com_rise_m"].optional
+    assert stand["start"].choices == ("standing", "sitting", "measured")
 
 
 def test_motion_types_are_the_solvers_definitions(clients: dict[str, httpx.Client]) -> None:

@@ -76,7 +76,13 @@ def test_session_page_runs_stops_and_returns_to_standing(
     with robot_service.login("ther_a") as api:
         patient = api.post("/patients", json=PATIENT).json()
     context = browser.new_context(viewport=TABLET)
-    page = context.new_page()
+    try:
+        run_the_flow(robot_service, context.new_page(), screenshots, patient)
+    finally:
+        context.close()  # its telemetry stream would hold the server's shutdown
+
+
+def run_the_flow(robot_service: Service, page: Page, screenshots: Path, patient: dict) -> None:
     log_in(page, robot_service.url, "ther_a")
 
     # Plan a sit in the form, follow the solve, review: parameters as a table with units,
@@ -162,7 +168,8 @@ def test_session_page_runs_stops_and_returns_to_standing(
     body = request.value.post_data_json
     assert body["type"] == "stand" and body["patient_id"] == patient["id"]
     assert body["params"]["start"] == "measured"
-    expect(page.get_by_role("heading", name="Solving motion")).to_be_visible()
+    # the API reads the pose from the supervisor, which builds its full model the first time
+    expect(page.get_by_role("heading", name="Solving motion")).to_be_visible(timeout=60_000)
     job_id = int(page.url.rsplit("/", 1)[1])
     page.screenshot(path=screenshots / "35-return-to-standing-job.png")
     with robot_service.login("ther_a") as api:
@@ -202,4 +209,3 @@ def test_session_page_runs_stops_and_returns_to_standing(
     robot_state(page, "holding", 20_000)
     expect(page.locator("#end-reason")).to_contain_text("operator_stop by ther_a", timeout=20_000)
     shoot(page, screenshots, "37-session-keyboard-stop")
-    context.close()
