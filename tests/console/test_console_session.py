@@ -135,6 +135,8 @@ def run_the_flow(robot_service: Service, page: Page, screenshots: Path, patient:
     # Arm, then start: the live view draws reference and measured per group.
     page.click("#arm")
     robot_state(page, "armed", ARM_TIMEOUT_MS)
+    expect(page.locator("#arm")).to_be_disabled()
+    expect(page.locator("#start")).to_be_enabled()
     expect(page.locator("#live-plots figure[data-group]")).to_have_count(4)
     shoot(page, screenshots, "33-session-armed")
     held: list[Route] = []

@@ -67,11 +67,13 @@ export function sessionControls(therapy, { ticket, onChange }) {
   const after = h("div", { id: "after-stop" });
 
   const say = (text, kind = "info") => feedback.replaceChildren(text ? message(text, kind) : "");
+  // busy() enables its button again when the action ends: redraw after it, the state decides
+  const act = (button, action) => busy(button, action).finally(draw);
   const preflightButton = h("button", { type: "button", id: "preflight-run" }, "Run the pre-flight check");
   const armButton = h("button", { type: "button", class: "primary", id: "arm" }, "Arm");
   const startButton = h("button", { type: "button", class: "primary", id: "start" }, "Start the motion");
 
-  preflightButton.addEventListener("click", () => busy(preflightButton, async () => {
+  preflightButton.addEventListener("click", () => act(preflightButton, async () => {
     say("Checking the motion against every limit and the robot's measured pose…");
     try {
       const report = await post(`/sessions/${id}/preflight`, {}, { timeoutS: 150 });
@@ -80,9 +82,8 @@ export function sessionControls(therapy, { ticket, onChange }) {
     } catch (failure) {
       say(unavailable(failure), "bad");
     }
-    draw();
   }));
-  armButton.addEventListener("click", () => busy(armButton, async () => {
+  armButton.addEventListener("click", () => act(armButton, async () => {
     say("Arming: building the set-points, the pre-flight check again, then the drives are switched on…");
     try {
       const armed = await post(`/sessions/${id}/arm`, {}, { timeoutS: 150 });
@@ -94,9 +95,8 @@ export function sessionControls(therapy, { ticket, onChange }) {
       say(unavailable(failure), "bad");
       if (failure.code === "preflight_failed") preflightButton.click();
     }
-    draw();
   }));
-  startButton.addEventListener("click", () => busy(startButton, async () => {
+  startButton.addEventListener("click", () => act(startButton, async () => {
     try {
       await heartbeat();  // the supervisor starts only with a fresh console heartbeat
       status = await post(`/sessions/${id}/start`);
@@ -104,7 +104,6 @@ export function sessionControls(therapy, { ticket, onChange }) {
     } catch (failure) {
       say(unavailable(failure), "bad");
     }
-    draw();
   }));
 
   // -- the console heartbeat: renewed while this session is armed or moving ----------------
