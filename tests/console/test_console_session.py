@@ -25,11 +25,13 @@ pytestmark = [pytest.mark.browser, pytest.mark.slow]
 PATIENT = {"code": "P-ROBOT", "height_m": 1.60, "body_mass_kg": 50.0}
 # This test holds the console's heartbeats back on purpose while it presses STOP (a request
 # that hangs must not delay the stop), and a click takes seconds on a loaded 2-core machine:
-# the console gets 10 s here (tests/supervisor/test_supervisor_flow.py gives 3 s for plain
-# HTTP). The browser shares the cores with the loop, which then starts a cycle 50 ms late now
-# and then: the deadline and the watchdog get 0.25 s. tests/supervisor/test_safety.py and
-# test_watchdog.py test these reactions with their defaults on virtual time.
-SUPERVISOR = {"console_timeout_s": 10.0, "deadline_budget_s": 0.25, "watchdog_window_s": 0.25}
+# the console gets 10 s here (tests/supervisor/test_supervisor_flow.py gives 5 s for plain
+# HTTP). The browser shares the cores with the loop, which then started a cycle 53 ms late:
+# the deadline and the watchdog get 0.2 s and the drives' connection-loss time 250 ms above
+# them, as in test_supervisor_flow.py. tests/supervisor/test_safety.py and test_watchdog.py
+# test these reactions with their defaults on virtual time.
+SUPERVISOR = {"console_timeout_s": 10.0, "deadline_budget_s": 0.2, "watchdog_window_s": 0.2}
+CAN_KEYS = {"rpdo_timeout_ms": 250}
 SIT_DURATION_S = 6.0  # long enough to press STOP while it moves, on a loaded machine
 ARM_TIMEOUT_MS = 150_000
 TABLET = {"width": 1280, "height": 800}
@@ -45,7 +47,7 @@ def robot_service(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Service]
     try:
         service.start_server()
         service.start_worker("console-robot-worker")
-        service.start_supervisor(**SUPERVISOR)
+        service.start_supervisor(can_keys=CAN_KEYS, **SUPERVISOR)
         yield service
     finally:
         service.stop()
@@ -200,7 +202,7 @@ def run_the_flow(robot_service: Service, page: Page, screenshots: Path, patient:
 
     # A freshly powered robot, standing again; a new session is stopped with Space.
     robot_service.stop_supervisor()
-    robot_service.start_supervisor(**SUPERVISOR)
+    robot_service.start_supervisor(can_keys=CAN_KEYS, **SUPERVISOR)
     with robot_service.login("ther_a") as api:
         therapy = api.get(f"/sessions/{session_id}").json()
         second = api.post("/sessions", json={"trajectory_id": therapy["trajectory_id"]}).json()
