@@ -1,4 +1,5 @@
-"""The console's routes over HTTP and websocket: roles, objects, origins, one source of truth.
+"""The console's routes over HTTP and websocket: roles, objects, origins, one source of truth;
+/health reporting the preview process.
 
 Motion types come from the solver's own definitions; the actuator series and the 3D preview
 (page and websocket) answer exactly as ``GET /trajectories/{id}`` does for each role, with
@@ -9,6 +10,7 @@ from __future__ import annotations
 
 import asyncio
 from dataclasses import fields
+from pathlib import Path
 
 import httpx
 import pytest
@@ -16,7 +18,7 @@ import websockets
 from console_service import password_of
 from console_world import World
 
-from solver.ocp.params import _RANGES, PARAMS_OF, parameter_specs
+from solver.ocp.params import _RANGES, PARAMS_OF, SERVICE_SET, parameter_specs
 
 ROLES = ("anonymous", "admin", "engineer", "ther_b", "ther_a")
 
@@ -39,7 +41,9 @@ def clients(world: World) -> dict[str, httpx.Client]:
 def test_parameter_specs_cover_every_field_with_its_range() -> None:
     for kind, cls in PARAMS_OF.items():
         specs = {spec.name: spec for spec in parameter_specs(kind)}
-        assert list(specs) == [item.name for item in fields(cls)]
+        # every field a person sets; the service's own (start_joints_rad) has no form field
+        assert list(specs) == [item.name for item in fields(cls) if item.name not in SERVICE_SET]
+        assert not SERVICE_SET & set(specs)
         for name, spec in specs.items():
             assert spec.help, f"{kind}.{name} has no help text"
             if name in _RANGES:
@@ -47,7 +51,9 @@ def test_parameter_specs_cover_every_field_with_its_range() -> None:
     walk = {spec.name: spec for spec in parameter_specs("walk")}
     assert walk["steps"].kind == "integer"
     assert walk["first_foot"].kind == "choice" and walk["first_foot"].choices == ("right", "left")
-    assert {spec.name: spec for spec in parameter_specs("stand")}["com_rise_m"].optional
+    stand = {spec.name: spec for spec in parameter_specs("stand")}
+    assert stand["com_rise_m"].optional
+    assert stand["start"].choices == ("standing", "sitting", "measured")
 
 
 def test_motion_types_are_the_solvers_definitions(clients: dict[str, httpx.Client]) -> None:
@@ -90,7 +96,7 @@ def test_preview_page_roles_answer_in_sentences(
     answers = {role: c.get(path) for role, c in clients.items()}
     assert {role: a.status_code for role, a in answers.items()} == {
         "anonymous": 401,
-        "admin": 404,
+        "admin": 403,  # the role may not preview, as on GET /trajectories/{id}
         "engineer": 200,
         "ther_b": 404,
         "ther_a": 200,
@@ -102,6 +108,17 @@ def test_preview_page_roles_answer_in_sentences(
         assert "{" not in answer.text.split("<body", 1)[1] and "Traceback" not in answer.text
     assert "not yours" in answers["ther_b"].text
     assert "not logged in" in answers["anonymous"].text
+    assert "role does not allow" in answers["admin"].text
+
+
+def test_health_reports_the_preview_process_once_started(
+    world: World, clients: dict[str, httpx.Client]
+) -> None:
+    assert clients["ther_a"].get(f"/console/preview/{world.trajectory_id}").status_code == 200
+    health = httpx.get(f"{world.service.url}/api/v1/health").json()
+    assert health["preview"] == {"alive": True, "restarts": 0, "last_exit_code": None}, health
+    pid = world.service.preview_pid()
+    assert Path(f"/proc/{pid}").exists()
 
 
 async def _open(world: World, client: httpx.Client, origin: str | None) -> int | None:
