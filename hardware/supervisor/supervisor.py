@@ -288,6 +288,9 @@ class Supervisor:
                 self._watchdog.arm()  # from the first cycle on: entering the pacer takes long
                 while engine.running:
                     engine.cycle(pacer.wait())
+                # leaving the pacer collects the garbage of the whole session (the collector
+                # is paused while the loop runs): no checkpoint comes during that
+                self._watchdog.disarm()
             self.pacing = pacer.stats()
         except Exception as error:  # the loop boundary: stop the drives, record why
             log.exception("control loop failed")

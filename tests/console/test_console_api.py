@@ -8,15 +8,16 @@ HTML sentences instead of JSON where a person sees the answer.
 
 from __future__ import annotations
 
-import asyncio
 from dataclasses import fields
 from pathlib import Path
 
 import httpx
 import pytest
+import viser
 import websockets
 from console_service import password_of
 from console_world import World
+from websockets.sync.client import connect
 
 from solver.ocp.params import _RANGES, PARAMS_OF, SERVICE_SET, parameter_specs
 
@@ -121,19 +122,22 @@ def test_health_reports_the_preview_process_once_started(
     assert Path(f"/proc/{pid}").exists()
 
 
-async def _open(world: World, client: httpx.Client, origin: str | None) -> int | None:
-    """Open the preview websocket as ``client``; None when accepted, else the close code."""
+def _open(world: World, client: httpx.Client, origin: str | None) -> int | None:
+    """Open the preview websocket as ``client``; None when accepted, else the close code.
+
+    websockets' synchronous client: Playwright's sync API leaves an event loop running in
+    this thread after a browser test, where ``asyncio.run`` would refuse to start."""
     url = world.service.url.replace("http://", "ws://") + f"/console/preview/{world.trajectory_id}"
     headers = {"Cookie": "; ".join(f"{k}={v}" for k, v in client.cookies.items())}
     try:
-        async with websockets.connect(
+        with connect(
             url,
             additional_headers=headers,
             origin=origin,
-            subprotocols=[f"viser-v{__import__('viser').__version__}"],
+            subprotocols=[f"viser-v{viser.__version__}"],
             open_timeout=90,
         ) as socket:
-            await asyncio.wait_for(socket.recv(), 20)  # the scene's first messages
+            socket.recv(timeout=20)  # the scene's first messages
             return None
     except websockets.InvalidStatus as refused:
         return refused.response.status_code
@@ -143,15 +147,11 @@ def test_preview_websocket_refuses_others_and_other_origins(
     world: World, clients: dict[str, httpx.Client]
 ) -> None:
     origin = world.service.url
-
-    async def run() -> dict[str, int | None]:
-        return {
-            "ther_a": await _open(world, clients["ther_a"], origin),
-            "ther_b": await _open(world, clients["ther_b"], origin),
-            "anonymous": await _open(world, clients["anonymous"], origin),
-            "cross-origin": await _open(world, clients["ther_a"], "http://evil.example"),
-        }
-
-    got = asyncio.run(run())
+    got = {
+        "ther_a": _open(world, clients["ther_a"], origin),
+        "ther_b": _open(world, clients["ther_b"], origin),
+        "anonymous": _open(world, clients["anonymous"], origin),
+        "cross-origin": _open(world, clients["ther_a"], "http://evil.example"),
+    }
     assert got["ther_a"] is None
     assert got["ther_b"] == got["anonymous"] == got["cross-origin"] == 403
