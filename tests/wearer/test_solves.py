@@ -4,7 +4,8 @@ At its least support a motion solves and passes validation, Table I in actuator 
 the MuJoCo replay (with the wearer's masses and the harness) included: fddp for the sample
 (cheap). The casadi backend's zero-violation property is measured by
 bench/actuator_violations.py, not here: one casadi walk with the actuator rows did not end
-within 40 min on a loaded 2-core machine (a heavy sit took 185 s), beyond the suite's time. (Below the least support the analysis is conservative: at 0.15
+within 40 min on a loaded 2-core machine (a heavy sit took 185 s), beyond the suite's time.
+(Below the least support the analysis is conservative: at 0.15
 under it fddp still planned the one-step walk without a Table I excess, docs/wearer.md.)
 """
 
