@@ -18,6 +18,7 @@ from server.reports.channels import GROUPS
 from server.reports.pdf_layout import GREEN, ORANGE, ReportPdf, stamp
 from server.reports.session_facts import Event, SessionFacts, session_facts
 from server.reports.tracking import Signals, read_signals
+from solver.ocp.params import SERVICE_SET
 
 FIGURE_WIDTH_MM = 180
 FIGURE_HEIGHT_MM = FIGURE_WIDTH_MM * 2.5 / 7.2  # figures.group_figure is 7.2 x 2.5 in
@@ -76,7 +77,12 @@ def milli(value: float, unit: str) -> tuple[str, str]:
 
 
 def _params(params: dict) -> str:
-    return ", ".join(f"{key} {value}" for key, value in sorted(params.items()))
+    """The motion's parameters; the measured start joints (20 numbers the service filled
+    in) as the words they stand for."""
+    shown = {key: value for key, value in params.items() if key not in SERVICE_SET}
+    if params.get("start_joints_rad") is not None:
+        shown["start"] = "measured pose (20 joints stored with the motion)"
+    return ", ".join(f"{key} {value}" for key, value in sorted(shown.items()))
 
 
 def outcome_text(report: SessionReport) -> tuple[str, tuple[int, int, int]]:
