@@ -161,7 +161,13 @@ def run_the_flow(robot_service: Service, page: Page, screenshots: Path, patient:
     expect(page.locator("#end-reason")).to_contain_text("operator_stop by ther_a")
     expect(page.locator("#session-events")).to_contain_text("Stopped: operator_stop by ther_a")
     expect(page.locator("#recorded-plots figure[data-group]")).to_have_count(4, timeout=20_000)
-    expect(page.locator("#report")).to_contain_text("not available")
+    # the session report of the stopped session (rendered by the service: seconds)
+    expect(page.locator("#report-link")).to_be_visible(timeout=90_000)
+    assert (
+        page.locator("#report-link")
+        .get_attribute("href")
+        .endswith(f"/sessions/{session_id}/report.pdf")
+    )
     expect(page.locator("#release")).to_be_disabled()  # until the wearer is secured
     shoot(page, screenshots, "34-session-holding-after-stop", desktop=True, full=True)
 
