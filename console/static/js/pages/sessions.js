@@ -86,6 +86,9 @@ export async function sessionPage(id, ctx) {
   const record = h("div", {}, message("Loading the session's record…", "info"));
   const report = h("div", {});
   const endReason = h("dd", { id: "end-reason" }, therapy.end_reason || "—");
+  // While the session runs, its record is polled every second until the supervisor's
+  // recorder has written how it ended (it lags the robot's state by a moment).
+  let again = null;
   async function refresh() {
     const fresh = await get(`/sessions/${id}`);
     if (!ctx.ticket()) return;
@@ -94,9 +97,15 @@ export async function sessionPage(id, ctx) {
     badge.replaceChildren(stateBadge(fresh.state));
     endReason.textContent = fresh.end_reason || "—";
     events.replaceChildren(eventsList(fresh));
+    if (fresh.state === "running") {
+      clearTimeout(again);
+      again = setTimeout(() => refresh().catch(() => {}), 1000);
+      return;
+    }
     record.replaceChildren(await recordBox(id));
     report.replaceChildren(await reportBox(fresh));
   }
+  ctx.onLeave(() => clearTimeout(again));
   controls = sessionControls(therapy, { ticket: ctx.ticket, onChange: () => refresh().catch(() => {}) });
   controls.refresh = () => refresh().catch(() => {});
   ctx.onLeave(() => controls.leave());
