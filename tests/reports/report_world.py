@@ -5,7 +5,6 @@ and a third session scheduled but never run; all over real HTTP."""
 from __future__ import annotations
 
 import sys
-import threading
 import time
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -18,7 +17,7 @@ import pytest
 from sqlalchemy import select
 
 sys.path.insert(0, str(Path(__file__).parent.parent / "server"))  # the service harness
-from service_harness import Service, prepare_service
+from service_harness import Heartbeat, Service, prepare_service
 
 from server.models import SessionLog, SessionState, TherapySession
 from server.session_logs import append_batch, read_batches
@@ -44,28 +43,6 @@ class World:
     stopped: int
     never_ran: int
     empty_patient: int
-
-
-class Heartbeat:
-    """The console's liveness token, renewed every 0.25 s from a thread while running."""
-
-    def __init__(self, client: httpx.Client, session_id: int) -> None:
-        self.client, self.session_id = client, session_id
-        self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._run, daemon=True)
-
-    def _run(self) -> None:
-        while not self._stop.wait(0.25):
-            self.client.post(f"/sessions/{self.session_id}/heartbeat")
-
-    def __enter__(self) -> Heartbeat:
-        self.client.post(f"/sessions/{self.session_id}/heartbeat").raise_for_status()
-        self._thread.start()
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self._stop.set()
-        self._thread.join(2)
 
 
 def wait_for(check: Any, timeout_s: float, what: str) -> Any:

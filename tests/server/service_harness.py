@@ -8,6 +8,7 @@ import signal
 import socket
 import subprocess
 import sys
+import threading
 import time
 import uuid
 from collections.abc import Iterator
@@ -254,6 +255,28 @@ class Service:
             headers={"Authorization": f"Bearer {token}"},
             timeout=10,
         )
+
+
+class Heartbeat:
+    """The console's liveness token, renewed every 0.25 s from a thread while running."""
+
+    def __init__(self, client: httpx.Client, session_id: int) -> None:
+        self.client, self.session_id = client, session_id
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, daemon=True)
+
+    def _run(self) -> None:
+        while not self._stop.wait(0.25):
+            self.client.post(f"/sessions/{self.session_id}/heartbeat")
+
+    def __enter__(self) -> Heartbeat:
+        self.client.post(f"/sessions/{self.session_id}/heartbeat").raise_for_status()
+        self._thread.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self._stop.set()
+        self._thread.join(2)
 
 
 def robot_config(supervisor: dict[str, float], can_keys: dict[str, int] | None = None) -> str:

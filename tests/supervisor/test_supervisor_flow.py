@@ -8,7 +8,6 @@ import contextlib
 import json
 import signal
 import struct
-import threading
 import time
 import zlib
 from collections.abc import Iterator
@@ -19,7 +18,7 @@ import can
 import httpx
 import numpy as np
 import pytest
-from service_harness import Service, prepare_service
+from service_harness import Heartbeat, Service, prepare_service
 
 from server.api.routes.supervisor import ARM_TIMEOUT_S
 from server.settings import DEFAULT_JOB_RUNNER
@@ -36,28 +35,6 @@ PATIENT = {"height_m": 1.60, "body_mass_kg": 50.0}  # the default sit has margin
 # test_watchdog.py test each reaction at its default on virtual time.
 SUPERVISOR = {"console_timeout_s": 5.0, "deadline_budget_s": 0.2, "watchdog_window_s": 0.2}
 CAN_KEYS = {"rpdo_timeout_ms": 250}
-
-
-class Heartbeat:
-    """The console's liveness token, renewed every 0.25 s from a thread while running."""
-
-    def __init__(self, client: httpx.Client, session_id: int) -> None:
-        self.client, self.session_id = client, session_id
-        self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._run, daemon=True)
-
-    def _run(self) -> None:
-        while not self._stop.wait(0.25):
-            self.client.post(f"/sessions/{self.session_id}/heartbeat")
-
-    def __enter__(self) -> Heartbeat:
-        self.client.post(f"/sessions/{self.session_id}/heartbeat").raise_for_status()
-        self._thread.start()
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self._stop.set()
-        self._thread.join(2)
 
 
 @pytest.fixture(scope="module")
