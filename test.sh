@@ -27,4 +27,7 @@ if ! command -v pdftotext >/dev/null 2>&1 || ! command -v pdftoppm >/dev/null 2>
 fi
 ruff check .
 ruff format --check .
-python -m pytest "$@"
+# Two worker processes (a 2-core machine: most tests wait on servers, solvers or the simulated
+# robot); tests/conftest.py keeps each module's (and each shared folder's) tests on one worker.
+# EXO_TEST_WORKERS=0 runs everything in this process.
+python -m pytest -n "${EXO_TEST_WORKERS:-2}" "$@"
