@@ -8,7 +8,7 @@
    stop latency from sending ``POST /sessions/{id}/stop`` to the loop's first frames after
    it (both on this machine's monotonic clock), p50 / p99 over ``--stops`` stops.
 
-    python bench/supervisor.py [--stops 200] [--rate 250] [--skip-http]
+    python bench/supervisor.py [--stops 200] [--rate 250] [--skip-http] [--skip-loop]
 """
 
 from __future__ import annotations
@@ -182,7 +182,7 @@ def stop_latency(stops: int) -> None:
             print(
                 f"\nStop latency, HTTP request to the first frames after it, {stops} stops: "
                 f"p50 {statistics.median(latencies) * 1e3:.2f} ms, p99 {p99 * 1e3:.2f} ms, "
-                f"max {latencies[-1] * 1e3:.2f} ms"
+                f"max {latencies[-1] * 1e3:.2f} ms (aim: p99 <= 20 ms)"
             )
         finally:
             process.send_signal(signal.SIGTERM)
@@ -193,11 +193,14 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--rate", type=float, default=250.0)
     parser.add_argument("--stops", type=int, default=200)
-    parser.add_argument("--skip-http", action="store_true")
+    parser.add_argument("--skip-http", action="store_true", help="without part 2")
+    parser.add_argument("--skip-loop", action="store_true", help="without part 1")
     args = parser.parse_args()
     os.environ.setdefault("PYTHONUNBUFFERED", "1")
     logging.getLogger("canopen").setLevel(logging.ERROR)  # its SDO-fallback warnings
-    loop_and_tracking(args.rate)
+    print(f"load average at the start: {os.getloadavg()[0]:.2f}")
+    if not args.skip_loop:
+        loop_and_tracking(args.rate)
     if not args.skip_http:
         stop_latency(args.stops)
 

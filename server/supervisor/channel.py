@@ -10,6 +10,7 @@ closes (telemetry). Commands and results are documented in docs/supervisor.md.
 
 from __future__ import annotations
 
+import asyncio
 import contextlib
 import json
 import logging
@@ -155,6 +156,10 @@ class ChannelServer:
             self.path.unlink()
 
 
+def _request(command: str, args: dict[str, Any]) -> bytes:
+    return json.dumps({"command": command, "args": args}).encode() + b"\n"
+
+
 def _error(code: str, message: str) -> dict[str, Any]:
     return {"code": code, "message": message}
 
@@ -180,10 +185,33 @@ class ChannelClient:
         """Send one command; its result, or CommandRefused / SupervisorUnavailable."""
         with self._connect(timeout_s) as sock:
             try:
-                sock.sendall(json.dumps({"command": command, "args": args}).encode() + b"\n")
+                sock.sendall(_request(command, args))
                 line = _read_line(sock)
             except OSError as error:
                 raise SupervisorUnavailable(self.path, str(error)) from error
+        return self._result(line)
+
+    async def call_async(self, command: str, timeout_s: float | None = None, **args: Any) -> Any:
+        """:meth:`call` on the event loop, without a thread: the stop routes use it, so that
+        a stop waits on no free thread of the API's pool."""
+        try:
+            async with asyncio.timeout(timeout_s if timeout_s is not None else self.timeout_s):
+                reader, writer = await asyncio.open_unix_connection(
+                    str(self.path), limit=MAX_LINE_BYTES
+                )
+                try:
+                    writer.write(_request(command, args))
+                    await writer.drain()
+                    line = await reader.readline()
+                finally:
+                    writer.close()
+        except TimeoutError as error:
+            raise SupervisorUnavailable(self.path, "no answer in time") from error
+        except (OSError, ValueError) as error:  # ValueError: a line above MAX_LINE_BYTES
+            raise SupervisorUnavailable(self.path, str(error)) from error
+        return self._result(line)
+
+    def _result(self, line: bytes) -> Any:
         if not line:
             raise SupervisorUnavailable(self.path, "closed without an answer")
         answer = json.loads(line)
@@ -200,10 +228,7 @@ class ChannelClient:
         """Telemetry every ``period_s`` [s] until the caller stops iterating."""
         sock = self._connect(max(self.timeout_s, 10 * period_s))
         try:
-            sock.sendall(
-                json.dumps({"command": "subscribe", "args": {"period_s": period_s}}).encode()
-                + b"\n"
-            )
+            sock.sendall(_request("subscribe", {"period_s": period_s}))
             reader = sock.makefile("rb")
             for line in reader:
                 yield json.loads(line)["result"]

@@ -38,7 +38,7 @@ STOP_TIMEOUT_S = 2.0
 TELEMETRY_PERIOD_S = 0.05  # 20 Hz
 
 
-def get_channel(request: Request) -> channel.ChannelClient:
+async def get_channel(request: Request) -> channel.ChannelClient:
     """The channel to the supervisor process of this service's data folder."""
     return request.app.state.supervisor
 
@@ -53,6 +53,19 @@ def _call(client: channel.ChannelClient, command: str, user: User, **args: Any) 
         raise SupervisorRefused(refused.code, refused.message) from refused
     except channel.SupervisorUnavailable as error:
         raise SupervisorUnavailable(str(error)) from error
+
+
+async def _stop(client: channel.ChannelClient, command: str, user: User) -> StopPublic:
+    """The stop's path: on the event loop, no thread hop after the login check."""
+    try:
+        result = await client.call_async(
+            command, actor=user.username, actor_id=user.id, timeout_s=STOP_TIMEOUT_S
+        )
+    except channel.CommandRefused as refused:
+        raise SupervisorRefused(refused.code, refused.message) from refused
+    except channel.SupervisorUnavailable as error:
+        raise SupervisorUnavailable(str(error)) from error
+    return StopPublic.model_validate(result)
 
 
 @router.get("/supervisor")
@@ -115,17 +128,17 @@ def heartbeat(session_id: OwnSession, user: Therapist, client: Channel) -> Heart
 
 
 @router.post("/sessions/{session_id}/stop")
-def stop(session_id: PathId, user: CurrentUser, client: Channel) -> StopPublic:
+async def stop(session_id: PathId, user: CurrentUser, client: Channel) -> StopPublic:
     """A controlled stop into a held posture (category 2); never refused to a logged-in user."""
     del session_id  # the robot runs one session: any stop stops it
-    return StopPublic.model_validate(_call(client, "stop", user, timeout_s=STOP_TIMEOUT_S))
+    return await _stop(client, "stop", user)
 
 
 @router.post("/sessions/{session_id}/estop")
-def estop(session_id: PathId, user: CurrentUser, client: Channel) -> StopPublic:
+async def estop(session_id: PathId, user: CurrentUser, client: Channel) -> StopPublic:
     """The emergency stop: the fastest controlled stop into a held posture; never refused."""
     del session_id
-    return StopPublic.model_validate(_call(client, "estop", user, timeout_s=STOP_TIMEOUT_S))
+    return await _stop(client, "estop", user)
 
 
 # Errors come as JSON before the stream starts.
