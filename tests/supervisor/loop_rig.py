@@ -36,6 +36,14 @@ _PREFIXES = itertools.count()
 _TABLES: dict[str, SetpointTable] = {}
 
 
+def figure(name: str, measured: float, bound: float, unit: str = "s") -> None:
+    """Print a safety reaction's measured figure beside its bound, in ms, mm or frames for a
+    value in [s], [m] or frames (``pytest -s`` shows it; the closing notes quote it)."""
+    scale, shown = {"s": (1e3, "ms"), "m": (1e3, "mm"), "frames": (1.0, "frames")}[unit]
+    line = f"{measured * scale:.1f} {shown} (bound {bound * scale:.1f} {shown})"
+    print(f"\nsafety figure | {name} | {line}")
+
+
 def table_of(kind: str) -> SetpointTable:
     """The default ``kind`` motion (fddp) as a set-point table at RATE_HZ, built once."""
     if kind not in _TABLES:

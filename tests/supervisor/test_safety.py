@@ -6,7 +6,7 @@ from __future__ import annotations
 import loop_rig
 import numpy as np
 import pytest
-from loop_rig import RATE_HZ, LoopRig
+from loop_rig import RATE_HZ, LoopRig, figure
 
 from hardware.canbus import cia402
 from hardware.supervisor.faults import QUICK_STOP_RAMP_S, STOP_RAMP_S, FaultClass
@@ -39,7 +39,9 @@ def test_an_operator_stop_slows_down_along_the_path_and_holds(rig: LoopRig) -> N
     s0 = rig.engine.playback.s
     rig.engine.request(rig_command("stop", FaultClass.OPERATOR_STOP, rig))
     took = rig.run_until(lambda: rig.lifecycle.state is State.HOLDING, 2.0)
-    assert took <= STOP_RAMP_S + (rig.engine.settings.stop_cycles + 2) * PERIOD
+    bound = STOP_RAMP_S + (rig.engine.settings.stop_cycles + 2) * PERIOD
+    figure("operator stop: request to holding", took, bound)
+    assert took <= bound
     travelled = rig.engine.playback.s - s0
     assert travelled == pytest.approx(0.5 * STOP_RAMP_S * RATE_HZ, rel=0.1)  # rows: half the ramp
     j = int(rig.engine.playback.s)
@@ -57,6 +59,7 @@ def test_communication_loss_for_25_ms_stops(rig: LoopRig) -> None:
     _midway(rig)
     rig.robot.faults.drop_all(0.030)
     detected = rig.run_until(lambda: rig.faults(FaultClass.COMMUNICATION_LOSS), 0.2)
+    figure("communication loss (30 ms of no frames): detected after", detected, 0.025 + 2 * PERIOD)
     assert detected <= 0.025 + 2 * PERIOD
     assert rig.lifecycle.state is State.STOPPING
 
@@ -70,6 +73,7 @@ def test_isolated_losses_are_tolerated_and_counted(rig: LoopRig) -> None:
     assert rig.lifecycle.state is State.ACTIVE
     assert rig.engine.faults == []
     error = np.abs(rig.engine.measured_position - rig.engine.sent_position)
+    figure("19 isolated losses: tolerated, counted; largest tracking error", error.max(), 0.01, "m")
     assert error.max() < 0.01
 
 
@@ -79,6 +83,7 @@ def test_damaged_frames_are_rejected_and_counted(rig: LoopRig, inject: str) -> N
     before = rig.engine.rejected
     getattr(rig.robot.faults, inject)(KNEE)
     rig.cycle(3)
+    figure(f"{inject}: frames rejected (motion goes on)", rig.engine.rejected - before, 1, "frames")
     assert rig.engine.rejected > before
     assert rig.lifecycle.state is State.ACTIVE  # one frame is within the budget
 
@@ -88,7 +93,9 @@ def test_a_silent_drive_heartbeat_faults_within_the_consumer_time(rig: LoopRig) 
     rig.robot.faults.silence_heartbeat(KNEE)
     took = rig.run_until(lambda: rig.faults(FaultClass.DRIVE_HEARTBEAT_LOST), 0.5)
     consumer_s = rig.can.heartbeat_consumer_ms / 1000
-    assert took <= consumer_s + rig.can.heartbeat_producer_ms / 1000 + PERIOD
+    bound = consumer_s + rig.can.heartbeat_producer_ms / 1000 + PERIOD
+    figure("silent drive heartbeat: detected after", took, bound)
+    assert took <= bound
     assert rig.faults(FaultClass.DRIVE_HEARTBEAT_LOST)[0].actuator == KNEE
     assert rig.lifecycle.state is State.STOPPING
 
@@ -96,7 +103,8 @@ def test_a_silent_drive_heartbeat_faults_within_the_consumer_time(rig: LoopRig) 
 def test_a_lagging_drive_aborts_and_holds(rig: LoopRig) -> None:
     _midway(rig)
     rig.robot.faults.lag(KNEE, 0.02)
-    rig.run_until(lambda: rig.faults(FaultClass.TRACKING_ERROR), 2.0)
+    took = rig.run_until(lambda: rig.faults(FaultClass.TRACKING_ERROR), 2.0)
+    figure("lagging drive (loop bandwidth x 0.02): tracking error detected after", took, 2.0)
     assert rig.lifecycle.state is State.STOPPING
     rig.run_until(lambda: rig.lifecycle.state is State.HOLDING, 2.0)
 
@@ -105,6 +113,7 @@ def test_a_lost_console_heartbeat_stops_the_motion(rig: LoopRig) -> None:
     rig.start()
     rig.engine.console_deadline_s = rig.now + 0.2
     took = rig.run_until(lambda: rig.faults(FaultClass.CONSOLE_HEARTBEAT_LOST), 1.0)
+    figure("console heartbeat lost (token of 0.2 s): stopped after", took, 0.2 + 2 * PERIOD)
     assert took == pytest.approx(0.2, abs=2 * PERIOD)
     assert rig.lifecycle.state is State.STOPPING
 
@@ -113,13 +122,16 @@ def test_an_emergency_stop_uses_the_quick_ramp(rig: LoopRig) -> None:
     _midway(rig)
     rig.engine.request(rig_command("stop", FaultClass.EMERGENCY_STOP, rig))
     took = rig.run_until(lambda: rig.lifecycle.state is State.HOLDING, 1.0)
-    assert took <= QUICK_STOP_RAMP_S + (rig.engine.settings.stop_cycles + 2) * PERIOD
+    bound = QUICK_STOP_RAMP_S + (rig.engine.settings.stop_cycles + 2) * PERIOD
+    figure("emergency stop: request to holding", took, bound)
+    assert took <= bound
 
 
 def test_a_drive_fault_is_category_0_and_ends_the_loop(rig: LoopRig) -> None:
     _midway(rig)
     rig.robot.faults.fault(KNEE)
-    rig.run_until(lambda: not rig.engine.running, 0.5)
+    took = rig.run_until(lambda: not rig.engine.running, 0.5)
+    figure("drive fault: category 0, loop ended after", took, 0.5)
     assert rig.lifecycle.state is State.FAULT
     assert rig.faults(FaultClass.DRIVE_FAULT)
     assert set(rig.exchange.controlwords) == {cia402.CW_QUICK_STOP}
@@ -128,7 +140,8 @@ def test_a_drive_fault_is_category_0_and_ends_the_loop(rig: LoopRig) -> None:
 def test_bus_off_stops(rig: LoopRig) -> None:
     _midway(rig)
     rig.robot.faults.bus_off("right_ankle")
-    rig.run_until(lambda: rig.faults(FaultClass.BUS_ERROR), 0.2)
+    took = rig.run_until(lambda: rig.faults(FaultClass.BUS_ERROR), 0.2)
+    figure("bus-off: detected after", took, 0.2)
     assert rig.lifecycle.state is State.STOPPING
 
 
