@@ -5,7 +5,13 @@ One cycle = position, velocity and acceleration resolution of all 7 submechanism
 the 1 kHz loop; floating base with two sole wrenches: the OCP check). Also times a
 monolithic resolution (all 102 constraints in one Newton system with dense LU, as a generic
 closed-loop solver would, one factorisation per Newton step and one at the solution) and
-prints the ratio. Run: python bench/hybrid_cycle.py [--cycles N]
+prints the ratio, and prints each figure beside the one of main before the compiled cycle
+("today" in issue 15) and the issue's aim. Run: python bench/hybrid_cycle.py [--cycles N]
+
+Instruction counts (the machine is shared, wall time is noisy): ``--marked N`` runs N
+fixed-base cycles between two ``os.getppid()`` calls, so that
+``valgrind --tool=callgrind --dump-before=getppid python bench/hybrid_cycle.py --marked 200``
+writes the N cycles alone into the dump ``callgrind.out.<pid>.2`` (divide its total by N).
 """
 
 from __future__ import annotations
@@ -32,6 +38,9 @@ from solver.hybrid import (  # noqa: E402
 )
 
 RATE_HZ = 1000.0
+# issue 15, measured on main before the compiled cycle, and the aims (us)
+TODAY_US = {"fixed": ("76-102", "169-209"), "floating": ("148", "-")}
+AIM_US = {"fixed": (40.0, 120.0), "floating": (70.0, None)}
 
 
 def trajectory(hybrid: HybridModel, cycles: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -52,6 +61,19 @@ def percentiles_us(samples_ns: np.ndarray) -> str:
         f"wall median {np.median(wall):7.1f} p99 {np.percentile(wall, 99):8.1f} us | "
         f"cpu median {np.median(cpu):7.1f} p99 {np.percentile(cpu, 99):7.1f} us"
     )
+
+
+def against_aim(name: str, samples_ns: np.ndarray) -> str:
+    """Wall median and p99 beside today's figures and the aims of issue 15."""
+    wall = samples_ns[0] / 1e3
+    median, p99 = np.median(wall), np.percentile(wall, 99)
+    (today_median, today_p99), (aim_median, aim_p99) = TODAY_US[name], AIM_US[name]
+    text = f"median {median:6.1f} us (today {today_median}, aim <= {aim_median:g}"
+    text += ", met)" if median <= aim_median else ", missed)"
+    if aim_p99 is not None:
+        text += f", p99 {p99:6.1f} us (today {today_p99}, aim <= {aim_p99:g}"
+        text += ", met)" if p99 <= aim_p99 else ", missed)"
+    return text
 
 
 def time_cycles(step: Callable[[int], object], count: int) -> np.ndarray:
@@ -102,9 +124,20 @@ def monolithic_resolution(
     return qdd
 
 
+def marked(hybrid: HybridModel, y: np.ndarray, yd: np.ndarray, ydd: np.ndarray, n: int) -> None:
+    """``n`` fixed-base cycles between two os.getppid() calls (callgrind's dump markers)."""
+    for k in range(min(100, len(y))):  # warm: imports, caches, the first solutions
+        actuation_inverse_dynamics_fixed(hybrid, y[k], yd[k], ydd[k])
+    os.getppid()
+    for k in range(n):
+        actuation_inverse_dynamics_fixed(hybrid, y[k % len(y)], yd[k % len(y)], ydd[k % len(y)])
+    os.getppid()
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--cycles", type=int, default=20_000)
+    parser.add_argument("--marked", type=int, default=0, help="cycles between two markers")
     args = parser.parse_args()
     if hasattr(os, "sched_setaffinity"):
         os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})  # one core
@@ -113,6 +146,9 @@ def main() -> None:
     for k in range(0, args.cycles, 50):  # the whole motion is reachable
         hybrid.actuator_positions(y[k])
     hybrid.resolve(y[0])
+    if args.marked:
+        marked(hybrid, y, yd, ydd, args.marked)
+        return
     base = (np.array([0, 0, 0.9, 0, 0, 0, 1.0]), np.zeros(6), np.zeros(6))
     wrenches = {
         "right_sole": np.array([0, 0, 170.0, 0, 0, 0]),
@@ -135,10 +171,8 @@ def main() -> None:
     fixed = time_cycles(cycle, args.cycles)
     print(f"  cycle, fixed base (7 resolutions + actuation ID): {percentiles_us(fixed)}")
     print(f"    cycles needing a second Newton step: {extra[0]}")
-    print(
-        f"  cycle, floating base + 2 sole wrenches:           "
-        f"{percentiles_us(time_cycles(floating, args.cycles))}"
-    )
+    moving = time_cycles(floating, args.cycles)
+    print(f"  cycle, floating base + 2 sole wrenches:           {percentiles_us(moving)}")
     modular = time_cycles(resolve, args.cycles)
     print(f"  resolution only, modular (7 submechanisms):       {percentiles_us(modular)}")
     names = hybrid.joint_names
@@ -162,6 +196,9 @@ def main() -> None:
     ratio_wall = np.median(mono[0]) / np.median(modular[0])
     ratio_cpu = np.median(mono[1]) / np.median(modular[1])
     print(f"  monolithic / modular (median): {ratio_wall:.1f}x wall, {ratio_cpu:.1f}x cpu")
+    print("  against issue 15 (wall):")
+    print(f"    fixed base:    {against_aim('fixed', fixed)}")
+    print(f"    floating base: {against_aim('floating', moving)}")
     print(f"  load average during the run: {os.getloadavg()[0]:.1f} (2 cores)")
 
 

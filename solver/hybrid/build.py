@@ -14,27 +14,52 @@ from pathlib import Path
 from solver.cache import cache_dir
 from solver.hybrid.assembly import assemble
 from solver.hybrid.compiled import load, load_or_rebuild
-from solver.hybrid.explicit_model import build_functions
-from solver.hybrid.hybrid_model import HybridModel
+from solver.hybrid.cycle_driver_c import DRIVER_SOURCE
+from solver.hybrid.cycle_tables import cycle_source
+from solver.hybrid.explicit_model import HybridFunctions, build_functions
+from solver.hybrid.hybrid_model import (
+    MAX_ITERATIONS,
+    RESIDUAL_TOLERANCE_M,
+    WARM_START_RADIUS,
+    HybridModel,
+)
 from solver.hybrid.mass_distribution import match_tree_abstraction
-from solver.hybrid.spanning_tree import to_pinocchio, to_urdf
-from solver.hybrid.spine_stewart import StewartGeometry, layout
+from solver.hybrid.spanning_tree import SpanningTree, to_pinocchio, to_urdf
+from solver.hybrid.spine_stewart import SPINE_MAX_CONDITION, StewartGeometry, layout
 from solver.model import ExoModel, build_model
 
 _SHARED: dict[str, HybridModel] = {}
+CYCLE_CONSTANTS = {
+    "HY_TOLERANCE": RESIDUAL_TOLERANCE_M,
+    "HY_MAX_ITERATIONS": MAX_ITERATIONS,
+    "HY_WARM_RADIUS": WARM_START_RADIUS,
+    "HY_MAX_CONDITION": SPINE_MAX_CONDITION,
+}
+
+
+def generate(exo: ExoModel) -> tuple[SpanningTree, HybridFunctions, str]:
+    """The spanning tree of ``exo``, its CasADi functions and the C of the real-time cycle
+    (tables and driver) that is compiled with them."""
+    tree = assemble(exo)
+    model = to_pinocchio(to_urdf(tree))
+    joint_order = tuple(model.names[2:])
+    spine = layout(StewartGeometry(), exo.description.dimensions.spine_origin_m)
+    functions = build_functions(tree, joint_order, spine)
+    source = cycle_source(tree, joint_order, functions, model, CYCLE_CONSTANTS) + DRIVER_SOURCE
+    return tree, functions, source
 
 
 def build_hybrid_model(exo: ExoModel | None = None, build_dir: Path | None = None) -> HybridModel:
     """Assemble, compile (once per generated source, cached in ``build_dir``) and load it."""
     exo = exo or build_model()
-    tree = assemble(exo)
-    joint_order = tuple(to_pinocchio(to_urdf(tree)).names[2:])
-    spine = layout(StewartGeometry(), exo.description.dimensions.spine_origin_m)
-    functions = build_functions(tree, joint_order, spine)
-    library, compiled = load_or_rebuild(functions, build_dir or cache_dir("hybrid"))
+    tree, functions, source = generate(exo)
+    library, compiled = load_or_rebuild(
+        functions.all, build_dir or cache_dir("hybrid"), source, functions.called
+    )
     first = HybridModel(exo, tree, compiled, library)
+    # the CoM shift changes inertias only, which the cycle reads at run time (CompiledCycle)
     matched = match_tree_abstraction(first)
-    return HybridModel(exo, matched, load(library, functions), library)
+    return HybridModel(exo, matched, load(library, functions.called), library)
 
 
 def shared_kinematic_model(exo: ExoModel) -> HybridModel:

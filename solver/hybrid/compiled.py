@@ -144,8 +144,11 @@ def _compiler() -> str:
     return compiler
 
 
-def compile_library(functions: list[ca.Function], build_dir: Path) -> Path:
+def compile_library(functions: list[ca.Function], build_dir: Path, extra_source: str = "") -> Path:
     """Path of the compiled library for ``functions``, generating and compiling it if missing.
+
+    ``extra_source`` is C appended to the generated code (in the same translation unit, so
+    that it calls the generated functions directly); it is part of the cache key.
 
     Keyed by `library_key`. A cached library is used only if its sha256 sidecar matches
     (`verified`). A new one is compiled in a scratch folder, fsynced, and renamed into place
@@ -153,7 +156,7 @@ def compile_library(functions: list[ca.Function], build_dir: Path) -> Path:
     builder never leaves a library that passes the check but is incomplete.
     """
     compiler = _compiler()
-    source_text = generate_source(functions)
+    source_text = generate_source(functions) + extra_source
     target = build_dir / f"libhybrid_{library_key(source_text, compiler)}.so"
     if verified(target):
         return target
@@ -182,19 +185,24 @@ def load(path: Path, functions: list[ca.Function]) -> dict[str, CompiledFunction
 
 
 def load_or_rebuild(
-    functions: list[ca.Function], build_dir: Path
+    functions: list[ca.Function],
+    build_dir: Path,
+    extra_source: str = "",
+    called: list[ca.Function] | None = None,
 ) -> tuple[Path, dict[str, CompiledFunction]]:
     """Compile if needed and load; a library the loader rejects is deleted and rebuilt once.
 
-    Raises CompilationError if the rebuilt library cannot be loaded either.
+    Returns callers for ``called`` (default: all ``functions``). Raises CompilationError if
+    the rebuilt library cannot be loaded either.
     """
-    path = compile_library(functions, build_dir)
+    called = functions if called is None else called
+    path = compile_library(functions, build_dir, extra_source)
     try:
-        return path, load(path, functions)
+        return path, load(path, called)
     except OSError:
         _remove(path)
-    path = compile_library(functions, build_dir)
+    path = compile_library(functions, build_dir, extra_source)
     try:
-        return path, load(path, functions)
+        return path, load(path, called)
     except OSError as error:
         raise CompilationError(f"load {path}", str(error)) from error

@@ -1,14 +1,11 @@
 """CasADi functions of the whole hybrid model, stacked as in paper eqs. (1)-(3).
 
-- ``resolve_cycle(y, yd, ydd, q_warm, y_warm, G_warm) -> q, qd, qdd, residual, G, act,
-  act_d, P, spine_mode``: one real-time cycle of all seven submechanisms, the spine analytic
-  (gamma_1,a), the others with ``NEWTON_STEPS`` Newton steps (gamma_i,n) from the
-  first-order prediction q_warm + G_warm (y - y_warm) of the previous cycle's solution
-  (pass G_warm = 0 for a plain warm start). ``residual`` holds
-  ||phi_i(q)|| per submechanism (m), ``act`` the 20 actuator positions (Table I order) and
-  ``P = G_a^-T G^T`` the map from spanning-tree joint forces to actuator forces (u = P tau),
-  ``spine_mode`` det J and the Frobenius condition number of the spine's twist Jacobian
-  (`spine_stewart.assembly_measures`).
+- The **kernels** of the compiled real-time cycle (`solver.hybrid.cycle_driver_c`), SX:
+  ``S1_spine_gamma(y, yd, ydd) -> q, qd, qdd, G, J, det J`` (the spine's closed form,
+  gamma_1,a, with its twist Jacobian), ``S1_spine_inverse_phi(q) -> phi`` and, for every
+  numerical submechanism (gamma_i,n), ``<name>_inverse_phiK(q) -> phi, K_u, K_y`` and
+  ``<name>_inverse_kk(q, qd) -> k`` in its local joint order. The C driver runs the Newton
+  iterations, the solves and the dynamics on them.
 - ``forward_step(act, q_warm) -> q, residual``: Newton steps with the actuated joints fixed
   (forward kinematics of the parallel mechanisms, the spine included), each limited to
   ``FORWARD_MAX_STEP`` per joint.
@@ -21,14 +18,35 @@ contiguous blocks S1..S7, so G and P are block-diagonal up to that joint permuta
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import casadi as ca
 
-from solver.hybrid.loop_closure import LINEAR_SOLVER, LoopClosure
+from solver.hybrid.loop_closure import LoopClosure
 from solver.hybrid.spanning_tree import SpanningTree
 from solver.hybrid.spine_stewart import StewartLayout, gamma_sx, twist_jacobian_sx
 
-NEWTON_STEPS = 1
 FORWARD_MAX_STEP = 0.05  # m or rad per forward-kinematics Newton step
+
+
+@dataclass(frozen=True)
+class HybridFunctions:
+    """What the library is generated from: the cycle's SX kernels (``kernels[i]`` of S_i:
+    spine gamma and phi, otherwise phiK and kk) and the functions Python calls."""
+
+    kernels: tuple[tuple[ca.Function, ca.Function], ...]
+    forward: ca.Function
+    implicit: ca.Function
+
+    @property
+    def all(self) -> list[ca.Function]:
+        """Every function, in the order of the generated source."""
+        return [f for pair in self.kernels for f in pair] + [self.forward, self.implicit]
+
+    @property
+    def called(self) -> list[ca.Function]:
+        """The functions called from Python through `compiled.CompiledFunction`."""
+        return [self.forward, self.implicit]
 
 
 def _spine_function(spine: StewartLayout) -> ca.Function:
@@ -39,107 +57,53 @@ def _spine_function(spine: StewartLayout) -> ca.Function:
     qd = G @ yd
     qdd = G @ ydd + ca.jtimes(qd, y, yd)
     J = twist_jacobian_sx(spine, y)
-    return ca.Function("S1_spine_gamma", [y, yd, ydd], [q, qd, qdd, G, J, ca.det(J)])
+    dense = ca.densify
+    return ca.Function(
+        "S1_spine_gamma",
+        [y, yd, ydd],
+        [dense(q), dense(qd), dense(qdd), dense(G), dense(J), ca.det(J)],
+    )
 
 
 def build_functions(
     tree: SpanningTree, joint_order: tuple[str, ...], spine: StewartLayout
-) -> list[ca.Function]:
+) -> HybridFunctions:
     """The CasADi functions described in the module docstring."""
     internal = [name for sub in tree.submechanisms for name in sub.joint_names]
     to_urdf = [internal.index(name) for name in joint_order]
     where = {name: i for i, name in enumerate(joint_order)}
     n = len(joint_order)
-    y, yd, ydd, act_in = (ca.MX.sym(s, 20) for s in ("y", "yd", "ydd", "act"))
+    act_in = ca.MX.sym("act", 20)
     q_warm, q_in, qd_in = (ca.MX.sym(s, n) for s in ("q_warm", "q", "qd"))
-    y_warm, G_warm = ca.MX.sym("y_warm", 20), ca.MX.sym("G_warm", n, 20)
-    predicted = q_warm + G_warm @ (y - y_warm)
-    parts: dict[str, list[ca.MX]] = {
-        key: []
-        for key in (
-            "q",
-            "qd",
-            "qdd",
-            "res",
-            "G",
-            "act",
-            "act_d",
-            "P",
-            "fk",
-            "fk_res",
-            "phi",
-            "K",
-            "k",
-            "spine_mode",
-        )
-    }
-    spine_gamma = _spine_function(spine)
+    parts: dict[str, list[ca.MX]] = {key: [] for key in ("fk", "fk_res", "phi", "K", "k")}
+    kernels = []
     y_start = 0
     for sub in tree.submechanisms:
         m = len(sub.independent)
-        rows = slice(y_start, y_start + m)
+        a_l = act_in[y_start : y_start + m]
         y_start += m
-        y_l, yd_l, ydd_l, a_l = y[rows], yd[rows], ydd[rows], act_in[rows]
         local = [where[name] for name in sub.joint_names]
-        warm, predicted_l = q_warm[local], predicted[local]
         inverse = LoopClosure(sub, sub.independent)
         if sub.kind == "6UPS":
-            q_l, qd_l, qdd_l, G_l, J, det_J = spine_gamma(y_l, yd_l, ydd_l)
-            J_inverse = ca.solve(J, ca.MX.eye(6), LINEAR_SOLVER)
-            parts["spine_mode"] = [det_J, ca.norm_fro(J) * ca.norm_fro(J_inverse)]
+            q_sym = ca.SX.sym("q", len(local))
+            phi = ca.Function(f"{sub.name}_inverse_phi", [q_sym], [inverse.phi(q_sym)])
+            kernels.append((_spine_function(spine), phi))
         else:
-            u = predicted_l[list(inverse.free)]
-            for _ in range(NEWTON_STEPS):
-                u = inverse.newton_step(y_l, u)
-            q_l = inverse.join(y_l, u)
-            explicit = inverse.explicit(y_l, u, yd_l, ydd_l)
-            G_l, qd_l, qdd_l = explicit.G, explicit.qd, explicit.qdd
-        actuated = [sub.joint_names.index(name) for name in sub.actuated]
-        G_a = G_l[actuated, :]
-        parts["q"].append(q_l)
-        parts["qd"].append(qd_l)
-        parts["qdd"].append(qdd_l)
-        parts["res"].append(ca.norm_2(inverse.phi(q_l)))
-        parts["G"].append(G_l)
-        parts["act"].append(q_l[actuated])
-        parts["act_d"].append(G_a @ yd_l)
-        parts["P"].append(ca.solve(G_a.T, G_l.T, LINEAR_SOLVER))
+            kernels.append(inverse.kernels())
         forward = LoopClosure(sub, sub.actuated, "forward")
-        u_f = warm[list(forward.free)]
-        for _ in range(NEWTON_STEPS):
-            u_f = forward.newton_step(a_l, u_f, FORWARD_MAX_STEP)
+        u_f = forward.newton_step(a_l, q_warm[local][list(forward.free)], FORWARD_MAX_STEP)
         parts["fk"].append(forward.join(a_l, u_f))
         parts["fk_res"].append(forward.residual(a_l, u_f))
         q_sub, qd_sub = q_in[local], qd_in[local]
         parts["phi"].append(inverse.phi(q_sub))
         parts["K"].append(inverse.K(q_sub))
         parts["k"].append(inverse.k(q_sub, qd_sub))
-    stack = lambda key: ca.vertcat(*parts[key])[to_urdf]  # noqa: E731
     dense = ca.densify
-    G = ca.diagcat(*parts["G"])[to_urdf, :]
-    P = ca.diagcat(*parts["P"])[:, to_urdf]
     K = ca.diagcat(*parts["K"])[:, to_urdf]
-    resolve = ca.Function(
-        "resolve_cycle",
-        [y, yd, ydd, q_warm, y_warm, G_warm],
-        [
-            dense(stack("q")),
-            dense(stack("qd")),
-            dense(stack("qdd")),
-            dense(ca.vertcat(*parts["res"])),
-            dense(G),
-            dense(ca.vertcat(*parts["act"])),
-            dense(ca.vertcat(*parts["act_d"])),
-            dense(P),
-            dense(ca.vertcat(*parts["spine_mode"])),
-        ],
-        ["y", "yd", "ydd", "q_warm", "y_warm", "G_warm"],
-        ["q", "qd", "qdd", "residual", "G", "act", "act_d", "P", "spine_mode"],
-    )
-    forward = ca.Function(
+    forward_step = ca.Function(
         "forward_step",
         [act_in, q_warm],
-        [dense(stack("fk")), dense(ca.vertcat(*parts["fk_res"]))],
+        [dense(ca.vertcat(*parts["fk"])[to_urdf]), dense(ca.vertcat(*parts["fk_res"]))],
         ["act", "q_warm"],
         ["q", "residual"],
     )
@@ -150,4 +114,4 @@ def build_functions(
         ["q", "qd"],
         ["phi", "K", "k"],
     )
-    return [resolve, forward, implicit]
+    return HybridFunctions(tuple(kernels), forward_step, implicit)

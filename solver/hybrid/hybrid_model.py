@@ -15,17 +15,21 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from solver.hybrid import realtime_cycle as cycle
 from solver.hybrid.compiled import CompiledFunction
 from solver.hybrid.errors import (
     ActuatorOutOfRange,
     AssemblyModeError,
+    HybridModelError,
     InvalidInput,
     LoopClosureError,
     NearSingularity,
     OutOfRange,
     UnknownFrame,
 )
+from solver.hybrid.input_checks import is_fast_vector as _fast
 from solver.hybrid.input_checks import real_vector as _vector
+from solver.hybrid.realtime_cycle import CompiledCycle
 from solver.hybrid.spanning_tree import SpanningTree, to_pinocchio, to_urdf
 from solver.hybrid.spine_stewart import SPINE_MAX_CONDITION
 from solver.model import ExoModel
@@ -82,22 +86,33 @@ class HybridModel:
         self.independent_index = np.array([position[n] for n in self.independent_names])
         actuated = [j for sub in tree.submechanisms for j in sub.actuated]
         self.actuated_index = np.array([position[n] for n in actuated])
-        self._resolve = functions["resolve_cycle"]
         self._forward = functions["forward_step"]
         self._implicit = functions["implicit"]
+        self.cycle = CompiledCycle(library, self.model)
+        f = self.cycle.f
+        f["y_lower"][:], f["y_upper"][:] = self._y_lower, self._y_upper
+        f["act_lower"][:], f["act_upper"][:] = self._a_lower, self._a_upper
         self._fext_touched: set[int] = set()
         self._fext = pin.StdVec_Force()
         for _ in range(self.model.njoints):
             self._fext.append(pin.Force.Zero())
         self._fixed_base = (np.array([0, 0, 0, 0, 0, 0, 1.0]), np.zeros(6), np.zeros(6))
         self._motion = (np.zeros(self.model.nq), np.zeros(self.model.nv), np.zeros(self.model.nv))
-        self._q_design = np.zeros(len(self.joint_names))
-        self.last_iterations = 0  # resolve_cycle calls (Newton steps) of the last resolution
-        design = self._solve(_ZERO, _ZERO, _ZERO, self._q_design, False)
-        self._q_design = design["q"].copy()
-        self._spine_mode = float(
-            np.sign(design["spine_mode"][0])
-        )  # sign(det J) of the built platform
+        design = self._cycle(_ZERO, _ZERO, _ZERO, check_mode=False)  # from q = 0
+        f["q_design"][:] = design["q"]
+        self._q_design = f["q_design"]
+        self._spine_mode = float(np.sign(design["spine_mode"][0]))  # sign(det J), as built
+        f["spine_sign"][0] = self._spine_mode
+        self.frame_ids: dict[str, int] = {}  # frame name -> index (Pinocchio's first)
+        for k, frame in enumerate(self.model.frames):
+            self.frame_ids.setdefault(frame.name, k)
+        wrench = f["wrench"]
+        self.wrench_rows = [wrench[6 * k : 6 * k + 6] for k in range(len(self.model.frames))]
+
+    @property
+    def last_iterations(self) -> int:
+        """Newton rounds of the last resolution (every numerical submechanism takes each)."""
+        return int(self.cycle.f["iterations"][0])
 
     # -- counts -------------------------------------------------------------------------
     @property
@@ -148,80 +163,79 @@ class HybridModel:
         )
 
     # -- explicit constraints -----------------------------------------------------------
-    def _solve(
-        self, y: np.ndarray, yd: np.ndarray, ydd: np.ndarray, q_warm: np.ndarray, predict: bool
-    ) -> dict[str, np.ndarray]:
-        """Run resolve_cycle until every submechanism closes; returns its output buffers.
+    def load_motion(self, y: object, yd: object, ydd: object) -> None:
+        """Write y, yd, ydd (m, rad and rates) into the compiled cycle's input buffers.
 
-        With ``predict`` the inputs y_warm and G_warm already hold the previous cycle's y and
-        G, and the first Newton step starts from q_warm + G_warm (y - y_warm).
+        float64 arrays of shape (20,) are copied as they are (the C checks Table II and
+        finiteness, `diagnose_motion` names what is wrong); anything else is validated here.
         """
-        f = self._resolve
-        inputs = f.inputs
-        np.copyto(inputs["y"], y)
-        np.copyto(inputs["yd"], yd)
-        np.copyto(inputs["ydd"], ydd)
-        if q_warm is not inputs["q_warm"]:
-            np.copyto(inputs["q_warm"], q_warm)
-        if not predict:
-            np.copyto(inputs["y_warm"], y)
-        f()
-        iterations = 1
-        residual = f.outputs["residual"]
-        while not residual.max() <= RESIDUAL_TOLERANCE_M:
-            if iterations >= MAX_ITERATIONS or not np.isfinite(residual).all():
-                worst = int(np.argmax(np.where(np.isfinite(residual), residual, np.inf)))
-                # a failed solve must not seed the next one: fall back to the design pose
-                np.copyto(inputs["q_warm"], self._q_design)
-                inputs["y_warm"][:] = np.inf
-                raise LoopClosureError(
-                    self.submechanisms[worst].name,
-                    float(residual[worst]),
-                    iterations,
-                    RESIDUAL_TOLERANCE_M,
-                )
-            np.copyto(inputs["q_warm"], f.outputs["q"])
-            np.copyto(inputs["y_warm"], y)
-            f()
-            iterations += 1
-        self.last_iterations = iterations
-        # the next call predicts from this solution: keep q, y and G in the input buffers
-        np.copyto(inputs["q_warm"], f.outputs["q"])
-        np.copyto(inputs["y_warm"], y)
-        np.copyto(inputs["G_warm"], f.outputs["G"])
-        return f.outputs
+        f = self.cycle.f
+        if _fast(y) and _fast(yd) and _fast(ydd):
+            f["y"][:], f["yd"][:], f["ydd"][:] = y, yd, ydd
+            return
+        y = self.check_independent(y)
+        f["y"][:], f["yd"][:], f["ydd"][:] = y, _vector("yd", yd, 20), _vector("ydd", ydd, 20)
+
+    def diagnose_motion(self, y: object, yd: object, ydd: object) -> None:
+        """Raise the error the Python checks give for y, yd, ydd (after the C found one)."""
+        self.check_independent(y)
+        _vector("yd", yd, 20)
+        _vector("ydd", ydd, 20)
+
+    def raise_status(self, status: int) -> None:
+        """Raise the typed error for a `hy_cycle` status other than OK and INVALID."""
+        fail = self.cycle.f["fail"]
+        spine = self.submechanisms[0].name
+        if status == cycle.LOOP_CLOSURE:
+            raise LoopClosureError(
+                self.submechanisms[int(fail[0])].name,
+                float(fail[1]),
+                int(fail[2]),
+                RESIDUAL_TOLERANCE_M,
+            )
+        if status == cycle.ACTUATOR:
+            i = int(fail[0])
+            raise ActuatorOutOfRange(
+                self.actuator_names[i],
+                float(fail[1]),
+                float(self._a_lower[i]),
+                float(self._a_upper[i]),
+            )
+        determinant, condition = self.cycle.f["spine_mode"]
+        if status == cycle.ASSEMBLY_MODE:
+            raise AssemblyModeError(spine, float(determinant), self._spine_mode)
+        if status == cycle.NEAR_SINGULARITY:
+            raise NearSingularity(spine, float(condition), SPINE_MAX_CONDITION)
+        raise HybridModelError(f"the compiled cycle returned the unknown status {status}")
 
     def _cycle(
         self,
-        y: np.ndarray,
-        yd: np.ndarray,
-        ydd: np.ndarray,
+        y: object,
+        yd: object,
+        ydd: object,
         check_actuators: bool = False,
         check_mode: bool = True,
     ) -> dict[str, np.ndarray]:
         """Warm-started resolution from the last solution (or the design configuration).
 
-        ``check_actuators``: raise ActuatorOutOfRange outside Table I (tested first);
-        ``check_mode``: raise AssemblyModeError / NearSingularity if the spine pose is in
-        another assembly mode or its twist-Jacobian condition is above SPINE_MAX_CONDITION.
+        One call of the compiled cycle (`realtime_cycle`): Newton per submechanism until
+        ||phi|| <= RESIDUAL_TOLERANCE_M, at most MAX_ITERATIONS steps, else
+        LoopClosureError; farther than WARM_START_RADIUS from the last solution it starts
+        from the design configuration. ``check_actuators``: raise ActuatorOutOfRange outside
+        Table I (tested first); ``check_mode``: raise AssemblyModeError / NearSingularity if
+        the spine pose is in another assembly mode or its twist-Jacobian condition is above
+        SPINE_MAX_CONDITION. Returns the cycle's buffers (views, overwritten by the next call).
         """
-        f = self._resolve
-        if np.abs(y - f.inputs["y_warm"]).max() <= WARM_START_RADIUS:
-            out = self._solve(y, yd, ydd, f.inputs["q_warm"], True)
-        else:
-            f.inputs["G_warm"][:] = 0.0
-            out = self._solve(y, yd, ydd, self._q_design, False)
-        if check_actuators:
-            self.check_actuators(out["act"])
-        determinant, condition = out["spine_mode"]
-        if check_mode and not (
-            determinant * self._spine_mode > 0.0 and condition <= SPINE_MAX_CONDITION
-        ):
-            spine = self.submechanisms[0].name
-            if not determinant * self._spine_mode > 0.0:
-                raise AssemblyModeError(spine, float(determinant), self._spine_mode)
-            raise NearSingularity(spine, float(condition), SPINE_MAX_CONDITION)
-        return out
+        self.load_motion(y, yd, ydd)
+        flags = (cycle.CHECK_ACTUATORS if check_actuators else 0) | (
+            cycle.CHECK_MODE if check_mode else 0
+        )
+        status = self.cycle(flags)
+        if status == cycle.INVALID:
+            self.diagnose_motion(y, yd, ydd)
+        if status:
+            self.raise_status(status)
+        return self.cycle.f
 
     def resolve(
         self,
@@ -239,20 +253,17 @@ class HybridModel:
         mode, or a twist-Jacobian condition above SPINE_MAX_CONDITION), LoopClosureError if a
         loop cannot be closed.
         """
-        y = self.check_independent(y)
-        yd = _ZERO if yd is None else _vector("yd", yd, 20)
-        ydd = _ZERO if ydd is None else _vector("ydd", ydd, 20)
-        out = self._cycle(y, yd, ydd, check_actuators)
+        out = self._cycle(
+            y, _ZERO if yd is None else yd, _ZERO if ydd is None else ydd, check_actuators
+        )
         return Resolution(out["q"].copy(), out["qd"].copy(), out["qdd"].copy())
 
     def explicit_constraints(
         self, y: object, yd: object | None = None
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(q, G, g) at ``y``: G = dgamma/dy (n x 20) and g = Gd yd (n), eqs. (2)-(3)."""
-        y = self.check_independent(y)
-        yd = np.zeros(20) if yd is None else _vector("yd", yd, 20)
-        out = self._cycle(y, yd, np.zeros(20))
-        return out["q"].copy(), self._resolve.matrix("G").copy(), out["qdd"].copy()
+        out = self._cycle(y, _ZERO if yd is None else yd, _ZERO)
+        return out["q"].copy(), self.last_G.copy(), out["qdd"].copy()
 
     def implicit_constraints(
         self, q: object, qd: object | None = None
@@ -269,24 +280,23 @@ class HybridModel:
     def actuator_positions(self, y: object) -> np.ndarray:
         """The 20 actuator positions (Table I order; m for linear, rad for rotary)."""
         self.resolve(y)
-        return self._resolve.outputs["act"].copy()
+        return self.cycle.f["act"].copy()
 
     def actuator_velocities(self, y: object, yd: object) -> np.ndarray:
         """Actuator velocities G_a yd (m/s, rad/s) in Table I order."""
         self.resolve(y, yd)
-        return self._resolve.outputs["act_d"].copy()
+        return self.cycle.f["act_d"].copy()
 
     def actuator_map(self, y: object) -> tuple[np.ndarray, np.ndarray]:
         """(actuator positions, d(actuator positions)/dy) without the Table I range check:
         an optimiser linearising about a point slightly past a stroke needs the excess."""
         self.resolve(y, check_actuators=False)
-        outputs = self._resolve
-        return outputs.outputs["act"].copy(), outputs.matrix("G")[self.actuated_index, :].copy()
+        return self.cycle.f["act"].copy(), self.last_G[self.actuated_index, :].copy()
 
     def actuator_jacobian(self, y: object) -> np.ndarray:
         """d(actuator positions)/dy, 20 x 20, block-diagonal over S1..S7."""
         self.resolve(y)
-        return self._resolve.matrix("G")[self.actuated_index, :].copy()
+        return self.last_G[self.actuated_index, :].copy()
 
     def independent_from_actuators(
         self, actuator_positions: object, y_guess: object | None = None
@@ -348,12 +358,12 @@ class HybridModel:
     @property
     def last_G(self) -> np.ndarray:
         """G (n x 20) of the last resolution, a view of the real-time buffer."""
-        return self._resolve.matrix("G")
+        return self.cycle.matrix("G", len(self.joint_names))
 
     @property
     def last_P(self) -> np.ndarray:
         """P = G_a^-T G^T (20 x n) of the last resolution: u = P tau_q (virtual power)."""
-        return self._resolve.matrix("P")
+        return self.cycle.matrix("P", 20)
 
     def external_forces(self, wrenches: dict[str, object] | None) -> pin.StdVec_Force:
         """Per-joint forces for `pinocchio.rnea` from wrenches in their frames (LOCAL).
@@ -395,8 +405,7 @@ class HybridModel:
         ``base``: free-flyer (q: xyz + quaternion xyzw, v, a: 6 in the base frame); default
         the fixed, upright pelvis. The arrays are overwritten by the next call.
         """
-        y = self.check_independent(y)
-        out = self._cycle(y, _vector("yd", yd, 20), _vector("ydd", ydd, 20), True)
+        out = self._cycle(y, yd, ydd, True)
         q, v, a = self._motion
         for buffer, base_part, tree_part in zip(
             self._motion, base or self._fixed_base, (out["q"], out["qd"], out["qdd"]), strict=True

@@ -30,3 +30,12 @@ def real_vector(name: str, value: object, size: int) -> np.ndarray:
     if not np.isfinite(array).all():
         raise InvalidInput(name, "holds NaN or infinite values")
     return array
+
+
+_FLOAT64 = np.dtype(np.float64)
+
+
+def is_fast_vector(value: object, size: int = 20) -> bool:
+    """True for a native float64 numpy array of shape (size,): copied into the compiled
+    cycle's buffers as it is, its values checked there."""
+    return type(value) is np.ndarray and value.dtype is _FLOAT64 and value.shape == (size,)

@@ -62,6 +62,7 @@ class LoopClosure:
             )
         K = ca.jacobian(phi, q)
         k = -ca.jtimes(ca.jtimes(phi, q, qd), q, qd)  # -Kd qd = -(d2phi/dq2 qd) qd
+        self.role = role
         tag = f"{sub.name}_{role}"
         self.phi = ca.Function(f"{tag}_phi", [q], [phi])
         self.K = ca.Function(f"{tag}_K", [q], [K])
@@ -69,6 +70,15 @@ class LoopClosure:
         self.split_K = ca.Function(
             f"{tag}_KuKy", [q], [K[:, list(self.free)], K[:, list(self.fixed)]]
         )
+
+    def kernels(self) -> tuple[ca.Function, ca.Function]:
+        """SX kernels of the compiled cycle: ``phiK(q) -> phi, K_u, K_y`` (dense, columns in
+        free and fixed order) and ``k(q, qd) -> k``, local joint order."""
+        q, qd = ca.SX.sym("q", self.n), ca.SX.sym("qd", self.n)
+        K_u, K_y = self.split_K(q)
+        tag = f"{self.sub.name}_{self.role}"
+        phi_K = ca.Function(f"{tag}_phiK", [q], [self.phi(q), ca.densify(K_u), ca.densify(K_y)])
+        return phi_K, ca.Function(f"{tag}_kk", [q, qd], [ca.densify(self.k(q, qd))])
 
     def join(self, y: ca.MX, u: ca.MX) -> ca.MX:
         """Local joint vector q from the fixed part y and the dependent part u."""

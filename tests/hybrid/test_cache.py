@@ -19,11 +19,8 @@ import casadi
 import pytest
 
 from solver.hybrid import HybridModel, explicit_model
-from solver.hybrid.assembly import assemble
+from solver.hybrid.build import generate
 from solver.hybrid.compiled import generate_source, library_key, verified
-from solver.hybrid.explicit_model import build_functions
-from solver.hybrid.spanning_tree import to_pinocchio, to_urdf
-from solver.hybrid.spine_stewart import StewartGeometry, layout
 
 ROOT = Path(__file__).resolve().parents[2]
 LOAD = (
@@ -106,11 +103,8 @@ def test_library_the_loader_rejects_is_rebuilt(hybrid: HybridModel, tmp_path: Pa
 
 def _key_of_current_generator(hybrid: HybridModel) -> str:
     """The cache key build_hybrid_model computes, from freshly generated functions."""
-    exo = hybrid.exo
-    tree = assemble(exo)
-    order = tuple(to_pinocchio(to_urdf(tree)).names[2:])
-    spine = layout(StewartGeometry(), exo.description.dimensions.spine_origin_m)
-    source = generate_source(build_functions(tree, order, spine))
+    _, functions, cycle = generate(hybrid.exo)
+    source = generate_source(functions.all) + cycle
     return library_key(source, shutil.which("gcc") or shutil.which("cc") or "cc")
 
 
