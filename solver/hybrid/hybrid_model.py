@@ -1,9 +1,10 @@
 """The full series-parallel hybrid model: explicit loop closures, both kinematic directions.
 
 A `HybridModel` holds the spanning tree (122 joints: the paper's 148 less the idle degrees of
-freedom no constraint fixes, see docs/hybrid-model.md) and its compiled CasADi functions;
-`solver.hybrid.build` assembles and compiles one. Units: m and rad for positions, N and Nm
-for forces.
+freedom no constraint fixes, see docs/hybrid-model.md), its compiled real-time cycle
+(`realtime_cycle`: resolution, checks and dynamics in one C call) and the CasADi functions of
+forward kinematics and the implicit constraints; `solver.hybrid.build` assembles and compiles
+one. Units: m and rad for positions, N and Nm for forces.
 """
 
 from __future__ import annotations
@@ -183,7 +184,8 @@ class HybridModel:
         _vector("ydd", ydd, 20)
 
     def raise_status(self, status: int) -> None:
-        """Raise the typed error for a `hy_cycle` status other than OK and INVALID."""
+        """Raise the typed error for a `hy_cycle` status other than OK (INVALID: after
+        `diagnose_motion` or its floating-base counterpart found nothing)."""
         fail = self.cycle.f["fail"]
         spine = self.submechanisms[0].name
         if status == cycle.LOOP_CLOSURE:
@@ -206,6 +208,8 @@ class HybridModel:
             raise AssemblyModeError(spine, float(determinant), self._spine_mode)
         if status == cycle.NEAR_SINGULARITY:
             raise NearSingularity(spine, float(condition), SPINE_MAX_CONDITION)
+        if status == cycle.INVALID:  # only if the C and the Python checks disagreed
+            raise HybridModelError("the compiled cycle refused inputs the Python checks accept")
         raise HybridModelError(f"the compiled cycle returned the unknown status {status}")
 
     def _cycle(
