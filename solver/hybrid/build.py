@@ -14,7 +14,7 @@ from pathlib import Path
 from solver.cache import cache_dir
 from solver.hybrid.assembly import assemble
 from solver.hybrid.compiled import load, load_or_rebuild
-from solver.hybrid.cycle_driver_c import DRIVER_SOURCE
+from solver.hybrid.cycle_driver_c import driver_source
 from solver.hybrid.cycle_tables import cycle_source
 from solver.hybrid.explicit_model import HybridFunctions, build_functions
 from solver.hybrid.hybrid_model import (
@@ -45,7 +45,7 @@ def generate(exo: ExoModel) -> tuple[SpanningTree, HybridFunctions, str]:
     joint_order = tuple(model.names[2:])
     spine = layout(StewartGeometry(), exo.description.dimensions.spine_origin_m)
     functions = build_functions(tree, joint_order, spine)
-    source = cycle_source(tree, joint_order, functions, model, CYCLE_CONSTANTS) + DRIVER_SOURCE
+    source = cycle_source(tree, joint_order, functions, model, CYCLE_CONSTANTS) + driver_source()
     return tree, functions, source
 
 

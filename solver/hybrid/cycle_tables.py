@@ -4,7 +4,7 @@
 inputs, limits, the spanning tree's inertias and placements, warm start, outputs; ints: the
 tree's topology and the contact frames of the call), `cycle_source` writes them as C (a
 struct over the double buffer, offsets into the int buffer) with the submechanism tables
-and the kernel names, ahead of `cycle_driver_c.DRIVER_SOURCE`.
+and the kernel names, ahead of `cycle_driver_c.driver_source()`.
 """
 
 from __future__ import annotations

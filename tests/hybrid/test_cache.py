@@ -18,7 +18,7 @@ from pathlib import Path
 import casadi
 import pytest
 
-from solver.hybrid import HybridModel, explicit_model
+from solver.hybrid import HybridModel, cycle_driver_c, explicit_model
 from solver.hybrid.build import generate
 from solver.hybrid.compiled import generate_source, library_key, verified
 
@@ -116,6 +116,20 @@ def test_key_is_the_hash_of_the_generated_source(
     assert hybrid.library.name == f"libhybrid_{key}.so"
     original = explicit_model.gamma_sx
     monkeypatch.setattr(explicit_model, "gamma_sx", lambda lay, y: original(lay, y) * 2)
+    assert _key_of_current_generator(hybrid) != key
+
+
+def test_editing_a_driver_c_file_changes_the_key(
+    hybrid: HybridModel, monkeypatch: pytest.MonkeyPatch, tmp_path: Path
+) -> None:
+    """The driver's C is read from its .c files at build time and every byte is in the key."""
+    key = _key_of_current_generator(hybrid)
+    package = Path(cycle_driver_c.__file__).parent
+    for name in cycle_driver_c.DRIVER_FILES:
+        text = (package / name).read_text()
+        assert text in generate(hybrid.exo)[2]
+        (tmp_path / name).write_text(text + ("/* edited */\n" if name == "rnea.c" else ""))
+    monkeypatch.setattr(cycle_driver_c, "files", lambda _: tmp_path)
     assert _key_of_current_generator(hybrid) != key
 
 

@@ -1,17 +1,14 @@
-"""C source of the spanning tree's RNEA inside the compiled cycle (`cycle_driver_c`).
+/* The spanning tree's RNEA inside the compiled cycle (after cycle_driver.c).
 
-Featherstone's recursive Newton-Euler algorithm in local joint frames with Pinocchio's
-conventions (RBDA Table 5.1; ``pinocchio.rnea``): forward, the placement liMi = placement *
-joint motion, v_i = liMi^-1 v_parent + S_i qd_i, a_i = liMi^-1 a_parent + S_i qdd_i +
-v_i x S_i qd_i from a_0 = -gravity, f_i = I_i a_i + v_i x* (I_i v_i) - fext_i; backward,
-tau_i = S_i^T f_i and f_parent += liMi f_i. Joint types: Pinocchio's free flyer (xyz +
-quaternion xyzw, v and a in the base frame), revolute and prismatic about any axis. The
-placements, axes, inertias and frames come from the `hy_state` buffer, filled from the
-Pinocchio model (`realtime_cycle.CompiledCycle`); wrenches act on frames (LOCAL), as in
-``frame.placement.act(wrench)`` on the frame's parent joint. N, Nm, m, rad, SI throughout.
-"""
-
-RNEA_SOURCE = r"""
+   Featherstone's recursive Newton-Euler algorithm in local joint frames with Pinocchio's
+   conventions (RBDA Table 5.1; pinocchio.rnea): forward, the placement liMi = placement *
+   joint motion, v_i = liMi^-1 v_parent + S_i qd_i, a_i = liMi^-1 a_parent + S_i qdd_i +
+   v_i x S_i qd_i from a_0 = -gravity, f_i = I_i a_i + v_i x* (I_i v_i) - fext_i; backward,
+   tau_i = S_i^T f_i and f_parent += liMi f_i. Joint types: Pinocchio's free flyer (xyz +
+   quaternion xyzw, v and a in the base frame), revolute and prismatic about any axis. The
+   placements, axes, inertias and frames come from the hy_state buffer, filled from the
+   Pinocchio model (realtime_cycle.CompiledCycle); wrenches act on frames (LOCAL), as in
+   frame.placement.act(wrench) on the frame's parent joint. N, Nm, m, rad, SI throughout. */
 /* ---- spanning-tree RNEA in local frames (Featherstone; Pinocchio's conventions) ---- */
 static void hy_cross3(const double* a, const double* b, double* out) {
   out[0] = a[1] * b[2] - a[2] * b[1];
@@ -167,4 +164,3 @@ static void hy_rnea(hy_state* s, const int* index, int floating) {
   }
 }
 
-"""
