@@ -23,6 +23,7 @@ from solver.hybrid.hybrid_model import (
     WARM_START_RADIUS,
     HybridModel,
 )
+from solver.hybrid.ku_elimination import PIVOT_RATIO, ku_elimination_source
 from solver.hybrid.mass_distribution import match_tree_abstraction
 from solver.hybrid.spanning_tree import SpanningTree, to_pinocchio, to_urdf
 from solver.hybrid.spine_stewart import SPINE_MAX_CONDITION, StewartGeometry, layout
@@ -34,6 +35,7 @@ CYCLE_CONSTANTS = {
     "HY_MAX_ITERATIONS": MAX_ITERATIONS,
     "HY_WARM_RADIUS": WARM_START_RADIUS,
     "HY_MAX_CONDITION": SPINE_MAX_CONDITION,
+    "HY_PIVOT_RATIO": PIVOT_RATIO,
 }
 
 
@@ -45,7 +47,8 @@ def generate(exo: ExoModel) -> tuple[SpanningTree, HybridFunctions, str]:
     joint_order = tuple(model.names[2:])
     spine = layout(StewartGeometry(), exo.description.dimensions.spine_origin_m)
     functions = build_functions(tree, joint_order, spine)
-    source = cycle_source(tree, joint_order, functions, model, CYCLE_CONSTANTS) + driver_source()
+    tables = cycle_source(tree, joint_order, functions, model, CYCLE_CONSTANTS)
+    source = tables + ku_elimination_source(tree) + driver_source()
     return tree, functions, source
 
 

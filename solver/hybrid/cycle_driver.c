@@ -62,6 +62,29 @@ static void hy_lu_solve(const double* LU, int n, const int* piv, double* b) {
   }
 }
 
+/* K_u of numerical submechanism i factorised along its generated sparse pattern
+   (hy_ku_lu_<i>, solver.hybrid.ku_elimination); if a pivot fails the threshold test, the
+   dense LU with partial pivoting of the unmodified K_u instead, counted in lu_fallbacks. */
+typedef struct { int dense; int piv[HY_MAXNC]; } hy_factor;
+
+static void hy_ku_factor(hy_state* s, int i, double* Ku, hy_factor* F) {
+  const int nc = hy_nc[i];
+  double copy[HY_MAXNC * HY_MAXNC];
+  memcpy(copy, Ku, sizeof(double) * nc * nc);
+  F->dense = !hy_ku_lu[i](Ku);
+  if (F->dense) {
+    memcpy(Ku, copy, sizeof(double) * nc * nc);
+    hy_lu(Ku, nc, F->piv);
+    s->lu_fallbacks[0] += 1.0;
+  }
+}
+
+/* K_u x = b in place with the factors of hy_ku_factor. */
+static void hy_ku_solve_with(int i, const double* Ku, const hy_factor* F, double* b) {
+  if (F->dense) hy_lu_solve(Ku, hy_nc[i], F->piv, b);
+  else hy_ku_solve[i](Ku, b);
+}
+
 static double hy_norm2(const double* v, int n) {
   double s = 0.0;
   for (int i = 0; i < n; ++i) s += v[i] * v[i];
@@ -113,14 +136,14 @@ static void hy_explicit(hy_state* s, int i, const double* q_l, double* Ku, const
   const int nl = hy_nl[i], m = hy_m[i], nc = hy_nc[i], y0 = hy_y0[i];
   const int* urdf = hy_urdf[i];
   double Gl[HY_MAXNL * HY_MAXM], qd_l[HY_MAXNL], k[HY_MAXNC], col[HY_MAXNC];
-  int piv[HY_MAXNC];
+  hy_factor F;
   memset(Gl, 0, sizeof(double) * nl * m);
   for (int c = 0; c < m; ++c) Gl[hy_fixed[i][c] + c * nl] = 1.0;
   if (nc > 0) {
-    hy_lu(Ku, nc, piv);
+    hy_ku_factor(s, i, Ku, &F);
     for (int c = 0; c < m; ++c) {
       for (int r = 0; r < nc; ++r) col[r] = Ky[r + c * nc];
-      hy_lu_solve(Ku, nc, piv, col);
+      hy_ku_solve_with(i, Ku, &F, col);
       for (int r = 0; r < nc; ++r) Gl[hy_free[i][r] + c * nl] = -col[r];
     }
   }
@@ -137,7 +160,7 @@ static void hy_explicit(hy_state* s, int i, const double* q_l, double* Ku, const
     const casadi_real* arg[2] = {q_l, qd_l};
     casadi_real* res[1] = {k};
     hy_k[i](arg, res, iw, w, 0);
-    hy_lu_solve(Ku, nc, piv, k);
+    hy_ku_solve_with(i, Ku, &F, k);
     for (int r = 0; r < nc; ++r) s->qdd[urdf[hy_free[i][r]]] += k[r];
   }
   for (int c = 0; c < m; ++c)
@@ -179,14 +202,14 @@ static void hy_spine(hy_state* s, double* w, casadi_int* iw) {
 
 /* One Newton step u <- u - K_u^-1 phi on submechanism i from phi, K_u at q_l, then phi,
    K_u, K_y at the new q_l; returns ||phi|| there (m). */
-static double hy_newton_step(int i, double* q_l, double* phi, double* Ku, double* Ky,
-                             double* w, casadi_int* iw) {
+static double hy_newton_step(hy_state* s, int i, double* q_l, double* phi, double* Ku,
+                             double* Ky, double* w, casadi_int* iw) {
   const int nc = hy_nc[i];
-  int piv[HY_MAXNC];
+  hy_factor F;
   const casadi_real* arg[1] = {q_l};
   casadi_real* res[3] = {phi, Ku, Ky};
-  hy_lu(Ku, nc, piv);
-  hy_lu_solve(Ku, nc, piv, phi);
+  hy_ku_factor(s, i, Ku, &F);
+  hy_ku_solve_with(i, Ku, &F, phi);
   for (int r = 0; r < nc; ++r) q_l[hy_free[i][r]] -= phi[r];
   hy_phiK[i](arg, res, iw, w, 0);
   return hy_norm2(phi, nc);
@@ -227,7 +250,7 @@ static int hy_resolve(hy_state* s, double* w, casadi_int* iw) {
   for (int rounds = 1;; ++rounds) {
     int closed = s->residual[0] <= HY_TOLERANCE, finite = isfinite(s->residual[0]);
     for (int i = 1; i < HY_NSUB; ++i) {
-      double r = hy_newton_step(i, q_l[i], phi[i], Ku[i], Ky[i], w, iw);
+      double r = hy_newton_step(s, i, q_l[i], phi[i], Ku[i], Ky[i], w, iw);
       s->residual[i] = r;
       closed = closed && r <= HY_TOLERANCE;
       finite = finite && isfinite(r);

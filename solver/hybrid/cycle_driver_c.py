@@ -3,7 +3,8 @@
 `hy_cycle(state, index, flags)` works on caller-owned buffers (`cycle_layout`) and allocates
 nothing: input checks (finite, Table II, unit quaternion, finite wrenches), per submechanism
 the first-order predictor from the last solution (warm start kept in ``state``), Newton
-u <- u - K_u^-1 phi(q) until ||phi|| <= tolerance (dense LU with partial pivoting), then
+u <- u - K_u^-1 phi(q) until ||phi|| <= tolerance (K_u factorised along its fixed sparse
+pattern, `ku_elimination`, the dense LU with partial pivoting if a pivot is too small), then
 G = [I; -K_u^-1 K_y], g = [0; K_u^-1 k], the actuator positions, velocities and
 P = G_a^-T G^T, the spine's det J and Frobenius condition ||J||_F ||J^-1||_F, the Table I
 and assembly-mode checks, and on request the spanning tree's RNEA (Featherstone, local

@@ -77,6 +77,7 @@ def cycle_layout(model: pin.Model) -> CycleLayout:
         ("u", 20),
         ("tau_y", 20),
         ("iterations", 1),
+        ("lu_fallbacks", 1),
         ("fail", 3),
     )
     ints = (

@@ -8,6 +8,8 @@ starts) and at 1,000 random reachable states (cold starts, floating base, two so
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 from reference_cycle import ReferenceCycle
@@ -19,6 +21,7 @@ from solver.hybrid import (
     actuation_inverse_dynamics,
     actuation_inverse_dynamics_details,
     actuation_inverse_dynamics_fixed,
+    build,
 )
 
 TOLERANCE = 1e-12
@@ -144,3 +147,37 @@ def test_a_loop_that_cannot_close_is_a_typed_error_and_restarts_cold(
     assert np.isinf(hybrid.cycle.f["y_warm"]).all()  # the failure does not seed the next call
     hybrid.resolve(y)
     assert hybrid.cycle.f["residual"].max() <= 1e-12
+
+
+def test_along_a_trajectory_every_K_u_takes_the_sparse_elimination(
+    hybrid: HybridModel, samples: np.ndarray
+) -> None:
+    """The fixed-pattern LU's pivots pass the threshold test: no dense fallback."""
+    y, yd, ydd = _trajectory(hybrid, samples, 300)
+    hybrid.cycle.f["lu_fallbacks"][0] = 0.0
+    for k in range(len(y)):
+        actuation_inverse_dynamics_fixed(hybrid, y[k], yd[k], ydd[k])
+    assert hybrid.cycle.f["lu_fallbacks"][0] == 0.0
+
+
+def test_the_dense_fallback_matches_the_reference(
+    hybrid: HybridModel,
+    samples: np.ndarray,
+    monkeypatch: pytest.MonkeyPatch,
+    tmp_path: Path,
+) -> None:
+    """A pivot ratio above 1 fails every pivot: each K_u is then factorised by the dense LU."""
+    monkeypatch.setitem(build.CYCLE_CONSTANTS, "HY_PIVOT_RATIO", 2.0)
+    dense = build.build_hybrid_model(hybrid.exo, tmp_path)
+    reference = ReferenceCycle(dense)
+    y, yd, ydd = _trajectory(dense, samples, 100)
+    dense.cycle.f["lu_fallbacks"][0] = 0.0
+    worst: dict[str, float] = {}
+    for k in range(len(y)):
+        actuation_inverse_dynamics_fixed(dense, y[k], yd[k], ydd[k])
+        out, tau = reference.forces(y[k], yd[k], ydd[k])
+        for key, value in _worst(dense, out, tau).items():
+            worst[key] = max(worst.get(key, 0.0), value)
+    assert max(worst.values()) < TOLERANCE, worst
+    # 6 numerical submechanisms: a factorisation per Newton step and one at the solution
+    assert dense.cycle.f["lu_fallbacks"][0] >= 6 * 2 * len(y)
