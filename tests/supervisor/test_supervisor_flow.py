@@ -278,12 +278,24 @@ def _knee_lag_m(logs: dict[str, Any]) -> float:
     )
 
 
+# The patient's walk needs body-weight support: `exo feasibility walk --wearer-height 1.6
+# --wearer-mass 50` gives at least 0.24 (the stance knee actuator's Table I force).
+WALK = {"start": "measured", "body_weight_support": 0.3}
+
+
+def _after_two_steps_s() -> float:
+    """Motion time [s] a little into the support phase after the second step, when the feet
+    are side by side again (each step advances one foot by step_length_m)."""
+    walk = parse_params("walk", {})
+    return 2 * (walk.support_duration_s + walk.swing_duration_s) + walk.load_transfer_s
+
+
 def test_motions_chain_from_the_measured_pose_and_return_to_standing_after_a_stop(
     service: Service, sit: dict
 ) -> None:
-    """sit -> stand from where the sit ended -> a sit stopped halfway -> a return to standing
-    from the held pose, on one simulated robot without a reset. (The walk joins the chain
-    when a walk for a patient passes validation: the patient-motions issue.)"""
+    """sit -> stand from where the sit ended -> walk -> a walk stopped after its second step
+    -> a return to standing from the held pose, on one simulated robot without a reset, each
+    planned from the pose the robot measured."""
     _fresh_robot(service)
     patient_id = sit["patient_id"]
     with service.login("ther_a") as client:
@@ -299,23 +311,30 @@ def test_motions_chain_from_the_measured_pose_and_return_to_standing_after_a_sto
         session, stand_logs = _run(client, stand)
         assert session["state"] == "completed", session["end_reason"]
         stand_blf = Path(service.data_dir) / "can" / f"session-{session['id']}.blf"
+
+        walk = _plan(client, patient_id, "walk", WALK)
+        session, walk_logs = _run(client, walk)
+        assert session["state"] == "completed", session["end_reason"]
         # the knee lags most while standing up (the paper's Fig. 8; sim_load_scale 1.1)
         print(
             f"knee lag: sit {_knee_lag_m(sit_logs) * 1e3:.2f} mm, "
-            f"stand {_knee_lag_m(stand_logs) * 1e3:.2f} mm"
+            f"stand {_knee_lag_m(stand_logs) * 1e3:.2f} mm, "
+            f"walk {_knee_lag_m(walk_logs) * 1e3:.2f} mm"
         )
 
-        halfway = _plan(client, patient_id, "sit", {"start": "measured"})
-        session, _ = _run(client, halfway, stop_at_s=0.6)
+        stopped_walk = _plan(client, patient_id, "walk", WALK)
+        session, _ = _run(client, stopped_walk, stop_at_s=_after_two_steps_s())
         assert session["state"] == "aborted" and "operator_stop" in session["end_reason"]
         held = client.get("/supervisor/pose").json()
+        assert sorted(held["soles_in_contact"]) == ["left_sole", "right_sole"]
         back = _plan(client, patient_id, "stand", {"start": "measured"})
         session, _ = _run(client, back)
         assert session["state"] == "completed", session["end_reason"]
         standing = client.get("/supervisor/pose").json()
     # a session armed from holding records its own CAN traffic (closed by the next arm)
     assert sum(1 for _ in can.LogReader(str(stand_blf))) > 1.5 * 250 * 20
-    knee = "right_knee"
-    # the stop held the patient partway down; the return brought them back up
-    assert held["joints"][knee] > standing["joints"][knee] + 0.005
-    assert abs(standing["joints"][knee] - powered_on["joints"][knee]) < 0.01
+    # the stop held the patient mid-walk; the return brought them back to standing
+    assert max(abs(held["joints"][j] - standing["joints"][j]) for j in held["joints"]) > 0.005
+    assert abs(standing["joints"]["right_knee"] - powered_on["joints"]["right_knee"]) < 0.01
+    worst = max(abs(v - powered_on["joints"][j]) for j, v in standing["joints"].items())
+    assert worst < 0.03  # [m or rad]: the stand's posture error, not the stopped walk's pose
