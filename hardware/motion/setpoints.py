@@ -6,8 +6,8 @@ and velocities are exact at every node and continuous between them, and the mean
 acceleration over the interval is (v_k+1 - v_k) / dt = a_k, the OCP's own (its integrator
 holds a_k over the interval). Actuator positions and velocities come from the hybrid model
 at every sample (q = gamma(y), act = q_a, act_d = G_a yd; paper eqs. 1-2); the feed-forward
-forces u = P tau (actuation-space inverse dynamics with the trajectory's contact wrenches)
-are held over each interval, as the OCP holds its torques and contact forces.
+forces u = P tau (actuation-space inverse dynamics with the trajectory's contact wrenches and,
+for a motion planned with body-weight support, the harness's) are held over each interval, as the OCP holds its torques and contact forces.
 """
 
 from __future__ import annotations
@@ -19,7 +19,8 @@ from numpy.typing import NDArray
 
 from solver.hybrid import HybridModelError, actuation_inverse_dynamics, shared_hybrid_model
 from solver.model import ExoModel
-from solver.ocp.validation.actuator_checks import sole_wrenches_local
+from solver.model.harness import Harness
+from solver.ocp.validation.actuator_checks import external_wrenches
 from solver.trajectory import Trajectory
 
 MAX_RATE_HZ = 4000.0
@@ -93,8 +94,11 @@ def hermite(
 
 
 def interval_forces(exo: ExoModel, traj: Trajectory) -> NDArray[np.float64]:
-    """Actuator forces (N, 20) [N, Nm] of each interval from actuation inverse dynamics."""
+    """Actuator forces (N, 20) [N, Nm] of each interval from actuation inverse dynamics, with
+    the trajectory's sole wrenches and, for a motion planned with body-weight support, the
+    harness's (the same external wrenches the validation checked against Table I)."""
     hybrid = shared_hybrid_model(exo)
+    harness = Harness.of(exo, float(traj.params.get("body_weight_support", 0.0)))
     forces = np.zeros((traj.knots, 20))
     for k in range(traj.knots):
         forces[k] = actuation_inverse_dynamics(
@@ -105,7 +109,7 @@ def interval_forces(exo: ExoModel, traj: Trajectory) -> NDArray[np.float64]:
             traj.q[k, 7:],
             traj.v[k, 6:],
             traj.a[k, 6:],
-            sole_wrenches_local(exo, traj, k),
+            external_wrenches(exo, traj, k, harness),
         )
     return forces
 

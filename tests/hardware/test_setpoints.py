@@ -11,9 +11,10 @@ from hypothesis import strategies as st
 from solved import exo, solved
 
 from hardware.motion import RobotSnapshot, SetpointTable, build_setpoints, preflight
-from hardware.motion.setpoints import SetpointError, hermite
+from hardware.motion.setpoints import SetpointError, hermite, interval_forces
 from solver.hybrid import shared_hybrid_model
 from solver.model import actuators
+from solver.model.harness import Harness
 
 RATE_HZ = 500.0
 
@@ -87,6 +88,19 @@ def test_forces_are_held_over_each_interval(sit_table: SetpointTable) -> None:
 
 
 @pytest.mark.parametrize("rate", [0.0, -5.0, float("nan"), 1e5])
+def test_the_feed_forward_carries_the_harness_of_a_supported_motion() -> None:
+    """With body-weight support the trunk vest lifts the upper body, so the six spine
+    actuators together carry about the vest's force less; each leg carries what its sole
+    pushes, the same for the same sole wrenches (the pelvic belt acts above the legs)."""
+    sit = solved("sit")
+    supported = replace(sit, params={**sit.params, "body_weight_support": 0.3})
+    free, held = interval_forces(exo(), sit), interval_forces(exo(), supported)
+    np.testing.assert_allclose(held[:, 6:], free[:, 6:], atol=1e-9)
+    vest = next(a for a in Harness.of(exo(), 0.3).attachments if a.link == "backpack_link")
+    lifted_n = (free[:, :6] - held[:, :6]).sum(axis=1)  # the struts lean: not exactly equal
+    assert 0.5 * vest.force_n < lifted_n.min() and lifted_n.max() < 1.5 * vest.force_n
+
+
 def test_bad_rates_are_refused(rate: float) -> None:
     with pytest.raises(SetpointError, match="rate_hz must be in"):
         build_setpoints(exo(), solved("sit"), rate)
