@@ -9,6 +9,7 @@ them back for SDO work (fault reset, reconfiguration).
 
 from __future__ import annotations
 
+import logging
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -24,9 +25,12 @@ from hardware.canbus.dictionary import (
     ABORT_QUICK_STOP,
     COUNTER_SUBINDEX,
     CRC_SUBINDEX,
+    CSP_MODE,
     FOLLOWING_ERROR_WINDOW,
     INTEGRITY_SETTINGS,
     INTERPOLATION_PERIOD,
+    MODES_OF_OPERATION,
+    MODES_OF_OPERATION_DISPLAY,
     POSITION_ACTUAL,
     PRODUCER_HEARTBEAT_MS,
     RECEIVE_INTEGRITY,
@@ -53,6 +57,42 @@ FOLLOWING_ERROR_WINDOW_SI = {"m": 0.005, "rad": 0.05}  # 0x6065 written at bring
 SDO_RESPONSE_TIMEOUT_S = 2.0
 LISTENER_TIMEOUT_S = 0.01  # canopen listener threads wake this often (stops are this quick)
 SYNCHRONOUS = 1  # PDO transmission type: every SYNC
+CAN_FD_MAX_PDO_BITS = 64 * 8  # a CAN FD frame carries up to 64 bytes
+
+
+class _FdPdoSizeFilter(logging.Filter):
+    """Drops canopen's "Max size of PDO exceeded (N > 64)" for PDOs that fit a CAN FD frame.
+
+    canopen checks every PDO mapping against the classic-CAN 8 bytes (64 bits) and warns
+    for each variable added beyond it, so reading our CAN FD mappings (12 and 16 bytes)
+    logged six lines per drive. That check is wrong for CAN FD; the classic limit is ours
+    to enforce and is: ``pdo_layout.read_layouts`` refuses a mapping over 8 bytes on a
+    classic bus with a MappingError. A mapping beyond 64 bytes still warns.
+    """
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        if record.msg == "Max size of PDO exceeded (%d > 64)" and record.args:
+            return record.args[0] > CAN_FD_MAX_PDO_BITS
+        return True
+
+
+logging.getLogger("canopen.pdo.base").addFilter(_FdPdoSizeFilter())
+
+
+class _Node402(canopen.BaseNode402):
+    """canopen's CiA 402 node, its statusword read by SDO without a warning per read.
+
+    At bring-up no PDO runs yet (the drives send TPDOs on SYNC, which starts with the
+    cyclic exchange), so the statusword can only come by SDO. canopen's ``BaseNode402``
+    reads it by SDO too, but first looks for it in TPDOs we never set up for it and logs
+    "The object 0x6041 is not a configured TPDO, fallback to SDO" on every read: hundreds
+    of lines per bring-up, since each state change polls the statusword.
+    """
+
+    @property
+    def statusword(self) -> int:
+        """0x6041, read by SDO now."""
+        return self.sdo[STATUSWORD].raw
 
 
 @dataclass(frozen=True)
@@ -76,12 +116,12 @@ class CanMaster:
         self.buses = list(buses) if buses is not None else [open_bus(b) for b in settings.buses]
         self.networks = [canopen.Network(bus) for bus in self.buses]
         specs = {spec.name: (i, spec) for i, spec in enumerate(actuators())}
-        self.nodes: dict[str, canopen.BaseNode402] = {}
+        self.nodes: dict[str, _Node402] = {}
         self._scaling = {}
         for network, bus_settings in zip(self.networks, settings.buses, strict=True):
             for name in bus_settings.drives:
                 index, spec = specs[name]
-                node = canopen.BaseNode402(index + 1, load_dictionary(index + 1))
+                node = _Node402(index + 1, load_dictionary(index + 1))
                 node.sdo.RESPONSE_TIMEOUT = SDO_RESPONSE_TIMEOUT_S
                 network.add_node(node)
                 self.nodes[name] = node
@@ -125,7 +165,7 @@ class CanMaster:
             network.nmt.state = "OPERATIONAL"
         return reports
 
-    def _configure(self, name: str, node: canopen.BaseNode402) -> None:
+    def _configure(self, name: str, node: _Node402) -> None:
         settings, scaling = self.settings, self._scaling[name]
         sdo = node.sdo
         sdo[PRODUCER_HEARTBEAT_MS].raw = settings.heartbeat_producer_ms
@@ -143,7 +183,12 @@ class CanMaster:
             sdo[INTEGRITY_SETTINGS][1].raw = 0
         window = FOLLOWING_ERROR_WINDOW_SI[scaling.unit] * scaling.counts_per_unit
         sdo[FOLLOWING_ERROR_WINDOW].raw = round(window)
-        node.op_mode = "CYCLIC SYNCHRONOUS POSITION"
+        # 0x6060 by SDO and checked in 0x6061: canopen's op_mode setter logs and swallows a
+        # failure, and its getter warns on every read when 0x6061 is in no TPDO
+        sdo[MODES_OF_OPERATION].raw = CSP_MODE
+        mode = sdo[MODES_OF_OPERATION_DISPLAY].raw
+        if mode != CSP_MODE:
+            raise BringUpFailed(name, "configuration", f"mode of operation {mode}, not CSP (8)")
         used = PDO_NUMBERS[self._protocol[name]]
         for pdos, guard in ((node.rpdo, RECEIVE_INTEGRITY), (node.tpdo, TRANSMIT_INTEGRITY)):
             pdos.read(from_od=True)
@@ -162,7 +207,7 @@ class CanMaster:
                         pdo.add_variable(index, subindex)
             pdos.save()
 
-    def _report(self, name: str, node: canopen.BaseNode402) -> DriveReport:
+    def _report(self, name: str, node: _Node402) -> DriveReport:
         word = node.sdo[STATUSWORD].raw
         counts = node.sdo[POSITION_ACTUAL].raw
         position = counts / self._scaling[name].counts_per_unit

@@ -54,12 +54,19 @@ def state_of(statusword: int) -> str:
     return "UNKNOWN"
 
 
-def statusword_of(state: str) -> int:
-    """The state bits of ``state``, with 'voltage enabled' set where power is on."""
+def _state_statusword(state: str) -> int:
     value = STATE_BITS[state][1]
     if state in (READY_TO_SWITCH_ON, SWITCHED_ON, OPERATION_ENABLED, QUICK_STOP_ACTIVE):
         value |= SW_VOLTAGE_ENABLED
     return value
+
+
+_STATE_STATUSWORDS = {state: _state_statusword(state) for state in STATE_BITS}
+
+
+def statusword_of(state: str) -> int:
+    """The state bits of ``state``, with 'voltage enabled' set where power is on."""
+    return _STATE_STATUSWORDS[state]
 
 
 def expected_state(controlword: int) -> str:

@@ -4,14 +4,17 @@ A command is the vector (controlword, target position [counts], torque offset [p
 and a status (statusword, position actual [counts], velocity actual [counts/s], torque
 actual [per mille]); each PDO of a drive carries the part of that vector its mapping lists
 (:attr:`PdoCodec.pick`). Encoding packs into a preallocated buffer and returns it as
-``bytes``: python-can's virtual bus deep-copies every frame it carries, and a ``bytes``
-payload copies 2.5 times faster than a ``bytearray`` (measured: 10 us against 26 us).
+``bytes``, the payload of a :class:`hardware.canbus.frame.Frame` (cheap to deep-copy on
+python-can's virtual bus). The CRC is the table-driven loop of ``integrity.crc8``, inlined:
+with callgrind, 6.4k instructions for a 13-byte status; the linear split into per-position
+tables XOR-reduced by ``functools.reduce`` costs more (8.8k), a 16-bit table too (7.5k).
 """
 
 from __future__ import annotations
 
 import struct
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from operator import itemgetter
 
 from hardware.canbus.dictionary import (
     CONTROLWORD,
@@ -22,7 +25,7 @@ from hardware.canbus.dictionary import (
     TORQUE_OFFSET,
     VELOCITY_ACTUAL,
 )
-from hardware.canbus.integrity import crc8, crc8_start
+from hardware.canbus.integrity import CRC8_TABLE, FINAL_XOR, crc8_start
 from hardware.canbus.pdo_layout import PdoLayout
 from hardware.canbus.scaling import AxisScaling
 from hardware.errors import MappingError, ValueOutOfRange
@@ -32,6 +35,14 @@ STATUS_OBJECTS = (STATUSWORD, POSITION_ACTUAL, VELOCITY_ACTUAL, TORQUE_ACTUAL)
 
 INT32_MIN, INT32_MAX = -(2**31), 2**31 - 1
 INT16_MIN, INT16_MAX = -(2**15), 2**15 - 1
+
+
+def _picker(pick: tuple[int, ...]) -> Callable[[Sequence[int]], tuple[int, ...]]:
+    """The values a PDO carries, as a tuple, out of the whole command or status vector."""
+    if len(pick) == 1:
+        k = pick[0]
+        return lambda values: (values[k],)
+    return itemgetter(*pick)
 
 
 class PdoCodec:
@@ -46,8 +57,12 @@ class PdoCodec:
         if unknown:
             raise MappingError(layout.name, f"maps objects we do not stream: {unknown}")
         self.pick = tuple(objects.index(f.index) for f in layout.value_fields)
+        self._picked = _picker(self.pick)
         fmt = "<" + "".join(f.fmt for f in layout.value_fields) + ("B" if self.integrity else "")
         self._struct = struct.Struct(fmt)
+        self._pack_into = self._struct.pack_into
+        # decode(data): the mapped values in mapping order, then the counter if integrity is on
+        self.decode = self._struct.unpack_from
         self.crc_offset = self._struct.size
         self._crc_start = crc8_start(self.cob_id)
         self._buffer = bytearray(self.length)
@@ -57,19 +72,18 @@ class PdoCodec:
         zero-padded to the frame length."""
         buffer = self._buffer
         if self.integrity:
-            self._struct.pack_into(buffer, 0, *[values[k] for k in self.pick], counter)
-            buffer[self.crc_offset] = crc8(self._crc_start, buffer, self.crc_offset)
+            self._pack_into(buffer, 0, *self._picked(values), counter)
+            buffer[self.crc_offset] = self.crc(buffer)
         else:
-            self._struct.pack_into(buffer, 0, *[values[k] for k in self.pick])
+            self._pack_into(buffer, 0, *self._picked(values))
         return bytes(buffer)
 
     def crc(self, data: bytes | bytearray) -> int:
-        """The CRC the frame should carry."""
-        return crc8(self._crc_start, data, self.crc_offset)
-
-    def decode(self, data: bytes | bytearray) -> tuple[int, ...]:
-        """The mapped values in mapping order, then the counter if integrity is on."""
-        return self._struct.unpack_from(data)
+        """The CRC the frame should carry (``integrity.crc8`` over the bytes before it)."""
+        table, crc = CRC8_TABLE, self._crc_start
+        for byte in data[: self.crc_offset]:
+            crc = table[crc ^ byte]
+        return crc ^ FINAL_XOR
 
 
 def position_counts(field: str, value: float, scaling: AxisScaling) -> int:

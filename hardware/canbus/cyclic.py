@@ -11,8 +11,9 @@ returned with the cycle and counted in :attr:`CyclicExchange.counts` (per type) 
 fault; a value that does not fit its PDO field raises :class:`ValueOutOfRange` before any
 frame of the cycle leaves.
 
-Codecs and messages are built once; the loop reuses them (no allocation per frame beyond
-the struct argument tuples).
+Codecs and frames are built once; the loop reuses them (no allocation per frame beyond
+the struct argument tuples and the payload ``bytes``). The frames are
+:class:`hardware.canbus.frame.Frame`s: cheap to deep-copy on python-can's virtual bus.
 """
 
 from __future__ import annotations
@@ -38,6 +39,7 @@ from hardware.canbus.codec import (
     position_counts,
 )
 from hardware.canbus.dictionary import EMCY_BASE, HEARTBEAT_BASE, SYNC_COB_ID, load_dictionary
+from hardware.canbus.frame import Frame
 from hardware.canbus.heartbeat import HeartbeatMonitor
 from hardware.canbus.integrity import counter_advance
 from hardware.canbus.pdo_layout import read_layouts
@@ -92,7 +94,7 @@ class _TxSlot:
         self.codec = codec
         self.drive = drive
         self.counter = 0
-        self.message = can.Message(
+        self.message = Frame(
             arbitration_id=codec.cob_id,
             is_extended_id=False,
             data=bytes(codec.length),
@@ -114,17 +116,16 @@ class _RxSlot:
 
 
 class _BusIo:
-    __slots__ = ("bus", "index", "name", "rx", "sync", "tx")
+    __slots__ = ("bus", "frames", "index", "name", "rx", "sync", "tx")
 
     def __init__(self, index: int, settings: BusSettings, bus: can.BusABC, sync_bytes: int) -> None:
         self.index = index
         self.name = settings.name
         self.bus = bus
-        self.sync = can.Message(
-            arbitration_id=SYNC_COB_ID, is_extended_id=False, data=bytes(sync_bytes)
-        )
+        self.sync = Frame(arbitration_id=SYNC_COB_ID, is_extended_id=False, data=bytes(sync_bytes))
         self.tx: list[_TxSlot] = []
         self.rx: dict[int, _RxSlot] = {}
+        self.frames: list[Frame] = [self.sync]  # one cycle's frames in sending order
 
 
 class CyclicExchange:
@@ -151,12 +152,12 @@ class CyclicExchange:
         self._fpu = [s.force_per_unit for s in self.scalings]
         self.integrity = settings.integrity
         self.max_delta = settings.max_counter_delta
-        self.controlwords = [cia402.CW_ENABLE_OPERATION] * n
         self._expected = [cia402.OPERATION_ENABLED] * n
         self.status = DriveStatus([0.0] * n, [0.0] * n, [0.0] * n, [0] * n, [False] * n)
+        self._none_received = [False] * n
         self._raw = [[0, 0, 0, 0] for _ in range(n)]
-        self._counts = [0] * n
-        self._offsets = [0] * n
+        # per drive the command vector (COMMAND_OBJECTS, drive units) the codecs pick from
+        self._commands = [[cia402.CW_ENABLE_OPERATION, 0, 0] for _ in range(n)]
         self.cycle = 0
         self.sync_counter = 0
         self.counts: Counter[str] = Counter()
@@ -180,6 +181,7 @@ class CyclicExchange:
                 od = load_dictionary(self._node[name])
                 for layout in read_layouts(od, "rx", bus_settings.protocol, self.integrity):
                     io.tx.append(_TxSlot(PdoCodec(layout, COMMAND_OBJECTS), index[name], fd))
+                    io.frames.append(io.tx[-1].message)
                 for layout in read_layouts(od, "tx", bus_settings.protocol, self.integrity):
                     io.rx[layout.cob_id] = _RxSlot(
                         PdoCodec(layout, STATUS_OBJECTS), index[name], name
@@ -190,8 +192,13 @@ class CyclicExchange:
         """The controlword sent from the next cycle on, to one drive or all (cia402.CW_*)."""
         for i, name in enumerate(self.names):
             if drive is None or name == drive:
-                self.controlwords[i] = controlword
+                self._commands[i][0] = controlword
                 self._expected[i] = cia402.expected_state(controlword)
+
+    @property
+    def controlwords(self) -> list[int]:
+        """The controlword of every drive (:attr:`names` order) sent from the next cycle on."""
+        return [command[0] for command in self._commands]
 
     def quick_stop(self) -> None:
         """Command a quick stop on every drive from the next cycle on (CiA 402 transition 11)."""
@@ -204,43 +211,38 @@ class CyclicExchange:
         [N, Nm], both in :attr:`names` order. Raises :class:`ValueOutOfRange` (nothing sent)
         if a value does not fit its field.
         """
-        cpu, fpu, counts, offsets = self._cpu, self._fpu, self._counts, self._offsets
-        for i in range(len(cpu)):
+        cpu, fpu, commands = self._cpu, self._fpu, self._commands
+        for i, (position, force) in enumerate(zip(positions, forces, strict=True)):
             try:
-                c, f = round(positions[i] * cpu[i]), round(forces[i] / fpu[i])
+                c, f = round(position * cpu[i]), round(force / fpu[i])
             except (ValueError, OverflowError):
                 c = f = None
             if c is None or not INT32_MIN <= c <= INT32_MAX:
-                position_counts(f"{self.names[i]}.target_position", positions[i], self.scalings[i])
+                position_counts(f"{self.names[i]}.target_position", position, self.scalings[i])
             if f is None or not INT16_MIN <= f <= INT16_MAX:
-                force_units(f"{self.names[i]}.torque_offset", forces[i], self.scalings[i])
-            counts[i], offsets[i] = c, f
+                force_units(f"{self.names[i]}.torque_offset", force, self.scalings[i])
+            command = commands[i]
+            command[1] = c
+            command[2] = f
         self.cycle += 1
         self._faults = faults = []
         overflow = self.settings.sync_counter_overflow
         self.sync_counter = self.sync_counter % overflow + 1 if overflow else 0
-        controlwords, recorder, wall = self.controlwords, self.recorder, time.time()
+        recorder, wall = self.recorder, time.time()
         for io in self._io:
-            send = io.bus.send
-            sync = io.sync
             if overflow:
-                sync.data = _SYNC_PAYLOADS[self.sync_counter]
-            frames = [sync]
+                io.sync.data = _SYNC_PAYLOADS[self.sync_counter]
             for slot in io.tx:
-                i = slot.drive
-                slot.counter = (slot.counter + 1) & 0xFF
-                slot.message.data = slot.codec.encode(
-                    (controlwords[i], counts[i], offsets[i]), slot.counter
-                )
-                frames.append(slot.message)
-            for message in frames:
-                try:
+                slot.counter = counter = (slot.counter + 1) & 0xFF
+                slot.message.data = slot.codec.encode(commands[slot.drive], counter)
+            send = io.bus.send
+            try:
+                for message in io.frames:
                     send(message)
-                except can.CanError as error:
-                    faults.append(SendFailed(io.name, message.arbitration_id, error))
-                    break
-                if recorder is not None:
-                    recorder.record(io.index, message, False, wall)
+                    if recorder is not None:
+                        recorder.record(io.index, message, False, wall)
+            except can.CanError as error:  # the rest of this bus's frames are not sent
+                faults.append(SendFailed(io.name, message.arbitration_id, error))
 
     def receive(self, now_s: float, wait_s: float = 0.0) -> list[LinkFault]:
         """Finish the cycle: read every bus inbox, decode and check; returns its faults.
@@ -248,14 +250,13 @@ class CyclicExchange:
         wait_s: how long to wait for frames still missing [s] (0 when the simulated robot
         was polled in this thread: its frames are already there).
         """
-        faults, cycle = self._faults, self.cycle
-        received = self.status.received
-        for i in range(len(received)):
-            received[i] = False
+        faults, cycle, recorder = self._faults, self.cycle, self.recorder
+        self.status.received[:] = self._none_received
+        incomplete = []  # the buses some status frame of this cycle is missing on
         deadline = time.perf_counter() + wait_s
         for io in self._io:
-            recv = io.bus.recv
-            pending = len(io.rx)
+            recv, slots = io.bus.recv, io.rx
+            pending = len(slots)
             waiting = False
             while True:
                 message = recv(max(deadline - time.perf_counter(), 0.0) if waiting else 0.0)
@@ -264,17 +265,23 @@ class CyclicExchange:
                         break
                     waiting = True
                     continue
-                slot = io.rx.get(message.arbitration_id)
+                slot = slots.get(message.arbitration_id)
                 if slot is None:
                     self._other(io, message, now_s, faults)
                 elif self._accept(slot, message.data, cycle, faults):
                     pending -= 1
                     waiting = waiting and pending > 0
-                if self.recorder is not None:
-                    self.recorder.record(io.index, message, True, message.timestamp)
+                if recorder is not None:
+                    recorder.record(io.index, message, True, message.timestamp)
+            if pending:
+                incomplete.append(io)
             if cycle % BUS_STATE_POLL_CYCLES == 0:
                 self._poll_state(io, faults)
-        self._finish(cycle, faults)
+        for io in incomplete:
+            for slot in io.rx.values():
+                if slot.seen != cycle:
+                    faults.append(MissingFrame(slot.name, slot.codec.cob_id, cycle))
+        self._finish(faults)
         self.heartbeats.check(now_s, faults)
         for fault in faults:
             name = type(fault).__name__
@@ -315,20 +322,16 @@ class CyclicExchange:
         slot.seen = cycle
         return not late
 
-    def _finish(self, cycle: int, faults: list) -> None:
-        status, expected = self.status, self._expected
-        for io in self._io:
-            for slot in io.rx.values():
-                if slot.seen != cycle:
-                    faults.append(MissingFrame(slot.name, slot.codec.cob_id, cycle))
+    def _finish(self, faults: list) -> None:
+        status, expected, cpu, fpu = self.status, self._expected, self._cpu, self._fpu
         for i, got in enumerate(status.received):
             if not got:
                 continue
             word, position, velocity, force = self._raw[i]
             status.statusword[i] = word
-            status.position[i] = position / self._cpu[i]
-            status.velocity[i] = velocity / self._cpu[i]
-            status.force[i] = force * self._fpu[i]
+            status.position[i] = position / cpu[i]
+            status.velocity[i] = velocity / cpu[i]
+            status.force[i] = force * fpu[i]
             if expected[i] == cia402.OPERATION_ENABLED:
                 fine = word & cia402.OPERATION_ENABLED_MASK == cia402.OPERATION_ENABLED_VALUE
             else:

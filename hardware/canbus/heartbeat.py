@@ -42,6 +42,8 @@ class HeartbeatMonitor:
     def check(self, now_s: float, faults: list[LinkFault]) -> None:
         """Append a :class:`HeartbeatTimeout` for each drive silent longer than the timeout."""
         limit = now_s - self.timeout_s
+        if not self.last_s or min(self.last_s) >= limit:
+            return  # nobody silent (the common case, without a loop)
         for i, last in enumerate(self.last_s):
             if last < limit and not self._reported[i]:
                 self._reported[i] = True

@@ -38,6 +38,7 @@ from hardware.canbus.dictionary import (
     VELOCITY_ACTUAL,
     load_dictionary,
 )
+from hardware.canbus.frame import Frame
 from hardware.canbus.integrity import counter_advance
 from hardware.canbus.pdo_layout import read_layouts
 from hardware.canbus.scaling import axis_scaling, rated_force_milli
@@ -53,7 +54,7 @@ class DriveBus(Protocol):
 
     def register_rpdos(self, drive: SimulatedDrive, cob_ids: tuple[int, ...]) -> None: ...
 
-    def send_status(self, drive: SimulatedDrive, message: can.Message, now_s: float) -> None: ...
+    def send_status(self, drive: SimulatedDrive, message: can.Message) -> None: ...
 
 
 NOISE_COUNTS = 0.5  # encoder noise, standard deviation in counts (after 1-count quantisation)
@@ -96,7 +97,7 @@ class SimulatedDrive:
         self._configured = False
         self._rx: dict[int, PdoCodec] = {}
         self._rx_counters: dict[int, int | None] = {}
-        self._tx: list[tuple[PdoCodec, can.Message]] = []
+        self._tx: list[tuple[PdoCodec, Frame]] = []
         self._tx_counters: list[int] = []
         self._last_sync_counter: int | None = None
 
@@ -123,7 +124,7 @@ class SimulatedDrive:
         self._tx = [
             (
                 PdoCodec(layout, STATUS_OBJECTS),
-                can.Message(
+                Frame(
                     arbitration_id=layout.cob_id,
                     is_extended_id=False,
                     data=bytes(layout.frame_length),
@@ -134,6 +135,9 @@ class SimulatedDrive:
             for layout in tx
         ]
         self._tx_counters = [0] * len(self._tx)
+        self._frame_faults = self.bus.faults.drives[self.name]
+        self._counts_per_unit = self.scaling.counts_per_unit
+        self._force_per_unit = self.scaling.force_per_unit
         self.bus.register_rpdos(self, tuple(self._rx))
         self._configured = True
 
@@ -230,7 +234,7 @@ class SimulatedDrive:
             self.sync_gaps += counter != expected
         self._last_sync_counter = counter
         self.last_life_s = now_s
-        self._send_status(now_s)
+        self._send_status()
         if self.fresh_command and self.command[0] != self.controlword:
             self.apply_controlword(self.command[0])
         self._advance()
@@ -252,33 +256,32 @@ class SimulatedDrive:
             self.state = state
             self.node.emcy.send(EMCY_RPDO_TIMEOUT, 0x10)
 
-    def _send_status(self, now_s: float) -> None:
-        plant, scaling = self.plant, self.scaling
-        cpu = scaling.counts_per_unit
-        force = round(plant.force / scaling.force_per_unit)
+    def _send_status(self) -> None:
+        plant, cpu = self.plant, self._counts_per_unit
+        force = round(plant.force / self._force_per_unit)
         status = (
             self.statusword(),
             round(plant.x * cpu + self._rng.gauss(0.0, NOISE_COUNTS)),
             round(plant.v * cpu),
             max(-32768, min(32767, force)),
         )
-        faults = self.bus.faults.drives[self.name]
+        faults, counters, send = self._frame_faults, self._tx_counters, self.bus.send_status
         for k, (codec, message) in enumerate(self._tx):
             if faults.repeat_counter_frames > 0:
                 faults.repeat_counter_frames -= 1
             else:
-                self._tx_counters[k] = (self._tx_counters[k] + 1) & 0xFF
-            message.data = codec.encode(status, self._tx_counters[k])
-            self.bus.send_status(self, message, now_s)
+                counters[k] = (counters[k] + 1) & 0xFF
+            message.data = codec.encode(status, counters[k])
+            send(self, message)
 
     def _advance(self) -> None:
         plant, period = self.plant, self.period_s
         load = self.load[min(self.load_index, len(self.load) - 1)]
         self.load_index += 1
-        f_ff = self.command[2] * self.scaling.force_per_unit
+        f_ff = self.command[2] * self._force_per_unit
         if self.state == cia402.OPERATION_ENABLED:
             if self.fresh_command:
-                target = self.command[1] / self.scaling.counts_per_unit
+                target = self.command[1] / self._counts_per_unit
             else:
                 target, f_ff = self.x_ref, 0.0
             self.x_ref = plant.step(period, self.x_ref, target, f_ff, load)

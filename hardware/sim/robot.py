@@ -20,6 +20,7 @@ from collections.abc import Iterator, Mapping, Sequence
 import can
 
 from hardware.canbus.dictionary import NMT_COB_ID, SYNC_COB_ID
+from hardware.canbus.frame import Frame
 from hardware.canbus.settings import BusSettings, CanSettings
 from hardware.canbus.transport import open_bus
 from hardware.sim.drive import SimulatedDrive
@@ -47,6 +48,7 @@ class SimBus:
         self._delayed: list[tuple[float, can.Message]] = []
         self._held: dict[str, can.Message] = {}
         self._now_s = float("-inf")
+        self._is_silent = False  # the bus's state in the current poll
         self.faults: FaultInjector  # set by the robot once every bus exists
         self._bus_faults: BusFaults
 
@@ -68,13 +70,14 @@ class SimBus:
         """Send a canopen-made frame (SDO answer, EMCY, heartbeat) unless the bus is silent."""
         if self._bus_faults.bus_off or self._now_s < self._bus_faults.silent_until_s:
             return
-        self.bus.send(can.Message(arbitration_id=can_id, is_extended_id=False, data=data))
+        self.bus.send(Frame(arbitration_id=can_id, is_extended_id=False, data=data))
 
-    def send_status(self, drive: SimulatedDrive, message: can.Message, now_s: float) -> None:
-        """Send a status frame of ``drive`` through its frame faults."""
-        faults = self.faults.drives[drive.name]
-        if self._silent(now_s):
+    def send_status(self, drive: SimulatedDrive, message: can.Message) -> None:
+        """Send a status frame of ``drive`` (on its SYNC, in this bus's poll) through its
+        frame faults."""
+        if self._is_silent:
             return
+        faults = self.faults.drives[drive.name]
         if faults.drop_frames > 0:
             faults.drop_frames -= 1
             return
@@ -88,53 +91,55 @@ class SimBus:
             self._held[drive.name] = _copy(message)
             return
         if faults.delay_s > 0.0:
-            self._delayed.append((now_s + faults.delay_s, _copy(message)))
+            self._delayed.append((self._now_s + faults.delay_s, _copy(message)))
             return
         self.bus.send(message)
-        held = self._held.pop(drive.name, None)
-        if held is not None:
-            self.bus.send(held)
+        if self._held:
+            held = self._held.pop(drive.name, None)
+            if held is not None:
+                self.bus.send(held)
 
     def poll(self, now_s: float) -> None:
         """This bus's turn: due periodic and delayed frames, then the whole inbox."""
-        silent = self._silent(now_s)
-        for error_class, status in self._bus_faults.error_frames:
-            self.bus.send(
-                can.Message(
-                    arbitration_id=error_class,
-                    is_error_frame=True,
-                    is_extended_id=False,
-                    data=bytes([0, status, 0, 0, 0, 0, 0, 0]),
+        self._is_silent = silent = self._silent(now_s)
+        bus_faults = self._bus_faults
+        if bus_faults.error_frames:
+            for error_class, status in bus_faults.error_frames:
+                self.bus.send(
+                    Frame(
+                        arbitration_id=error_class,
+                        is_error_frame=True,
+                        is_extended_id=False,
+                        data=bytes([0, status, 0, 0, 0, 0, 0, 0]),
+                    )
                 )
-            )
-        self._bus_faults.error_frames.clear()
-        for task in self.network.tasks:
-            if task.due(now_s) and not silent:
+            bus_faults.error_frames.clear()
+        for task in self.network.due_tasks(now_s):
+            if not silent:
                 drive_faults = self.robot.heartbeat_faults.get(task.can_id)
                 if drive_faults is None or not drive_faults.heartbeat_silent:
                     self.send_raw(task.can_id, task.data)
-        self.network.tasks = [t for t in self.network.tasks if not t.stopped]
         if self._delayed:
             due = [m for t, m in self._delayed if t <= now_s]
             self._delayed = [(t, m) for t, m in self._delayed if t > now_s]
             for message in due if not silent else ():
                 self.bus.send(message)
-        recv = self.bus.recv
+        recv, drives, rpdo_drive = self.bus.recv, self.drives, self._rpdo_drive
         while (message := recv(0.0)) is not None:
             if silent:
                 continue
             cob_id = message.arbitration_id
             if cob_id == SYNC_COB_ID:
                 counter = message.data[0] if message.data else None
-                for drive in self.drives:
+                for drive in drives:
                     drive.on_sync(counter, now_s)
-            elif (drive := self._rpdo_drive.get(cob_id)) is not None:
+            elif (drive := rpdo_drive.get(cob_id)) is not None:
                 drive.on_rpdo(cob_id, message.data, now_s)
             else:
                 self.network.notify(cob_id, message.data, message.timestamp)
                 if cob_id == NMT_COB_ID:
                     self._finish_boot()
-        for drive in self.drives:
+        for drive in drives:
             drive.check_connection(now_s)
 
     def _finish_boot(self) -> None:
@@ -144,8 +149,8 @@ class SimBus:
                 drive.node.nmt.send_command(NMT_ENTER_PRE_OPERATIONAL)
 
 
-def _copy(message: can.Message) -> can.Message:
-    return can.Message(
+def _copy(message: can.Message) -> Frame:
+    return Frame(
         arbitration_id=message.arbitration_id,
         is_extended_id=False,
         data=bytes(message.data),

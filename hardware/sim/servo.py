@@ -22,6 +22,7 @@ from solver.model.limits import ActuatorSpec
 BANDWIDTH_HZ = 10.0  # closed position loop of every drive
 DAMPING_RATIO = 1.0
 MAX_STEP_S = 0.001
+TWO_PI_BANDWIDTH = 2.0 * math.pi * BANDWIDTH_HZ
 # reflected inertia at the joint (motor rotor through screw or gear): documented guesses
 INERTIA = {"linear": 20.0, "hip": 0.5, "ankle": 0.05}  # kg, kg m^2, kg m^2
 FRICTION_PER_INERTIA = 2.0  # viscous friction b / m in [1/s]
@@ -57,24 +58,34 @@ class ServoAxis:
         (drive-side linear interpolation); returns the reference at the end."""
         steps = max(1, math.ceil(period_s / MAX_STEP_S - 1e-9))
         dt = period_s / steps
-        w = 2.0 * math.pi * BANDWIDTH_HZ * self.gain_scale
-        kp, kd = self.mass * w * w, 2.0 * DAMPING_RATIO * self.mass * w
+        w = TWO_PI_BANDWIDTH * self.gain_scale
+        m = self.mass
+        kp, kd = m * w * w, 2.0 * DAMPING_RATIO * m * w
         limit = self.force_limit * self.force_scale
-        v_ref = (x_to - x_from) / period_s
-        x, v, m = self.x, self.v, self.mass
+        v_max = self.velocity_limit
+        x_low, x_high = self.lower - END_STOP_MARGIN, self.upper + END_STOP_MARGIN
+        friction = FRICTION_PER_INERTIA * m
+        ramp = x_to - x_from
+        v_ref = ramp / period_s
+        x, v = self.x, self.v
+        force = self.force
         limited = False
         for k in range(1, steps + 1):
-            x_ref = x_from + (x_to - x_from) * k / steps
-            force = kp * (x_ref - x) + kd * (v_ref - v) + f_ff
-            if force > limit or force < -limit:
-                force, limited = math.copysign(limit, force), True
-            v += (force - f_load - FRICTION_PER_INERTIA * m * v) / m * dt
-            if v > self.velocity_limit or v < -self.velocity_limit:
-                v, limited = math.copysign(self.velocity_limit, v), True
+            force = kp * (x_from + ramp * k / steps - x) + kd * (v_ref - v) + f_ff
+            if force > limit:
+                force, limited = limit, True
+            elif force < -limit:
+                force, limited = -limit, True
+            v += (force - f_load - friction * v) / m * dt
+            if v > v_max:
+                v, limited = v_max, True
+            elif v < -v_max:
+                v, limited = -v_max, True
             x += v * dt
-            if x < self.lower - END_STOP_MARGIN or x > self.upper + END_STOP_MARGIN:
-                x = min(max(x, self.lower - END_STOP_MARGIN), self.upper + END_STOP_MARGIN)
-                v = 0.0
+            if x < x_low:
+                x, v = x_low, 0.0
+            elif x > x_high:
+                x, v = x_high, 0.0
         self.x, self.v, self.force, self.limited = x, v, force, limited
         return x_to
 
