@@ -3,13 +3,14 @@ the CiA 402 state machine by SDO, quick stop and fault reset."""
 
 from __future__ import annotations
 
+import logging
 import time
 from collections.abc import Iterator
 
 import pytest
 
 from hardware.canbus import cia402
-from hardware.canbus.bring_up import CanMaster
+from hardware.canbus.bring_up import CanMaster, _FdPdoSizeFilter
 from hardware.canbus.dictionary import (
     ABORT_CONNECTION_OPTION,
     INTERPOLATION_PERIOD,
@@ -21,16 +22,59 @@ from hardware.errors import BringUpFailed
 from hardware.sim.robot import SimulatedRobot
 
 
+class _Records(logging.Handler):
+    def __init__(self) -> None:
+        super().__init__(logging.DEBUG)
+        self.records: list[logging.LogRecord] = []
+
+    def emit(self, record: logging.LogRecord) -> None:
+        self.records.append(record)
+
+
+BRING_UP_LOG = _Records()
+
+
 @pytest.fixture(scope="module")
 def brought_up() -> Iterator[tuple[SimulatedRobot, CanMaster, list]]:
     settings = CanSettings.default().with_rate(500).with_channel_prefix(f"bu{time.time_ns()}-")
-    robot = SimulatedRobot(settings)
-    master = CanMaster(settings)
+    canopen_log = logging.getLogger("canopen")
+    level = canopen_log.level
+    canopen_log.addHandler(BRING_UP_LOG)
+    canopen_log.setLevel(logging.DEBUG)
+    try:
+        robot = SimulatedRobot(settings)
+        master = CanMaster(settings)
+        with robot.serving():
+            reports = master.bring_up()
+            master.enable("spine_actuator_1")
+            master.disable("spine_actuator_1")
+    finally:
+        canopen_log.removeHandler(BRING_UP_LOG)
+        canopen_log.setLevel(level)
     with robot.serving():
-        reports = master.bring_up()
         yield robot, master, reports
     master.close()
     robot.close()
+
+
+def test_bring_up_logs_no_warning(brought_up) -> None:
+    """canopen's PDO-size check (classic CAN's 8 bytes, wrong for our FD PDOs) and its
+    'not a configured TPDO, fallback to SDO' printed hundreds of lines per bring-up."""
+    warnings = [r.getMessage() for r in BRING_UP_LOG.records if r.levelno >= logging.WARNING]
+    assert warnings == []
+    assert BRING_UP_LOG.records  # the handler did hear canopen (its debug and info lines)
+
+
+def test_the_pdo_size_filter_keeps_what_no_can_frame_holds() -> None:
+    def record(bits: int) -> logging.LogRecord:
+        return logging.LogRecord(
+            "canopen.pdo.base", logging.WARNING, "", 0, "Max size of PDO exceeded (%d > 64)",
+            (bits,), None,
+        )  # fmt: skip
+
+    size_filter = _FdPdoSizeFilter()
+    assert not size_filter.filter(record(112))  # a 14-byte FD PDO: fine on CAN FD
+    assert size_filter.filter(record(520))  # 65 bytes: too long for any CAN frame
 
 
 def test_every_drive_is_found_and_read(brought_up) -> None:

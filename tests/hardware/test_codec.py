@@ -128,6 +128,37 @@ def test_crc8_is_sae_j1850() -> None:
     assert crc8_start(0x185) != crc8_start(0x186)  # the data ID separates drives
 
 
+def _bitwise_crc8(data: bytes) -> int:
+    """CRC-8/SAE-J1850 bit by bit from its definition (poly 0x1D, init 0xFF, xor 0xFF)."""
+    crc = 0xFF
+    for byte in data:
+        crc ^= byte
+        for _ in range(8):
+            crc = ((crc << 1) ^ 0x1D) & 0xFF if crc & 0x80 else (crc << 1) & 0xFF
+    return crc ^ 0xFF
+
+
+@settings(max_examples=60)
+@given(
+    st.sampled_from([("fd", True), ("classic", True)]),
+    st.integers(1, 20),
+    st.binary(min_size=16, max_size=16),
+)
+def test_the_codec_crc_is_the_bitwise_crc_of_data_id_and_bytes(profile, node, data) -> None:
+    """Every PDO's CRC, as the codecs compute it, is the bit-by-bit CRC-8/SAE-J1850 over the
+    COB-ID (little endian) and the bytes before the CRC: the protocol's bytes unchanged."""
+    od = load_dictionary(node)
+    for direction, objects in (("rx", COMMAND_OBJECTS), ("tx", STATUS_OBJECTS)):
+        for layout in read_layouts(od, direction, *profile):
+            codec = PdoCodec(layout, objects)
+            frame = data[: codec.length]
+            expected = _bitwise_crc8(
+                layout.cob_id.to_bytes(2, "little") + frame[: codec.crc_offset]
+            )
+            assert codec.crc(frame) == expected
+            assert crc8(crc8_start(layout.cob_id), frame, codec.crc_offset) == expected
+
+
 @settings(max_examples=40)
 @given(st.sampled_from(["fd", "classic"]), st.booleans(), command, status, st.integers(0, 255))
 def test_fast_path_bytes_equal_canopen_pdo_bytes(protocol, integrity, cmd, stat, counter) -> None:

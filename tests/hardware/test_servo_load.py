@@ -11,7 +11,14 @@ from can_rig import Rig
 
 from hardware.canbus.settings import CanSettings
 from hardware.sim.load_profile import LoadProfile, load_profile_from_trajectory
-from hardware.sim.servo import BANDWIDTH_HZ, ServoAxis
+from hardware.sim.servo import (
+    BANDWIDTH_HZ,
+    DAMPING_RATIO,
+    END_STOP_MARGIN,
+    FRICTION_PER_INERTIA,
+    MAX_STEP_S,
+    ServoAxis,
+)
 from solver.hybrid import shared_hybrid_model
 from solver.model.limits import actuators
 
@@ -29,6 +36,65 @@ def test_a_steady_load_deflects_by_load_over_stiffness() -> None:
     for _ in range(3000):
         axis.step(0.001, 0.0, 0.0, 300.0, 300.0)  # feed-forward cancels the load
     assert abs(axis.x) < 1e-9
+
+
+def _reference_step(
+    axis: ServoAxis, period_s: float, x_from: float, x_to: float, f_ff: float, f_load: float
+) -> None:
+    """The plant step as first written (before it was made leaner), the reference."""
+    steps = max(1, math.ceil(period_s / MAX_STEP_S - 1e-9))
+    dt = period_s / steps
+    w = 2.0 * math.pi * BANDWIDTH_HZ * axis.gain_scale
+    kp, kd = axis.mass * w * w, 2.0 * DAMPING_RATIO * axis.mass * w
+    limit = axis.force_limit * axis.force_scale
+    v_ref = (x_to - x_from) / period_s
+    x, v, m = axis.x, axis.v, axis.mass
+    limited = False
+    for k in range(1, steps + 1):
+        x_ref = x_from + (x_to - x_from) * k / steps
+        force = kp * (x_ref - x) + kd * (v_ref - v) + f_ff
+        if force > limit or force < -limit:
+            force, limited = math.copysign(limit, force), True
+        v += (force - f_load - FRICTION_PER_INERTIA * m * v) / m * dt
+        if v > axis.velocity_limit or v < -axis.velocity_limit:
+            v, limited = math.copysign(axis.velocity_limit, v), True
+        x += v * dt
+        if x < axis.lower - END_STOP_MARGIN or x > axis.upper + END_STOP_MARGIN:
+            x = min(max(x, axis.lower - END_STOP_MARGIN), axis.upper + END_STOP_MARGIN)
+            v = 0.0
+    axis.x, axis.v, axis.force, axis.limited = x, v, force, limited
+
+
+@pytest.mark.parametrize("period_s", [0.001, 0.002, 0.004, 0.0025])
+def test_the_step_equals_the_reference_step(period_s: float) -> None:
+    """Random set-points, loads, lag and saturation (force, velocity, end stops): the same
+    trajectory to 1e-12 as the reference, step by step, every limit hit on the way."""
+    rng = np.random.default_rng(7)
+    hits = {"limited": 0, "end stop": 0}
+    for spec in (actuators()[0], actuators()[6], actuators()[KNEE], actuators()[11]):
+        span = spec.upper - spec.lower
+        ours = ServoAxis.for_actuator(spec, spec.lower + span / 2)
+        ref = ServoAxis.for_actuator(spec, ours.x)
+        x_ref = ours.x
+        for k in range(600):
+            if k % 50 == 0:
+                ours.gain_scale = ref.gain_scale = float(rng.choice([1.0, 0.3, 2.0]))
+                ours.force_scale = ref.force_scale = float(rng.choice([1.0, 0.05]))
+            target = spec.lower + span * float(rng.uniform(-0.2, 1.2))
+            target = x_ref + float(np.clip(target - x_ref, -0.2 * span, 0.2 * span))
+            f_ff, f_load = (float(f) * spec.limit for f in rng.uniform(-1.5, 1.5, 2))
+            ours.step(period_s, x_ref, target, f_ff, f_load)
+            _reference_step(ref, period_s, x_ref, target, f_ff, f_load)
+            x_ref = target
+            assert ours.x == pytest.approx(ref.x, abs=1e-12)
+            assert ours.v == pytest.approx(ref.v, abs=1e-12)
+            assert ours.force == pytest.approx(ref.force, abs=1e-12)
+            assert ours.limited == ref.limited
+            hits["limited"] += ours.limited
+            hits["end stop"] += (
+                not spec.lower - END_STOP_MARGIN < ours.x < spec.upper + (END_STOP_MARGIN)
+            )
+    assert hits["limited"] > 100 and hits["end stop"] > 10, hits
 
 
 def test_the_step_response_matches_the_bandwidth() -> None:
