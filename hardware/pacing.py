@@ -22,6 +22,11 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 IDLE_MIN_S = 0.0002  # the idle hook runs only when at least this much slack remains [s]
+# busy-wait before each deadline [s]: covers the wake-up lateness of the sleep (measured
+# under SCHED_FIFO on the shared 2-core machine at load 9: median 11 us, p99 29 us). A later
+# wake-up only starts that cycle late; every microsecond spun is taken from the machine, and
+# a SCHED_FIFO thread over 95 % of a core is throttled by the kernel (sched_rt_runtime_us)
+SPIN_S = 0.0001
 
 
 @dataclass(frozen=True)
@@ -46,7 +51,7 @@ class CyclePacer:
     def __init__(
         self,
         period_s: float,
-        spin_s: float = 0.0003,
+        spin_s: float = SPIN_S,
         priority: int = 50,
         idle: Callable[[float], object] | None = None,
     ) -> None:

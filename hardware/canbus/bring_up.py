@@ -185,6 +185,8 @@ class CanMaster:
         sdo[FOLLOWING_ERROR_WINDOW].raw = round(window)
         # 0x6060 by SDO and checked in 0x6061: canopen's op_mode setter logs and swallows a
         # failure, and its getter warns on every read when 0x6061 is in no TPDO
+        if not node.is_op_mode_supported("CYCLIC SYNCHRONOUS POSITION"):
+            raise BringUpFailed(name, "configuration", "0x6502 does not list CSP")
         sdo[MODES_OF_OPERATION].raw = CSP_MODE
         mode = sdo[MODES_OF_OPERATION_DISPLAY].raw
         if mode != CSP_MODE:

@@ -15,6 +15,7 @@ from hardware.canbus.dictionary import (
     ABORT_CONNECTION_OPTION,
     INTERPOLATION_PERIOD,
     RPDO_COMMUNICATION,
+    SUPPORTED_DRIVE_MODES,
     TPDO_COMMUNICATION,
 )
 from hardware.canbus.settings import CanSettings
@@ -124,3 +125,17 @@ def test_a_missing_drive_is_named() -> None:
             master.bring_up(timeout_s=0.05)
     finally:
         master.close()
+
+
+def test_a_drive_without_csp_is_named() -> None:
+    settings = CanSettings.default().with_channel_prefix(f"nocsp{time.time_ns()}-")
+    robot, master = SimulatedRobot(settings), CanMaster(settings)
+    drive = robot.drive("left_ankle_motor_2")
+    drive.node.set_data(SUPPORTED_DRIVE_MODES, 0, drive.od[SUPPORTED_DRIVE_MODES].encode_raw(0x01))
+    try:
+        with robot.serving(), pytest.raises(BringUpFailed) as error:
+            master.bring_up()
+        assert "left_ankle_motor_2" in str(error.value) and "0x6502" in str(error.value)
+    finally:
+        master.close()
+        robot.close()
