@@ -7,7 +7,8 @@ acceleration over the interval is (v_k+1 - v_k) / dt = a_k, the OCP's own (its i
 holds a_k over the interval). Actuator positions and velocities come from the hybrid model
 at every sample (q = gamma(y), act = q_a, act_d = G_a yd; paper eqs. 1-2); the feed-forward
 forces u = P tau (actuation-space inverse dynamics with the trajectory's contact wrenches and,
-for a motion planned with body-weight support, the harness's) are held over each interval, as the OCP holds its torques and contact forces.
+for a motion planned with body-weight support, the harness's) are held over each interval,
+as the OCP holds its torques and contact forces.
 """
 
 from __future__ import annotations

@@ -5,15 +5,20 @@ The loop passes two checkpoints per cycle, ``SENT`` after the commands left and
 *skipped* checkpoint (the sequence broke) at once, and a *frozen* loop (no checkpoint for
 ``window_s``) from its own thread, within the window plus one poll of ``poll_s``
 (IEC 61508-2 Table A.10: time window and logical sequence, high diagnostic coverage).
+Its thread runs SCHED_FIFO one step above the loop where the process may (root or
+CAP_SYS_NICE), so ordinary load on the machine does not delay the detection.
 """
 
 from __future__ import annotations
 
+import contextlib
+import os
 import threading
 import time
 from collections.abc import Callable
 
 SENT, RECEIVED = 1, 2
+PRIORITY = 51  # SCHED_FIFO priority of the watchdog's thread: above the loop's (pacing: 50)
 
 
 class Watchdog:
@@ -68,6 +73,9 @@ class Watchdog:
             self._on_expire(reason)
 
     def _watch(self) -> None:
+        # this thread only (Linux: 0 is the calling thread); not permitted: normal priority
+        with contextlib.suppress(PermissionError, AttributeError, OSError):
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(PRIORITY))
         while not self._stop.wait(self.poll_s):
             if self._armed and not self._tripped:
                 silent = self._clock() - self._last_s

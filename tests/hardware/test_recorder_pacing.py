@@ -8,7 +8,7 @@ from pathlib import Path
 import can
 from can_rig import Rig
 
-from hardware.canbus.recorder import BlfRecorder
+from hardware.canbus.recorder import _CHECK_CLOCK_EVERY, BlfRecorder
 from hardware.pacing import CyclePacer
 
 
@@ -32,14 +32,19 @@ def test_blf_recording_reads_back_exactly(rig: Rig, tmp_path: Path) -> None:
 
 
 def test_the_recorder_writes_in_idle_time_within_its_limit(tmp_path: Path) -> None:
+    """The idle hook looks at the clock every _CHECK_CLOCK_EVERY frames and stops once its
+    time is up: with the time already up it writes one such chunk, with time left it writes
+    on (no wall-clock bound here: a loaded machine preempts any process for milliseconds;
+    bench/can_cycle.py --record measures the loop with recording on)."""
     recorder = BlfRecorder(tmp_path / "idle.blf")
     message = can.Message(arbitration_id=0x181, data=bytes(8))
     for _ in range(100_000):
         recorder.record(0, message, True, 0.0)
-    until = time.perf_counter() + 0.002
-    written = recorder.write_pending(until)
-    assert 0 < written < 100_000
-    assert time.perf_counter() - until < 0.002
+    assert recorder.write_pending(time.perf_counter()) == _CHECK_CLOCK_EVERY
+    assert recorder.write_pending(time.perf_counter() - 1.0) == _CHECK_CLOCK_EVERY
+    written = recorder.write_pending(time.perf_counter() + 0.002)
+    assert _CHECK_CLOCK_EVERY <= written < 100_000 - 2 * _CHECK_CLOCK_EVERY
+    assert recorder.write_pending(None) == 100_000 - 2 * _CHECK_CLOCK_EVERY - written
     assert recorder.close() == 100_000
 
 

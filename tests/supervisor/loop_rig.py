@@ -37,10 +37,14 @@ _TABLES: dict[str, SetpointTable] = {}
 
 
 def figure(name: str, measured: float, bound: float, unit: str = "s") -> None:
-    """Print a safety reaction's measured figure beside its bound, in ms, mm or frames for a
-    value in [s], [m] or frames (``pytest -s`` shows it; the closing notes quote it)."""
-    scale, shown = {"s": (1e3, "ms"), "m": (1e3, "mm"), "frames": (1.0, "frames")}[unit]
-    line = f"{measured * scale:.1f} {shown} (bound {bound * scale:.1f} {shown})"
+    """Print a safety reaction's measured figure beside its bound, in ms or mm for a value
+    in [s] or [m] (at most the bound), or a count of frames (at least the bound); ``pytest -s``
+    shows it, the closing notes quote it."""
+    if unit == "frames":
+        line = f"{measured:.0f} frames (at least {bound:.0f})"
+    else:
+        shown = {"s": "ms", "m": "mm"}[unit]
+        line = f"{measured * 1e3:.1f} {shown} (at most {bound * 1e3:.1f} {shown})"
     print(f"\nsafety figure | {name} | {line}")
 
 

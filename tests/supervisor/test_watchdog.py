@@ -7,6 +7,7 @@ import time
 
 import pytest
 
+from hardware.pacing import CyclePacer
 from hardware.supervisor.watchdog import RECEIVED, SENT, Watchdog
 
 WINDOW_S = 0.02
@@ -27,12 +28,15 @@ def tripped():
 
 
 def test_a_loop_that_keeps_its_rhythm_never_trips(tripped) -> None:
+    """A loop paced as the supervisor's is (hardware.pacing: SCHED_FIFO where permitted)."""
     watchdog, reasons, _ = tripped
-    watchdog.arm()
-    for _ in range(50):
-        watchdog.kick(SENT)
-        watchdog.kick(RECEIVED)
-        time.sleep(0.002)
+    with CyclePacer(0.002) as pacer:  # entering collects the garbage: arm after it
+        watchdog.arm()
+        for _ in range(50):
+            pacer.wait()
+            watchdog.kick(SENT)
+            watchdog.kick(RECEIVED)
+        watchdog.disarm()  # before leaving: leaving collects the garbage again
     assert reasons == []
 
 
