@@ -171,6 +171,7 @@ def main() -> None:
     fixed = time_cycles(cycle, args.cycles)
     print(f"  cycle, fixed base (7 resolutions + actuation ID): {percentiles_us(fixed)}")
     print(f"    cycles needing a second Newton step: {extra[0]}")
+    print(f"    K_u dense-LU fallbacks: {int(hybrid.cycle.f['lu_fallbacks'][0])}")
     moving = time_cycles(floating, args.cycles)
     print(f"  cycle, floating base + 2 sole wrenches:           {percentiles_us(moving)}")
     modular = time_cycles(resolve, args.cycles)

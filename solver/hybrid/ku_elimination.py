@@ -36,7 +36,8 @@ def elimination_order(
 
     Markowitz's rule, (row count - 1)(column count - 1) smallest, among the structurally
     nonzero entries of the active submatrix whose magnitude in ``values`` (eliminated along)
-    is at least ``ratio`` times the largest of their column; ties go to the larger ratio.
+    is at least ``ratio`` times the largest of their column; ties go to the larger ratio
+    (to 2 decimals), then to the lower row and column.
     Raises ValueError if no entry of the active submatrix passes (singular at ``values``).
     """
     n = pattern.shape[0]
@@ -51,7 +52,9 @@ def elimination_order(
                 if largest == 0.0 or abs(a[r, c]) < ratio * largest:
                     continue
                 fill = (sum(filled[r, j] for j in cols) - 1) * (len(below) - 1)
-                key = (fill, -abs(a[r, c]) / largest, r, c)
+                # the ratio rounded: last-bit differences of the design pose (libm) must
+                # not change the order, hence the generated source and the library key
+                key = (fill, -round(abs(a[r, c]) / largest, 2), r, c)
                 if best_key is None or key < best_key:
                     best, best_key = (r, c), key
         if best is None:
