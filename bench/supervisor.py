@@ -197,7 +197,7 @@ def main() -> None:
     parser.add_argument("--skip-loop", action="store_true", help="without part 1")
     args = parser.parse_args()
     os.environ.setdefault("PYTHONUNBUFFERED", "1")
-    logging.getLogger("canopen").setLevel(logging.ERROR)  # its SDO-fallback warnings
+    logging.getLogger("canopen").setLevel(logging.WARNING)  # not its INFO per SDO transfer
     print(f"load average at the start: {os.getloadavg()[0]:.2f}")
     if not args.skip_loop:
         loop_and_tracking(args.rate)

@@ -47,9 +47,9 @@ def run(args: argparse.Namespace) -> int:
     from server.supervisor.process import SupervisorProcess
 
     logging.basicConfig(level=logging.INFO, format="%(asctime)s supervisor %(message)s")
-    # canopen logs each SDO transfer (INFO) and warns of its SDO fallbacks for our FD PDOs
-    # (WARNING, docs/can-protocol.md): only its errors are news here
-    logging.getLogger("canopen").setLevel(logging.ERROR)
+    # canopen logs each SDO transfer (INFO); its warnings are news (the bring-up raises none:
+    # hardware/canbus/bring_up.py, docs/can-protocol.md)
+    logging.getLogger("canopen").setLevel(logging.WARNING)
     _prioritise(logging.getLogger(__name__))
     settings = load_settings(args)
     try:
