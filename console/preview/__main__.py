@@ -7,6 +7,7 @@ scenes nobody opened, and stops cleanly on SIGTERM or SIGINT (withdrawing the ad
 from __future__ import annotations
 
 import argparse
+import os
 import signal
 import threading
 from pathlib import Path
@@ -16,6 +17,7 @@ from console.preview import spool
 from console.preview.server import PreviewServer
 
 SWEEP_PERIOD_S = 10.0
+PREVIEW_NICE = 0
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -24,6 +26,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--data-dir", type=Path, default=Path("data"))
     parser.add_argument("--port", type=int, default=0, help="loopback port (0: any free one)")
     args = parser.parse_args(argv)
+    # `exo up` raises the API's priority, which its children inherit: the preview's scenes
+    # are not on the stop path, so it goes back to the ordinary priority (or stays lower)
+    os.setpriority(os.PRIO_PROCESS, 0, max(PREVIEW_NICE, os.getpriority(os.PRIO_PROCESS, 0)))
     stop = threading.Event()
 
     def on_signal(_signum: int, _frame: FrameType | None) -> None:

@@ -5,9 +5,11 @@
 from __future__ import annotations
 
 import argparse
+import os
 import secrets
 import signal
 import socket
+import sys
 from pathlib import Path
 from types import FrameType
 
@@ -22,6 +24,7 @@ from server.models import Role, User
 from solver.cli.errors import CommandError
 
 FIRST_ADMIN = "admin"
+API_NICE = -5  # see _prioritise
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -75,6 +78,18 @@ def _print_welcome(url: str, one_time_password: str | None) -> None:
     print("Stop with Ctrl-C.", flush=True)
 
 
+def _prioritise() -> None:
+    """The API carries the stop path: nice API_NICE where permitted, above the preview (0)
+    and the worker (10), below the hardware supervisor (-10); each child sets its own."""
+    try:
+        os.setpriority(os.PRIO_PROCESS, 0, API_NICE)
+    except PermissionError:
+        print(
+            f"exo up: cannot raise the API's priority (nice {API_NICE}): not permitted",
+            file=sys.stderr,
+        )
+
+
 def run(args: argparse.Namespace) -> int:
     """Run until SIGINT or SIGTERM, then stop the worker and exit 0."""
     # Imported here, not at the top: every `exo` command imports this module to build
@@ -83,6 +98,7 @@ def run(args: argparse.Namespace) -> int:
 
     from server.api.app import create_app
 
+    _prioritise()
     settings = load_settings(args)
     db = migrated_database(settings)
     one_time_password = ensure_first_admin(db)
