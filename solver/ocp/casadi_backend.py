@@ -6,10 +6,12 @@ wrenches. Dynamics: Crocoddyl's semi-implicit Euler (a_k = (v_{k+1} - v_k) / dt,
 q_{k+1} = q_k (+) v_{k+1} dt) with eq. (2) in residual form from ``solver.symbolic``; contacts
 held at position level at every node a sole touches the floor. Hard constraints the paper's
 DDP cannot carry: joint ranges (Table II), joint speeds, torque limits, unilateral normal
-force, friction pyramid, CoP inside each sole and, for the static walk, the CoM ground
-projection inside the support polygon at every node. The cost is the ``fddp`` backend's
-stage terms without its barriers. One SX function per contact configuration is mapped over
-its intervals, so the NLP graph (and its derivatives) stays small.
+force, friction pyramid, CoP inside each sole, joint accelerations and jerks within their
+comfort bounds (the jerk rows, coupling three nodes, are linear: :mod:`casadi_jerk`) and,
+for the static walk, the CoM ground projection inside the support polygon at every node.
+The cost is the ``fddp`` backend's stage terms without its barriers. One SX function per
+contact configuration is mapped over its intervals, so the NLP graph (and its derivatives)
+stays small.
 """
 
 from __future__ import annotations
@@ -27,6 +29,7 @@ from solver.errors import Infeasible, JobCancelled, SolverFailed
 from solver.ocp.assemble import assemble_trajectory
 from solver.ocp.casadi_actuators import EXACT_TOLERANCE, MAX_ROUNDS, exact_excess
 from solver.ocp.casadi_cache import FunctionCache
+from solver.ocp.casadi_jerk import JerkRows
 from solver.ocp.casadi_stage import StageFunction, node_support_planes
 from solver.ocp.casadi_terms import SymbolicModel, slot_cost, slot_values, slots
 from solver.ocp.casadi_violations import HARD_TOLERANCE, check_hard_constraints, worst_violations
@@ -132,8 +135,8 @@ def _world_to_local(
 class _Transcription:
     """The NLP of one problem around a warm start of the same problem."""
 
-    def __init__(self, problem: Problem, warm: Trajectory, cache: FunctionCache):
-        self.problem, self.warm = problem, warm
+    def __init__(self, problem: Problem, warm: Trajectory, cache: FunctionCache, jerk: JerkRows):
+        self.problem, self.warm, self.jerk = problem, warm, jerk
         model = problem.exo.model
         nv, n = model.nv, problem.knots
         self.stages = stages(problem)
@@ -183,7 +186,7 @@ class _Transcription:
                         node_support_planes(problem, self.stages, k),
                     )
                 )
-        self.g = ca.vertcat(*constraints)
+        self.g = ca.vertcat(*constraints, ca.mtimes(jerk.matrix, ca.vec(self.z)))
         self.objective = problem.time_step_s * sum(costs) + self.terminal(self.z[:, -1])
         self.x = ca.vertcat(ca.vec(self.z), *(ca.vec(self.u[key]) for key in keys))
         self.keys = keys
@@ -287,6 +290,11 @@ class _Transcription:
             blocks.append(jac.nz[:])
             x_offset += nu * count
             g_offset += ng * count
+        jerk_rows, jerk_cols, jerk_values = self.jerk.triplets()  # constant: linear rows
+        rows.append(g_offset + jerk_rows)
+        cols.append(jerk_cols)
+        blocks.append(ca.DM(jerk_values))
+        values.append(ca.mtimes(self.jerk.matrix, x[: nz * (n + 1)]))
         rows_all, cols_all = np.concatenate(rows), np.concatenate(cols)
         pattern = ca.Sparsity.triplet(
             self.g.numel(), self.x.numel(), rows_all.tolist(), cols_all.tolist()
@@ -375,11 +383,12 @@ class _Transcription:
         return np.concatenate(lower), np.concatenate(upper), np.concatenate(start), groups
 
     def constraint_bounds(self) -> tuple[NDArray, NDArray, list[str]]:
-        """(lbg, ubg, row group names) in the layout of ``self.g``."""
+        """(lbg, ubg, row group names) in the layout of ``self.g``: the stage rows, then the
+        jerk rows (:mod:`solver.ocp.casadi_jerk`)."""
         return (
-            np.concatenate([r.lower for r in self.rows]),
-            np.concatenate([r.upper for r in self.rows]),
-            [group for r in self.rows for group in r.groups],
+            np.concatenate([*(r.lower for r in self.rows), self.jerk.lower]),
+            np.concatenate([*(r.upper for r in self.rows), self.jerk.upper]),
+            [group for r in self.rows for group in r.groups] + self.jerk.groups,
         )
 
     def terminal(self, z: ca.MX | ca.SX) -> ca.MX | ca.SX:
@@ -454,11 +463,12 @@ def solve_casadi(
         warm = fddp_warm_start(problem, on_iteration, should_cancel)
         fraction_start = WARM_START_SHARE
     cache = FunctionCache(cache_dir)
+    jerk = JerkRows.of(problem)  # the same constant rows in every round
     rounds = 0
     while True:
         rounds += 1
         trajectory = _solve_around(
-            problem, warm, cache, on_iteration, should_cancel, fraction_start
+            problem, warm, cache, jerk, on_iteration, should_cancel, fraction_start
         )
         excess = exact_excess(problem.exo, trajectory.q, trajectory.v, trajectory.tau)
         if excess <= EXACT_TOLERANCE or rounds == MAX_ROUNDS:
@@ -478,6 +488,7 @@ def _solve_around(
     problem: Problem,
     warm: Trajectory,
     cache: FunctionCache,
+    jerk: JerkRows,
     on_iteration: Callable[[Progress], None] | None,
     should_cancel: Callable[[], bool] | None,
     fraction_start: float,
@@ -485,7 +496,7 @@ def _solve_around(
     """One IPOPT solve of the transcription around ``warm`` (see :func:`solve_casadi`)."""
     check_cancel(should_cancel)
     build_start = time.perf_counter()
-    nlp = _Transcription(problem, warm, cache)
+    nlp = _Transcription(problem, warm, cache, jerk)
     check_cancel(should_cancel)
     lbx, ubx, x0, x_groups = nlp.bounds()
     lbg, ubg, g_groups = nlp.constraint_bounds()

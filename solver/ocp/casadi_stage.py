@@ -2,7 +2,8 @@
 
 ``(z_k, z_{k+1}, u_k, p_k) -> (constraints, running cost)`` with z = (dq, v), u = (tau,
 LOCAL sole wrenches) and p the interval's parameters (warm-start configurations, cost-term
-slots, contact references, support-polygon half-planes); plus its explicit Jacobian and
+slots, contact references, support-polygon half-planes, the actuator rows' linearisation,
+the acceleration weight); plus its explicit Jacobian and
 Lagrangian Hessian, cached on disk (:mod:`solver.ocp.casadi_cache`). See docs/ocp.md.
 """
 
@@ -95,7 +96,6 @@ def _cache_key(problem: Problem, contacts: tuple[str, ...]) -> str:
         dims.sole_length_m,
         dims.sole_width_m,
         tuple(weights.contact_wrench_scale()),
-        weights.smoothness,
         MAX_PLANES,
         ca.__version__,
     )
@@ -126,7 +126,12 @@ class StageFunction:
         self.layout = slots(nq, nv)
         self.nz, self.nu = 2 * nv, 20 + 6 * nc
         self.np = (
-            2 * nq + sum(s.size for s in self.layout) + 18 * nc + 3 * MAX_PLANES + ACTUATOR_PARAMS
+            2 * nq
+            + sum(s.size for s in self.layout)
+            + 18 * nc
+            + 3 * MAX_PLANES
+            + ACTUATOR_PARAMS
+            + 1  # the stage's acceleration weight (solver.ocp.smoothness)
         )
         self.key = _cache_key(problem, contacts)
         self.function = cache.get(self.key + "|stage", self._build)
@@ -175,11 +180,12 @@ class StageFunction:
         rows.append(planes[:, :2] @ sym.com_position(q1)[:2] - planes[:, 2])
         rows.append((v1[6:] - v0[6:]) / dt)
         rows += [self._sole_corner_heights(sym, q1, name) for name in self._swinging()]
-        rows += self._actuator_rows(z1, tau, p[planes_at + 3 * MAX_PLANES :])
+        actuators_at = planes_at + 3 * MAX_PLANES
+        rows += self._actuator_rows(z1, tau, p[actuators_at : actuators_at + ACTUATOR_PARAMS])
         references = p[offset + 12 * nc : offset + 18 * nc]
         scale = ca.DM(np.tile(problem.weights.contact_wrench_scale(), nc))
         cost += 0.5 * ca.sum1(scale * (lam - references) ** 2)
-        cost += 0.5 * problem.weights.smoothness * ca.sumsqr((v1 - v0) / dt)
+        cost += 0.5 * p[-1] * ca.sumsqr((v1 - v0) / dt)
         return ca.vertcat(*rows), cost
 
     def _harness(self, q: ca.SX) -> ca.SX:
@@ -322,6 +328,7 @@ class StageFunction:
                 *wrenches,
                 planes.ravel(order="F"),
                 linearisation(self.problem.exo, q_ws0, q_ws1),
+                [stage.acceleration_weight],
             ]
         )
 

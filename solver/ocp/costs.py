@@ -39,7 +39,10 @@ class CostWeights:
     floor_clearance: barrier keeping a swinging sole above the floor (fddp; casadi holds the
     sole corners above it hard); smoothness: 0.5 |a|^2 on the generalised acceleration
     [1/(m/s^2 or rad/s^2)^2], which removes the knot-to-knot zig-zag of the legs that DDP
-    otherwise leaves at lift-off (docs/ocp.md, "Smoothness").
+    otherwise leaves at lift-off (docs/ocp.md, "Smoothness"); switch_smoothness: the
+    extra acceleration weight at a contact switch [1/(m/s^2 or rad/s^2)^2], fading to zero
+    over switch_window_s [s] on either side, so the acceleration does not jump where the
+    contacts change (:mod:`solver.ocp.smoothness`).
     """
 
     com: float = 1e4
@@ -60,6 +63,8 @@ class CostWeights:
     contact_moment: float = 1e-1
     floor_clearance: float = 1e6
     smoothness: float = 10.0
+    switch_smoothness: float = 3e2
+    switch_window_s: float = 0.15
 
     def posture_scale(self, nv: int) -> NDArray[np.float64]:
         """Per-coordinate posture weights (nv): base 6, then the 20 joints."""

@@ -222,7 +222,7 @@ class _Builder:
                 if frame not in stage.contacts:
                     clearance = self.floor_clearance(frame)
                     costs.addCost(f"{frame}_clearance", clearance, weights.floor_clearance)
-            costs.addCost("smoothness", self.acceleration_cost(), weights.smoothness)
+            costs.addCost("smoothness", self.acceleration_cost(), stage.acceleration_weight)
             if stage.com_box_m is not None:
                 costs.addCost("com_support", self.com_box(stage.com_box_m), weights.com_support)
         return costs

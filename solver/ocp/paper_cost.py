@@ -79,7 +79,8 @@ def regularisation_cost(
     Load split: 0.5 sum_i |W (lambda_i - lambda_ref,i)|^2 with lambda_i the LOCAL wrench of
     contact sole i (``contact_wrench`` is world-aligned, rotated here by the sole's placement
     at q_k) and lambda_ref its static reference (:mod:`solver.ocp.force_distribution`), W
-    ``CostWeights.contact_wrench_scale``; smoothness: 0.5 w |a_k|^2.
+    ``CostWeights.contact_wrench_scale``; smoothness: 0.5 w_k |a_k|^2, w_k the stage's
+    ``acceleration_weight`` (:mod:`solver.ocp.smoothness`).
     """
     exo, data = problem.exo, problem.exo.model.createData()
     weights, dt = problem.weights, problem.time_step_s
@@ -94,5 +95,5 @@ def regularisation_cost(
             world = contact_wrench[k, i] - stage.wrench_reference[name]
             local = np.concatenate([rotation.T @ world[:3], rotation.T @ world[3:]])
             total += dt * 0.5 * float(scale @ local**2)
-        total += dt * 0.5 * weights.smoothness * float(a[k] @ a[k])
+        total += dt * 0.5 * stage.acceleration_weight * float(a[k] @ a[k])
     return total

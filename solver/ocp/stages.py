@@ -20,6 +20,7 @@ from solver.ocp.force_distribution import reference_wrenches
 from solver.ocp.load_transfer import GRAVITY_M_S2, normal_force_bounds
 from solver.ocp.problem import Phase, Problem
 from solver.ocp.profiles import smooth_step
+from solver.ocp.smoothness import acceleration_weights
 
 
 @dataclass(frozen=True)
@@ -31,7 +32,8 @@ class Stage:
     (the stance sole shrunk by the margin), or None; normal_force_n: per contact sole the
     (lower, upper) bound of its normal force in [N] (:mod:`solver.ocp.load_transfer`);
     wrench_reference: per contact sole the static reference wrench at its centre,
-    world-aligned [N, Nm] (:mod:`solver.ocp.force_distribution`).
+    world-aligned [N, Nm] (:mod:`solver.ocp.force_distribution`); acceleration_weight: weight
+    of the smoothness cost 0.5 |a_k|^2 [1/(m/s^2 or rad/s^2)^2] (:mod:`solver.ocp.smoothness`).
     """
 
     phase: Phase
@@ -40,6 +42,7 @@ class Stage:
     com_box_m: tuple[NDArray[np.float64], NDArray[np.float64]] | None
     normal_force_n: dict[str, tuple[float, float]]
     wrench_reference: dict[str, NDArray[np.float64]]
+    acceleration_weight: float
 
 
 def _state_scale(problem: Problem) -> NDArray[np.float64]:
@@ -153,6 +156,7 @@ def stages(problem: Problem) -> tuple[Stage, ...]:
     support = float(problem.params.body_weight_support)
     weight_n = (1.0 - support) * problem.exo.total_mass_kg() * GRAVITY_M_S2
     bounds = normal_force_bounds(contacts, dt, problem.params, weight_n)
+    smoothness = acceleration_weights(contacts, dt, problem.weights)
     result: list[Stage] = []
     previous: Phase | None = None
     for phase in problem.phases:
@@ -168,6 +172,7 @@ def stages(problem: Problem) -> tuple[Stage, ...]:
                 _com_box(problem, phase),
                 bounds[len(result)],
                 reference_wrenches(phase.soles, phase.spec.contacts, com_ref, weight_n),
+                smoothness[len(result)],
             )
             result.append(stage)
         previous = phase

@@ -7,10 +7,13 @@ import pytest
 from solved import exo, problem, solved
 
 from solver.errors import JobCancelled
+from solver.ocp import build_problem, parse_params
 from solver.ocp.casadi_backend import solve_casadi
 from solver.ocp.casadi_stage import support_planes
+from solver.ocp.casadi_violations import HARD_TOLERANCE
 from solver.ocp.paper_cost import paper_cost, regularisation_cost
 from solver.ocp.stages import stages
+from solver.ocp.validation import validate
 
 pytestmark = pytest.mark.slow
 HARD = ("joint_range_violation", "joint_velocity_violation", "torque_limit_violation")
@@ -70,3 +73,19 @@ def test_cached_stage_functions_give_the_same_solution(tmp_path) -> None:
     assert len(list(tmp_path.glob("*.casadi"))) == 3  # stage, its Jacobian, its Hessian
     np.testing.assert_allclose(second.q, first.q, atol=1e-9)
     assert second.stats.extra["build_time_s"] < first.stats.extra["build_time_s"]
+
+
+def test_a_lowered_jerk_bound_is_held_to_the_ipopt_tolerance() -> None:
+    default = solved("sit", "casadi").validation["checks"]["max_hip_jerk"]["value"]
+    bound = 1.0  # rad/s^3, the least the parameters allow; the default sit needs more
+    assert default > 1.3 * bound
+    lowered = build_problem(exo(), parse_params("sit", {"hip_max_jerk": bound}))
+    raw = solve_casadi(lowered, warm=solved("sit"))
+    trajectory = raw.with_validation(validate(exo(), raw))
+    assert trajectory.stats.converged, trajectory.stats.extra["status"]
+    check = trajectory.validation["checks"]["max_hip_jerk"]
+    assert check["limit"] == bound and check["passed"]
+    assert bound - 1e-3 <= check["value"] <= bound + 1e-6  # active, and held
+    assert trajectory.stats.extra["worst_violation"]["joint jerk"] <= HARD_TOLERANCE
+    failed = [n for n, c in trajectory.validation["checks"].items() if not c["passed"]]
+    assert not failed, failed
