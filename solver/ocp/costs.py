@@ -42,7 +42,7 @@ class CostWeights:
     otherwise leaves at lift-off (docs/ocp.md, "Smoothness"); switch_smoothness: the
     extra acceleration weight at a contact switch [1/(m/s^2 or rad/s^2)^2], fading to zero
     over switch_window_s [s] on either side, so the acceleration does not jump where the
-    contacts change (:mod:`solver.ocp.smoothness`).
+    contacts change (:mod:`solver.ocp.smoothness`; 0, off, by default: docs/ocp.md).
     """
 
     com: float = 1e4
@@ -63,7 +63,7 @@ class CostWeights:
     contact_moment: float = 1e-1
     floor_clearance: float = 1e6
     smoothness: float = 10.0
-    switch_smoothness: float = 3e2
+    switch_smoothness: float = 0.0
     switch_window_s: float = 0.15
 
     def posture_scale(self, nv: int) -> NDArray[np.float64]:

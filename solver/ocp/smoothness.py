@@ -18,7 +18,9 @@ fixed *time*: the cost is an integral (times dt per interval), so the motion and
 not depend on the time step. A weight on only the two intervals next to each switch was
 tried: the jump moved one knot earlier (0.94 -> -0.18 m/s^2 at dt = 0.025 s).
 Both backends use these weights, so their objectives stay the same (casadi also bounds the
-jerk itself as hard rows, :mod:`solver.ocp.casadi_jerk`).
+jerk itself as hard rows, :mod:`solver.ocp.casadi_jerk`). ``switch_smoothness`` is 0 by
+default: at 300 over 0.15 s the fddp walk at dt = 0.025 s passes, but the swing foot flies
+lower and the casadi walk's doubled-gain replay lands it early (docs/ocp.md, "Smoothness").
 """
 
 from __future__ import annotations
