@@ -87,7 +87,6 @@ def test_forces_are_held_over_each_interval(sit_table: SetpointTable) -> None:
     assert np.abs(sit_table.force[:, knee]).max() > 50.0  # the knee carries the body [N]
 
 
-@pytest.mark.parametrize("rate", [0.0, -5.0, float("nan"), 1e5])
 def test_the_feed_forward_carries_the_harness_of_a_supported_motion() -> None:
     """With body-weight support the trunk vest lifts the upper body, so the six spine
     actuators together carry about the vest's force less; each leg carries what its sole
@@ -101,6 +100,7 @@ def test_the_feed_forward_carries_the_harness_of_a_supported_motion() -> None:
     assert 0.5 * vest.force_n < lifted_n.min() and lifted_n.max() < 1.5 * vest.force_n
 
 
+@pytest.mark.parametrize("rate", [0.0, -5.0, float("nan"), 1e5])
 def test_bad_rates_are_refused(rate: float) -> None:
     with pytest.raises(SetpointError, match="rate_hz must be in"):
         build_setpoints(exo(), solved("sit"), rate)
