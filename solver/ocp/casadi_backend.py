@@ -34,6 +34,7 @@ from solver.ocp.casadi_stage import StageFunction, node_support_planes
 from solver.ocp.casadi_terms import SymbolicModel, slot_cost, slot_values, slots
 from solver.ocp.casadi_violations import HARD_TOLERANCE, check_hard_constraints, worst_violations
 from solver.ocp.casadi_warm_start import WARM_START_SHARE, check_cancel, fddp_warm_start
+from solver.ocp.costs import FINAL_SPEED_BOUND
 from solver.ocp.problem import Problem
 from solver.ocp.progress import Progress
 from solver.ocp.schedule import BOTH_FEET
@@ -41,9 +42,6 @@ from solver.ocp.stages import stages, terminal_terms
 from solver.trajectory import Trajectory
 
 MAX_ITERATIONS = 300
-# |v_N| of the last node [m/s, rad/s]: the motion ends at rest. The validation's final-speed
-# check allows 0.05; the rest terms alone left the casadi walk at 0.054 (issue 14).
-FINAL_SPEED_BOUND = 0.04
 IPOPT_OPTIONS = {
     "tol": 1e-6,
     "acceptable_tol": 1e-4,

@@ -80,6 +80,10 @@ class CostWeights:
 
 
 DEFAULT_WEIGHTS = CostWeights()
+# |v_N| of the last node [m/s, rad/s]: the motion ends at rest. The validation's final-speed
+# check allows 0.05; the rest terms alone left the walks of a 70 kg wearer at 0.054 (issue
+# 14). casadi bounds every speed of the last node by it; fddp puts a barrier there.
+FINAL_SPEED_BOUND = 0.04
 
 
 TermKind = Literal["com", "torque", "state", "foot_translation", "foot_placement", "foot_velocity"]

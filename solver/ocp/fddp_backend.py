@@ -20,7 +20,7 @@ from solver.errors import JobCancelled
 from solver.model import ExoModel
 from solver.model.harness import Harness
 from solver.ocp.assemble import assemble_trajectory, check_finite
-from solver.ocp.costs import Term
+from solver.ocp.costs import FINAL_SPEED_BOUND, Term
 from solver.ocp.problem import Problem
 from solver.ocp.progress import Progress
 from solver.ocp.schedule import BOTH_FEET
@@ -158,6 +158,16 @@ class _Builder:
             crocoddyl.ResidualModelState(self.state, reference, self.nu), lower, upper
         )
 
+    def final_speed_barrier(self) -> crocoddyl.CostModelResidual:
+        """Every speed of the last node within FINAL_SPEED_BOUND [m/s, rad/s] (base included,
+        as the validation's final-speed check); positions free."""
+        nv = self.exo.model.nv
+        bound = np.concatenate([np.full(nv, UNBOUNDED), np.full(nv, FINAL_SPEED_BOUND)])
+        reference = np.concatenate([pin.neutral(self.exo.model), np.zeros(nv)])
+        return self.barrier(
+            crocoddyl.ResidualModelState(self.state, reference, self.nu), -bound, bound
+        )
+
     def wrench_cone(self, frame: str, force_n: tuple[float, float]) -> crocoddyl.CostModelResidual:
         """Friction pyramid (friction_share of mu), CoP box (cop_margin_m from every edge)
         and normal-force bounds ``force_n`` [N] of one contact, each with its inset."""
@@ -212,7 +222,9 @@ class _Builder:
             costs.addCost(term.name, self.cost(term), term.weight)
         weights = self.problem.weights
         costs.addCost("limits", self.limit_barrier(), weights.limits)
-        if stage is not None:
+        if stage is None:  # the terminal node: the motion ends at rest
+            costs.addCost("final_speed", self.final_speed_barrier(), weights.limits)
+        else:
             for frame in stage.contacts:
                 cone = self.wrench_cone(frame, stage.normal_force_n[frame])
                 costs.addCost(f"{frame}_wrench_cone", cone, weights.wrench_cone)
