@@ -28,7 +28,7 @@ export function stopBar(sessionId, onAnswer = () => {}) {
       const reply = await sendStop(sessionId, kind);
       answer.className = "stop-answer ok";
       answer.dataset.state = reply.state;
-      answer.textContent = `${at}: the supervisor took ${REQUESTED[reply.requested] ?? reply.requested} (state: ${reply.state.replaceAll("_", " ")}).`;
+      answer.textContent = `${at}: the supervisor took ${REQUESTED[reply.requested] ?? reply.requested} (it arrived while the robot was ${reply.state.replaceAll("_", " ")}).`;
       onAnswer(reply);
     } catch (failure) {
       answer.className = "stop-answer bad";
