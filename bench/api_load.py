@@ -5,7 +5,14 @@ temporary folder, listening on 127.0.0.1 only, then drives them from this proces
 Everything is bounded: a request count, a job count and a wall-clock deadline.
 
     python bench/api_load.py [--requests 2000] [--concurrency 8] [--jobs 40]
-                             [--job-work-s 0.2] [--max-seconds 120] [--runner MODULE:FN]
+                             [--job-work-s 0.2] [--max-seconds 180] [--runner MODULE:FN]
+                             [--think-clients 50] [--think-s 0.5] [--think-requests 1000]
+
+Latency is measured twice: ``--concurrency`` clients without think time (the server
+saturated: latency is then set by its throughput), and ``--think-clients`` clients each
+waiting about ``--think-s`` between requests (a ward of consoles); each line prints issue
+15's aim beside the figure, and the server's CPU time per request, the figure that least
+depends on what else the machine runs.
 
 By default workers run :func:`run_motion` below, a CPU-bound stand-in for the solver
 (``--job-work-s`` of busy work in 10 iterations, with progress reports), so throughput
@@ -19,6 +26,7 @@ import argparse
 import ctypes
 import hashlib
 import os
+import random
 import secrets
 import signal
 import socket
@@ -45,6 +53,10 @@ from solver.jobs import JobCancelled, MotionResult
 
 HERE = Path(__file__).resolve().parent
 LOAD_BEFORE = ""
+# Issue 15's aims, and the 8-client figures it measured on the code before it.
+AIM_SATURATED_P99_MS = 30.0
+AIM_THINKING_P99_MS = 60.0
+BEFORE_8_CLIENTS = "p50    51   ms   p99   107   ms   (GET /health p50 36 ms)"
 
 
 def check_params(
@@ -219,8 +231,19 @@ class Bench:
         self.server.wait(30)
 
 
-def measure_latency(bench: Bench, requests: int, concurrency: int, deadline: float) -> dict:
-    """Latency [ms] of a read/write mix, ``concurrency`` clients in parallel."""
+def _server_cpu_s(pid: int) -> float:
+    """CPU time [s] (user + system) the process ``pid`` has used so far."""
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def measure_latency(
+    bench: Bench, requests: int, concurrency: int, deadline: float, think_s: float = 0.0
+) -> dict:
+    """Latency [ms] of a read/write mix: ``concurrency`` clients, each its own connection,
+    each sending its share of ``requests`` one after the other and waiting a think time
+    drawn uniformly from [0.5, 1.5] x ``think_s`` [s] after each answer (0: none, so the
+    clients keep the server saturated). Also the server's CPU time per request [ms]."""
     job_id = httpx.post(
         f"{bench.base}/motions",
         headers=bench.headers,
@@ -233,34 +256,41 @@ def measure_latency(bench: Bench, requests: int, concurrency: int, deadline: flo
         ("GET /health", "GET", "/health", None),
         ("POST /motions", "POST", "/motions", {"patient_id": bench.patient, "type": "walk"}),
     ]
+
+    def client_loop(index: int) -> list[tuple[str, float, int]]:
+        rng = random.Random(index)
+        done = []
+        if think_s > 0:  # staggered starts: the clients do not all arrive at once
+            time.sleep(rng.uniform(0.0, think_s))
+        with httpx.Client(base_url=bench.base, headers=bench.headers, timeout=30) as client:
+            for i in range(index, requests, concurrency):
+                if time.monotonic() > deadline:
+                    break
+                name, method, path, body = mix[i % len(mix)]
+                start = time.perf_counter()
+                status = client.request(method, path, json=body).status_code
+                done.append((name, (time.perf_counter() - start) * 1e3, status))
+                if think_s > 0:
+                    time.sleep(rng.uniform(0.5, 1.5) * think_s)
+        return done
+
+    cpu_before = _server_cpu_s(bench.server.pid)
+    with ThreadPoolExecutor(concurrency) as pool:
+        results = list(pool.map(client_loop, range(concurrency)))
+    cpu_s = _server_cpu_s(bench.server.pid) - cpu_before
     samples: dict[str, list[float]] = {name: [] for name, *_ in mix}
     errors = 0
-
-    def one(i: int, client: httpx.Client) -> tuple[str, float, int]:
-        name, method, path, body = mix[i % len(mix)]
-        start = time.perf_counter()
-        status = client.request(method, path, json=body).status_code
-        return name, (time.perf_counter() - start) * 1e3, status
-
-    clients = [
-        httpx.Client(base_url=bench.base, headers=bench.headers, timeout=30)
-        for _ in range(concurrency)
-    ]
-    with ThreadPoolExecutor(concurrency) as pool:
-        futures = []
-        for i in range(requests):
-            if time.monotonic() > deadline:
-                break
-            futures.append(pool.submit(one, i, clients[i % concurrency]))
-        for future in futures:
-            name, ms, status = future.result()
-            samples[name].append(ms)
-            errors += status >= 400
-    for client in clients:
-        client.close()
+    for name, ms, status in (row for rows in results for row in rows):
+        samples[name].append(ms)
+        errors += status >= 400
     _cancel_queued(bench)
     every = [ms for values in samples.values() for ms in values]
-    return {"all": every, "by_endpoint": samples, "errors": errors}
+    return {
+        "all": every,
+        "by_endpoint": samples,
+        "errors": errors,
+        "server_cpu_ms": 1e3 * cpu_s / max(len(every), 1),
+    }
 
 
 def _cancel_queued(bench: Bench) -> None:
@@ -302,6 +332,30 @@ def measure_throughput(
     return jobs / span_s, span_s
 
 
+def _print_latency(latency: dict, clients: int, think_s: float, aim_ms: float) -> None:
+    every = latency["all"]
+    pace = f"{think_s:g} s think time" if think_s > 0 else "no think time"
+    print(
+        f"API latency over {len(every)} requests, {clients} concurrent clients, {pace}, "
+        f"{latency['errors']} errors (SQLite, loopback):"
+    )
+    print(f"  load average before: {LOAD_BEFORE}, cores: {os.cpu_count()}")
+    p99 = _percentile(every, 99)
+    verdict = "met" if p99 <= aim_ms else "NOT met"
+    print(
+        f"  all                p50 {_percentile(every, 50):7.1f} ms   p99 {p99:7.1f} ms   "
+        f"(aim p99 <= {aim_ms:g} ms: {verdict})"
+    )
+    if think_s == 0 and clients == 8:
+        print(f"  before issue 15    {BEFORE_8_CLIENTS}")
+    for name, values in latency["by_endpoint"].items():
+        print(
+            f"  {name:<18} p50 {_percentile(values, 50):7.1f} ms   "
+            f"p99 {_percentile(values, 99):7.1f} ms"
+        )
+    print(f"  server CPU per request {latency['server_cpu_ms']:.2f} ms")
+
+
 def main() -> int:
     """Run the bounded benchmark and print its figures."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -311,6 +365,9 @@ def main() -> int:
     parser.add_argument("--job-work-s", type=float, default=0.2)
     parser.add_argument("--max-seconds", type=float, default=180.0)
     parser.add_argument("--runner", default="api_load:run_motion")
+    parser.add_argument("--think-clients", type=int, default=50)
+    parser.add_argument("--think-s", type=float, default=0.5)
+    parser.add_argument("--think-requests", type=int, default=1000, help="0 skips that phase")
     args = parser.parse_args()
     deadline = time.monotonic() + args.max_seconds
     global LOAD_BEFORE
@@ -318,21 +375,15 @@ def main() -> int:
     with tempfile.TemporaryDirectory(prefix="exo-bench-") as tmp:
         bench = Bench(Path(tmp), args.runner)
         try:
-            latency = measure_latency(bench, args.requests, args.concurrency, deadline)
-            print(
-                f"API latency over {len(latency['all'])} requests, {args.concurrency} "
-                f"concurrent clients, {latency['errors']} errors (SQLite, loopback):"
+            scenarios = (
+                (args.concurrency, 0.0, args.requests, AIM_SATURATED_P99_MS),
+                (args.think_clients, args.think_s, args.think_requests, AIM_THINKING_P99_MS),
             )
-            print(f"  load average before: {LOAD_BEFORE}, cores: {os.cpu_count()}")
-            print(
-                f"  all                p50 {_percentile(latency['all'], 50):7.1f} ms   "
-                f"p99 {_percentile(latency['all'], 99):7.1f} ms"
-            )
-            for name, values in latency["by_endpoint"].items():
-                print(
-                    f"  {name:<18} p50 {_percentile(values, 50):7.1f} ms   "
-                    f"p99 {_percentile(values, 99):7.1f} ms"
-                )
+            for clients, think_s, requests, aim_ms in scenarios:
+                if requests <= 0:
+                    continue
+                latency = measure_latency(bench, requests, clients, deadline, think_s)
+                _print_latency(latency, clients, think_s, aim_ms)
             for work in ("cpu", "sleep"):
                 params = {"work_s": args.job_work_s, "work": work}
                 print(

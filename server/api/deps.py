@@ -4,11 +4,12 @@ from __future__ import annotations
 
 import hmac
 import re
-from collections.abc import Awaitable, Callable, Iterator
-from datetime import timedelta
+from collections.abc import AsyncIterator, Awaitable, Callable
+from datetime import datetime, timedelta
 from typing import Annotated
 
 from fastapi import Depends, Request, Response
+from fastapi.concurrency import run_in_threadpool
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 from sqlalchemy import select
 from sqlalchemy.orm import Session
@@ -37,7 +38,12 @@ _bearer = HTTPBearer(auto_error=False, description="The `access_token` of a logi
 
 
 # Dependencies that do no I/O are async: FastAPI runs sync ones in the thread pool, one
-# hop each, which costs more than they do.
+# hop each (two for a generator), which costs more than they do. The same rule for routes:
+# a route whose work is a few indexed reads (the console polls them: health, a job, the
+# patients, the caller) is async and reads on the event loop, since a read never waits on
+# SQLite's write lock (WAL) and a hop costs more than the reads (two per sync route: the
+# route and its response validation). Writes, file bodies and anything that can wait stay
+# sync, in the pool, where waiting blocks no other request, least of all a stop.
 async def get_settings(request: Request) -> Settings:
     """The settings the app was created with."""
     return request.app.state.settings
@@ -52,16 +58,25 @@ SettingsDep = Annotated[Settings, Depends(get_settings)]
 DatabaseDep = Annotated[Database, Depends(get_database)]
 
 
-def get_read_session(db: DatabaseDep) -> Iterator[Session]:
-    """A session for reads (deferred transaction), closed after the request."""
-    with db.session("read") as session:
+async def get_read_session(db: DatabaseDep) -> AsyncIterator[Session]:
+    """A session for reads (deferred transaction), closed after the request.
+
+    Async, so that FastAPI opens and closes it on the event loop rather than in two
+    thread-pool hops: opening does no I/O (the connection is taken at the route's first
+    query, in the route's thread), closing ends the read transaction (a ROLLBACK, which
+    never waits on a lock) and returns the connection to the pool.
+    """
+    session = db.session("read")
+    try:
         yield session
+    finally:
+        session.close()
 
 
 ReadSession = Annotated[Session, Depends(get_read_session)]
 
 
-def get_auth_session(
+async def get_auth_session(
     request: Request,
     response: Response,
     db: DatabaseDep,
@@ -74,6 +89,10 @@ def get_auth_session(
     (compared in constant time) and get their cookies' ``Max-Age`` renewed. Activity older
     than a twentieth of the inactivity timeout is refreshed, except by a stop (the fastest
     path: it waits on no database write; the next request renews).
+
+    The lookup is one indexed read, run on the event loop: a read never waits on SQLite's
+    write lock (WAL), and a thread-pool hop costs more than the query. The rare renewal is a
+    write, so it runs in the thread pool, where waiting on the lock blocks no other request.
     """
     token = credentials.credentials if credentials else request.cookies.get(SESSION_COOKIE)
     if not token:
@@ -104,11 +123,16 @@ def get_auth_session(
     ):
         raise Forbidden("change the one-time password first: POST /api/v1/auth/password")
     if now - auth.last_seen_at > timeout / 20 and not stopping:  # a stop waits on no write
-        with db.transaction("write") as session:
-            session.get(AuthSession, auth.id).last_seen_at = now
+        await run_in_threadpool(_renew, db, auth.id, now)
     if credentials is None:
         set_session_cookies(request, response, settings, token, auth.csrf_token)
     return auth
+
+
+def _renew(db: Database, auth_id: int, now: datetime) -> None:
+    """Record activity on a login session (a write transaction)."""
+    with db.transaction("write") as session:
+        session.get(AuthSession, auth_id).last_seen_at = now
 
 
 AuthSessionDep = Annotated[AuthSession, Depends(get_auth_session)]

@@ -55,7 +55,12 @@ def _make_sqlite_engine(settings: Settings, database: str | None) -> Engine:
     def _on_begin(connection: Any) -> None:
         kind: TxKind = connection.get_execution_options().get(TX_OPTION, "read")
         synchronous = "FULL" if kind == "durable" else "NORMAL"
-        connection.exec_driver_sql(f"PRAGMA synchronous={synchronous}")
+        # The pragma holds per connection: set it only when this transaction needs the other
+        # level (connection.info belongs to the pooled DBAPI connection, so it starts empty
+        # on a new one).
+        if connection.info.get("synchronous") != synchronous:
+            connection.exec_driver_sql(f"PRAGMA synchronous={synchronous}")
+            connection.info["synchronous"] = synchronous
         connection.exec_driver_sql("BEGIN" if kind == "read" else "BEGIN IMMEDIATE")
 
     return engine

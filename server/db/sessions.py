@@ -2,8 +2,9 @@
 
 from __future__ import annotations
 
+import threading
 from collections.abc import Callable, Iterator
-from contextlib import contextmanager
+from contextlib import contextmanager, nullcontext
 
 from sqlalchemy import Engine, event
 from sqlalchemy.orm import Session, sessionmaker
@@ -20,6 +21,11 @@ class Database:
 
     def __init__(self, engine: Engine) -> None:
         self.engine = engine
+        # SQLite has one writer at a time. Writers of this process queue on this lock, handed
+        # over at once, instead of in SQLite's busy handler, which sleeps 1, 2, 5, 10 ... ms
+        # between tries; other processes (the worker) still meet busy_timeout. PostgreSQL
+        # locks rows, so its writers run side by side.
+        self._writer_lock = threading.RLock() if engine.dialect.name == "sqlite" else None
         self._factories = {
             kind: sessionmaker(
                 bind=engine.execution_options(**{TX_OPTION: kind}), expire_on_commit=False
@@ -38,8 +44,13 @@ class Database:
 
     @contextmanager
     def transaction(self, kind: TxKind = "write") -> Iterator[Session]:
-        """A session in one transaction: committed on success, rolled back on any error."""
-        with self.session(kind) as session, session.begin():
+        """A session in one transaction: committed on success, rolled back on any error.
+
+        On SQLite a write or durable transaction first takes the process's writer lock (so
+        never open one on the event loop).
+        """
+        lock = self._writer_lock if kind != "read" and self._writer_lock else nullcontext()
+        with lock, self.session(kind) as session, session.begin():
             yield session
 
     def dispose(self) -> None:

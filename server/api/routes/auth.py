@@ -82,7 +82,7 @@ def logout(auth: AuthSessionDep, response: Response, db: DatabaseDep) -> None:
 
 
 @router.get("/me")
-def me(user: CurrentUser) -> UserPublic:
+async def me(user: CurrentUser) -> UserPublic:
     """The caller's account."""
     return UserPublic.model_validate(user)
 

@@ -11,10 +11,12 @@ from server.api.deps import ReadSession
 from server.api.schemas.health import HealthPublic, WorkerLivenessPublic
 
 router = APIRouter(tags=["health"])
+# The installed distribution's version, read once: importlib.metadata scans sys.path per call.
+VERSION = version("recupera-exo")
 
 
 @router.get("/health")
-def health(request: Request, session: ReadSession) -> HealthPublic:
+async def health(request: Request, session: ReadSession) -> HealthPublic:
     """``ok`` when the database answers a query and the supervised processes (the worker,
     the hardware supervisor and, once the first preview started it, the 3D preview) run, if
     ``exo up`` supervises them; ``degraded`` otherwise."""
@@ -26,7 +28,7 @@ def health(request: Request, session: ReadSession) -> HealthPublic:
     return HealthPublic(
         status="degraded" if down else "ok",
         database=session.get_bind().dialect.name,
-        version=version("recupera-exo"),
+        version=VERSION,
         worker=worker,
         supervisor=supervisor,
         preview=preview,

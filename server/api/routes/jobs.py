@@ -53,7 +53,7 @@ def list_jobs(
 
 
 @router.get("/{job_id}")
-def get_job(job_id: PathId, user: TherapistOrEngineer, session: ReadSession) -> JobPublic:
+async def get_job(job_id: PathId, user: TherapistOrEngineer, session: ReadSession) -> JobPublic:
     """A job's state, progress, error and trajectory id."""
     return job_public(access.job_for(session, user, job_id))
 

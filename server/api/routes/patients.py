@@ -35,7 +35,7 @@ def to_public(patient: Patient) -> PatientPublic:
 
 
 @router.get("")
-def list_patients(user: Therapist, session: ReadSession) -> list[PatientPublic]:
+async def list_patients(user: Therapist, session: ReadSession) -> list[PatientPublic]:
     """The caller's patients."""
     query = (
         select(Patient)
@@ -62,7 +62,7 @@ def create_patient(body: PatientCreate, user: Therapist, db: DatabaseDep) -> Pat
 
 
 @router.get("/{patient_id}")
-def get_patient(patient_id: PathId, user: Therapist, session: ReadSession) -> PatientPublic:
+async def get_patient(patient_id: PathId, user: Therapist, session: ReadSession) -> PatientPublic:
     """One of the caller's patients."""
     return to_public(access.patient_for(session, user, patient_id))
 
