@@ -15,6 +15,7 @@ import crocoddyl
 import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
+from threadpoolctl import threadpool_limits
 
 from solver.errors import JobCancelled
 from solver.model import ExoModel
@@ -338,26 +339,31 @@ def solve_fddp(
 ) -> FddpSolution:
     """Solve a motion with Box-FDDP from the reference-posture guess (:func:`initial_guess`).
 
-    threads: OpenMP threads of Crocoddyl's per-knot calc; 1 by default, since our machines
-    are shared 2-core hosts on which a second thread mostly waits.
+    threads: OpenMP threads of the solve, Crocoddyl's per-knot calc and Eigen's matrix
+    products alike; 1 by default, since our machines are shared 2-core hosts on which a
+    second thread mostly waits. Eigen parallelises every product above about 50^3 flops (our
+    52 x 52 backward-pass products, not Talos's 36 x 36) over OpenMP's default thread count,
+    whatever ``shooting.nthreads`` says: on a loaded host that made one walk 89 s instead of
+    10 s (docs/ocp.md, "Benchmark"), so the OpenMP runtime is held to ``threads`` here.
     """
-    shooting, problem_stages = build_shooting_problem(problem)
-    shooting.nthreads = threads
-    solver = crocoddyl.SolverBoxFDDP(shooting)
-    solver.th_stop = STOP_THRESHOLD
-    callback = _ProgressCallback(on_iteration, should_cancel, max_iterations)
-    solver.setCallbacks([callback])
-    xs = initial_guess(problem)
-    effort = problem.exo.model.effortLimit[6:]
-    us = [np.clip(u, -effort, effort) for u in shooting.quasiStatic(xs[:-1])]
-    start = time.perf_counter()
-    try:
-        converged = solver.solve(xs, us, max_iterations, False)
-    except Exception as error:  # Crocoddyl wraps what the callback raised
-        if callback.cancelled_at is not None:
-            raise JobCancelled(callback.cancelled_at) from error
-        raise
-    elapsed = time.perf_counter() - start
+    with threadpool_limits(limits=threads, user_api="openmp"):
+        shooting, problem_stages = build_shooting_problem(problem)
+        shooting.nthreads = threads
+        solver = crocoddyl.SolverBoxFDDP(shooting)
+        solver.th_stop = STOP_THRESHOLD
+        callback = _ProgressCallback(on_iteration, should_cancel, max_iterations)
+        solver.setCallbacks([callback])
+        xs = initial_guess(problem)
+        effort = problem.exo.model.effortLimit[6:]
+        us = [np.clip(u, -effort, effort) for u in shooting.quasiStatic(xs[:-1])]
+        start = time.perf_counter()
+        try:
+            converged = solver.solve(xs, us, max_iterations, False)
+        except Exception as error:  # Crocoddyl wraps what the callback raised
+            if callback.cancelled_at is not None:
+                raise JobCancelled(callback.cancelled_at) from error
+            raise
+        elapsed = time.perf_counter() - start
     return FddpSolution(solver, shooting, problem_stages, bool(converged), elapsed)
 
 

@@ -5,10 +5,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from solved import exo, problem, solved
+from threadpoolctl import threadpool_info, threadpool_limits
 
 from solver.errors import JobCancelled, UnknownBackend
 from solver.model import posture
 from solver.ocp import solve
+from solver.ocp.fddp_backend import solve_fddp
 from solver.ocp.paper_cost import paper_cost, regularisation_cost
 
 pytestmark = pytest.mark.slow
@@ -73,6 +75,21 @@ def test_progress_is_reported_and_cancel_stops_the_solve() -> None:
             should_cancel=lambda: len(seen) >= 1,
         )
     assert seen == [1] and caught.value.iteration == 1
+
+
+def _openmp_threads() -> set[int]:
+    return {pool["num_threads"] for pool in threadpool_info() if pool["user_api"] == "openmp"}
+
+
+def test_the_solve_holds_openmp_to_its_thread_count_and_restores_it() -> None:
+    """Eigen parallelises Crocoddyl's large products over OpenMP's thread count, not over
+    ``shooting.nthreads``: the solve holds the runtime (the one Crocoddyl loaded) to one."""
+    seen: list[set[int]] = []
+    with threadpool_limits(limits=2, user_api="openmp"):
+        assert _openmp_threads() == {2}
+        solve_fddp(problem("sit"), on_iteration=lambda p: seen.append(_openmp_threads()))
+        assert _openmp_threads() == {2}
+    assert seen and all(threads == {1} for threads in seen)
 
 
 def test_unknown_backend() -> None:
