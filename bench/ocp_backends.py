@@ -7,7 +7,10 @@ constraints recomputed by the validation. The casadi backend is warm-started fro
 solution of the same problem (its time excludes that solve; its NLP build time is shown and
 drops to about a second once the stage functions are cached).
 
-    python bench/ocp_backends.py [--motions sit stand walk] [--json] [--cache DIR]
+    python bench/ocp_backends.py [--motions sit stand walk] [--backends fddp casadi] [--json]
+        [--cache DIR]
+
+Beside each figure it prints the aim of issue 15 where there is one (``AIMS_S``).
 """
 
 from __future__ import annotations
@@ -25,6 +28,14 @@ from solver.ocp.casadi_backend import solve_casadi
 from solver.ocp.solve import solve
 from solver.ocp.validation import validate
 from solver.trajectory import Trajectory
+
+# Issue 15's aims for the solve time [s] of the default motions, per (motion, backend).
+AIMS_S = {
+    ("walk", "fddp"): 1.0,
+    ("walk", "casadi"): 8.0,
+    ("sit", "casadi"): 0.5,
+    ("stand", "casadi"): 0.5,
+}
 
 # Validation checks that measure a hard constraint, and how to read a violation from them.
 VIOLATIONS = {
@@ -63,6 +74,7 @@ def row(motion: str, trajectory: Trajectory) -> dict[str, Any]:
         "worst_violation": worst,
         "worst_check": where,
         "validation_passed": trajectory.validation["passed"],
+        "aim_s": AIMS_S.get((motion, stats.backend)),
         "ms_per_knot_iteration": 1e3
         * stats.solve_time_s
         / max(stats.iterations, 1)
@@ -70,13 +82,23 @@ def row(motion: str, trajectory: Trajectory) -> dict[str, Any]:
     }
 
 
+def aim(result: dict[str, Any]) -> str:
+    """The issue's aim for a row's solve time and whether it is met, or '-'."""
+    limit = AIMS_S.get((result["motion"], result["backend"]))
+    if limit is None:
+        return "-"
+    return f"<= {limit:g} ({'met' if result['solve_time_s'] <= limit else 'not met'})"
+
+
 def talos_reference() -> dict[str, Any]:
     """Box-FDDP on Crocoddyl's Talos-legs walking example (examples/bipedal_walk.py, first
     gait phase: step 0.6 m, height 0.1 m, dt 0.03 s, 35 step / 10 support knots), with one
-    thread like our fddp backend (two OpenMP threads are twice slower on our shared hosts)."""
+    thread like our fddp backend (two OpenMP threads are twice slower on our shared hosts),
+    with the OpenMP runtime held to one thread as ``solve_fddp`` holds it."""
     import crocoddyl
     import example_robot_data
     from crocoddyl.utils.biped import SimpleBipedGaitProblem
+    from threadpoolctl import threadpool_limits
 
     talos = example_robot_data.load("talos_legs")
     gait = SimpleBipedGaitProblem(talos.model, "right_sole_link", "left_sole_link")
@@ -84,9 +106,10 @@ def talos_reference() -> dict[str, Any]:
     problem = gait.createWalkingProblem(x0, 0.6, 0.1, 0.03, 35, 10)
     problem.nthreads = 1
     solver = crocoddyl.SolverBoxFDDP(problem)
-    start = time.perf_counter()
-    solver.solve([x0] * (problem.T + 1), problem.quasiStatic([x0] * problem.T), 100, False)
-    elapsed = time.perf_counter() - start
+    with threadpool_limits(limits=1, user_api="openmp"):
+        start = time.perf_counter()
+        solver.solve([x0] * (problem.T + 1), problem.quasiStatic([x0] * problem.T), 100, False)
+        elapsed = time.perf_counter() - start
     return {
         "knots": problem.T,
         "iterations": solver.iter,
@@ -98,6 +121,7 @@ def talos_reference() -> dict[str, Any]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--motions", nargs="+", default=["sit", "stand", "walk"])
+    parser.add_argument("--backends", nargs="+", default=["fddp", "casadi"])
     parser.add_argument("--json", action="store_true")
     parser.add_argument(
         "--cache",
@@ -106,14 +130,19 @@ def main() -> None:
         help="casadi stage-function cache (build time drops once warm)",
     )
     args = parser.parse_args()
+    unknown = sorted(set(args.backends) - {"fddp", "casadi"})
+    if unknown:
+        parser.error(f"unknown backends {unknown}: known backends are fddp, casadi")
     exo = build_model()
     rows = []
     for motion in args.motions:
         problem = build_problem(exo, parse_params(motion, {}))
         fddp = solve(problem, "fddp")
-        rows.append(row(motion, fddp))
-        casadi = solve_casadi(problem, warm=fddp, cache_dir=args.cache)
-        rows.append(row(motion, casadi.with_validation(validate(exo, casadi))))
+        if "fddp" in args.backends:
+            rows.append(row(motion, fddp))
+        if "casadi" in args.backends:  # warm-started from the fddp solve above, as the worker
+            casadi = solve_casadi(problem, warm=fddp, cache_dir=args.cache)
+            rows.append(row(motion, casadi.with_validation(validate(exo, casadi))))
     talos = talos_reference()
     fddp_rows = [r for r in rows if r["backend"] == "fddp"]
     result = {
@@ -130,14 +159,14 @@ def main() -> None:
     print(
         f"{'motion':6s} {'backend':7s} {'knots':>5s} {'conv':>5s} {'iter':>5s} "
         f"{'solve s':>8s} {'build s':>8s} {'paper cost':>11s} {'worst viol.':>12s} "
-        f"{'(check)':24s} {'ms/knot/it':>10s} valid"
+        f"{'(check)':24s} {'ms/knot/it':>10s} valid  aim s"
     )
     for r in rows:
         print(
             f"{r['motion']:6s} {r['backend']:7s} {r['knots']:5d} {r['converged']!s:>5s} "
             f"{r['iterations']:5d} {r['solve_time_s']:8.2f} {r['build_time_s']:8.2f} "
             f"{r['paper_cost']:11.5g} {r['worst_violation']:12.3g} {r['worst_check']:24s} "
-            f"{r['ms_per_knot_iteration']:10.3f} {r['validation_passed']}"
+            f"{r['ms_per_knot_iteration']:10.3f} {r['validation_passed']!s:5s}  {aim(r)}"
         )
     print(
         f"Talos-legs walk (Crocoddyl example): {talos['knots']} knots, "
