@@ -1,11 +1,12 @@
 """Benchmark: both OCP backends on the same default problems, and Box-FDDP against
 Crocoddyl's own Talos walking example on this machine.
 
-For each motion: solve time [s], iterations, the paper's cost (eq. (6), the same stage terms
-evaluated on each solution by ``solver.ocp.paper_cost``), and the worst violation of the hard
-constraints recomputed by the validation. The casadi backend is warm-started from the fddp
-solution of the same problem (its time excludes that solve; its NLP build time is shown and
-drops to about a second once the stage functions are cached).
+For each motion: solve time [s] (wall; for fddp also its process CPU time), iterations, the
+paper's cost (eq. (6), the same stage terms evaluated on each solution by
+``solver.ocp.paper_cost``), and the worst violation of the hard constraints recomputed by the
+validation. The casadi backend is warm-started from the fddp solution of the same problem (its
+time excludes that solve; its NLP build time is shown and drops to about a second once the
+stage functions are cached).
 
     python bench/ocp_backends.py [--motions sit stand walk] [--backends fddp casadi] [--json]
         [--cache DIR]
@@ -69,6 +70,7 @@ def row(motion: str, trajectory: Trajectory) -> dict[str, Any]:
         "converged": stats.converged,
         "iterations": stats.iterations,
         "solve_time_s": stats.solve_time_s,
+        "solve_cpu_s": stats.extra.get("solve_cpu_s"),
         "build_time_s": stats.extra.get("build_time_s", 0.0),
         "paper_cost": stats.paper_cost,
         "worst_violation": worst,
@@ -80,6 +82,13 @@ def row(motion: str, trajectory: Trajectory) -> dict[str, Any]:
         / max(stats.iterations, 1)
         / trajectory.knots,
     }
+
+
+def cpu_s(result: dict[str, Any]) -> str:
+    """The process CPU time of an fddp solve [s] (one thread: on a loaded host what the solve
+    itself cost), or '-' for casadi, whose figure is wall time only."""
+    value = result["solve_cpu_s"]
+    return "-" if value is None else f"{value:.2f}"
 
 
 def aim(result: dict[str, Any]) -> str:
@@ -158,13 +167,14 @@ def main() -> None:
         return
     print(
         f"{'motion':6s} {'backend':7s} {'knots':>5s} {'conv':>5s} {'iter':>5s} "
-        f"{'solve s':>8s} {'build s':>8s} {'paper cost':>11s} {'worst viol.':>12s} "
+        f"{'solve s':>8s} {'cpu s':>6s} {'build s':>8s} {'paper cost':>11s} {'worst viol.':>12s} "
         f"{'(check)':24s} {'ms/knot/it':>10s} valid  aim s"
     )
     for r in rows:
         print(
             f"{r['motion']:6s} {r['backend']:7s} {r['knots']:5d} {r['converged']!s:>5s} "
-            f"{r['iterations']:5d} {r['solve_time_s']:8.2f} {r['build_time_s']:8.2f} "
+            f"{r['iterations']:5d} {r['solve_time_s']:8.2f} {cpu_s(r):>6s} "
+            f"{r['build_time_s']:8.2f} "
             f"{r['paper_cost']:11.5g} {r['worst_violation']:12.3g} {r['worst_check']:24s} "
             f"{r['ms_per_knot_iteration']:10.3f} {r['validation_passed']!s:5s}  {aim(r)}"
         )

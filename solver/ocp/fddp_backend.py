@@ -356,15 +356,15 @@ def solve_fddp(
         xs = initial_guess(problem)
         effort = problem.exo.model.effortLimit[6:]
         us = [np.clip(u, -effort, effort) for u in shooting.quasiStatic(xs[:-1])]
-        start = time.perf_counter()
+        start, start_cpu = time.perf_counter(), time.process_time()
         try:
             converged = solver.solve(xs, us, max_iterations, False)
         except Exception as error:  # Crocoddyl wraps what the callback raised
             if callback.cancelled_at is not None:
                 raise JobCancelled(callback.cancelled_at) from error
             raise
-        elapsed = time.perf_counter() - start
-    return FddpSolution(solver, shooting, problem_stages, bool(converged), elapsed)
+        elapsed, cpu = time.perf_counter() - start, time.process_time() - start_cpu
+    return FddpSolution(solver, shooting, problem_stages, bool(converged), elapsed, cpu)
 
 
 def fddp_trajectory(
@@ -385,14 +385,21 @@ def fddp_trajectory(
         iterations=solution.iterations,
         solve_time_s=solution.solve_time_s,
         cost=solution.cost,
-        extra={"feasibility": solution.feasibility, "stop": solution.stop, "knots": problem.knots},
+        extra={
+            "feasibility": solution.feasibility,
+            "stop": solution.stop,
+            "knots": problem.knots,
+            "solve_cpu_s": solution.solve_cpu_s,
+        },
     )
     check_finite(trajectory, "fddp")
     return trajectory
 
 
 class FddpSolution:
-    """A finished Box-FDDP solve: states, controls and per-interval contact wrenches."""
+    """A finished Box-FDDP solve: states, controls and per-interval contact wrenches; its
+    wall time and the process CPU time it took [s] (one thread: on a loaded host the CPU
+    time is what the solve costs, the wall time also what the other processes took)."""
 
     def __init__(
         self,
@@ -401,6 +408,7 @@ class FddpSolution:
         problem_stages: tuple[Stage, ...],
         converged: bool,
         solve_time_s: float,
+        solve_cpu_s: float,
     ):
         self.xs = np.array(solver.xs)
         self.us = np.array(solver.us)
@@ -408,6 +416,7 @@ class FddpSolution:
         self.iterations = int(solver.iter)
         self.converged = converged
         self.solve_time_s = solve_time_s
+        self.solve_cpu_s = solve_cpu_s  # process CPU time [s]: the load-independent figure
         self.feasibility = max(float(solver.ffeas), float(solver.hfeas))
         self.stop = float(solver.stop)
         self.wrenches = _contact_wrenches(shooting, problem_stages)

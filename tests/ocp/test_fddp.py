@@ -87,9 +87,11 @@ def test_the_solve_holds_openmp_to_its_thread_count_and_restores_it() -> None:
     seen: list[set[int]] = []
     with threadpool_limits(limits=2, user_api="openmp"):
         assert _openmp_threads() == {2}
-        solve_fddp(problem("sit"), on_iteration=lambda p: seen.append(_openmp_threads()))
+        solution = solve_fddp(problem("sit"), on_iteration=lambda p: seen.append(_openmp_threads()))
         assert _openmp_threads() == {2}
     assert seen and all(threads == {1} for threads in seen)
+    # one thread: the CPU time the solve reports is at most its wall time (plus clock grain)
+    assert 0.0 < solution.solve_cpu_s <= solution.solve_time_s + 0.01
 
 
 def test_unknown_backend() -> None:
