@@ -15,6 +15,7 @@ import crocoddyl
 import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
+from threadpoolctl import threadpool_limits
 
 from solver.errors import JobCancelled
 from solver.model import ExoModel
@@ -338,27 +339,32 @@ def solve_fddp(
 ) -> FddpSolution:
     """Solve a motion with Box-FDDP from the reference-posture guess (:func:`initial_guess`).
 
-    threads: OpenMP threads of Crocoddyl's per-knot calc; 1 by default, since our machines
-    are shared 2-core hosts on which a second thread mostly waits.
+    threads: OpenMP threads of the solve, Crocoddyl's per-knot calc and Eigen's matrix
+    products alike; 1 by default, since our machines are shared 2-core hosts on which a
+    second thread mostly waits. Eigen parallelises every product above about 50^3 flops (our
+    52 x 52 backward-pass products, not Talos's 36 x 36) over OpenMP's default thread count,
+    whatever ``shooting.nthreads`` says: on a loaded host that made one walk 89 s instead of
+    10 s (docs/ocp.md, "Benchmark"), so the OpenMP runtime is held to ``threads`` here.
     """
-    shooting, problem_stages = build_shooting_problem(problem)
-    shooting.nthreads = threads
-    solver = crocoddyl.SolverBoxFDDP(shooting)
-    solver.th_stop = STOP_THRESHOLD
-    callback = _ProgressCallback(on_iteration, should_cancel, max_iterations)
-    solver.setCallbacks([callback])
-    xs = initial_guess(problem)
-    effort = problem.exo.model.effortLimit[6:]
-    us = [np.clip(u, -effort, effort) for u in shooting.quasiStatic(xs[:-1])]
-    start = time.perf_counter()
-    try:
-        converged = solver.solve(xs, us, max_iterations, False)
-    except Exception as error:  # Crocoddyl wraps what the callback raised
-        if callback.cancelled_at is not None:
-            raise JobCancelled(callback.cancelled_at) from error
-        raise
-    elapsed = time.perf_counter() - start
-    return FddpSolution(solver, shooting, problem_stages, bool(converged), elapsed)
+    with threadpool_limits(limits=threads, user_api="openmp"):
+        shooting, problem_stages = build_shooting_problem(problem)
+        shooting.nthreads = threads
+        solver = crocoddyl.SolverBoxFDDP(shooting)
+        solver.th_stop = STOP_THRESHOLD
+        callback = _ProgressCallback(on_iteration, should_cancel, max_iterations)
+        solver.setCallbacks([callback])
+        xs = initial_guess(problem)
+        effort = problem.exo.model.effortLimit[6:]
+        us = [np.clip(u, -effort, effort) for u in shooting.quasiStatic(xs[:-1])]
+        start, start_cpu = time.perf_counter(), time.process_time()
+        try:
+            converged = solver.solve(xs, us, max_iterations, False)
+        except Exception as error:  # Crocoddyl wraps what the callback raised
+            if callback.cancelled_at is not None:
+                raise JobCancelled(callback.cancelled_at) from error
+            raise
+        elapsed, cpu = time.perf_counter() - start, time.process_time() - start_cpu
+    return FddpSolution(solver, shooting, problem_stages, bool(converged), elapsed, cpu)
 
 
 def fddp_trajectory(
@@ -379,14 +385,21 @@ def fddp_trajectory(
         iterations=solution.iterations,
         solve_time_s=solution.solve_time_s,
         cost=solution.cost,
-        extra={"feasibility": solution.feasibility, "stop": solution.stop, "knots": problem.knots},
+        extra={
+            "feasibility": solution.feasibility,
+            "stop": solution.stop,
+            "knots": problem.knots,
+            "solve_cpu_s": solution.solve_cpu_s,
+        },
     )
     check_finite(trajectory, "fddp")
     return trajectory
 
 
 class FddpSolution:
-    """A finished Box-FDDP solve: states, controls and per-interval contact wrenches."""
+    """A finished Box-FDDP solve: states, controls and per-interval contact wrenches; its
+    wall time and the process CPU time it took [s] (one thread: on a loaded host the CPU
+    time is what the solve costs, the wall time also what the other processes took)."""
 
     def __init__(
         self,
@@ -395,6 +408,7 @@ class FddpSolution:
         problem_stages: tuple[Stage, ...],
         converged: bool,
         solve_time_s: float,
+        solve_cpu_s: float,
     ):
         self.xs = np.array(solver.xs)
         self.us = np.array(solver.us)
@@ -402,6 +416,7 @@ class FddpSolution:
         self.iterations = int(solver.iter)
         self.converged = converged
         self.solve_time_s = solve_time_s
+        self.solve_cpu_s = solve_cpu_s  # process CPU time [s]: the load-independent figure
         self.feasibility = max(float(solver.ffeas), float(solver.hfeas))
         self.stop = float(solver.stop)
         self.wrenches = _contact_wrenches(shooting, problem_stages)
