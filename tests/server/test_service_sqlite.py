@@ -7,6 +7,7 @@ import signal
 import sqlite3
 import subprocess
 import sys
+import threading
 import time
 from collections.abc import Iterator
 from pathlib import Path
@@ -103,3 +104,53 @@ def test_acknowledged_commits_survive_kill_9(db: Database, tmp_path: Path) -> No
     stored = {row for (row,) in check.execute("SELECT id FROM login_failures")}
     check.close()
     assert acknowledged and acknowledged <= stored
+
+
+def test_a_pooled_connection_takes_each_transactions_synchronous_level(db: Database) -> None:
+    """The pragma is only sent when the level changes: a connection the pool hands from a
+    durable transaction to a read (and back) must still carry each one's level."""
+    levels = []
+    for kind in ("read", "durable", "read", "write", "durable", "durable", "read"):
+        with db.transaction(kind) as session:  # type: ignore[arg-type]
+            levels.append(session.execute(text("PRAGMA synchronous")).scalar())
+    assert db.engine.pool.checkedin() == 1  # one connection served all seven
+    assert levels == [1, 2, 1, 1, 2, 2, 1]
+
+
+def test_writers_of_one_process_queue_on_its_lock_not_on_sqlite(tmp_path: Path) -> None:
+    """With no busy timeout at all, a second writer of the same process waits for the first
+    (on the process's writer lock) instead of failing with 'database is locked'."""
+    database = Database(make_engine(Settings(data_dir=tmp_path, sqlite_busy_timeout_ms=0)))
+    upgrade(database.engine)
+    first_in, order = threading.Event(), []
+
+    def second() -> None:
+        first_in.wait(5)
+        with database.transaction("write") as session:
+            order.append("second")
+            session.add(LoginFailure(username="second"))
+
+    thread = threading.Thread(target=second)
+    thread.start()
+    try:
+        with database.transaction("write") as session:
+            session.add(LoginFailure(username="first"))
+            session.flush()
+            first_in.set()
+            time.sleep(0.2)  # the second writer is waiting now
+            order.append("first")
+        thread.join(5)
+        assert order == ["first", "second"]
+        with database.transaction("read") as session:
+            assert session.scalar(select(func.count()).select_from(LoginFailure)) == 2
+        other = sqlite3.connect(_file(database), timeout=0, isolation_level=None)
+        try:  # another process's writer is not queued: it still meets SQLite's lock
+            with database.transaction("write") as session:
+                session.execute(text("SELECT 1"))
+                with pytest.raises(sqlite3.OperationalError, match="locked"):
+                    other.execute("BEGIN IMMEDIATE")
+        finally:
+            other.close()
+    finally:
+        thread.join(5)
+        database.dispose()
