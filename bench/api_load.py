@@ -240,10 +240,11 @@ def _server_cpu_s(pid: int) -> float:
 def measure_latency(
     bench: Bench, requests: int, concurrency: int, deadline: float, think_s: float = 0.0
 ) -> dict:
-    """Latency [ms] of a read/write mix: ``concurrency`` clients, each its own connection,
-    each sending its share of ``requests`` one after the other and waiting a think time
-    drawn uniformly from [0.5, 1.5] x ``think_s`` [s] after each answer (0: none, so the
-    clients keep the server saturated). Also the server's CPU time per request [ms]."""
+    """Latency [ms] of a read/write mix: ``concurrency`` clients, each its own connection
+    (made before the clock starts), each sending its share of ``requests`` one after the
+    other and waiting a think time drawn uniformly from [0.5, 1.5] x ``think_s`` [s] after
+    each answer (0: none, so the clients keep the server saturated). Also the server's CPU
+    time per request [ms]."""
     job_id = httpx.post(
         f"{bench.base}/motions",
         headers=bench.headers,
@@ -257,27 +258,38 @@ def measure_latency(
         ("POST /motions", "POST", "/motions", {"patient_id": bench.patient, "type": "walk"}),
     ]
 
+    # Each client is made and connected before the clock starts, like a console that keeps
+    # its connection: making 50 httpx clients (an SSL context each) while others are timed
+    # put a few hundred ms of this process's CPU into the first requests.
+    clients = [
+        httpx.Client(base_url=bench.base, headers=bench.headers, timeout=30)
+        for _ in range(concurrency)
+    ]
+    for client in clients:
+        client.get("/health").raise_for_status()
+
     def client_loop(index: int) -> list[tuple[str, float, int]]:
         rng = random.Random(index)
-        done = []
+        client, done = clients[index], []
         if think_s > 0:  # staggered starts: the clients do not all arrive at once
             time.sleep(rng.uniform(0.0, think_s))
-        with httpx.Client(base_url=bench.base, headers=bench.headers, timeout=30) as client:
-            for i in range(index, requests, concurrency):
-                if time.monotonic() > deadline:
-                    break
-                name, method, path, body = mix[i % len(mix)]
-                start = time.perf_counter()
-                status = client.request(method, path, json=body).status_code
-                done.append((name, (time.perf_counter() - start) * 1e3, status))
-                if think_s > 0:
-                    time.sleep(rng.uniform(0.5, 1.5) * think_s)
+        for i in range(index, requests, concurrency):
+            if time.monotonic() > deadline:
+                break
+            name, method, path, body = mix[i % len(mix)]
+            start = time.perf_counter()
+            status = client.request(method, path, json=body).status_code
+            done.append((name, (time.perf_counter() - start) * 1e3, status))
+            if think_s > 0:
+                time.sleep(rng.uniform(0.5, 1.5) * think_s)
         return done
 
     cpu_before = _server_cpu_s(bench.server.pid)
     with ThreadPoolExecutor(concurrency) as pool:
         results = list(pool.map(client_loop, range(concurrency)))
     cpu_s = _server_cpu_s(bench.server.pid) - cpu_before
+    for client in clients:
+        client.close()
     samples: dict[str, list[float]] = {name: [] for name, *_ in mix}
     errors = 0
     for name, ms, status in (row for rows in results for row in rows):
