@@ -5,9 +5,10 @@ and a status (statusword, position actual [counts], velocity actual [counts/s], 
 actual [per mille]); each PDO of a drive carries the part of that vector its mapping lists
 (:attr:`PdoCodec.pick`). Encoding packs into a preallocated buffer and returns it as
 ``bytes``, the payload of a :class:`hardware.canbus.frame.Frame` (cheap to deep-copy on
-python-can's virtual bus). The CRC is the table-driven loop of ``integrity.crc8``, inlined:
-with callgrind, 6.4k instructions for a 13-byte status; the linear split into per-position
-tables XOR-reduced by ``functools.reduce`` costs more (8.8k), a 16-bit table too (7.5k).
+python-can's virtual bus). The CRC is ``integrity.crc8``'s table loop in C
+(:mod:`hardware.canbus.crc8_c`): the Python loop took 6.4k instructions for a 13-byte status
+(callgrind) and every variant of it in Python was slower still; ``seal`` writes the CRC and
+returns the payload in one call.
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ import struct
 from collections.abc import Callable, Sequence
 from operator import itemgetter
 
+from hardware.canbus.crc8_c import native_crc
 from hardware.canbus.dictionary import (
     CONTROLWORD,
     POSITION_ACTUAL,
@@ -25,7 +27,7 @@ from hardware.canbus.dictionary import (
     TORQUE_OFFSET,
     VELOCITY_ACTUAL,
 )
-from hardware.canbus.integrity import CRC8_TABLE, FINAL_XOR, crc8_start
+from hardware.canbus.integrity import crc8_start
 from hardware.canbus.pdo_layout import PdoLayout
 from hardware.canbus.scaling import AxisScaling
 from hardware.errors import MappingError, ValueOutOfRange
@@ -66,6 +68,8 @@ class PdoCodec:
         self.crc_offset = self._struct.size
         self._crc_start = crc8_start(self.cob_id)
         self._buffer = bytearray(self.length)
+        native = native_crc()
+        self._crc8, self._seal = native.crc8, native.seal
 
     def encode(self, values: Sequence[int], counter: int) -> bytes:
         """The frame data: the picked ``values`` (drive units), the counter and the CRC,
@@ -73,17 +77,13 @@ class PdoCodec:
         buffer = self._buffer
         if self.integrity:
             self._pack_into(buffer, 0, *self._picked(values), counter)
-            buffer[self.crc_offset] = self.crc(buffer)
-        else:
-            self._pack_into(buffer, 0, *self._picked(values))
+            return self._seal(buffer, self._crc_start, self.crc_offset)
+        self._pack_into(buffer, 0, *self._picked(values))
         return bytes(buffer)
 
     def crc(self, data: bytes | bytearray) -> int:
         """The CRC the frame should carry (``integrity.crc8`` over the bytes before it)."""
-        table, crc = CRC8_TABLE, self._crc_start
-        for byte in data[: self.crc_offset]:
-            crc = table[crc ^ byte]
-        return crc ^ FINAL_XOR
+        return self._crc8(self._crc_start, data, self.crc_offset)
 
 
 def position_counts(field: str, value: float, scaling: AxisScaling) -> int:

@@ -1,29 +1,36 @@
 """C code generation of CasADi functions, compilation with gcc, and a ctypes caller.
 
-The shared library is cached under a build directory, keyed by a hash of the generated C
-source, the compiler, its flags and the CasADi version, verified against a sha256 sidecar before it
-is loaded and rebuilt automatically when missing or corrupt, so a fresh clone works offline.
-Calls go straight to the generated C entry points through ctypes with preallocated buffers:
-no CasADi or numpy allocation per call.
+The shared library is built, cached and verified by ``native.library`` (keyed by a hash of
+the generated C source, the compiler, its flags and the CasADi version; a sha256 sidecar
+checked before loading; rebuilt automatically when missing or corrupt, so a fresh clone
+works offline). Calls go straight to the generated C entry points through ctypes with
+preallocated buffers: no CasADi or numpy allocation per call.
 """
 
 from __future__ import annotations
 
 import ctypes
-import hashlib
-import os
-import shutil
-import subprocess
-import tempfile
 from pathlib import Path
 
 import casadi as ca
 import numpy as np
 
+from native import library
+from native.library import CC_FLAGS, verified
 from solver.hybrid.errors import CompilationError
 
-CC_FLAGS = ("-O2", "-fPIC", "-shared")
 SOURCE_NAME = "hybrid.c"
+__all__ = [
+    "CC_FLAGS",
+    "SOURCE_NAME",
+    "CompiledFunction",
+    "compile_library",
+    "generate_source",
+    "library_key",
+    "load",
+    "load_or_rebuild",
+    "verified",
+]
 
 
 class CompiledFunction:
@@ -69,56 +76,6 @@ class CompiledFunction:
         return self.outputs[name].reshape((cols, rows)).T
 
 
-def _sidecar(target: Path) -> Path:
-    """The sha256 file next to a cached library."""
-    return target.with_name(target.name + ".sha256")
-
-
-def _digest(path: Path) -> str:
-    return hashlib.sha256(path.read_bytes()).hexdigest()
-
-
-def _remove(target: Path) -> None:
-    """Delete a cached library and its sidecar (missing files are fine)."""
-    for path in (target, _sidecar(target)):
-        path.unlink(missing_ok=True)
-
-
-def verified(target: Path) -> bool:
-    """True if ``target`` exists and matches its sha256 sidecar; deletes a bad pair.
-
-    A library without a sidecar, with a mismatching one (truncated or zero-length by a crash
-    or a full disk) or unreadable is removed, so that the caller rebuilds it: loading a
-    corrupt shared object can kill the process (SIGBUS in the dynamic loader).
-    """
-    if not target.exists():
-        return False  # a concurrent builder may have written the sidecar but not the library
-    try:
-        good = _sidecar(target).read_text().strip() == _digest(target)
-    except OSError:
-        good = False
-    if not good:
-        _remove(target)
-    return good
-
-
-def _write_durably(path: Path, data: bytes | None = None) -> None:
-    """Write ``data`` to ``path`` (or keep its content) and fsync it."""
-    with open(path, "wb" if data is not None else "rb+") as stream:
-        if data is not None:
-            stream.write(data)
-        stream.flush()
-        os.fsync(stream.fileno())
-
-
-def _fsync_directory(directory: Path) -> None:
-    descriptor = os.open(directory, os.O_RDONLY)
-    try:
-        os.fsync(descriptor)
-    finally:
-        os.close(descriptor)
-
-
 def generate_source(functions: list[ca.Function]) -> str:
     """The C source CasADi generates for ``functions`` (one file, no header)."""
     generator = ca.CodeGenerator(SOURCE_NAME, {"with_header": False})
@@ -133,55 +90,31 @@ def library_key(source: str, compiler: str, flags: tuple[str, ...] = CC_FLAGS) -
     Any change to the geometry or to the code that generates the functions changes the
     source, so a stale library can never be picked up.
     """
-    text = "\0".join([source, Path(compiler).name, *flags, ca.__version__])
-    return hashlib.sha256(text.encode()).hexdigest()[:16]
-
-
-def _compiler() -> str:
-    compiler = shutil.which("gcc") or shutil.which("cc")
-    if compiler is None:
-        raise CompilationError("gcc", "no C compiler (gcc or cc) on PATH")
-    return compiler
+    return library.library_key(source, compiler, flags, (ca.__version__,))
 
 
 def compile_library(functions: list[ca.Function], build_dir: Path, extra_source: str = "") -> Path:
     """Path of the compiled library for ``functions``, generating and compiling it if missing.
 
     ``extra_source`` is C appended to the generated code (in the same translation unit, so
-    that it calls the generated functions directly); it is part of the cache key.
-
-    Keyed by `library_key`. A cached library is used only if its sha256 sidecar matches
-    (`verified`). A new one is compiled in a scratch folder, fsynced, and renamed into place
-    after its sidecar (both atomic), then the folder is fsynced: a crash or a concurrent
-    builder never leaves a library that passes the check but is incomplete.
+    that it calls the generated functions directly); it is part of the cache key
+    (`library_key`). Cached, verified and written atomically by
+    ``native.library.compile_library``.
     """
-    compiler = _compiler()
-    source_text = generate_source(functions) + extra_source
-    target = build_dir / f"libhybrid_{library_key(source_text, compiler)}.so"
-    if verified(target):
-        return target
-    build_dir.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(dir=build_dir) as scratch:
-        source = Path(scratch) / SOURCE_NAME
-        source.write_text(source_text)
-        partial = Path(scratch) / target.name
-        command = [compiler, *CC_FLAGS, str(source), "-o", str(partial), "-lm"]
-        result = subprocess.run(command, capture_output=True, text=True, check=False)
-        if result.returncode != 0:
-            raise CompilationError(" ".join(command), result.stderr)
-        _write_durably(partial)
-        sidecar = Path(scratch) / _sidecar(target).name
-        _write_durably(sidecar, (_digest(partial) + "\n").encode())
-        os.replace(sidecar, _sidecar(target))
-        os.replace(partial, target)
-        _fsync_directory(build_dir)
-    return target
+    return library.compile_library(
+        generate_source(functions) + extra_source,
+        build_dir,
+        "libhybrid",
+        extra_key=(ca.__version__,),
+        source_name=SOURCE_NAME,
+        error=CompilationError,
+    )
 
 
 def load(path: Path, functions: list[ca.Function]) -> dict[str, CompiledFunction]:
     """Callers for ``functions`` from the compiled library at ``path``."""
-    library = ctypes.CDLL(str(path))
-    return {f.name(): CompiledFunction(library, f) for f in functions}
+    shared = ctypes.CDLL(str(path))
+    return {f.name(): CompiledFunction(shared, f) for f in functions}
 
 
 def load_or_rebuild(
@@ -196,13 +129,8 @@ def load_or_rebuild(
     the rebuilt library cannot be loaded either.
     """
     called = functions if called is None else called
-    path = compile_library(functions, build_dir, extra_source)
-    try:
-        return path, load(path, called)
-    except OSError:
-        _remove(path)
-    path = compile_library(functions, build_dir, extra_source)
-    try:
-        return path, load(path, called)
-    except OSError as error:
-        raise CompilationError(f"load {path}", str(error)) from error
+    return library.load_or_rebuild(
+        lambda: compile_library(functions, build_dir, extra_source),
+        lambda path: load(path, called),
+        error=CompilationError,
+    )

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import native.errors
+
 
 class HybridModelError(Exception):
     """Base class of every error raised by `solver.hybrid`."""
@@ -68,13 +70,11 @@ class UnknownFrame(HybridModelError):
         super().__init__(f"no frame {frame!r} in the spanning-tree model")
 
 
-class CompilationError(HybridModelError):
-    """The C code generated for the real-time functions could not be compiled."""
+class CompilationError(HybridModelError, native.errors.CompilationError):
+    """The C code generated for the real-time functions could not be compiled (or loaded)."""
 
-    def __init__(self, command: str, stderr: str):
-        self.command = command
-        self.stderr = stderr
-        super().__init__(f"compiling the hybrid model failed: {command}\n{stderr}")
+    def __init__(self, command: str, stderr: str, what: str = "the hybrid model"):
+        super().__init__(command, stderr, what)
 
 
 class AssemblyModeError(HybridModelError):
