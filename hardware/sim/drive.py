@@ -12,7 +12,6 @@ stopped until the master sends another command, so motion never restarts by itse
 from __future__ import annotations
 
 import math
-import random
 from typing import Any, Protocol
 
 import can
@@ -42,6 +41,7 @@ from hardware.canbus.frame import Frame
 from hardware.canbus.integrity import counter_advance
 from hardware.canbus.pdo_layout import read_layouts
 from hardware.canbus.scaling import axis_scaling, rated_force_milli
+from hardware.sim.encoder_noise import EncoderNoise
 from hardware.sim.servo import ServoAxis
 from solver.model.limits import ActuatorSpec
 
@@ -62,13 +62,20 @@ QUICK_STOP_DECELERATION = {"m": 1.0, "rad": 10.0}  # m/s^2, rad/s^2
 EMCY_RPDO_TIMEOUT = 0x8250
 EMCY_PDO_LENGTH = 0x8210
 _ABORT_STATES = {1: cia402.FAULT, 2: cia402.SWITCH_ON_DISABLED, 3: cia402.QUICK_STOP_ACTIVE}
+# per state, the statusword before the live bits (following error, internal limit)
+_STATUS_BASE = {
+    state: cia402.statusword_of(state)
+    | cia402.SW_REMOTE
+    | (cia402.SW_FOLLOWS_TARGET if state == cia402.OPERATION_ENABLED else 0)
+    for state in cia402.STATE_BITS
+}
 
 
 class SimulatedDrive:
     """A drive of one Table I actuator with node ID ``node_id`` on the simulated ``bus``."""
 
     def __init__(
-        self, spec: ActuatorSpec, node_id: int, bus: DriveBus, x0: float, rng: random.Random
+        self, spec: ActuatorSpec, node_id: int, bus: DriveBus, x0: float, noise: EncoderNoise
     ) -> None:
         self.spec = spec
         self.name = spec.name
@@ -82,7 +89,7 @@ class SimulatedDrive:
         self.node.add_read_callback(self._on_read)
         self.node.add_write_callback(self._on_write)
         self.plant = ServoAxis.for_actuator(spec, x0)
-        self._rng = rng
+        self._noise = noise.sample
         self.state = cia402.SWITCH_ON_DISABLED
         self.controlword = 0
         self.x_ref = x0
@@ -184,12 +191,15 @@ class SimulatedDrive:
 
     def statusword(self) -> int:
         """0x6041: the state bits plus remote, follows-target, limit and following error."""
-        word = cia402.statusword_of(self.state) | cia402.SW_REMOTE
-        if self.state == cia402.OPERATION_ENABLED:
-            word |= cia402.SW_FOLLOWS_TARGET
-            if self._configured and abs(self.x_ref - self.plant.x) > self.window:
-                word |= cia402.SW_FOLLOWING_ERROR
-        if self.plant.limited:
+        state, plant = self.state, self.plant
+        word = _STATUS_BASE[state]
+        if (
+            state == cia402.OPERATION_ENABLED
+            and self._configured
+            and abs(self.x_ref - plant.x) > self.window
+        ):
+            word |= cia402.SW_FOLLOWING_ERROR
+        if plant.limited:
             word |= cia402.SW_INTERNAL_LIMIT
         return word
 
@@ -261,7 +271,7 @@ class SimulatedDrive:
         force = round(plant.force / self._force_per_unit)
         status = (
             self.statusword(),
-            round(plant.x * cpu + self._rng.gauss(0.0, NOISE_COUNTS)),
+            round(plant.x * cpu + self._noise()),
             round(plant.v * cpu),
             max(-32768, min(32767, force)),
         )

@@ -12,7 +12,6 @@ blocks on SDO answers, :meth:`serving` polls from a helper thread instead.
 from __future__ import annotations
 
 import contextlib
-import random
 import threading
 import time
 from collections.abc import Iterator, Mapping, Sequence
@@ -23,7 +22,8 @@ from hardware.canbus.dictionary import NMT_COB_ID, SYNC_COB_ID
 from hardware.canbus.frame import Frame
 from hardware.canbus.settings import BusSettings, CanSettings
 from hardware.canbus.transport import open_bus
-from hardware.sim.drive import SimulatedDrive
+from hardware.sim.drive import NOISE_COUNTS, SimulatedDrive
+from hardware.sim.encoder_noise import EncoderNoise
 from hardware.sim.fault_injection import BusFaults, FaultInjector
 from hardware.sim.load_profile import LoadProfile
 from hardware.sim.polled_network import PolledNetwork
@@ -176,7 +176,7 @@ class SimulatedRobot:
         specs = actuators()
         if start_positions is None:
             start_positions = [(s.lower + s.upper) / 2 for s in specs]
-        rng = random.Random(seed)
+        noise = EncoderNoise(NOISE_COUNTS, seed)
         index = {spec.name: i for i, spec in enumerate(specs)}
         self.settings = settings
         self.buses: list[SimBus] = []
@@ -186,7 +186,7 @@ class SimulatedRobot:
             sim_bus.sync_overflow = settings.sync_counter_overflow or 240
             for name in bus_settings.drives:
                 i = index[name]
-                drive = SimulatedDrive(specs[i], i + 1, sim_bus, start_positions[i], rng)
+                drive = SimulatedDrive(specs[i], i + 1, sim_bus, start_positions[i], noise)
                 sim_bus.network.add_node(drive.node)
                 sim_bus.drives.append(drive)
                 self.drives.append(drive)

@@ -15,7 +15,7 @@ Units: m, m/s, N on linear axes; rad, rad/s, Nm on rotary ones; m in kg or kg m^
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from solver.model.limits import ActuatorSpec
 
@@ -44,6 +44,8 @@ class ServoAxis:
     gain_scale: float = 1.0  # fault injection: < 1 makes the drive lag
     force_scale: float = 1.0  # fault injection: < 1 saturates the drive early
     limited: bool = False
+    _key: tuple = field(default=(), init=False, repr=False, compare=False)
+    _gains: tuple = field(default=(), init=False, repr=False, compare=False)
 
     @classmethod
     def for_actuator(cls, spec: ActuatorSpec, x0: float) -> ServoAxis:
@@ -56,15 +58,11 @@ class ServoAxis:
     ) -> float:
         """Advance by ``period_s`` while the set-point ramps from ``x_from`` to ``x_to``
         (drive-side linear interpolation); returns the reference at the end."""
-        steps = max(1, math.ceil(period_s / MAX_STEP_S - 1e-9))
-        dt = period_s / steps
-        w = TWO_PI_BANDWIDTH * self.gain_scale
-        m = self.mass
-        kp, kd = m * w * w, 2.0 * DAMPING_RATIO * m * w
-        limit = self.force_limit * self.force_scale
-        v_max = self.velocity_limit
-        x_low, x_high = self.lower - END_STOP_MARGIN, self.upper + END_STOP_MARGIN
-        friction = FRICTION_PER_INERTIA * m
+        key = (period_s, self.gain_scale, self.force_scale)
+        if key != self._key:
+            self._gains = self._loop_constants(period_s)
+            self._key = key
+        steps, dt, kp, kd, limit, v_max, x_low, x_high, friction, m = self._gains
         ramp = x_to - x_from
         v_ref = ramp / period_s
         x, v = self.x, self.v
@@ -88,6 +86,25 @@ class ServoAxis:
                 x, v = x_high, 0.0
         self.x, self.v, self.force, self.limited = x, v, force, limited
         return x_to
+
+    def _loop_constants(self, period_s: float) -> tuple:
+        """Steps and step [s], K_p, K_d, force and velocity limits, end stops, friction and
+        inertia for ``period_s`` and the current fault scales (recomputed when they change)."""
+        steps = max(1, math.ceil(period_s / MAX_STEP_S - 1e-9))
+        w = TWO_PI_BANDWIDTH * self.gain_scale
+        m = self.mass
+        return (
+            steps,
+            period_s / steps,
+            m * w * w,
+            2.0 * DAMPING_RATIO * m * w,
+            self.force_limit * self.force_scale,
+            self.velocity_limit,
+            self.lower - END_STOP_MARGIN,
+            self.upper + END_STOP_MARGIN,
+            FRICTION_PER_INERTIA * m,
+            m,
+        )
 
     def hold(self) -> None:
         """Power off with the brake applied: the axis stands still, the brake takes any load."""
