@@ -69,6 +69,20 @@ class BringUpFailed(HardwareError):
         self.reason = reason
 
 
+class RecordingFailed(HardwareError):
+    """The BLF recording of ``path`` is incomplete: its writer process failed or stopped
+    early; ``recorded`` frames were handed to it, ``written`` reached the file (None: unknown)."""
+
+    def __init__(self, path: str, reason: str, recorded: int, written: int | None) -> None:
+        super().__init__(
+            f"recording {path}: {reason} ({recorded} frames recorded, {written} written)"
+        )
+        self.path = path
+        self.reason = reason
+        self.recorded = recorded
+        self.written = written
+
+
 class LinkFault(HardwareError):
     """A fault seen by a receiver on the bus (reported per cycle and counted, not raised)."""
 

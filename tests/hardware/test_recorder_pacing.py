@@ -2,13 +2,18 @@
 
 from __future__ import annotations
 
+import os
+import signal
 import time
 from pathlib import Path
 
 import can
+import pytest
 from can_rig import Rig
 
+from hardware.canbus.blf_writer import pack_chunk, unpack_chunks
 from hardware.canbus.recorder import _CHECK_CLOCK_EVERY, BlfRecorder
+from hardware.errors import RecordingFailed
 from hardware.pacing import CyclePacer
 
 
@@ -18,7 +23,7 @@ def test_blf_recording_reads_back_exactly(rig: Rig, tmp_path: Path) -> None:
     rig.exchange.recorder = recorder
     rig.cycle(50)
     rig.exchange.recorder = None
-    pending = list(recorder._pending)
+    pending = recorder.pending()
     assert recorder.close() == recorder.frames_recorded == len(pending) >= 50 * 46
     back = list(can.LogReader(str(path)))
     assert len(back) == len(pending)
@@ -31,9 +36,60 @@ def test_blf_recording_reads_back_exactly(rig: Rig, tmp_path: Path) -> None:
         assert abs(message.timestamp - timestamp) < 1e-5
 
 
-def test_the_recorder_writes_in_idle_time_within_its_limit(tmp_path: Path) -> None:
+def _frames(n: int) -> list[can.Message]:
+    return [
+        can.Message(
+            arbitration_id=0x181 + k % 20,
+            data=k.to_bytes(4, "little") * 4,
+            is_fd=True,
+            bitrate_switch=k % 2 == 0,
+        )
+        for k in range(n)
+    ]
+
+
+def test_the_loop_never_waits_for_the_writer_and_nothing_is_lost(tmp_path: Path) -> None:
+    """With the writer process stopped (SIGSTOP) the pipe fills; handing over 100k frames
+    still returns at once each time, and once the writer runs again close() writes all."""
+    path = tmp_path / "stalled.blf"
+    recorder = BlfRecorder(path)
+    os.kill(recorder._process.pid, signal.SIGSTOP)
+    try:
+        frames = _frames(100_000)
+        longest_s = 0.0
+        for k, message in enumerate(frames):
+            recorder.record(k % 6, message, k % 3 == 0, 1.0e9 + k * 1e-5)
+            if k % 50 == 49:
+                start = time.perf_counter()
+                assert recorder.write_pending(start + 1.0) == 50
+                longest_s = max(longest_s, time.perf_counter() - start)
+        assert recorder.frames_handed_over == 100_000
+        assert len(recorder._unsent) > 0  # the pipe is full: the rest waits in the loop
+    finally:
+        os.kill(recorder._process.pid, signal.SIGCONT)
+    assert longest_s < 0.05  # one non-blocking write (a blocking one would never return)
+    assert recorder.close() == 100_000
+    back = list(can.LogReader(str(path)))
+    assert [bytes(m.data) for m in back] == [bytes(m.data) for m in frames]
+    assert [m.channel for m in back[:12]] == [k % 6 for k in range(12)]
+    assert [m.is_rx for m in back[:6]] == [k % 3 == 0 for k in range(6)]
+
+
+def test_a_writer_that_died_is_reported_at_close(tmp_path: Path) -> None:
+    recorder = BlfRecorder(tmp_path / "killed.blf")
+    os.kill(recorder._process.pid, signal.SIGKILL)
+    recorder._process.wait(10.0)
+    for k, message in enumerate(_frames(2000)):
+        recorder.record(0, message, True, float(k))
+        recorder.write_pending()
+    with pytest.raises(RecordingFailed, match="2000 frames recorded, None written") as error:
+        recorder.close()
+    assert error.value.path == str(tmp_path / "killed.blf") and error.value.recorded == 2000
+
+
+def test_the_recorder_packs_in_idle_time_within_its_limit(tmp_path: Path) -> None:
     """The idle hook looks at the clock every _CHECK_CLOCK_EVERY frames and stops once its
-    time is up: with the time already up it writes one such chunk, with time left it writes
+    time is up: with the time already up it packs one such chunk, with time left it packs
     on (no wall-clock bound here: a loaded machine preempts any process for milliseconds;
     bench/can_cycle.py --record measures the loop with recording on)."""
     recorder = BlfRecorder(tmp_path / "idle.blf")
@@ -46,6 +102,21 @@ def test_the_recorder_writes_in_idle_time_within_its_limit(tmp_path: Path) -> No
     assert _CHECK_CLOCK_EVERY <= written < 100_000 - 2 * _CHECK_CLOCK_EVERY
     assert recorder.write_pending(None) == 100_000 - 2 * _CHECK_CLOCK_EVERY - written
     assert recorder.close() == 100_000
+
+
+def test_unpacking_keeps_an_incomplete_chunk_for_later() -> None:
+    first = [(12.5, 3, 0x2A1, bytes(range(12)), True, False, False, True)]
+    second = [(13.5, 4, 0x181, bytes(8), False, False, False, False)] * 3
+    stream = bytearray()
+    pack_chunk(stream, first)
+    pack_chunk(stream, second)
+    whole = bytes(stream)
+    partial = bytearray(whole[:-5])
+    assert list(unpack_chunks(partial)) == first
+    assert bytes(partial) == whole[len(whole) - len(partial) - 5 : -5]
+    partial += whole[-5:]
+    assert list(unpack_chunks(partial)) == second
+    assert partial == bytearray()
 
 
 def test_pacing_keeps_the_period_and_counts_misses() -> None:
