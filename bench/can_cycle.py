@@ -6,15 +6,23 @@ runs. A cycle is the supervisor's: send SYNC and the 20 commands, give the simul
 its turn (the drives decode, step their servo plants, answer), receive and check the 20
 status frames. Pacing: hardware.pacing (sleep then spin, SCHED_FIFO where permitted, GC
 paused in the loop and collected between runs). ``--record FILE`` adds one run at the
-highest rate that records the traffic to BLF in the idle time, and reads it back.
+highest rate that records the traffic to BLF (packed in the idle time, written by the
+recorder's writer process), and reads it back.
 
     python bench/can_cycle.py [--seconds 10] [--repeats 3] [--record /tmp/can.blf]
+
+Instruction counts (the machine is shared, wall time is noisy): ``--marked N`` runs N
+unpaced cycles at the top rate between two ``os.getppid()`` calls (with ``--record FILE``,
+recording and writing every frame), so that
+``valgrind --tool=callgrind --dump-before=getppid python bench/can_cycle.py --marked 300``
+writes the N cycles alone into the dump ``callgrind.out.<pid>.2`` (divide its total by N).
 """
 
 from __future__ import annotations
 
 import argparse
 import math
+import os
 import statistics
 import time
 from collections import Counter
@@ -61,6 +69,37 @@ def _run(
     return pacer.stats(), faults
 
 
+def _marked(
+    exchange: CyclicExchange,
+    robot: SimulatedRobot,
+    start: list[float],
+    rate_hz: float,
+    n: int,
+    recorder: BlfRecorder | None = None,
+) -> None:
+    """``n`` unpaced cycles of the bench's motion between two os.getppid() calls (callgrind's
+    dump markers); with a recorder, every frame recorded and written in the cycle."""
+    amplitude = [0.002 if s.unit == "m" else 0.02 for s in exchange.scalings]
+    forces = [0.0] * len(start)
+    positions = list(start)
+    exchange.recorder = recorder
+    now = time.monotonic()
+    for k in range(-100, n):  # 100 cycles to warm up, outside the markers
+        if k == 0:
+            os.getppid()
+        now += 1.0 / rate_hz
+        s = math.sin(math.pi * k / rate_hz)
+        for i in range(len(positions)):
+            positions[i] = start[i] + amplitude[i] * s
+        exchange.send(positions, forces, now)
+        robot.poll(now)
+        exchange.receive(now)
+        if recorder is not None:
+            recorder.write_pending()
+    os.getppid()
+    exchange.recorder = None
+
+
 def _recover(exchange: CyclicExchange, robot: SimulatedRobot, start: list[float]) -> None:
     """Back to OPERATION ENABLED through the cyclic controlword (after a stall tripped 0x6007)."""
     for controlword in (0x00, 0x80, 0x06, 0x07, 0x0F):
@@ -80,9 +119,13 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=3, help="runs per rate (default 3)")
     parser.add_argument("--rates", type=float, nargs="+", default=[250.0, 500.0, 1000.0])
     parser.add_argument("--record", metavar="FILE", help="one recorded run at the top rate")
+    parser.add_argument("--marked", type=int, default=0, help="unpaced cycles between markers")
     args = parser.parse_args()
-    print(f"{args.repeats} runs of {args.seconds:g} s per rate; medians over the runs\n")
-    print("  rate   period median    p99      max    missed   CPU    link faults   realtime")
+    if args.marked:
+        args.rates, args.repeats = [max(args.rates)], 0
+    if not args.marked:
+        print(f"{args.repeats} runs of {args.seconds:g} s per rate; medians over the runs\n")
+        print("  rate   period median    p99      max    missed   CPU    link faults   realtime")
     loads = {}
     for rate in args.rates:
         settings = CanSettings.default().with_rate(rate).with_channel_prefix(f"bench{rate:g}-")
@@ -94,6 +137,13 @@ def main() -> None:
             by_name = {r.name: r.position for r in reports}
             start = [by_name[n] for n in settings.drive_names]
             exchange = master.start_cyclic(time.monotonic())
+            if args.marked:
+                recorder = BlfRecorder(args.record) if args.record else None
+                _marked(exchange, robot, start, rate, args.marked, recorder)
+                if recorder is not None:
+                    recorder.close()
+                print(f"  {args.marked} cycles at {rate:g} Hz between the markers")
+                continue
             runs = []
             for _ in range(args.repeats):
                 _recover(exchange, robot, start)
@@ -133,6 +183,8 @@ def main() -> None:
         finally:
             master.close()
             robot.close()
+    if not loads:
+        return
     print("\n  bus load per bus (default layout, 6 x CAN FD 1 / 5 Mbit/s)")
     names = [b.bus.name for b in next(iter(loads.values()))]
     print("  rate  " + "".join(f"{n:>16}" for n in names))
