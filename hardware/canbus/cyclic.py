@@ -25,6 +25,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import can
+import numpy as np
 
 from hardware.canbus import cia402
 from hardware.canbus.codec import (
@@ -208,9 +209,14 @@ class CyclicExchange:
         """Start a cycle: SYNC and the command frames on every bus.
 
         positions: target positions [m, rad] and forces: feed-forward forces / torques
-        [N, Nm], both in :attr:`names` order. Raises :class:`ValueOutOfRange` (nothing sent)
-        if a value does not fit its field.
+        [N, Nm], both in :attr:`names` order (lists, or numpy arrays: taken as lists, since
+        arithmetic on numpy scalars made a send three times slower). Raises
+        :class:`ValueOutOfRange` (nothing sent) if a value does not fit its field.
         """
+        if isinstance(positions, np.ndarray):
+            positions = positions.tolist()
+        if isinstance(forces, np.ndarray):
+            forces = forces.tolist()
         cpu, fpu, commands = self._cpu, self._fpu, self._commands
         for i, (position, force) in enumerate(zip(positions, forces, strict=True)):
             try:
