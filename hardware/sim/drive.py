@@ -18,7 +18,7 @@ import can
 import canopen
 
 from hardware.canbus import cia402
-from hardware.canbus.codec import COMMAND_OBJECTS, STATUS_OBJECTS, PdoCodec
+from hardware.canbus.codec import COMMAND_OBJECTS, INT16_MAX, INT16_MIN, STATUS_OBJECTS, PdoCodec
 from hardware.canbus.dictionary import (
     ABORT_CONNECTION_OPTION,
     CONTROLWORD,
@@ -269,11 +269,15 @@ class SimulatedDrive:
     def _send_status(self) -> None:
         plant, cpu = self.plant, self._counts_per_unit
         force = round(plant.force / self._force_per_unit)
+        if force > INT16_MAX:  # saturated in the field, as a drive reports it
+            force = INT16_MAX
+        elif force < INT16_MIN:
+            force = INT16_MIN
         status = (
             self.statusword(),
             round(plant.x * cpu + self._noise()),
             round(plant.v * cpu),
-            max(-32768, min(32767, force)),
+            force,
         )
         faults, counters, send = self._frame_faults, self._tx_counters, self.bus.send_status
         for k, (codec, message) in enumerate(self._tx):
@@ -286,8 +290,9 @@ class SimulatedDrive:
 
     def _advance(self) -> None:
         plant, period = self.plant, self.period_s
-        load = self.load[min(self.load_index, len(self.load) - 1)]
-        self.load_index += 1
+        loads, k = self.load, self.load_index
+        load = loads[k] if k < len(loads) else loads[-1]
+        self.load_index = k + 1
         f_ff = self.command[2] * self._force_per_unit
         if self.state == cia402.OPERATION_ENABLED:
             if self.fresh_command:
