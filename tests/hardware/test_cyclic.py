@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import can
+import numpy as np
 import pytest
 from can_rig import Rig, faults_of
 
@@ -36,6 +37,20 @@ def test_out_of_range_command_sends_nothing(rig: Rig) -> None:
     with pytest.raises(ValueOutOfRange, match=r"spine_actuator_4\.target_position"):
         rig.exchange.send(positions, [0.0] * 20, rig.now)
     assert rig.exchange.cycle == cycle
+
+
+def test_numpy_set_points_are_sent_as_the_lists_are(rig: Rig) -> None:
+    """The supervisor sends numpy arrays: the drives latch the commands lists give, and a
+    value that does not fit is refused with the same message (a Python float in it)."""
+    positions = [x + 1e-4 * k for k, x in enumerate(rig.start)]
+    forces = [0.5 * k for k in range(20)]
+    rig.cycle(1, positions, forces)
+    from_lists = [list(rig.robot.drive(name).command) for name in rig.names]
+    rig.cycle(1, np.array(positions), np.array(forces))
+    assert [list(rig.robot.drive(name).command) for name in rig.names] == from_lists
+    positions[3] = float("inf")
+    with pytest.raises(ValueOutOfRange, match=r"spine_actuator_4\.target_position = inf m"):
+        rig.exchange.send(np.array(positions), np.array(forces), rig.now)
 
 
 def test_quick_stop_through_the_cyclic_controlword(rig: Rig) -> None:
