@@ -13,13 +13,20 @@ stops the writer (the last container) and prints ``written N`` or ``failed REASO
 from __future__ import annotations
 
 import os
-import pickle
-import struct
 import sys
-from collections.abc import Iterator
-from typing import BinaryIO
 
-import can
+# The writer's priority, applied before python-can loads: below the supervisor (-10) and the
+# API (-5, the stop path), beside the set-point builder; a late writer costs only memory.
+WRITER_NICE = 5
+if __name__ == "__main__":
+    os.setpriority(os.PRIO_PROCESS, 0, max(WRITER_NICE, os.getpriority(os.PRIO_PROCESS, 0)))
+
+import pickle  # noqa: E402
+import struct  # noqa: E402
+from collections.abc import Iterator  # noqa: E402
+from typing import BinaryIO  # noqa: E402
+
+import can  # noqa: E402
 
 LENGTH = struct.Struct("<I")  # bytes of the pickled chunk that follows
 READ_BYTES = 1 << 16

@@ -11,7 +11,7 @@ import can
 import pytest
 from can_rig import Rig
 
-from hardware.canbus.blf_writer import pack_chunk, unpack_chunks
+from hardware.canbus.blf_writer import WRITER_NICE, pack_chunk, unpack_chunks
 from hardware.canbus.recorder import _CHECK_CLOCK_EVERY, BlfRecorder
 from hardware.errors import RecordingFailed
 from hardware.pacing import CyclePacer
@@ -73,6 +73,15 @@ def test_the_loop_never_waits_for_the_writer_and_nothing_is_lost(tmp_path: Path)
     assert [bytes(m.data) for m in back] == [bytes(m.data) for m in frames]
     assert [m.channel for m in back[:12]] == [k % 6 for k in range(12)]
     assert [m.is_rx for m in back[:6]] == [k % 3 == 0 for k in range(6)]
+
+
+def test_the_writer_runs_below_the_api_and_the_supervisor(tmp_path: Path) -> None:
+    recorder = BlfRecorder(tmp_path / "nice.blf")
+    deadline = time.monotonic() + 20.0
+    while os.getpriority(os.PRIO_PROCESS, recorder._process.pid) < WRITER_NICE:
+        assert time.monotonic() < deadline, "the writer never lowered its priority"
+        time.sleep(0.01)
+    assert recorder.close() == 0
 
 
 def test_a_writer_that_died_is_reported_at_close(tmp_path: Path) -> None:
