@@ -9,7 +9,7 @@ does: running terms times the time step, phase-end and terminal terms once.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any, Literal
 
 import numpy as np
@@ -77,6 +77,31 @@ class CostWeights:
         """Weights of the wrench deviation [fx, fy, fz, mx, my, mz] of one contact."""
         f, m = self.contact_force, self.contact_moment
         return np.array([f, f, f, m, m, m])
+
+    def for_load(self, ratio: float) -> CostWeights:
+        """These weights for soles that carry ``ratio`` times the bare robot's weight.
+
+        The weights were tuned on the bare robot (ratio 1). The load-split residual (each
+        contact wrench against its static split) is a force and a moment, which grow with
+        the load like ``ratio``, while the CoM, posture, rest and foot residuals are
+        kinematic (m, rad, m/s): unscaled, a 110 kg wearer's load-split term weighed 10-13
+        times more against the rest terms than in the tuning, and fddp ended the heavy sit
+        still moving or did not converge (docs/wearer.md). Dividing the load-split weights
+        by ratio^2 keeps that trade-off where it was tuned. The torque weight is not scaled:
+        it is also the one cost on the controls themselves, and scaling it too left the 1.95 m,
+        110 kg sit at 108 iterations and its replay at 19.5 mm of CoM error (48 and 7.9 mm
+        without). Ratio 1 returns these weights.
+        """
+        if ratio <= 0.0:
+            raise ValueError(f"load ratio must be positive, got {ratio}")
+        if ratio == 1.0:
+            return self
+        share = 1.0 / ratio**2
+        return replace(
+            self,
+            contact_force=self.contact_force * share,
+            contact_moment=self.contact_moment * share,
+        )
 
 
 DEFAULT_WEIGHTS = CostWeights()

@@ -64,15 +64,33 @@ class Phase:
 
 @dataclass(frozen=True)
 class Problem:
-    """A motion as an OCP: x0, time step in [s], phases with targets, cost weights."""
+    """A motion as an OCP: x0, time step in [s], phases with targets, cost weights.
+
+    tuned_weights: the weights as tuned on the bare robot; ``weights``, which the backends
+    use, are those for this problem's load (:meth:`CostWeights.for_load`).
+    """
 
     kind: MotionKind
     exo: ExoModel
     params: Params
     x0: NDArray[np.float64]
     phases: tuple[Phase, ...]
-    weights: CostWeights = DEFAULT_WEIGHTS
+    tuned_weights: CostWeights = DEFAULT_WEIGHTS
     extra_targets: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def load_ratio(self) -> float:
+        """The weight the soles carry over the bare robot's: (1 - s) (m_robot + m_wearer) /
+        m_robot, s the body-weight support (1 for the bare robot without support)."""
+        total_kg = self.exo.total_mass_kg()
+        wearer = self.exo.wearer
+        robot_kg = total_kg - (wearer.body_mass_kg if wearer is not None else 0.0)
+        return (1.0 - float(self.params.body_weight_support)) * total_kg / robot_kg
+
+    @property
+    def weights(self) -> CostWeights:
+        """The cost weights of this problem: the tuned ones scaled for its load."""
+        return self.tuned_weights.for_load(self.load_ratio)
 
     @property
     def time_step_s(self) -> float:
@@ -142,7 +160,7 @@ def _single_phase(
         params,
         _state(exo, q0),
         (phase,),
-        weights=SINGLE_PHASE_WEIGHTS,
+        tuned_weights=SINGLE_PHASE_WEIGHTS,
         extra_targets=extra,
     )
 
