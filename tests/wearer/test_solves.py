@@ -1,22 +1,29 @@
-"""The solvers agree with the feasibility answer: a small sample solved (marked slow).
+"""The feasibility answer and the solver agree: a property test on a small seeded sample.
 
-At its least support a motion solves and passes validation, Table I in actuator space and
-the MuJoCo replay (with the wearer's masses and the harness) included: fddp for the sample
-(cheap). The casadi backend's zero-violation property is measured by
-bench/actuator_violations.py, not here: one casadi walk with the actuator rows did not end
-within 40 min on a loaded 2-core machine (a heavy sit took 185 s), beyond the suite's time.
-(Below the least support the analysis is conservative: at 0.15
-under it fddp still planned the one-step walk without a Table I excess, docs/wearer.md.)
+For a sampled wearer (stature 1.50-1.95 m, body mass 45-110 kg: the grid's span) and
+motion, at the least body-weight support of :mod:`solver.feasibility` the fddp solve has
+no Table I excess in actuator space (the validation's four actuator checks: forces by the
+full hybrid model's actuation-space inverse dynamics with the harness, strokes, speeds,
+resolved knots), and one support step less is refused with an ``Infeasible`` naming the
+actuator that binds. fddp on the coarse motions of ``wearer_grid.COARSE`` (dt 0.05 s, a
+one-step walk) keeps the sample within about a minute; the casadi backend's zero share is
+measured over the grid by bench/actuator_violations.py (one casadi walk takes minutes).
+The analysis is conservative, not tight (docs/wearer.md, "Left open"), so the property
+checks the solver at the least support, not that it fails below it.
 """
 
 from __future__ import annotations
 
 import pytest
+from hypothesis import Phase, given, settings
+from hypothesis import strategies as st
 from wearer_grid import problem_of, with_support
 
+from solver.errors import Infeasible, InsufficientSupport
 from solver.feasibility import analyse_problem, require_feasible
+from solver.feasibility.analysis import SUPPORT_STEP
+from solver.model import actuators
 from solver.ocp import solve
-from solver.ocp.problem import Problem
 from solver.trajectory import Trajectory
 
 pytestmark = pytest.mark.slow
@@ -27,42 +34,49 @@ TABLE_I = (
     "actuator_velocity_violation",
     "actuator_unresolved_knots",
 )
+# Statures every 5 cm and masses every 5 kg over the grid's span: a sampled wearer is one a
+# clinic registers, and repeated draws share their built model (wearer_grid's caches).
+STATURES_M = st.sampled_from([round(1.50 + 0.05 * i, 2) for i in range(10)])
+MASSES_KG = st.sampled_from([45.0 + 5.0 * i for i in range(14)])
+# derandomize: the same sample on every run (a seeded sample, not a fresh one per CI run);
+# no shrinking, which would re-solve for minutes after a failure.
+SAMPLE = settings(deadline=None, derandomize=True, phases=(Phase.explicit, Phase.generate))
 
 
-def _least(problem: Problem) -> float:
+def _agree(height_m: float, mass_kg: float, kind: str) -> Trajectory:
+    """The property for one wearer and motion (see the module docstring); the solve."""
+    problem = problem_of(height_m, mass_kg, kind, coarse=True)
     least = analyse_problem(problem).min_body_weight_support
-    assert least is not None
-    return least
-
-
-def _failed(trajectory: Trajectory) -> list[str]:
+    assert least is not None, f"{kind} for {height_m} m, {mass_kg} kg out of reach"
+    at_least = analyse_problem(with_support(problem, least))
+    assert at_least.feasible
+    if least > 0.0:
+        name = at_least.limiting.split(" ")[0]
+        assert name in {spec.name for spec in actuators()}, at_least.limiting
+        with pytest.raises(InsufficientSupport) as refused:
+            require_feasible(with_support(problem, round(least - SUPPORT_STEP, 2)))
+        assert isinstance(refused.value, Infeasible)
+        assert refused.value.limit == at_least.limiting and name in str(refused.value)
+        assert refused.value.required == least
+    trajectory = solve(with_support(problem, least), "fddp")
     checks = trajectory.validation["checks"]
-    return sorted(name for name, item in checks.items() if not item["passed"])
+    excess = {name: checks[name] for name in TABLE_I if not checks[name]["passed"]}
+    assert excess == {}, f"{kind}, {height_m} m, {mass_kg} kg at {least}: {excess}"
+    return trajectory
 
 
-@pytest.fixture(scope="module")
-def light_walk() -> tuple[Problem, Trajectory]:
-    """One step of a 1.50 m, 45 kg wearer at the least support, solved by fddp."""
-    bare = problem_of(1.50, 45.0, "walk", coarse=True)
-    problem = with_support(bare, _least(bare))
-    require_feasible(problem)
-    return problem, solve(problem, "fddp")
+@settings(SAMPLE, max_examples=3)
+@given(height_m=STATURES_M, mass_kg=MASSES_KG, kind=st.sampled_from(["sit", "stand"]))
+def test_sit_and_stand_solve_within_table_i_at_the_least_support(
+    height_m: float, mass_kg: float, kind: str
+) -> None:
+    _agree(height_m, mass_kg, kind)
 
 
-def test_a_walk_needs_support_even_for_the_lightest_wearer(light_walk) -> None:
-    problem, _ = light_walk
-    assert problem.params.body_weight_support >= 0.15
-
-
-def test_fddp_solves_at_the_least_support(light_walk) -> None:
-    _, trajectory = light_walk
-    assert _failed(trajectory) == [], trajectory.validation["checks"]
-
-
-def test_sit_solves_for_the_heaviest_wearer_at_its_least_support() -> None:
-    bare = problem_of(1.95, 110.0, "sit")
-    least = _least(bare)
-    assert least > 0.0  # 110 kg on the spine's Stewart actuators needs the trunk vest
-    trajectory = solve(with_support(bare, least), "fddp")
+@settings(SAMPLE, max_examples=1)
+@given(height_m=STATURES_M, mass_kg=MASSES_KG)
+def test_a_walk_solves_within_table_i_at_the_least_support(height_m: float, mass_kg: float) -> None:
+    trajectory = _agree(height_m, mass_kg, "walk")
+    # The whole validation too (the MuJoCo replay with the wearer and the harness included).
     checks = trajectory.validation["checks"]
-    assert all(checks[name]["passed"] for name in TABLE_I), {n: checks[n] for n in TABLE_I}
+    assert [name for name, item in checks.items() if not item["passed"]] == [], checks
