@@ -1,5 +1,6 @@
-"""Through the real service: a walk with too little support is refused with a 422 that
-names ``body_weight_support`` and the binding actuator; with the least support it queues."""
+"""Through the real service, a walk for a 1.75 m, 70 kg patient: with too little support it
+is refused with a 422 that names ``body_weight_support`` and the binding actuator; with the
+least support (a motion parameter) a real worker plans it and its validation passes."""
 
 from __future__ import annotations
 
@@ -7,51 +8,85 @@ import sys
 from collections.abc import Iterator
 from pathlib import Path
 
-import httpx
 import pytest
 
 sys.path.insert(0, str(Path(__file__).parents[1] / "server"))  # the service test harness
-from service_harness import prepare_service
+from service_flow import wait_for_job
+from service_harness import Service, prepare_service
 
-from server.settings import DEFAULT_PARAMS_CHECKER
+from server.settings import DEFAULT_JOB_RUNNER, DEFAULT_PARAMS_CHECKER
 from solver.feasibility import analyse_motion
 from solver.model import Wearer, build_model
 from solver.ocp import parse_params
+from solver.trajectory import from_bytes
 
 pytestmark = pytest.mark.slow
 
+HEIGHT_M, MASS_KG = 1.75, 70.0
+# fddp plans this walk in about 8 s; the worker also builds the hybrid model and validates
+# (actuator-space inverse dynamics, the MuJoCo replay): minutes on a loaded 2-core host.
+PLAN_TIMEOUT_S = 900
+
 
 @pytest.fixture(scope="module")
-def therapist(tmp_path_factory: pytest.TempPathFactory) -> Iterator[httpx.Client]:
-    """A running API server whose parameter check is the solver's, logged in as a therapist."""
-    service = prepare_service(
-        tmp_path_factory.mktemp("wearer-service"), params_checker=DEFAULT_PARAMS_CHECKER
+def service(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Service]:
+    """A running API server with the solver's parameter check and one worker running the
+    solver (``solver.jobs:run_motion``)."""
+    svc = prepare_service(
+        tmp_path_factory.mktemp("wearer-service"),
+        params_checker=DEFAULT_PARAMS_CHECKER,
+        job_runner=DEFAULT_JOB_RUNNER,
+        lease_s="30",
     )
-    service.start_server()
-    with service.login("ther_a") as client:
-        yield client
-    service.stop()
+    svc.start_server()
+    svc.start_worker("wearer-worker")
+    yield svc
+    svc.stop()
 
 
-def test_an_unsupported_walk_is_refused_naming_the_parameter_and_the_actuator(
-    therapist: httpx.Client,
-) -> None:
-    created = therapist.post(
-        "/patients", json={"code": "BWS-1", "height_m": 1.70, "body_mass_kg": 70}
-    )
-    assert created.status_code == 201, created.text
-    patient_id = created.json()["id"]
-    least = analyse_motion(
-        build_model(Wearer(1.70, 70.0)), parse_params("walk", {})
-    ).min_body_weight_support
-    assert least is not None and least > 0.0
-    body = {"patient_id": patient_id, "type": "walk", "params": {"body_weight_support": 0.1}}
-    refused = therapist.post("/motions", json=body, timeout=120)
-    assert refused.status_code == 422, refused.text
-    [error] = refused.json()["detail"]
-    assert error["loc"] == ["body", "params", "body_weight_support"]
-    assert "knee_actuator force 662 N (Table I)" in error["msg"]
-    assert f"at least {least:.2f}" in error["msg"]
-    body["params"] = {"body_weight_support": least}
-    accepted = therapist.post("/motions", json=body, timeout=120)
-    assert accepted.status_code == 201, accepted.text
+def _least_support() -> float:
+    answer = analyse_motion(build_model(Wearer(HEIGHT_M, MASS_KG)), parse_params("walk", {}))
+    assert answer.min_body_weight_support is not None
+    return answer.min_body_weight_support
+
+
+def test_a_walk_is_refused_below_the_least_support_and_planned_with_it(service: Service) -> None:
+    least = _least_support()
+    assert least > 0.3  # docs/wearer.md: 0.38, the stance knee actuator
+    with service.login("ther_a") as therapist:
+        created = therapist.post(
+            "/patients", json={"code": "BWS-1", "height_m": HEIGHT_M, "body_mass_kg": MASS_KG}
+        )
+        assert created.status_code == 201, created.text
+        patient_id = created.json()["id"]
+        body = {
+            "patient_id": patient_id,
+            "type": "walk",
+            "params": {"backend": "fddp", "body_weight_support": 0.1},
+        }
+        refused = therapist.post("/motions", json=body, timeout=120)
+        assert refused.status_code == 422, refused.text
+        [error] = refused.json()["detail"]
+        assert error["loc"] == ["body", "params", "body_weight_support"]
+        assert "knee_actuator force 662 N (Table I)" in error["msg"]
+        assert f"at least {least:.2f}" in error["msg"]
+
+        body["params"] = {"backend": "fddp", "body_weight_support": least}
+        accepted = therapist.post("/motions", json=body, timeout=120)
+        assert accepted.status_code == 201, accepted.text
+        job = wait_for_job(therapist, accepted.json()["job_id"], PLAN_TIMEOUT_S)
+        assert job["state"] == "succeeded", job
+        trajectory = therapist.get(f"/trajectories/{job['trajectory_id']}").raise_for_status()
+        trajectory = trajectory.json()
+        assert trajectory["patient_id"] == patient_id
+        assert trajectory["summary"]["backend"] == "fddp" and trajectory["summary"]["converged"]
+        failed = [n for n, c in trajectory["validation"]["checks"].items() if not c["passed"]]
+        assert trajectory["validation_passed"] and failed == [], failed
+        checks = trajectory["validation"]["checks"]
+        assert checks["actuator_force_violation"]["value"] == 0.0
+        assert checks["replay_fell"]["value"] == 0.0
+        file = therapist.get(f"/trajectories/{trajectory['id']}/file").raise_for_status()
+    planned = from_bytes(file.content)
+    assert planned.kind == "walk" and planned.params["body_weight_support"] == least
+    # Planned with the patient in the robot: the model of a 1.75 m, 70 kg wearer.
+    assert planned.model_identity == build_model(Wearer(HEIGHT_M, MASS_KG)).identity
