@@ -11,8 +11,10 @@ as hard rows (:mod:`solver.ocp.casadi_actuators`), so its share must be zero. A 
 failed counts as a violation of its backend.
 
     python bench/actuator_violations.py [--out build/wearer_grid.jsonl]   # runs what is missing
+    python bench/actuator_violations.py --table build/wearer_grid.jsonl   # the rows there only
 
-Rows already in ``--out`` (the file ``bench/wearer_grid.py`` writes) are reused.
+Rows already in ``--out`` (the file ``bench/wearer_grid.py`` writes) are reused; with
+``--table`` nothing is solved and the shares are those of the rows in the file.
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ from __future__ import annotations
 import argparse
 import json
 from pathlib import Path
+from typing import Any
 
 from wearer_grid import MOTIONS, WEARERS, read_rows, solve_row
 
@@ -28,7 +31,11 @@ def main() -> None:
     """Solve what is missing and print the shares per backend."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=Path("build/wearer_grid.jsonl"))
+    parser.add_argument("--table", type=Path, default=None, help="only this file's shares")
     args = parser.parse_args()
+    if args.table is not None:
+        print_shares(read_rows(args.table))
+        return
     args.out.parent.mkdir(parents=True, exist_ok=True)
     rows = read_rows(args.out)
     done = {(r["height_m"], r["mass_kg"], r["motion"], r["backend"]) for r in rows}
@@ -40,6 +47,11 @@ def main() -> None:
                     with args.out.open("a") as stream:
                         stream.write(json.dumps(row) + "\n")
                     rows.append(row)
+    print_shares(rows)
+
+
+def print_shares(rows: list[dict[str, Any]]) -> None:
+    """Per backend: solutions, those violating Table I, their share and the worst excess."""
     print("| backend | solutions | violating Table I | share | worst force excess [N or Nm] |")
     print("|---|---|---|---|---|")
     for backend in ("fddp", "casadi"):
