@@ -23,9 +23,10 @@ from solver.trajectory import from_bytes
 pytestmark = pytest.mark.slow
 
 HEIGHT_M, MASS_KG = 1.75, 70.0
-# fddp plans this walk in about 8 s; the worker also builds the hybrid model and validates
-# (actuator-space inverse dynamics, the MuJoCo replay): minutes on a loaded 2-core host.
-PLAN_TIMEOUT_S = 900
+# fddp plans this walk in 130 iterations (about 15 s on a quiet 2-core host); the worker
+# also builds the hybrid model and validates (actuator-space inverse dynamics, the MuJoCo
+# replay). At load average 15 the solve alone was still running after 900 s.
+PLAN_TIMEOUT_S = 1800
 
 
 @pytest.fixture(scope="module")
