@@ -84,13 +84,14 @@ class CostWeights:
         The weights were tuned on the bare robot (ratio 1). The load-split residual (each
         contact wrench against its static split) is a force and a moment, which grow with
         the load like ``ratio``, while the CoM, posture, rest and foot residuals are
-        kinematic (m, rad, m/s): unscaled, a 110 kg wearer's load-split term weighed 10-13
-        times more against the rest terms than in the tuning, and fddp ended the heavy sit
-        still moving or did not converge (docs/wearer.md). Dividing the load-split weights
-        by ratio^2 keeps that trade-off where it was tuned. The torque weight is not scaled:
-        it is also the one cost on the controls themselves, and scaling it too left the 1.95 m,
-        110 kg sit at 108 iterations and its replay at 19.5 mm of CoM error (48 and 7.9 mm
-        without). Ratio 1 returns these weights.
+        kinematic (m, rad, m/s): unscaled, a 110 kg wearer's load-split term weighed ratio^2
+        = 3.8 (walk) to 13 (sit) times more against the rest terms than in the tuning, and
+        fddp diverged in the walk and did not converge in the sit (docs/wearer.md).
+        Dividing the load-split weights by ratio^2 keeps that trade-off where it was tuned.
+        The torque weight is not scaled: it is also the one cost on the controls
+        themselves, and scaling it too left the 1.95 m, 110 kg sit at 108 iterations and
+        its replay at 19.5 mm of CoM error (48 and 7.9 mm without). Ratio 1 returns these
+        weights.
         """
         if ratio <= 0.0:
             raise ValueError(f"load ratio must be positive, got {ratio}")
