@@ -5,7 +5,18 @@ FROM python:3.11-slim-bookworm
 ENV PYTHONDONTWRITEBYTECODE=1 \
     PYTHONUNBUFFERED=1 \
     PIP_NO_CACHE_DIR=1 \
-    PIP_DISABLE_PIP_VERSION_CHECK=1
+    PIP_DISABLE_PIP_VERSION_CHECK=1 \
+    XDG_CACHE_HOME=/data/cache
+
+# A C compiler: the hybrid model's real-time cycle and the CAN layer's CRC are compiled at
+# first use (solver/native/library.py; the Python headers come with this image) into
+# $XDG_CACHE_HOME, on the data volume that the unprivileged user owns. Versions
+# are not pinned: the base image's tag fixes the Debian release, whose security updates
+# replace exact package versions.
+# hadolint ignore=DL3008
+RUN apt-get update \
+    && apt-get install -y --no-install-recommends gcc libc6-dev \
+    && rm -rf /var/lib/apt/lists/*
 
 RUN groupadd --system --gid 10001 exo \
     && useradd --system --uid 10001 --gid exo --home-dir /srv/exo exo

@@ -3,7 +3,7 @@
 The pure-Python table loop (``integrity.crc8``, the reference) costs 6.4k instructions for a
 13-byte status and a cycle runs 80 of them (each side checks what the other encoded); a
 ctypes call alone costs 1-2 us, as much as the loop, so the C is an extension module called
-with METH_FASTCALL (about 0.1 us a frame). It is compiled at first use by ``native.library``
+with METH_FASTCALL (about 0.1 us a frame). It is compiled at first use by ``solver.native.library``
 (the mechanism of the hybrid model's cycle: cached under ``cache_dir("canbus")``, keyed by
 the source, compiler, flags and the Python ABI, verified by its sha256 sidecar, rebuilt when
 missing or rejected) and imported from that file.
@@ -24,8 +24,8 @@ from importlib.resources import files
 from pathlib import Path
 from types import ModuleType
 
-from native import library
 from solver.cache import cache_dir
+from solver.native import library
 
 MODULE_NAME = "exo_crc8"  # PyInit_exo_crc8 in crc8.c
 SOURCE_FILE = "crc8.c"

@@ -15,9 +15,9 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from native import library
-from native.library import CC_FLAGS, verified
 from solver.hybrid.errors import CompilationError
+from solver.native import library
+from solver.native.library import CC_FLAGS, verified
 
 SOURCE_NAME = "hybrid.c"
 __all__ = [

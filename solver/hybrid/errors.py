@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-import native.errors
+import solver.native.errors
 
 
 class HybridModelError(Exception):
@@ -70,7 +70,7 @@ class UnknownFrame(HybridModelError):
         super().__init__(f"no frame {frame!r} in the spanning-tree model")
 
 
-class CompilationError(HybridModelError, native.errors.CompilationError):
+class CompilationError(HybridModelError, solver.native.errors.CompilationError):
     """The C code generated for the real-time functions could not be compiled (or loaded)."""
 
     def __init__(self, command: str, stderr: str, what: str = "the hybrid model"):

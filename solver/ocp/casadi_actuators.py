@@ -35,6 +35,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from solver.errors import SolverFailed
 from solver.hybrid import HybridModelError, shared_kinematic_model
 from solver.model import ExoModel, actuators
 
@@ -58,13 +59,19 @@ def limits() -> tuple[NDArray, NDArray, NDArray, NDArray]:
 def linearisation(exo: ExoModel, q0: NDArray, q1: NDArray) -> NDArray[np.float64]:
     """Parameters of one interval: act(y_1), G_a(y_1), G_a(y_0)^-T, flattened column-major.
 
-    A warm start slightly past a stroke is linearised there (the rows pull it back); raises
-    HybridModelError when the loops cannot be closed at all.
+    A warm start slightly past a stroke is linearised there (the rows pull it back); one the
+    full hybrid model refuses (a joint outside its Table II range, loops that cannot close)
+    raises SolverFailed naming it: there is nothing to linearise about.
     """
     hybrid = shared_kinematic_model(exo)
     y0, y1 = np.asarray(q0[7:], dtype=float), np.asarray(q1[7:], dtype=float)
-    position, jacobian1 = hybrid.actuator_map(y1)
-    force_map = np.linalg.inv(hybrid.actuator_map(y0)[1]).T
+    try:
+        position, jacobian1 = hybrid.actuator_map(y1)
+        force_map = np.linalg.inv(hybrid.actuator_map(y0)[1]).T
+    except HybridModelError as error:
+        raise SolverFailed(
+            "casadi", f"its warm start leaves the full hybrid model's reach: {error}"
+        ) from error
     return np.concatenate([position, jacobian1.ravel(order="F"), force_map.ravel(order="F")])
 
 

@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 from hardware.canbus import crc8_c
 from hardware.canbus.crc8_c import native_crc
 from hardware.canbus.integrity import crc8, crc8_start
-from native.library import verified
+from solver.native.library import verified
 
 NATIVE = native_crc()
 

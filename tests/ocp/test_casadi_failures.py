@@ -8,7 +8,9 @@ import pytest
 from solved import problem, solved
 
 from solver.errors import JobCancelled, SolverFailed
+from solver.model import independent_joint_names, joint_range
 from solver.ocp import casadi_backend
+from solver.ocp.casadi_actuators import linearisation
 from solver.ocp.casadi_violations import HARD_TOLERANCE, check_hard_constraints
 from solver.ocp.casadi_warm_start import WARM_START_SHARE
 
@@ -48,3 +50,15 @@ def test_warm_start_reports_progress_and_cancel_stops_before_the_transcription(m
         )
     assert progress and progress[0].iteration == 1
     assert 0.0 < progress[0].fraction <= WARM_START_SHARE
+
+
+def test_a_warm_start_the_hybrid_model_refuses_is_a_solver_failure_naming_the_joint() -> None:
+    """fddp's 1.95 m / 110 kg stand once ended with right_ankle_yaw at -0.365 rad, outside
+    Table II: the actuator rows cannot be linearised there, and the solve must end as a
+    SolverFailed (a failed job, a bench row), not as the hybrid model's own error."""
+    sit = problem("sit")
+    q = sit.x0[: sit.exo.model.nq].copy()
+    joint = independent_joint_names().index("right_ankle_yaw")
+    q[7 + joint] = joint_range("right_ankle_yaw").lower - 0.2
+    with pytest.raises(SolverFailed, match=r"casadi solver failed: .*right_ankle_yaw"):
+        linearisation(sit.exo, q, q)

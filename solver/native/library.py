@@ -20,7 +20,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import TypeVar
 
-from native.errors import CompilationError
+from solver.native.errors import CompilationError
 
 CC_FLAGS = ("-O2", "-fPIC", "-shared")
 Loaded = TypeVar("Loaded")
