@@ -280,7 +280,11 @@ def _knee_lag_m(logs: dict[str, Any]) -> float:
 
 # The patient's walk needs body-weight support: `exo feasibility walk --wearer-height 1.6
 # --wearer-mass 50` gives at least 0.24 (the stance knee actuator's Table I force).
-WALK = {"start": "measured", "body_weight_support": 0.3}
+# 0.4 of support, above the least 0.24: at 0.3 the walk planned with the load-scaled weights
+# puts right_ankle_motor_3 at 79 % of its 28 Nm (0.4: 69 %), and the simulated robot, which
+# carries 1.1 x the planned load, saturated it mid-walk (internal limit active, category-2
+# stop). The supervisor stopping such a run is right; this test is about the chain.
+WALK = {"start": "measured", "body_weight_support": 0.4}
 
 
 def _after_two_steps_s() -> float:
