@@ -20,6 +20,11 @@ from server.settings import Settings
 
 TxKind = Literal["read", "write", "durable"]
 TX_OPTION = "exo_tx"
+# Connections per process: more than the API's thread pool (anyio's 40 threads) can hold at
+# once, so that a read on the event loop (deps.get_auth_session, the async routes) never
+# waits for a connection, which would stall every request, a stop among them.
+POOL_SIZE = 10
+POOL_OVERFLOW = 40
 
 
 def make_engine(settings: Settings) -> Engine:
@@ -27,7 +32,7 @@ def make_engine(settings: Settings) -> Engine:
     url = make_url(settings.resolved_database_url)
     if url.get_backend_name() == "sqlite":
         return _make_sqlite_engine(settings, url.database)
-    return create_engine(url, pool_pre_ping=True, pool_size=5, max_overflow=10)
+    return create_engine(url, pool_pre_ping=True, pool_size=POOL_SIZE, max_overflow=POOL_OVERFLOW)
 
 
 def _make_sqlite_engine(settings: Settings, database: str | None) -> Engine:
@@ -37,6 +42,8 @@ def _make_sqlite_engine(settings: Settings, database: str | None) -> Engine:
     engine = create_engine(
         f"sqlite:///{database}",
         connect_args={"timeout": settings.sqlite_busy_timeout_ms / 1000.0},
+        pool_size=POOL_SIZE,
+        max_overflow=POOL_OVERFLOW,
     )
     busy_timeout_ms = settings.sqlite_busy_timeout_ms
 

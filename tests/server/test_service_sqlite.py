@@ -154,3 +154,14 @@ def test_writers_of_one_process_queue_on_its_lock_not_on_sqlite(tmp_path: Path) 
     finally:
         thread.join(5)
         database.dispose()
+
+
+def test_the_pool_outnumbers_the_thread_pool(db: Database) -> None:
+    """Reads on the event loop must never wait for a connection: every thread of the API's
+    pool may hold one at once, and one more must be left for the loop."""
+    import anyio.to_thread
+
+    async def tokens() -> float:
+        return anyio.to_thread.current_default_thread_limiter().total_tokens
+
+    assert db.engine.pool.size() + db.engine.pool._max_overflow > anyio.run(tokens)
