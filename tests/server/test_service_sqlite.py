@@ -13,6 +13,7 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
+from fresh_loop import run_in_fresh_loop
 from service_harness import HERE
 from sqlalchemy import func, select, text
 
@@ -164,4 +165,5 @@ def test_the_pool_outnumbers_the_thread_pool(db: Database) -> None:
     async def tokens() -> float:
         return anyio.to_thread.current_default_thread_limiter().total_tokens
 
-    assert db.engine.pool.size() + db.engine.pool._max_overflow > anyio.run(tokens)
+    limit = run_in_fresh_loop(tokens())
+    assert db.engine.pool.size() + db.engine.pool._max_overflow > limit

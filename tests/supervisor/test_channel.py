@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import asyncio
-import concurrent.futures
 import itertools
 import socket
 import stat
@@ -12,6 +10,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+from fresh_loop import run_in_fresh_loop
 
 from server.supervisor.channel import (
     ChannelClient,
@@ -50,13 +49,6 @@ def test_commands_answer_results_and_refusals(served) -> None:
     assert client.call("echo", still="serving") == {"still": "serving"}
 
 
-def _run(coroutine: Any) -> Any:
-    """``asyncio.run`` in a thread of its own (a browser test may have left this thread an
-    event loop of Playwright's)."""
-    with concurrent.futures.ThreadPoolExecutor(1) as pool:
-        return pool.submit(asyncio.run, coroutine).result(10)
-
-
 def test_the_event_loop_call_answers_as_the_threaded_one(served) -> None:
     """The stop routes' path (``call_async``): same results, refusals and errors."""
     _, client = served
@@ -67,19 +59,23 @@ def test_the_event_loop_call_answers_as_the_threaded_one(served) -> None:
             await client.call_async("refuse")
         return [first, refused.value.code, refused.value.details]
 
-    assert _run(calls()) == [{"a": 1, "b": [2.5, "x"]}, "not_armed", {"state": "inactive"}]
+    assert run_in_fresh_loop(calls()) == [
+        {"a": 1, "b": [2.5, "x"]},
+        "not_armed",
+        {"state": "inactive"},
+    ]
 
 
 def test_the_event_loop_call_names_a_missing_or_silent_supervisor(tmp_path: Path) -> None:
     missing = ChannelClient(socket_path(tmp_path), timeout_s=0.5)
     with pytest.raises(SupervisorUnavailable, match=r"not reachable at .*supervisor\.sock"):
-        _run(missing.call_async("stop"))
+        run_in_fresh_loop(missing.call_async("stop"))
     silent = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)  # accepts, never answers
     silent.bind(str(socket_path(tmp_path)))
     silent.listen()
     try:
         with pytest.raises(SupervisorUnavailable, match="no answer in time"):
-            _run(missing.call_async("stop", timeout_s=0.2))
+            run_in_fresh_loop(missing.call_async("stop", timeout_s=0.2))
     finally:
         silent.close()
 
