@@ -23,11 +23,11 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import pinocchio as pin
 
 from solver.jobs import DEFAULT_CASADI_CACHE_DIR
 from solver.model import ExoModel, build_model
 from solver.ocp import build_problem, parse_params, solve
+from solver.ocp.validation.balance_checks import cop_m, local_wrenches, lowest_sole_corner_m
 from solver.trajectory import Trajectory, load, save
 
 EDGE_DISTANCE_M = 0.01
@@ -45,25 +45,22 @@ BACKENDS = ("fddp", "casadi")
 
 
 def contact_figures(exo: ExoModel, traj: Trajectory) -> dict[str, float]:
-    """CoP-near-edge share, minimum CoP margin [m], peak friction ratio, min loaded fz [N]."""
+    """CoP-near-edge share, minimum CoP margin [m], peak friction ratio, min loaded fz [N]
+    (the validation's sole-frame wrenches and CoP)."""
     dims = exo.description.dimensions
     half = np.array([dims.sole_length_m / 2, dims.sole_width_m / 2])
-    model, data = exo.model, exo.model.createData()
+    local = local_wrenches(exo, traj)
     margins, ratios, loads = [], [], []
     for k in range(traj.knots):
-        pin.framesForwardKinematics(model, data, traj.q[k])
-        for i, name in enumerate(traj.sole_frames):
+        for i in range(len(traj.sole_frames)):
             if not traj.in_contact[k, i]:
                 continue
-            rotation = data.oMf[exo.frame_id(name)].rotation
-            force = rotation.T @ traj.contact_wrench[k, i, :3]
-            moment = rotation.T @ traj.contact_wrench[k, i, 3:]
-            loads.append(force[2])
-            if force[2] < LOADED_N:
+            wrench = local[k, i]
+            loads.append(wrench[2])
+            if wrench[2] < LOADED_N:
                 continue
-            ratios.append(np.hypot(force[0], force[1]) / force[2])
-            cop = np.array([-moment[1], moment[0]]) / force[2]
-            margins.append(float((half - np.abs(cop)).min()))
+            ratios.append(np.hypot(wrench[0], wrench[1]) / wrench[2])
+            margins.append(float((half - np.abs(cop_m(wrench))).min()))
     margins_a = np.array(margins)
     return {
         "cop_near_edge_share": float(np.mean(margins_a < EDGE_DISTANCE_M)),
@@ -71,24 +68,6 @@ def contact_figures(exo: ExoModel, traj: Trajectory) -> dict[str, float]:
         "max_friction_ratio": float(max(ratios)),
         "min_loaded_normal_force_N": float(min(loads)),
     }
-
-
-def lowest_sole_corner_m(exo: ExoModel, traj: Trajectory) -> float:
-    """Lowest z [m] of any sole-plate corner over all nodes (negative: below the floor)."""
-    dims = exo.description.dimensions
-    hx, hy = dims.sole_length_m / 2, dims.sole_width_m / 2
-    corners = np.array([[hx, hy, 0.0], [-hx, hy, 0.0], [-hx, -hy, 0.0], [hx, -hy, 0.0]])
-    model, data = exo.model, exo.model.createData()
-    lowest = np.inf
-    for q in traj.q:
-        pin.framesForwardKinematics(model, data, q)
-        for name in traj.sole_frames:
-            placement = data.oMf[exo.frame_id(name)]
-            lowest = min(
-                lowest,
-                float((corners @ placement.rotation.T)[:, 2].min() + placement.translation[2]),
-            )
-    return lowest
 
 
 def smoothness_figures(traj: Trajectory) -> dict[str, dict[str, float]]:
