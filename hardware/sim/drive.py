@@ -101,6 +101,7 @@ class SimulatedDrive:
         self.last_life_s: float | None = None
         self.load: list[float] = [0.0]
         self.load_index = 0
+        self.next_load: list[float] | None = None  # taken up with the next command frame
         self._configured = False
         self._rx: dict[int, PdoCodec] = {}
         self._rx_counters: dict[int, int | None] = {}
@@ -229,6 +230,8 @@ class SimulatedDrive:
         command = self.command
         for k, value in zip(codec.pick, values, strict=False):
             command[k] = value
+        if self.next_load is not None:  # the load of the motion this command starts
+            self.load, self.load_index, self.next_load = self.next_load, 0, None
         self.fresh_command = True
         self.last_life_s = now_s
 

@@ -220,17 +220,24 @@ class SimulatedRobot:
             drive.load_index = 0
 
     def set_loads(self, forces: Sequence[float]) -> None:
-        """The load on every actuator from now on (N or Nm, Table I order), held until the
-        next call: the supervisor's loop sets the load of the pose it commands each cycle."""
+        """The load (N or Nm, Table I order) of the pose just commanded, held until the next
+        call: the supervisor's loop sets it each cycle after sending the command frames.
+
+        A drive applies a command at the SYNC after its frame, and a robot's load follows
+        the motion its drives execute: so each drive takes up the load with the next
+        command frame it latches (:meth:`SimulatedDrive.on_rpdo`), together with that
+        frame's feed-forward. (Applied at once, the load led the feed-forward by a cycle: at
+        a step of the planned force the position loop alone carried the step for a cycle,
+        and a validated walk saturated an ankle motor.)
+        """
         for drive, force in zip(self.drives, forces, strict=True):
-            drive.load = [float(force)]
-            drive.load_index = 0
+            drive.next_load = [float(force)]
 
     def apply_load(self, profile: LoadProfile) -> None:
-        """Run ``profile`` from each drive's next SYNC on (one sample per cycle period)."""
+        """Run ``profile`` (one sample per cycle period) from the command each drive latches
+        next on, the load of that command first (as :meth:`set_loads`)."""
         for i, drive in enumerate(self.drives):
-            drive.load = profile.resampled(i, self.settings.period_s)
-            drive.load_index = 0
+            drive.next_load = profile.resampled(i, self.settings.period_s)
 
     @contextlib.contextmanager
     def serving(self, period_s: float = 0.0005) -> Iterator[None]:

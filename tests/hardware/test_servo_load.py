@@ -151,4 +151,36 @@ def test_the_knee_lags_while_standing_up_under_load(stand) -> None:
     without, with_ff = lag[False], lag[True]
     assert without[KNEE] > 1e-3  # m: the knee deviates by millimetres, as the paper observed
     assert min(without[KNEE], without[16]) > without[:6].max()  # more than any spine actuator
-    assert with_ff[KNEE] < 0.7 * without[KNEE]  # the feed-forward takes the load share away
+    # the feed-forward takes the load away: 0.07 mm against 1.7 mm (1.0 mm while the load
+    # led the feed-forward by a cycle)
+    assert with_ff[KNEE] < 0.15 * without[KNEE]
+
+
+def test_a_load_step_with_its_feed_forward_moves_no_axis() -> None:
+    """The supervisor's loop sets each commanded pose's load after sending its frame (what
+    ``SimulatedRobot.set_loads`` models); the drive applies the command one SYNC later, and
+    the load must arrive with it. Then a load step matched by the same feed-forward step
+    leaves the position loop nothing to do. (With the load applied at once it led the
+    feed-forward by a cycle: a validated walk's 11 Nm step saturated an ankle motor.)"""
+    settings = CanSettings.default().with_rate(250)
+    rig = Rig(settings)
+    try:
+        ankle = rig.names.index("right_ankle_motor_3")
+        drive = rig.robot.drive("right_ankle_motor_3")
+        step_nm = 0.4 * drive.spec.limit
+        rig.cycle(5)
+        forces, deviation, excess = [0.0] * len(rig.names), [], []
+        for k in range(40):
+            forces[ankle] = step_nm if k >= 10 else 0.0
+            rig.now += settings.period_s
+            rig.exchange.send(rig.start, forces, rig.now)
+            rig.robot.set_loads(forces)
+            applied = drive.load[0]  # the load the plant carries at this SYNC [Nm]
+            rig.robot.poll(rig.now)
+            rig.exchange.receive(rig.now)
+            deviation.append(abs(drive.plant.x - rig.start[ankle]))
+            excess.append(abs(drive.plant.force - applied))
+    finally:
+        rig.close()
+    assert max(deviation) < 1e-5  # rad: the feed-forward carried the step
+    assert max(excess) < 0.02 * step_nm  # Nm: no transient of the position loop

@@ -279,12 +279,12 @@ def _knee_lag_m(logs: dict[str, Any]) -> float:
 
 
 # The patient's walk needs body-weight support: `exo feasibility walk --wearer-height 1.6
-# --wearer-mass 50` gives at least 0.24 (the stance knee actuator's Table I force).
-# 0.4 of support, above the least 0.24: at 0.3 the walk planned with the load-scaled weights
-# puts right_ankle_motor_3 at 79 % of its 28 Nm (0.4: 69 %), and the simulated robot, which
-# carries 1.1 x the planned load, saturated it mid-walk (internal limit active, category-2
-# stop). The supervisor stopping such a run is right; this test is about the chain.
-WALK = {"start": "measured", "body_weight_support": 0.4}
+# --wearer-mass 50` gives at least 0.24 (the stance knee actuator's Table I force). At 0.3
+# right_ankle_motor_3 peaks at 80 % of its 28 Nm in the plan and 88 % in the simulated
+# robot, which carries 1.1 x the planned load. (It saturated once, mid-walk, when the
+# simulator applied each pose's load a cycle before the feed-forward of that pose reached
+# the drive; `test_a_load_step_with_its_feed_forward_moves_no_axis`.)
+WALK = {"start": "measured", "body_weight_support": 0.3}
 
 
 def _after_two_steps_s() -> float:
