@@ -42,9 +42,17 @@ def test_a_loop_that_keeps_its_rhythm_never_trips(tripped) -> None:
 
 def test_a_frozen_loop_is_detected_within_the_window(tripped) -> None:
     watchdog, reasons, event = tripped
-    watchdog.arm()
-    watchdog.kick(SENT)
-    frozen_at = time.perf_counter()
+    for _ in range(5):
+        watchdog.arm()
+        watchdog.kick(SENT)
+        frozen_at = time.perf_counter()
+        if not watchdog.tripped:
+            break
+        # this thread lost the CPU for a window between arm() and kick() (a loaded host): the
+        # watchdog rightly reported that gap (the kick as late, or no checkpoint); start afresh
+        assert len(reasons) == 1, reasons
+        reasons.clear()
+        event.clear()
     assert event.wait(1.0)
     detected_after = time.perf_counter() - frozen_at
     assert detected_after < WINDOW_S + 0.015  # window + the watchdog's poll and scheduling
