@@ -22,6 +22,7 @@ from solver.model import ExoModel
 from solver.model.harness import Harness
 from solver.ocp.assemble import assemble_trajectory, check_finite
 from solver.ocp.costs import FINAL_SPEED_BOUND, Term
+from solver.ocp.fddp_guess import Guess, checked_guess, reference_start
 from solver.ocp.problem import Problem
 from solver.ocp.progress import Progress
 from solver.ocp.schedule import BOTH_FEET
@@ -45,6 +46,11 @@ FLOOR_CLEARANCE_M = 5e-4  # a swinging sole's frame stays this far above the flo
 # Box-FDDP stops when the expected cost decrease falls below this; our costs are O(10-1000),
 # so the last 1e-3 is below anything the validation can see and halves the iterations.
 STOP_THRESHOLD = 1e-3
+# A guess whose defects are all below this is its controls' rollout, and is given to
+# Box-FDDP as feasible: otherwise a guess at a solution found at a high regularisation is
+# never stepped from (the cost cannot fall), so FDDP never marks it feasible and stops with its
+# regularisation at the maximum, not converged (the 1.95 m / 110 kg stand's, docs/ocp.md).
+GAP_TOLERANCE = 1e-9
 
 
 class HarnessActuation(crocoddyl.ActuationModelAbstract):
@@ -282,25 +288,6 @@ def build_shooting_problem(problem: Problem) -> tuple[crocoddyl.ShootingProblem,
     return _Builder(problem).shooting_problem()
 
 
-def initial_guess(problem: Problem) -> list[NDArray[np.float64]]:
-    """States at rest moving through the phase-end reference postures (N + 1 states).
-
-    Within a phase, q goes from the previous phase's reference posture to this one's on the
-    configuration manifold; the reference postures keep the CoM over the stance sole, so the
-    quasi-static torques of the guess are within the limits.
-    """
-    model = problem.exo.model
-    zero_v = np.zeros(model.nv)
-    start = problem.x0[: model.nq]
-    xs = [problem.x0.copy()]
-    for phase in problem.phases:
-        for j in range(1, phase.spec.knots + 1):
-            q = pin.interpolate(model, start, phase.posture_target, j / phase.spec.knots)
-            xs.append(np.concatenate([q, zero_v]))
-        start = phase.posture_target
-    return xs
-
-
 class _ProgressCallback(crocoddyl.CallbackAbstract):
     """Reports each iteration; raises JobCancelled (through Crocoddyl) when asked to stop."""
 
@@ -315,9 +302,14 @@ class _ProgressCallback(crocoddyl.CallbackAbstract):
         self.should_cancel = should_cancel
         self.max_iterations = max_iterations
         self.cancelled_at: int | None = None
+        # Reports so far. Crocoddyl calls back once per iteration and once more on the one
+        # at which it stops converged, which its ``iter`` does not count.
+        self.calls = 0
+        self.done = 0  # reports of the stages before this one
 
     def __call__(self, solver: crocoddyl.SolverAbstract) -> None:
-        iteration = int(solver.iter) + 1
+        self.calls += 1
+        iteration = self.done + int(solver.iter) + 1
         if self.on_iteration is not None:
             feasibility = max(float(solver.ffeas), float(solver.hfeas))
             self.on_iteration(
@@ -336,8 +328,19 @@ def solve_fddp(
     should_cancel: Callable[[], bool] | None = None,
     max_iterations: int = 200,
     threads: int = 1,
+    guess: Guess | None = None,
 ) -> FddpSolution:
-    """Solve a motion with Box-FDDP from the reference-posture guess (:func:`initial_guess`).
+    """Solve a motion with Box-FDDP from ``guess`` or from the reference-posture guess.
+
+    guess: a warm start (xs, us) of this problem's knots, N + 1 states and N joint torques
+    [N, Nm] (e.g. another solve of the same motion); ValueError if it does not fit. Without
+    it the solve starts from the reference-posture guess with Crocoddyl's quasi-static
+    torques and, if that does not converge and the motion has body-weight support, solves
+    again from the same states with the torques that balance the harness's force too
+    (:mod:`solver.ocp.fddp_guess`). Both stages share the budget of ``max_iterations``:
+    progress counts on across them (iteration n1 + j, fraction (n1 + j) / max_iterations),
+    ``should_cancel`` is polled in each, and the solution's iterations and times are the
+    totals (``FddpSolution.stages`` holds each stage's).
 
     threads: OpenMP threads of the solve, Crocoddyl's per-knot calc and Eigen's matrix
     products alike; 1 by default, since our machines are shared 2-core hosts on which a
@@ -349,32 +352,100 @@ def solve_fddp(
     with threadpool_limits(limits=threads, user_api="openmp"):
         shooting, problem_stages = build_shooting_problem(problem)
         shooting.nthreads = threads
-        solver = crocoddyl.SolverBoxFDDP(shooting)
-        solver.th_stop = STOP_THRESHOLD
         callback = _ProgressCallback(on_iteration, should_cancel, max_iterations)
-        solver.setCallbacks([callback])
-        xs = initial_guess(problem)
-        effort = problem.exo.model.effortLimit[6:]
-        us = [np.clip(u, -effort, effort) for u in shooting.quasiStatic(xs[:-1])]
-        start, start_cpu = time.perf_counter(), time.process_time()
-        try:
-            converged = solver.solve(xs, us, max_iterations, False)
-        except Exception as error:  # Crocoddyl wraps what the callback raised
-            if callback.cancelled_at is not None:
-                raise JobCancelled(callback.cancelled_at) from error
-            raise
-        elapsed, cpu = time.perf_counter() - start, time.process_time() - start_cpu
-    return FddpSolution(solver, shooting, problem_stages, bool(converged), elapsed, cpu)
+        if guess is not None:
+            start = checked_guess(problem, guess)
+            feasible = max_gap(shooting, *start) <= GAP_TOLERANCE
+            stage = _solve_stage(shooting, callback, start, max_iterations, "guess", feasible)
+        else:
+            start = reference_start(problem, shooting, problem_stages, harness_statics=False)
+            stage = _solve_stage(shooting, callback, start, max_iterations, "reference")
+        stages_run = [stage]
+        support = float(problem.params.body_weight_support)
+        remaining = max_iterations - stage.iterations
+        if guess is None and not stage.converged and support > 0.0 and remaining > 0:
+            callback.done = callback.calls
+            start = reference_start(problem, shooting, problem_stages, harness_statics=True)
+            stage = _solve_stage(shooting, callback, start, remaining, "reference with harness")
+            stages_run.append(stage)
+    return FddpSolution(stage.solver, shooting, problem_stages, tuple(stages_run))
+
+
+class FddpStage:
+    """One Box-FDDP run of a solve: its start (``guess``), outcome and times [s]."""
+
+    def __init__(
+        self,
+        solver: crocoddyl.SolverBoxFDDP,
+        guess: str,
+        converged: bool,
+        solve_time_s: float,
+        solve_cpu_s: float,
+    ):
+        self.solver = solver
+        self.guess = guess
+        self.converged = converged
+        self.iterations = int(solver.iter)
+        self.solve_time_s = solve_time_s
+        self.solve_cpu_s = solve_cpu_s
+
+    def to_dict(self) -> dict[str, str | bool | int | float]:
+        """JSON-ready summary (the trajectory's ``stats.extra["stages"]``)."""
+        return {
+            "guess": self.guess,
+            "converged": self.converged,
+            "iterations": self.iterations,
+            "solve_time_s": self.solve_time_s,
+        }
+
+
+def max_gap(shooting: crocoddyl.ShootingProblem, xs: list[NDArray], us: list[NDArray]) -> float:
+    """Largest defect |f(x_k, u_k) (-) x_{k+1}| of a guess [m, rad, m/s, rad/s] (x_0 too)."""
+    shooting.calc(xs, us)
+    state = shooting.runningModels[0].state
+    gaps = [state.diff(shooting.x0, xs[0])]
+    for k, data in enumerate(shooting.runningDatas):
+        gaps.append(state.diff(data.xnext, xs[k + 1]))
+    return float(np.max(np.abs(gaps)))
+
+
+def _solve_stage(
+    shooting: crocoddyl.ShootingProblem,
+    callback: _ProgressCallback,
+    start: tuple[list[NDArray], list[NDArray]],
+    max_iterations: int,
+    guess: str,
+    feasible: bool = False,
+) -> FddpStage:
+    """Box-FDDP from ``start`` for at most ``max_iterations``; JobCancelled if asked to.
+
+    feasible: ``start`` is the rollout of its controls (Crocoddyl's ``is_feasible``).
+    """
+    solver = crocoddyl.SolverBoxFDDP(shooting)
+    solver.th_stop = STOP_THRESHOLD
+    solver.setCallbacks([callback])
+    xs, us = start
+    begin, begin_cpu = time.perf_counter(), time.process_time()
+    try:
+        converged = solver.solve(xs, us, max_iterations, feasible)
+    except Exception as error:  # Crocoddyl wraps what the callback raised
+        if callback.cancelled_at is not None:
+            raise JobCancelled(callback.cancelled_at) from error
+        raise
+    elapsed, cpu = time.perf_counter() - begin, time.process_time() - begin_cpu
+    return FddpStage(solver, guess, bool(converged), elapsed, cpu)
 
 
 def fddp_trajectory(
     problem: Problem,
     on_iteration: Callable[[Progress], None] | None = None,
     should_cancel: Callable[[], bool] | None = None,
+    guess: Guess | None = None,
 ) -> Trajectory:
     """The Box-FDDP solution as a Trajectory, not validated (the casadi warm start needs no
-    validation); raises SolverFailed if it diverged, JobCancelled if asked to stop."""
-    solution = solve_fddp(problem, on_iteration, should_cancel)
+    validation), from ``guess`` if given (see :func:`solve_fddp`); raises SolverFailed if it
+    diverged, JobCancelled if asked to stop."""
+    solution = solve_fddp(problem, on_iteration, should_cancel, guess=guess)
     trajectory = assemble_trajectory(
         problem,
         solution.xs,
@@ -390,33 +461,42 @@ def fddp_trajectory(
             "stop": solution.stop,
             "knots": problem.knots,
             "solve_cpu_s": solution.solve_cpu_s,
+            **_stages_extra(solution),
         },
     )
     check_finite(trajectory, "fddp")
     return trajectory
 
 
+def _stages_extra(solution: FddpSolution) -> dict[str, list[dict]]:
+    """``{"stages": [...]}`` when the solve restarted, nothing for one stage (so a one-stage
+    trajectory's stats are as before)."""
+    if len(solution.stages) == 1:
+        return {}
+    return {"stages": [stage.to_dict() for stage in solution.stages]}
+
+
 class FddpSolution:
-    """A finished Box-FDDP solve: states, controls and per-interval contact wrenches; its
-    wall time and the process CPU time it took [s] (one thread: on a loaded host the CPU
-    time is what the solve costs, the wall time also what the other processes took)."""
+    """A finished Box-FDDP solve: states, controls and per-interval contact wrenches of its
+    last stage; iterations, wall time and process CPU time [s] summed over its stages (one
+    thread: on a loaded host the CPU time is what the solve costs, the wall time also what
+    the other processes took)."""
 
     def __init__(
         self,
         solver: crocoddyl.SolverBoxFDDP,
         shooting: crocoddyl.ShootingProblem,
         problem_stages: tuple[Stage, ...],
-        converged: bool,
-        solve_time_s: float,
-        solve_cpu_s: float,
+        stages: tuple[FddpStage, ...],
     ):
         self.xs = np.array(solver.xs)
         self.us = np.array(solver.us)
         self.cost = float(solver.cost)
-        self.iterations = int(solver.iter)
-        self.converged = converged
-        self.solve_time_s = solve_time_s
-        self.solve_cpu_s = solve_cpu_s  # process CPU time [s]: the load-independent figure
+        self.stages = stages
+        self.iterations = sum(stage.iterations for stage in stages)
+        self.converged = stages[-1].converged
+        self.solve_time_s = sum(stage.solve_time_s for stage in stages)
+        self.solve_cpu_s = sum(stage.solve_cpu_s for stage in stages)  # load-independent
         self.feasibility = max(float(solver.ffeas), float(solver.hfeas))
         self.stop = float(solver.stop)
         self.wrenches = _contact_wrenches(shooting, problem_stages)

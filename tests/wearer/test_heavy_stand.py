@@ -1,0 +1,70 @@
+"""The 1.95 m / 110 kg stand at its least support: fddp restarts from the harness's statics.
+
+Box-FDDP from the reference-posture guess with Crocoddyl's quasi-static torques (which
+leave out the harness's force) stalls on this stand at the default duration and on the
+coarse one (dt 0.05 s); the second stage, from the torques that balance the harness too,
+converges within Table I (docs/wearer.md, "The heavy stand").
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from wearer_grid import problem_of, with_support
+
+from solver.errors import JobCancelled
+from solver.feasibility import analyse_problem
+from solver.ocp import solve
+from solver.ocp.fddp_backend import solve_fddp
+from solver.ocp.progress import Progress
+
+pytestmark = pytest.mark.slow
+
+TABLE_I = (
+    "actuator_force_violation",
+    "actuator_range_violation",
+    "actuator_velocity_violation",
+    "actuator_unresolved_knots",
+)
+
+
+def _heavy_stand():
+    coarse = problem_of(1.95, 110.0, "stand", coarse=True)
+    least = analyse_problem(coarse).min_body_weight_support
+    assert least == 0.26
+    return with_support(coarse, least)
+
+
+def test_the_heavy_stand_restarts_and_converges_within_table_i() -> None:
+    seen: list[Progress] = []
+    trajectory = solve(_heavy_stand(), "fddp", on_iteration=seen.append)
+    first, second = trajectory.stats.extra["stages"]
+    assert first["guess"] == "reference" and not first["converged"]
+    assert second["guess"] == "reference with harness" and second["converged"]
+    assert trajectory.stats.converged
+    assert trajectory.stats.iterations == first["iterations"] + second["iterations"]
+    # progress counts on through both stages, never backwards, within the budget; Crocoddyl
+    # reports the iteration at which it stops converged too, which it does not count
+    assert [p.iteration for p in seen] == list(range(1, trajectory.stats.iterations + 2))
+    fractions = [p.fraction for p in seen]
+    assert fractions == sorted(fractions) and fractions[-1] <= 1.0
+    checks = trajectory.validation["checks"]
+    assert {name: checks[name]["value"] for name in TABLE_I if not checks[name]["passed"]} == {}
+    assert checks["actuator_force_violation"]["value"] == 0.0
+    assert checks["solver_converged"]["passed"] and not checks["replay_fell"]["value"]
+    # the warm-start path with the harness: from its own solution it is done at once
+    xs = np.hstack([trajectory.q, trajectory.v])
+    again = solve_fddp(_heavy_stand(), guess=(list(xs), list(trajectory.tau)))
+    assert again.converged and again.iterations <= 2 and len(again.stages) == 1
+    assert again.cost == pytest.approx(trajectory.stats.cost, rel=1e-6)
+
+
+def test_a_cancel_in_the_second_stage_stops_the_solve() -> None:
+    seen: list[int] = []
+    with pytest.raises(JobCancelled) as caught:
+        solve_fddp(
+            _heavy_stand(),
+            on_iteration=lambda p: seen.append(p.iteration),
+            should_cancel=lambda: len(seen) >= 20,
+        )
+    assert caught.value.iteration == 20 == seen[-1]
