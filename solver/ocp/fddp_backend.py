@@ -8,7 +8,6 @@ of a static swing are quadratic barriers, since DDP takes no hard state constrai
 
 from __future__ import annotations
 
-import time
 from collections.abc import Callable
 
 import crocoddyl
@@ -17,11 +16,18 @@ import pinocchio as pin
 from numpy.typing import NDArray
 from threadpoolctl import threadpool_limits
 
-from solver.errors import JobCancelled
 from solver.model import ExoModel
 from solver.model.harness import Harness
 from solver.ocp.assemble import assemble_trajectory, check_finite
 from solver.ocp.costs import FINAL_SPEED_BOUND, Term
+from solver.ocp.fddp_guess import Guess, checked_guess, reference_start
+from solver.ocp.fddp_run import (
+    GAP_TOLERANCE,
+    FddpStage,
+    ProgressCallback,
+    max_gap,
+    solve_stage,
+)
 from solver.ocp.problem import Problem
 from solver.ocp.progress import Progress
 from solver.ocp.schedule import BOTH_FEET
@@ -42,9 +48,6 @@ COP_INSET_M = 0.006  # beyond the CoP margin
 FRICTION_INSET = 0.9  # of the friction share
 FORCE_INSET_N = 3.0  # above a normal-force lower bound, below a ramp's upper bound
 FLOOR_CLEARANCE_M = 5e-4  # a swinging sole's frame stays this far above the floor
-# Box-FDDP stops when the expected cost decrease falls below this; our costs are O(10-1000),
-# so the last 1e-3 is below anything the validation can see and halves the iterations.
-STOP_THRESHOLD = 1e-3
 
 
 class HarnessActuation(crocoddyl.ActuationModelAbstract):
@@ -282,62 +285,25 @@ def build_shooting_problem(problem: Problem) -> tuple[crocoddyl.ShootingProblem,
     return _Builder(problem).shooting_problem()
 
 
-def initial_guess(problem: Problem) -> list[NDArray[np.float64]]:
-    """States at rest moving through the phase-end reference postures (N + 1 states).
-
-    Within a phase, q goes from the previous phase's reference posture to this one's on the
-    configuration manifold; the reference postures keep the CoM over the stance sole, so the
-    quasi-static torques of the guess are within the limits.
-    """
-    model = problem.exo.model
-    zero_v = np.zeros(model.nv)
-    start = problem.x0[: model.nq]
-    xs = [problem.x0.copy()]
-    for phase in problem.phases:
-        for j in range(1, phase.spec.knots + 1):
-            q = pin.interpolate(model, start, phase.posture_target, j / phase.spec.knots)
-            xs.append(np.concatenate([q, zero_v]))
-        start = phase.posture_target
-    return xs
-
-
-class _ProgressCallback(crocoddyl.CallbackAbstract):
-    """Reports each iteration; raises JobCancelled (through Crocoddyl) when asked to stop."""
-
-    def __init__(
-        self,
-        on_iteration: Callable[[Progress], None] | None,
-        should_cancel: Callable[[], bool] | None,
-        max_iterations: int,
-    ):
-        super().__init__()
-        self.on_iteration = on_iteration
-        self.should_cancel = should_cancel
-        self.max_iterations = max_iterations
-        self.cancelled_at: int | None = None
-
-    def __call__(self, solver: crocoddyl.SolverAbstract) -> None:
-        iteration = int(solver.iter) + 1
-        if self.on_iteration is not None:
-            feasibility = max(float(solver.ffeas), float(solver.hfeas))
-            self.on_iteration(
-                Progress(
-                    iteration, float(solver.cost), feasibility, iteration / self.max_iterations
-                )
-            )
-        if self.should_cancel is not None and self.should_cancel():
-            self.cancelled_at = iteration
-            raise JobCancelled(iteration)
-
-
 def solve_fddp(
     problem: Problem,
     on_iteration: Callable[[Progress], None] | None = None,
     should_cancel: Callable[[], bool] | None = None,
     max_iterations: int = 200,
     threads: int = 1,
+    guess: Guess | None = None,
 ) -> FddpSolution:
-    """Solve a motion with Box-FDDP from the reference-posture guess (:func:`initial_guess`).
+    """Solve a motion with Box-FDDP from ``guess`` or from the reference-posture guess.
+
+    guess: a warm start (xs, us) of this problem's knots, N + 1 states and N joint torques
+    [N, Nm] (e.g. another solve of the same motion); ValueError if it does not fit. Without
+    it the solve starts from the reference-posture guess with Crocoddyl's quasi-static
+    torques and, if that does not converge and the motion has body-weight support, solves
+    again from the same states with the torques that balance the harness's force too
+    (:mod:`solver.ocp.fddp_guess`). Both stages share the budget of ``max_iterations``:
+    progress counts on across them (iteration n1 + j, fraction (n1 + j) / max_iterations),
+    ``should_cancel`` is polled in each, and the solution's iterations and times are the
+    totals (``FddpSolution.stages`` holds each stage's).
 
     threads: OpenMP threads of the solve, Crocoddyl's per-knot calc and Eigen's matrix
     products alike; 1 by default, since our machines are shared 2-core hosts on which a
@@ -349,32 +315,35 @@ def solve_fddp(
     with threadpool_limits(limits=threads, user_api="openmp"):
         shooting, problem_stages = build_shooting_problem(problem)
         shooting.nthreads = threads
-        solver = crocoddyl.SolverBoxFDDP(shooting)
-        solver.th_stop = STOP_THRESHOLD
-        callback = _ProgressCallback(on_iteration, should_cancel, max_iterations)
-        solver.setCallbacks([callback])
-        xs = initial_guess(problem)
-        effort = problem.exo.model.effortLimit[6:]
-        us = [np.clip(u, -effort, effort) for u in shooting.quasiStatic(xs[:-1])]
-        start, start_cpu = time.perf_counter(), time.process_time()
-        try:
-            converged = solver.solve(xs, us, max_iterations, False)
-        except Exception as error:  # Crocoddyl wraps what the callback raised
-            if callback.cancelled_at is not None:
-                raise JobCancelled(callback.cancelled_at) from error
-            raise
-        elapsed, cpu = time.perf_counter() - start, time.process_time() - start_cpu
-    return FddpSolution(solver, shooting, problem_stages, bool(converged), elapsed, cpu)
+        callback = ProgressCallback(on_iteration, should_cancel, max_iterations)
+        if guess is not None:
+            start = checked_guess(problem, guess)
+            feasible = max_gap(shooting, *start) <= GAP_TOLERANCE
+            stage = solve_stage(shooting, callback, start, max_iterations, "guess", feasible)
+        else:
+            start = reference_start(problem, shooting, problem_stages, harness_statics=False)
+            stage = solve_stage(shooting, callback, start, max_iterations, "reference")
+        stages_run = [stage]
+        support = float(problem.params.body_weight_support)
+        remaining = max_iterations - stage.iterations
+        if guess is None and not stage.converged and support > 0.0 and remaining > 0:
+            callback.done = callback.calls
+            start = reference_start(problem, shooting, problem_stages, harness_statics=True)
+            stage = solve_stage(shooting, callback, start, remaining, "reference with harness")
+            stages_run.append(stage)
+    return FddpSolution(stage.solver, shooting, problem_stages, tuple(stages_run))
 
 
 def fddp_trajectory(
     problem: Problem,
     on_iteration: Callable[[Progress], None] | None = None,
     should_cancel: Callable[[], bool] | None = None,
+    guess: Guess | None = None,
 ) -> Trajectory:
     """The Box-FDDP solution as a Trajectory, not validated (the casadi warm start needs no
-    validation); raises SolverFailed if it diverged, JobCancelled if asked to stop."""
-    solution = solve_fddp(problem, on_iteration, should_cancel)
+    validation), from ``guess`` if given (see :func:`solve_fddp`); raises SolverFailed if it
+    diverged, JobCancelled if asked to stop."""
+    solution = solve_fddp(problem, on_iteration, should_cancel, guess=guess)
     trajectory = assemble_trajectory(
         problem,
         solution.xs,
@@ -390,33 +359,42 @@ def fddp_trajectory(
             "stop": solution.stop,
             "knots": problem.knots,
             "solve_cpu_s": solution.solve_cpu_s,
+            **_stages_extra(solution),
         },
     )
     check_finite(trajectory, "fddp")
     return trajectory
 
 
+def _stages_extra(solution: FddpSolution) -> dict[str, list[dict]]:
+    """``{"stages": [...]}`` when the solve restarted, nothing for one stage (so a one-stage
+    trajectory's stats are as before)."""
+    if len(solution.stages) == 1:
+        return {}
+    return {"stages": [stage.to_dict() for stage in solution.stages]}
+
+
 class FddpSolution:
-    """A finished Box-FDDP solve: states, controls and per-interval contact wrenches; its
-    wall time and the process CPU time it took [s] (one thread: on a loaded host the CPU
-    time is what the solve costs, the wall time also what the other processes took)."""
+    """A finished Box-FDDP solve: states, controls and per-interval contact wrenches of its
+    last stage; iterations, wall time and process CPU time [s] summed over its stages (one
+    thread: on a loaded host the CPU time is what the solve costs, the wall time also what
+    the other processes took)."""
 
     def __init__(
         self,
         solver: crocoddyl.SolverBoxFDDP,
         shooting: crocoddyl.ShootingProblem,
         problem_stages: tuple[Stage, ...],
-        converged: bool,
-        solve_time_s: float,
-        solve_cpu_s: float,
+        stages: tuple[FddpStage, ...],
     ):
         self.xs = np.array(solver.xs)
         self.us = np.array(solver.us)
         self.cost = float(solver.cost)
-        self.iterations = int(solver.iter)
-        self.converged = converged
-        self.solve_time_s = solve_time_s
-        self.solve_cpu_s = solve_cpu_s  # process CPU time [s]: the load-independent figure
+        self.stages = stages
+        self.iterations = sum(stage.iterations for stage in stages)
+        self.converged = stages[-1].converged
+        self.solve_time_s = sum(stage.solve_time_s for stage in stages)
+        self.solve_cpu_s = sum(stage.solve_cpu_s for stage in stages)  # load-independent
         self.feasibility = max(float(solver.ffeas), float(solver.hfeas))
         self.stop = float(solver.stop)
         self.wrenches = _contact_wrenches(shooting, problem_stages)
