@@ -5,7 +5,8 @@ around the warm start; interval k carries u_k = (tau_k, lambda_k), lambda the LO
 wrenches. Dynamics: Crocoddyl's semi-implicit Euler (a_k = (v_{k+1} - v_k) / dt,
 q_{k+1} = q_k (+) v_{k+1} dt) with eq. (2) in residual form from ``solver.symbolic``; contacts
 held at position level at every node a sole touches the floor. Hard constraints the paper's
-DDP cannot carry: joint ranges (Table II), joint speeds, torque limits, unilateral normal
+DDP cannot carry: joint ranges (Table II), joint speeds, torque limits (less a reserve for
+the joint controllers' feedback, TRACKING_TORQUE_RESERVE), unilateral normal
 force, friction pyramid, CoP inside each sole, joint accelerations and jerks within their
 comfort bounds (the jerk rows, coupling three nodes, are linear: :mod:`casadi_jerk`) and,
 for the static walk, the CoM ground projection inside the support polygon at every node.
@@ -42,6 +43,15 @@ from solver.ocp.stages import stages, terminal_terms
 from solver.trajectory import Trajectory
 
 MAX_ITERATIONS = 300
+# Share of every joint's torque limit (the tree abstraction's ``effortLimit``, the drives of
+# the forward simulation) the plan leaves to the joint controllers' feedback: |tau| <= 0.9
+# of the limit. A drive planned at 100 % has nothing left to correct a tracking error with;
+# where gravity pulls a joint away from its reference (the spine pitch carrying the upper
+# body) the error then grows unopposed. The 1.95 m / 110 kg sit parked spine_pitch at 57.0 of
+# 57 Nm, in a final posture that needs 56.98 Nm to hold, and the upper body fell 0.48 rad
+# forward in the replay's final hold (docs/wearer.md). 10 % of the limit is the PD drive's
+# effort at a tenth of its full-effort error (2 mrad, solver.replay.gains).
+TRACKING_TORQUE_RESERVE = 0.1
 IPOPT_OPTIONS = {
     "tol": 1e-6,
     "acceptable_tol": 1e-4,
@@ -359,7 +369,7 @@ class _Transcription:
             [np.concatenate(upper_z)],
             [np.concatenate(start_z)],
         )
-        effort = model.effortLimit[6:]
+        effort = (1.0 - TRACKING_TORQUE_RESERVE) * model.effortLimit[6:]
         for key in self.keys:
             nc = len(key)
             for k in self.indices[key]:
