@@ -37,11 +37,15 @@ from numpy.typing import NDArray
 
 from solver.errors import SolverFailed
 from solver.hybrid import HybridModelError, shared_kinematic_model
-from solver.model import ExoModel, actuators
+from solver.model import ExoModel, actuators, independent_joint_names, joint_range
 
 MAX_ROUNDS = 3
 FORCE_SHARE = 0.98
 EXACT_TOLERANCE = 1e-4  # [m, rad, m/s, rad/s, N, Nm]: what the exact check lets through
+# [m, rad]: how far past a Table II bound a previous round's solution may lie and still be
+# linearised at the bound (IPOPT relaxes its bounds by 1e-8 relative, and stops within its
+# constraint tolerance); beyond it the hybrid model's refusal stands
+RANGE_SLACK = 1e-6
 PARAMETERS = 20 + 400 + 400  # a, G_a (node k+1), G_a^-T (node k), column-major
 
 
@@ -64,7 +68,7 @@ def linearisation(exo: ExoModel, q0: NDArray, q1: NDArray) -> NDArray[np.float64
     raises SolverFailed naming it: there is nothing to linearise about.
     """
     hybrid = shared_kinematic_model(exo)
-    y0, y1 = np.asarray(q0[7:], dtype=float), np.asarray(q1[7:], dtype=float)
+    y0, y1 = _within_ranges(q0[7:]), _within_ranges(q1[7:])
     try:
         position, jacobian1 = hybrid.actuator_map(y1)
         force_map = np.linalg.inv(hybrid.actuator_map(y0)[1]).T
@@ -75,6 +79,22 @@ def linearisation(exo: ExoModel, q0: NDArray, q1: NDArray) -> NDArray[np.float64
     return np.concatenate([position, jacobian1.ravel(order="F"), force_map.ravel(order="F")])
 
 
+def _table_ii() -> tuple[NDArray, NDArray]:
+    ranges = [joint_range(name) for name in independent_joint_names()]
+    return np.array([r.lower for r in ranges]), np.array([r.upper for r in ranges])
+
+
+def _within_ranges(y: NDArray) -> NDArray[np.float64]:
+    """Joints ``y`` [m, rad] moved onto their Table II bounds where they lie past them by at
+    most RANGE_SLACK (a solution with a joint on its bound, as IPOPT returns it); the rest
+    as it is, for the hybrid model to accept or refuse."""
+    y = np.array(y, dtype=float)
+    lower, upper = _table_ii()
+    near = (y >= lower - RANGE_SLACK) & (y <= upper + RANGE_SLACK)
+    y[near] = np.clip(y[near], lower[near], upper[near])
+    return y
+
+
 def exact_excess(exo: ExoModel, q: NDArray, v: NDArray, tau: NDArray) -> float:
     """Largest excess over the rows' limits of the exact map at a solution: positions and
     speeds at nodes 1..N, forces over the intervals; inf where the hybrid model refuses."""
@@ -82,10 +102,10 @@ def exact_excess(exo: ExoModel, q: NDArray, v: NDArray, tau: NDArray) -> float:
     lower, upper, speed, force = limits()
     worst = 0.0
     for k in range(1, q.shape[0]):
-        y = np.asarray(q[k, 7:], dtype=float)
+        y = _within_ranges(q[k, 7:])
         try:
             position, jacobian = hybrid.actuator_map(y)
-            force_map = np.linalg.inv(hybrid.actuator_map(q[k - 1, 7:])[1]).T
+            force_map = np.linalg.inv(hybrid.actuator_map(_within_ranges(q[k - 1, 7:]))[1]).T
         except HybridModelError:
             return float("inf")
         excess = (

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 
+import numpy as np
 import pytest
 from solved import problem, solved
 
@@ -61,4 +62,25 @@ def test_a_warm_start_the_hybrid_model_refuses_is_a_solver_failure_naming_the_jo
     joint = independent_joint_names().index("right_ankle_yaw")
     q[7 + joint] = joint_range("right_ankle_yaw").lower - 0.2
     with pytest.raises(SolverFailed, match=r"casadi solver failed: .*right_ankle_yaw"):
+        linearisation(sit.exo, q, q)
+
+
+def test_a_joint_on_its_bound_as_ipopt_returns_it_is_linearised_at_the_bound() -> None:
+    """IPOPT relaxes its bounds by 1e-8 relative: a previous round's solution with spine_x on
+    its Table II bound came back 0.122 + a few 1e-9 and was refused (the 1.95 m / 110 kg casadi
+    stand). Within RANGE_SLACK it is linearised at the bound, as the bound itself is;
+    past it the refusal stands."""
+    from solver.ocp.casadi_actuators import RANGE_SLACK
+
+    sit = problem("sit")
+    q = sit.x0[: sit.exo.model.nq].copy()
+    joint = 7 + independent_joint_names().index("spine_x")
+    upper = joint_range("spine_x").upper
+    q[joint] = upper
+    at_bound = linearisation(sit.exo, q, q)
+    q[joint] = upper + 0.5 * RANGE_SLACK
+    # the same up to the resolution's own convergence (it warm-starts from its last call)
+    assert np.allclose(linearisation(sit.exo, q, q), at_bound, rtol=0, atol=1e-9)
+    q[joint] = upper + 1e-3
+    with pytest.raises(SolverFailed, match=r"spine_x"):
         linearisation(sit.exo, q, q)
