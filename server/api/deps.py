@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import hmac
 import re
 from collections.abc import AsyncIterator, Awaitable, Callable
@@ -15,6 +16,7 @@ from sqlalchemy import select
 from sqlalchemy.orm import Session
 
 from server.api.cookies import SESSION_COOKIE, set_session_cookies
+from server.api.one_hop import DEFERRED_RENEWAL, runs_in_one_hop
 from server.db.sessions import Database
 from server.db.types import utc_now
 from server.errors import Forbidden, NotAuthenticated
@@ -42,8 +44,9 @@ _bearer = HTTPBearer(auto_error=False, description="The `access_token` of a logi
 # a route whose work is a few indexed reads (the console polls them: health, a job, the
 # patients, the caller) is async and reads on the event loop, since a read never waits on
 # SQLite's write lock (WAL) and a hop costs more than the reads (two per sync route: the
-# route and its response validation). Writes, file bodies and anything that can wait stay
-# sync, in the pool, where waiting blocks no other request, least of all a stop.
+# route and its response validation). Writes, file bodies and anything that can wait run
+# in the pool, where waiting blocks no other request, least of all a stop: the writes as
+# ``@in_one_hop`` routes (server/api/one_hop.py), one hop per request.
 async def get_settings(request: Request) -> Settings:
     """The settings the app was created with."""
     return request.app.state.settings
@@ -82,7 +85,7 @@ async def get_auth_session(
     db: DatabaseDep,
     settings: SettingsDep,
     credentials: Annotated[HTTPAuthorizationCredentials | None, Depends(_bearer)],
-) -> AuthSession:
+) -> AsyncIterator[AuthSession]:
     """The caller's live login session, from the bearer token or the console's cookie.
 
     Cookie-carried sessions must echo the CSRF token in ``X-CSRF-Token`` on unsafe methods
@@ -92,7 +95,9 @@ async def get_auth_session(
 
     The lookup is one indexed read, run on the event loop: a read never waits on SQLite's
     write lock (WAL), and a thread-pool hop costs more than the query. The rare renewal is a
-    write, so it runs in the thread pool, where waiting on the lock blocks no other request.
+    write, so it runs in the thread pool, where waiting on the lock blocks no other request:
+    in the route's own hop when the route is an ``@in_one_hop`` one, else in a hop of its
+    own (also when a later check refuses the request before such a route ran).
     """
     token = credentials.credentials if credentials else request.cookies.get(SESSION_COOKIE)
     if not token:
@@ -123,10 +128,19 @@ async def get_auth_session(
     ):
         raise Forbidden("change the one-time password first: POST /api/v1/auth/password")
     if now - auth.last_seen_at > timeout / 20 and not stopping:  # a stop waits on no write
-        await run_in_threadpool(_renew, db, auth.id, now)
+        renewal = functools.partial(_renew, db, auth.id, now)
+        if runs_in_one_hop(request):
+            request.scope[DEFERRED_RENEWAL] = renewal
+        else:
+            await run_in_threadpool(renewal)
     if credentials is None:
         set_session_cookies(request, response, settings, token, auth.csrf_token)
-    return auth
+    try:
+        yield auth
+    finally:
+        # Still here if the route never ran (a role check or the body refused the request).
+        if (left := request.scope.pop(DEFERRED_RENEWAL, None)) is not None:
+            await run_in_threadpool(left)
 
 
 def _renew(db: Database, auth_id: int, now: datetime) -> None:

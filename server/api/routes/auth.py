@@ -14,6 +14,7 @@ from server.api.deps import (
     DatabaseDep,
     SettingsDep,
 )
+from server.api.one_hop import in_one_hop
 from server.api.schemas.auth import LoginCreate, LoginPublic, PasswordChange
 from server.api.schemas.common import ERROR_RESPONSES, ErrorPublic
 from server.api.schemas.users import UserPublic
@@ -32,6 +33,7 @@ router = APIRouter(prefix="/auth", tags=["auth"], responses=ERROR_RESPONSES)
 @router.post(
     "/login", responses={429: {"model": ErrorPublic, "description": "Too many failed logins"}}
 )
+@in_one_hop
 def login(
     body: LoginCreate,
     request: Request,
@@ -73,6 +75,7 @@ def login(
 
 
 @router.post("/logout", status_code=204)
+@in_one_hop
 def logout(auth: AuthSessionDep, response: Response, db: DatabaseDep) -> None:
     """Revoke the caller's session."""
     with db.transaction("durable") as session:
@@ -88,6 +91,7 @@ async def me(user: CurrentUser) -> UserPublic:
 
 
 @router.post("/password", status_code=204)
+@in_one_hop
 def change_password(body: PasswordChange, auth: AuthSessionDep, db: DatabaseDep) -> None:
     """Replace the caller's password; every other session of the caller is revoked."""
     if not verify_password(auth.user.password_hash, body.current_password):

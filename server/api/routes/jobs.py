@@ -19,6 +19,7 @@ from server.api.deps import (
     SettingsDep,
     TherapistOrEngineer,
 )
+from server.api.one_hop import in_one_hop
 from server.api.schemas.common import ERROR_RESPONSES, PathId
 from server.api.schemas.jobs import JobPublic
 from server.db.sessions import Database
@@ -124,6 +125,7 @@ async def job_events(
 
 
 @router.post("/{job_id}/cancel")
+@in_one_hop
 def cancel_job(job_id: PathId, user: TherapistOrEngineer, db: DatabaseDep) -> JobPublic:
     """Cancel a queued job at once, or ask a running job's worker to stop (409 if finished)."""
     with db.transaction("write") as session:

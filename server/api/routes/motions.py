@@ -11,6 +11,7 @@ from sqlalchemy.orm import Session, contains_eager
 
 from server.api import access
 from server.api.deps import DatabaseDep, ReadSession, SettingsDep, Therapist
+from server.api.one_hop import in_one_hop
 from server.api.routes.jobs import job_public
 from server.api.schemas.common import ERROR_RESPONSES, MAX_ID, ErrorPublic, PathId
 from server.api.schemas.jobs import JobPublic
@@ -116,6 +117,7 @@ def _check_job_quota(session: Session, user: User, limit: int) -> None:
     status_code=201,
     responses={429: {"model": ErrorPublic, "description": "Too many queued or running jobs"}},
 )
+@in_one_hop
 def create_motion(
     body: MotionCreate, user: Therapist, db: DatabaseDep, settings: SettingsDep, request: Request
 ) -> MotionPublic:
@@ -173,6 +175,7 @@ def get_motion(motion_id: PathId, user: Therapist, session: ReadSession) -> Moti
 
 
 @router.post("/{motion_id}/cancel")
+@in_one_hop
 def cancel_motion(motion_id: PathId, user: Therapist, db: DatabaseDep) -> JobPublic:
     """Cancel a request's job, as ``POST /jobs/{id}/cancel`` does (409 if finished)."""
     with db.transaction("write") as session:

@@ -11,6 +11,7 @@ from sqlalchemy.orm import selectinload
 
 from server.api import access
 from server.api.deps import Admin, DatabaseDep, ReadSession, SettingsDep, Therapist
+from server.api.one_hop import in_one_hop
 from server.api.schemas.common import ERROR_RESPONSES, PathId
 from server.api.schemas.patients import PatientCreate, PatientPublic, TherapistAssignment
 from server.audit import chain
@@ -47,6 +48,7 @@ async def list_patients(user: Therapist, session: ReadSession) -> list[PatientPu
 
 
 @router.post("", status_code=201)
+@in_one_hop
 def create_patient(body: PatientCreate, user: Therapist, db: DatabaseDep) -> PatientPublic:
     """Register a patient, assigned to the caller."""
     try:
@@ -68,6 +70,7 @@ async def get_patient(patient_id: PathId, user: Therapist, session: ReadSession)
 
 
 @router.put("/{patient_id}/therapists")
+@in_one_hop
 def assign_therapists(
     patient_id: PathId, body: TherapistAssignment, admin: Admin, db: DatabaseDep
 ) -> PatientPublic:
@@ -94,6 +97,7 @@ def assign_therapists(
 
 
 @router.get("/{patient_id}/export")
+@in_one_hop
 def export(patient_id: PathId, user: Therapist, db: DatabaseDep) -> dict[str, Any]:
     """Everything stored about one patient, as JSON (data portability); audited."""
     with db.transaction("durable") as session:
@@ -103,6 +107,7 @@ def export(patient_id: PathId, user: Therapist, db: DatabaseDep) -> dict[str, An
 
 
 @router.delete("/{patient_id}", status_code=204)
+@in_one_hop
 def delete_patient(
     patient_id: PathId, user: Therapist, db: DatabaseDep, settings: SettingsDep
 ) -> None:

@@ -8,6 +8,7 @@ from sqlalchemy import select
 from server import approvals
 from server.api import access
 from server.api.deps import DatabaseDep, ReadSession, Therapist
+from server.api.one_hop import in_one_hop
 from server.api.schemas.common import ERROR_RESPONSES, MAX_ID, PathId
 from server.api.schemas.sessions import (
     LogBatchPublic,
@@ -39,6 +40,7 @@ def list_sessions(
 
 
 @router.post("", status_code=201)
+@in_one_hop
 def create_session(body: SessionCreate, user: Therapist, db: DatabaseDep) -> SessionPublic:
     """Schedule a trajectory; it must be approved at its current content hash (409 if not)."""
     with db.transaction("write") as session:

@@ -19,6 +19,7 @@ from fastapi.sse import EventSourceResponse, ServerSentEvent
 
 from server.api import access
 from server.api.deps import AuthSessionDep, CurrentUser, ReadSession, Therapist, TherapistOrEngineer
+from server.api.one_hop import in_one_hop
 from server.api.schemas.common import ERROR_RESPONSES, PathId
 from server.api.schemas.supervisor import (
     ArmPublic,
@@ -75,6 +76,7 @@ def get_supervisor(user: CurrentUser, client: Channel) -> SupervisorPublic:
 
 
 @router.post("/supervisor/acknowledge")
+@in_one_hop
 def acknowledge(user: TherapistOrEngineer, client: Channel) -> SupervisorPublic:
     """A person acknowledges the faults (from ``fault``: the drives are reset, inactive)."""
     _call(client, "acknowledge", user)
@@ -82,6 +84,7 @@ def acknowledge(user: TherapistOrEngineer, client: Channel) -> SupervisorPublic:
 
 
 @router.post("/supervisor/release")
+@in_one_hop
 def release(user: Therapist, client: Channel) -> SupervisorPublic:
     """Holding -> inactive: the drives are switched off (secure the wearer first)."""
     return SupervisorPublic.model_validate(_call(client, "release", user))
@@ -93,7 +96,8 @@ def measured_pose(user: TherapistOrEngineer, client: Channel) -> PosePublic:
     return PosePublic.model_validate(_call(client, "pose", user))
 
 
-def _own_session(session: ReadSession, user: Therapist, session_id: PathId) -> int:
+async def _own_session(session: ReadSession, user: Therapist, session_id: PathId) -> int:
+    """The session's id if its patient is the caller's (two indexed reads, on the loop)."""
     return access.therapy_session_for(session, user, session_id).id
 
 
@@ -101,6 +105,7 @@ OwnSession = Annotated[int, Depends(_own_session)]
 
 
 @router.post("/sessions/{session_id}/preflight")
+@in_one_hop
 def preflight(session_id: OwnSession, user: Therapist, client: Channel) -> PreflightPublic:
     """Every pre-flight check of the session against the limits and the measured robot."""
     result = _call(client, "preflight", user, session_id=session_id, timeout_s=ARM_TIMEOUT_S)
@@ -108,6 +113,7 @@ def preflight(session_id: OwnSession, user: Therapist, client: Channel) -> Prefl
 
 
 @router.post("/sessions/{session_id}/arm")
+@in_one_hop
 def arm(session_id: OwnSession, user: Therapist, client: Channel) -> ArmPublic:
     """Pre-flight again and, if it passes, enable the drives holding the start pose."""
     result = _call(client, "arm", user, session_id=session_id, timeout_s=ARM_TIMEOUT_S)
@@ -115,12 +121,14 @@ def arm(session_id: OwnSession, user: Therapist, client: Channel) -> ArmPublic:
 
 
 @router.post("/sessions/{session_id}/start")
+@in_one_hop
 def start(session_id: OwnSession, user: Therapist, client: Channel) -> SupervisorPublic:
     """Start the armed session (send a heartbeat first: it must be fresh)."""
     return SupervisorPublic.model_validate(_call(client, "start", user, session_id=session_id))
 
 
 @router.post("/sessions/{session_id}/heartbeat")
+@in_one_hop
 def heartbeat(session_id: OwnSession, user: Therapist, client: Channel) -> HeartbeatPublic:
     """Renew the console's liveness token; without it a running motion stops by itself."""
     result = _call(client, "heartbeat", user, session_id=session_id)

@@ -8,6 +8,7 @@ from sqlalchemy.orm import Session
 from server import approvals
 from server.api import access
 from server.api.deps import DatabaseDep, ReadSession, Therapist, TherapistOrEngineer
+from server.api.one_hop import in_one_hop
 from server.api.schemas.common import ERROR_RESPONSES, PathId
 from server.api.schemas.trajectories import (
     ApprovalCreate,
@@ -77,6 +78,7 @@ def get_file(trajectory_id: PathId, user: TherapistOrEngineer, session: ReadSess
 
 
 @router.post("/{trajectory_id}/approval", status_code=201)
+@in_one_hop
 def approve(
     trajectory_id: PathId, body: ApprovalCreate, user: Therapist, db: DatabaseDep
 ) -> ApprovalPublic:

@@ -9,6 +9,7 @@ from sqlalchemy.orm import Session
 
 from server import accounts
 from server.api.deps import Admin, DatabaseDep, ReadSession
+from server.api.one_hop import in_one_hop
 from server.api.schemas.common import ERROR_RESPONSES, PathId
 from server.api.schemas.users import UserCreate, UserPublic, UserUpdate
 from server.audit import chain
@@ -25,6 +26,7 @@ def list_users(_admin: Admin, session: ReadSession) -> list[UserPublic]:
 
 
 @router.post("", status_code=201)
+@in_one_hop
 def create_user(body: UserCreate, admin: Admin, db: DatabaseDep) -> UserPublic:
     """Create an account (audited)."""
     try:
@@ -38,6 +40,7 @@ def create_user(body: UserCreate, admin: Admin, db: DatabaseDep) -> UserPublic:
 
 
 @router.patch("/{user_id}")
+@in_one_hop
 def update_user(user_id: PathId, body: UserUpdate, admin: Admin, db: DatabaseDep) -> UserPublic:
     """Change a role or (de)activate an account; deactivation revokes its sessions (audited)."""
     with db.transaction("durable") as session:
@@ -65,6 +68,7 @@ def _active_admins(session: Session) -> int:
 
 
 @router.post("/{user_id}/revoke-sessions", status_code=204)
+@in_one_hop
 def revoke_user_sessions(user_id: PathId, admin: Admin, db: DatabaseDep) -> None:
     """End every live session of an account (audited)."""
     with db.transaction("durable") as session:

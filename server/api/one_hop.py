@@ -1,0 +1,85 @@
+"""Blocking routes in one thread-pool hop: :func:`in_one_hop` on a sync route.
+
+FastAPI runs a sync route in its thread pool and then validates the route's response in
+the pool again: two hops, and under load each costs more than its work, because every hop
+waits for the event loop to come round (through every other ready request) three times:
+anyio's ``to_thread.run_sync`` yields to the loop before it hands the call to a thread, and
+the result comes back as a loop callback, which then wakes the request's task. A route
+decorated with :func:`in_one_hop` is an async route whose whole sync body runs in ONE
+``anyio.to_thread.run_sync`` call, together with a login renewal that
+:func:`server.api.deps.get_auth_session` deferred to it; FastAPI validates an async route's
+response inline, on the loop.
+
+The body still runs in the pool, never on the event loop: it opens write transactions,
+which on SQLite queue on the process's writer lock (:class:`server.db.sessions.Database`),
+and it may wait on the supervisor's channel or on Argon2; on the loop that waiting would
+hold up every request, a stop among them. Its errors propagate unchanged, so FastAPI maps
+them exactly as it did for the sync route.
+"""
+
+from __future__ import annotations
+
+import functools
+import inspect
+from collections.abc import Awaitable, Callable
+from typing import Any, ParamSpec, TypeVar
+
+import anyio.to_thread
+from fastapi import Request
+
+P = ParamSpec("P")
+T = TypeVar("T")
+
+# Request scope key of a login renewal deferred to the route's hop (a callable).
+DEFERRED_RENEWAL = "exo.deferred_renewal"
+# The request, as the wrapper's own keyword parameter when the route declares none.
+_REQUEST_PARAM = "exo_one_hop_request"
+_MARK = "exo_in_one_hop"
+
+
+def in_one_hop(route: Callable[P, T]) -> Callable[P, Awaitable[T]]:
+    """``route`` (a sync route function) as an async route running it in one thread hop.
+
+    FastAPI sees ``route``'s own parameters and return annotation (the response model), so
+    dependencies, validation and OpenAPI are the sync route's.
+    """
+    if inspect.iscoroutinefunction(route):
+        raise TypeError(f"{route.__qualname__} is async already: it needs no thread hop")
+    signature = inspect.signature(route, eval_str=True)
+    parameters = list(signature.parameters.values())
+    # FastAPI passes the request to one parameter only: the route's own, if it has one.
+    own = [p.name for p in parameters if p.annotation is Request]
+    request_name = own[0] if own else _REQUEST_PARAM
+    if not own:
+        if _REQUEST_PARAM in signature.parameters:
+            raise TypeError(f"{route.__qualname__} must not name a parameter {_REQUEST_PARAM}")
+        parameters.append(
+            inspect.Parameter(_REQUEST_PARAM, inspect.Parameter.KEYWORD_ONLY, annotation=Request)
+        )
+
+    @functools.wraps(route)
+    async def hop(*args: Any, **kwargs: Any) -> T:
+        request: Request = kwargs[request_name] if own else kwargs.pop(_REQUEST_PARAM)
+        renewal: Callable[[], None] | None = request.scope.pop(DEFERRED_RENEWAL, None)
+        return await anyio.to_thread.run_sync(_unit, renewal, route, args, kwargs)
+
+    hop.__signature__ = signature.replace(parameters=parameters)  # type: ignore[attr-defined]
+    setattr(hop, _MARK, True)
+    return hop
+
+
+def runs_in_one_hop(request: Request) -> bool:
+    """Whether the route that serves ``request`` is an :func:`in_one_hop` route."""
+    return getattr(request.scope.get("endpoint"), _MARK, False)
+
+
+def _unit(
+    renewal: Callable[[], None] | None,
+    route: Callable[..., T],
+    args: tuple[Any, ...],
+    kwargs: dict[str, Any],
+) -> T:
+    """In the pool thread: the deferred renewal (if any), then the route."""
+    if renewal is not None:
+        renewal()
+    return route(*args, **kwargs)

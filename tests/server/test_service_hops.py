@@ -1,0 +1,311 @@
+"""Write routes cost one thread-pool hop and never write on the event loop.
+
+The app runs in this process (its ASGI interface called through httpx, on an event loop of
+its own) with ``anyio.to_thread.run_sync`` wrapped to count every thread-pool hop (FastAPI's
+and Starlette's ``run_in_threadpool`` go through it) and an engine listener recording the
+thread of every transaction's BEGIN. See docs/service.md, "Durability and concurrency".
+"""
+
+from __future__ import annotations
+
+import asyncio
+import importlib
+import inspect
+import pkgutil
+import threading
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass, field
+from datetime import timedelta
+from pathlib import Path
+from typing import Any
+
+import anyio.to_thread
+import httpx
+import pytest
+import service_runner
+from fastapi.routing import APIRoute
+from fresh_loop import run_in_fresh_loop
+from service_harness import TEST_PARAMS_CHECKER, password_of
+from sqlalchemy import event, select, update
+
+from server.accounts import create_user
+from server.api import routes as route_modules
+from server.api.app import create_app
+from server.db.engine import TX_OPTION, make_engine
+from server.db.migrate import upgrade
+from server.db.sessions import Database
+from server.db.types import utc_now
+from server.models import AuthSession, Role
+from server.queue.worker import Worker
+from server.security.tokens import token_digest
+from server.settings import Settings
+
+USERS = {"ther_a": Role.THERAPIST, "engineer": Role.ENGINEER, "admin": Role.ADMIN}
+_UNSAFE = {"POST", "PUT", "PATCH", "DELETE"}
+
+
+@dataclass
+class Probe:
+    """Thread-pool hops and the threads of write transactions, since the last reset."""
+
+    hops: int = 0
+    writer_threads: list[int] = field(default_factory=list)
+
+    def reset(self) -> None:
+        self.hops = 0
+        self.writer_threads.clear()
+
+
+@dataclass
+class InProcess:
+    """The app, its settings and database, and the probe wired into both."""
+
+    settings: Settings
+    app: Any
+    db: Database
+    probe: Probe
+
+
+@pytest.fixture
+def service(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Iterator[InProcess]:
+    settings = Settings(
+        data_dir=tmp_path,
+        params_checker=TEST_PARAMS_CHECKER,
+        job_runner="service_runner:run_motion",
+        login_burst=100_000,
+        login_rate_per_s=100_000,
+    )
+    setup = Database(make_engine(settings))
+    upgrade(setup.engine)
+    with setup.transaction("durable") as session:
+        for username, role in USERS.items():
+            create_user(session, username, password_of(username), role, actor=None)
+    setup.dispose()
+    app = create_app(settings)
+    db: Database = app.state.database
+    probe = Probe()
+
+    @event.listens_for(db.engine, "begin")
+    def _record(connection: Any) -> None:
+        if connection.get_execution_options().get(TX_OPTION, "read") != "read":
+            probe.writer_threads.append(threading.get_ident())
+
+    original = anyio.to_thread.run_sync
+
+    async def counted(func: Callable[..., Any], *args: Any, **kwargs: Any) -> Any:
+        probe.hops += 1
+        return await original(func, *args, **kwargs)
+
+    monkeypatch.setattr(anyio.to_thread, "run_sync", counted)
+    yield InProcess(settings, app, db, probe)
+    db.dispose()
+
+
+def _client(app: Any, token: str | None = None) -> httpx.AsyncClient:
+    headers = {"Authorization": f"Bearer {token}"} if token else {}
+    return httpx.AsyncClient(
+        transport=httpx.ASGITransport(app=app, client=("127.0.0.1", 50000)),
+        base_url="http://127.0.0.1:8000/api/v1",
+        headers=headers,
+    )
+
+
+async def _login(app: Any, username: str) -> str:
+    async with _client(app) as anonymous:
+        answer = await anonymous.post(
+            "/auth/login", json={"username": username, "password": password_of(username)}
+        )
+    answer.raise_for_status()
+    return answer.json()["access_token"]
+
+
+def _age_login(db: Database, token: str, by: timedelta) -> None:
+    """Move a login's last activity ``by`` into the past."""
+    with db.transaction("write") as session:
+        session.execute(
+            update(AuthSession)
+            .where(AuthSession.token_sha256 == token_digest(token))
+            .values(last_seen_at=utc_now() - by)
+        )
+
+
+def _last_seen_age_s(db: Database, token: str) -> float:
+    """Seconds since the login's last recorded activity."""
+    with db.session("read") as session:
+        seen = session.scalar(
+            select(AuthSession.last_seen_at).where(AuthSession.token_sha256 == token_digest(token))
+        )
+    return (utc_now() - seen).total_seconds()
+
+
+async def _prepared(svc: InProcess) -> dict[str, Any]:
+    """A therapist with a patient, a queued job, and a solved, approved trajectory."""
+    token = await _login(svc.app, "ther_a")
+    async with _client(svc.app, token) as client:
+        patient = (
+            await client.post(
+                "/patients", json={"code": "HOP-1", "height_m": 1.7, "body_mass_kg": 70}
+            )
+        ).json()
+        solved = (
+            await client.post(
+                "/motions",
+                json={"patient_id": patient["id"], "type": "sit", "params": {"steps": 1}},
+            )
+        ).json()
+        await asyncio.to_thread(
+            Worker(svc.db, svc.settings, runner=service_runner.run_motion).run_one
+        )
+        job = (await client.get(f"/jobs/{solved['job_id']}")).json()
+        trajectory = (await client.get(f"/trajectories/{job['trajectory_id']}")).json()
+        queued = (
+            await client.post("/motions", json={"patient_id": patient["id"], "type": "stand"})
+        ).json()
+        more = (
+            await client.post("/motions", json={"patient_id": patient["id"], "type": "stand"})
+        ).json()
+    return {
+        "token": token,
+        "patient": patient["id"],
+        "trajectory": trajectory,
+        "motion": queued["id"],
+        "job": more["job_id"],
+    }
+
+
+def _write_requests(ids: dict[str, Any]) -> list[tuple[str, str, Any, int]]:
+    """(method, path, body, status) of the therapist's write routes, in an order that works."""
+    trajectory = ids["trajectory"]
+    return [
+        ("POST", "/motions", {"patient_id": ids["patient"], "type": "walk"}, 201),
+        ("POST", f"/motions/{ids['motion']}/cancel", None, 200),
+        ("POST", f"/jobs/{ids['job']}/cancel", None, 200),
+        ("POST", "/patients", {"code": "HOP-2", "height_m": 1.6, "body_mass_kg": 60}, 201),
+        ("GET", f"/patients/{ids['patient']}/export", None, 200),
+        (
+            "POST",
+            f"/trajectories/{trajectory['id']}/approval",
+            {"content_hash": trajectory["content_hash"]},
+            201,
+        ),
+        ("POST", "/sessions", {"trajectory_id": trajectory["id"]}, 201),
+        ("POST", "/auth/logout", None, 204),
+    ]
+
+
+def test_post_motions_costs_one_hop_and_writes_in_a_pool_thread(service: InProcess) -> None:
+    """One thread-pool hop for the whole request (its response validated on the loop), and
+    its write transaction is not opened on the event loop's thread."""
+
+    async def scenario() -> tuple[int, list[int], int, dict[str, Any]]:
+        loop_thread = threading.get_ident()
+        token = await _login(service.app, "ther_a")
+        async with _client(service.app, token) as client:
+            patient = await client.post(
+                "/patients", json={"code": "HOP-1", "height_m": 1.7, "body_mass_kg": 70}
+            )
+            service.probe.reset()
+            answer = await client.post(
+                "/motions", json={"patient_id": patient.json()["id"], "type": "walk"}
+            )
+        assert answer.status_code == 201, answer.text
+        return service.probe.hops, list(service.probe.writer_threads), loop_thread, answer.json()
+
+    hops, writers, loop_thread, motion = run_in_fresh_loop(scenario(), timeout_s=60)
+    assert hops == 1
+    assert len(writers) == 1 and writers[0] != loop_thread
+    assert motion["type"] == "walk" and motion["job_state"] == "queued"
+
+
+def test_every_write_route_costs_one_hop_off_the_loop(service: InProcess) -> None:
+    """The same for each of the therapist's write routes (and the audited export)."""
+
+    async def scenario() -> tuple[list[tuple[str, int, list[int]]], int]:
+        loop_thread = threading.get_ident()
+        ids = await _prepared(service)
+        seen = []
+        async with _client(service.app, ids["token"]) as client:
+            for method, path, body, status in _write_requests(ids):
+                service.probe.reset()
+                answer = await client.request(method, path, json=body)
+                assert answer.status_code == status, (method, path, answer.text)
+                seen.append((path, service.probe.hops, list(service.probe.writer_threads)))
+        return seen, loop_thread
+
+    seen, loop_thread = run_in_fresh_loop(scenario(), timeout_s=120)
+    for path, hops, writers in seen:
+        assert hops == 1, path
+        assert writers and loop_thread not in writers, path
+
+
+def test_a_due_renewal_runs_in_the_routes_own_hop(service: InProcess) -> None:
+    """A login whose last activity is older than a twentieth of the inactivity timeout is
+    renewed by a write route in the route's hop: still one hop, both writes in one pool
+    thread."""
+    aged = timedelta(seconds=service.settings.session_inactivity_timeout_s / 10)
+
+    async def scenario() -> tuple[int, list[int], int, str]:
+        loop_thread = threading.get_ident()
+        token = await _login(service.app, "ther_a")
+        async with _client(service.app, token) as client:
+            patient = await client.post(
+                "/patients", json={"code": "HOP-1", "height_m": 1.7, "body_mass_kg": 70}
+            )
+            await asyncio.to_thread(_age_login, service.db, token, aged)
+            service.probe.reset()
+            answer = await client.post(
+                "/motions", json={"patient_id": patient.json()["id"], "type": "walk"}
+            )
+        assert answer.status_code == 201, answer.text
+        return service.probe.hops, list(service.probe.writer_threads), loop_thread, token
+
+    hops, writers, loop_thread, token = run_in_fresh_loop(scenario(), timeout_s=60)
+    assert hops == 1
+    assert len(writers) == 2 and len(set(writers)) == 1 and writers[0] != loop_thread
+    assert _last_seen_age_s(service.db, token) < aged.total_seconds() / 2
+
+
+@pytest.mark.parametrize(
+    "username, body, status",
+    [
+        ("engineer", {"patient_id": 1, "type": "walk"}, 403),  # the role check refuses
+        ("ther_a", {"patient_id": 1, "type": "fly"}, 422),  # the body refuses
+    ],
+)
+def test_a_due_renewal_still_runs_when_the_route_does_not(
+    service: InProcess, username: str, body: dict[str, Any], status: int
+) -> None:
+    """Refused before the route ran, the request still renews its login (in a hop of its
+    own, off the loop), as it did before renewals were deferred to the route's hop."""
+    aged = timedelta(seconds=service.settings.session_inactivity_timeout_s / 10)
+
+    async def scenario() -> tuple[int, list[int], int, str]:
+        loop_thread = threading.get_ident()
+        token = await _login(service.app, username)
+        await asyncio.to_thread(_age_login, service.db, token, aged)
+        service.probe.reset()
+        async with _client(service.app, token) as client:
+            answer = await client.post("/motions", json=body)
+        assert answer.status_code == status, answer.text
+        return service.probe.hops, list(service.probe.writer_threads), loop_thread, token
+
+    hops, writers, loop_thread, token = run_in_fresh_loop(scenario(), timeout_s=60)
+    assert hops == 1
+    assert len(writers) == 1 and writers[0] != loop_thread
+    assert _last_seen_age_s(service.db, token) < aged.total_seconds() / 2
+
+
+def test_no_route_that_changes_anything_is_a_sync_route() -> None:
+    """A sync route costs two hops (the route and its response validation): every POST,
+    PUT, PATCH and DELETE route of every router is async, natively (the stops, on the
+    loop) or as an ``@in_one_hop`` route (its body in one hop)."""
+    unsafe = []
+    for info in pkgutil.iter_modules(route_modules.__path__):
+        module = importlib.import_module(f"{route_modules.__name__}.{info.name}")
+        router = getattr(module, "router", None)
+        for route in router.routes if router is not None else []:
+            if isinstance(route, APIRoute) and route.methods & _UNSAFE:
+                unsafe.append(route)
+    assert len(unsafe) >= 20
+    sync = [route.path for route in unsafe if not inspect.iscoroutinefunction(route.endpoint)]
+    assert sync == []
