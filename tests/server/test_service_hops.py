@@ -238,6 +238,38 @@ def test_every_write_route_costs_one_hop_off_the_loop(service: InProcess) -> Non
         assert writers and loop_thread not in writers, path
 
 
+class _FakeChannel:
+    """The supervisor's channel, answering a heartbeat at once (no supervisor process)."""
+
+    def call(self, command: str, **_args: Any) -> dict[str, Any]:
+        assert command == "heartbeat"
+        return {"expires_in_s": 1.0}
+
+
+def test_the_consoles_heartbeat_costs_one_hop(service: InProcess) -> None:
+    """The heartbeat a running session's console sends every 0.25 s: its session check
+    reads on the loop, the channel call and nothing else runs in one hop (was three)."""
+    service.app.state.supervisor = _FakeChannel()
+
+    async def scenario() -> tuple[int, dict[str, Any]]:
+        ids = await _prepared(service)
+        async with _client(service.app, ids["token"]) as client:
+            body = {"trajectory_id": ids["trajectory"]["id"]}
+            await client.post(
+                f"/trajectories/{body['trajectory_id']}/approval",
+                json={"content_hash": ids["trajectory"]["content_hash"]},
+            )
+            therapy = (await client.post("/sessions", json=body)).json()
+            service.probe.reset()
+            answer = await client.post(f"/sessions/{therapy['id']}/heartbeat")
+        assert answer.status_code == 200, answer.text
+        return service.probe.hops, answer.json()
+
+    hops, heartbeat = run_in_fresh_loop(scenario(), timeout_s=120)
+    assert hops == 1
+    assert heartbeat == {"expires_in_s": 1.0}
+
+
 def test_a_due_renewal_runs_in_the_routes_own_hop(service: InProcess) -> None:
     """A login whose last activity is older than a twentieth of the inactivity timeout is
     renewed by a write route in the route's hop: still one hop, both writes in one pool
