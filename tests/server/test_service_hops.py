@@ -212,8 +212,8 @@ def test_post_motions_costs_one_hop_and_writes_in_a_pool_thread(service: InProce
         return service.probe.hops, list(service.probe.writer_threads), loop_thread, answer.json()
 
     hops, writers, loop_thread, motion = run_in_fresh_loop(scenario(), timeout_s=60)
-    assert hops == 1
     assert len(writers) == 1 and writers[0] != loop_thread
+    assert hops == 1
     assert motion["type"] == "walk" and motion["job_state"] == "queued"
 
 
@@ -234,8 +234,8 @@ def test_every_write_route_costs_one_hop_off_the_loop(service: InProcess) -> Non
 
     seen, loop_thread = run_in_fresh_loop(scenario(), timeout_s=120)
     for path, hops, writers in seen:
-        assert hops == 1, path
         assert writers and loop_thread not in writers, path
+        assert hops == 1, path
 
 
 class _FakeChannel:
