@@ -25,15 +25,10 @@ from solver.feasibility import analyse_motion
 from solver.jobs import DEFAULT_CASADI_CACHE_DIR
 from solver.model import Wearer, build_model
 from solver.ocp import build_problem, parse_params, solve
+from solver.ocp.validation.actuator_checks import TABLE_I_CHECKS
 
 WEARERS = ((1.50, 45.0), (1.50, 110.0), (1.75, 70.0), (1.95, 45.0), (1.95, 110.0))
 MOTIONS = ("sit", "stand", "walk")
-TABLE_I_CHECKS = (
-    "actuator_force_violation",
-    "actuator_range_violation",
-    "actuator_velocity_violation",
-    "actuator_unresolved_knots",
-)
 
 
 def solve_row(height_m: float, mass_kg: float, kind: str, backend: str) -> dict[str, Any]:

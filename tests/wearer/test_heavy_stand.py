@@ -17,15 +17,9 @@ from solver.feasibility import analyse_problem
 from solver.ocp import solve
 from solver.ocp.fddp_backend import solve_fddp
 from solver.ocp.progress import Progress
+from solver.ocp.validation.actuator_checks import TABLE_I_CHECKS as TABLE_I
 
 pytestmark = pytest.mark.slow
-
-TABLE_I = (
-    "actuator_force_violation",
-    "actuator_range_violation",
-    "actuator_velocity_violation",
-    "actuator_unresolved_knots",
-)
 
 
 def _heavy_stand():

@@ -24,16 +24,11 @@ from solver.feasibility import analyse_problem, require_feasible
 from solver.feasibility.analysis import SUPPORT_STEP
 from solver.model import actuators
 from solver.ocp import solve
+from solver.ocp.validation.actuator_checks import TABLE_I_CHECKS as TABLE_I
 from solver.trajectory import Trajectory
 
 pytestmark = pytest.mark.slow
 
-TABLE_I = (
-    "actuator_force_violation",
-    "actuator_range_violation",
-    "actuator_velocity_violation",
-    "actuator_unresolved_knots",
-)
 # Statures every 5 cm and masses every 5 kg over the grid's span: a sampled wearer is one a
 # clinic registers, and repeated draws share their built model (wearer_grid's caches).
 STATURES_M = st.sampled_from([round(1.50 + 0.05 * i, 2) for i in range(10)])

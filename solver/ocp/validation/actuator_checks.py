@@ -63,6 +63,17 @@ def external_wrenches(
     return wrenches
 
 
+# The Table I checks in actuator space, each with what it lets through [m, m/s, N; rad,
+# rad/s, Nm; knots].
+TOLERANCE = {
+    "actuator_range_violation": 1e-4,
+    "actuator_velocity_violation": 1e-3,
+    "actuator_force_violation": 1e-3,
+    "actuator_unresolved_knots": 0.0,
+}
+TABLE_I_CHECKS = tuple(TOLERANCE)
+
+
 def _violations(hybrid: HybridModel, exo: ExoModel, traj: Trajectory) -> dict[str, float]:
     """Worst excess over Table I of actuator range [m, rad], speed [m/s, rad/s] and force
     [N, Nm] over the nodes 0..N (forces over the intervals 0..N-1 only: node N has no
@@ -70,12 +81,7 @@ def _violations(hybrid: HybridModel, exo: ExoModel, traj: Trajectory) -> dict[st
     counts with that excess."""
     lower, upper, speed, effort = _limits()
     harness = Harness.of(exo, float(traj.params.get("body_weight_support", 0.0)))
-    worst = {
-        "actuator_range_violation": 0.0,
-        "actuator_velocity_violation": 0.0,
-        "actuator_force_violation": 0.0,
-        "actuator_unresolved_knots": 0.0,
-    }
+    worst = dict.fromkeys(TABLE_I_CHECKS, 0.0)
     for k in range(traj.knots + 1):
         y, yd = traj.q[k, 7:], traj.v[k, 6:]
         try:
@@ -117,18 +123,13 @@ def _violations(hybrid: HybridModel, exo: ExoModel, traj: Trajectory) -> dict[st
 def actuator_checks(exo: ExoModel, traj: Trajectory) -> tuple[dict[str, Any], dict[str, str]]:
     """(checks, unavailable): Table I checks in actuator space; nothing is unavailable."""
     violations = _violations(shared_hybrid_model(exo), exo, traj)
-    tolerance = {
-        "actuator_range_violation": 1e-4,
-        "actuator_velocity_violation": 1e-3,
-        "actuator_force_violation": 1e-3,
-        "actuator_unresolved_knots": 0.0,
-    }
+
     return (
         {
             name: {
                 "value": value,
-                "limit": tolerance[name],
-                "passed": bool(value <= tolerance[name]),
+                "limit": TOLERANCE[name],
+                "passed": bool(value <= TOLERANCE[name]),
             }
             for name, value in violations.items()
         },
