@@ -34,8 +34,18 @@ def wait_until(condition: Callable[[], bool], timeout_s: float, what: str) -> No
 
 
 def job_state(client: httpx.Client, job_id: int) -> str:
-    """The job's state as the API reports it."""
-    return client.get(f"/jobs/{job_id}").raise_for_status().json()["state"]
+    """The job's state as the API reports it.
+
+    A GET is idempotent, so it is sent again once on a connection the server closed as it
+    was sent (uvicorn closes keep-alive connections idle for 5 s; a test that waited about
+    that long on its workers once met the close: "Server disconnected without sending a
+    response"), as browsers and HTTP libraries do for idempotent requests.
+    """
+    try:
+        answer = client.get(f"/jobs/{job_id}")
+    except httpx.RemoteProtocolError:
+        answer = client.get(f"/jobs/{job_id}")
+    return answer.raise_for_status().json()["state"]
 
 
 def submit(client: httpx.Client, patient_id: int, params: dict) -> int:

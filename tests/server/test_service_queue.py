@@ -69,8 +69,17 @@ def test_kill_9_mid_solve_completes_once_on_another_worker(
 
 @pytest.mark.parametrize("n_workers, n_jobs", [(3, 12)])
 def test_n_workers_m_jobs_each_solved_exactly_once(
-    queue_service: Service, therapist: tuple[httpx.Client, int], n_workers: int, n_jobs: int
+    queue_service: Service,
+    therapist: tuple[httpx.Client, int],
+    n_workers: int,
+    n_jobs: int,
+    monkeypatch: pytest.MonkeyPatch,
 ) -> None:
+    # These workers hold 10 s leases, not the module's 2 s: three of them start at once,
+    # importing the solver on a shared 2-core host, and a fresh clone's CI once saw one
+    # stall past 2 s after its claim, so its lease lapsed and the job ran again (as it
+    # should; the lapse is what the kill -9 and dying-worker tests are about, not this one).
+    monkeypatch.setitem(queue_service.env, "EXO_LEASE_S", "10")
     client, patient = therapist
     jobs = [
         submit(client, patient, {"tag": f"m{i}", "steps": 3, "step_s": 0.03}) for i in range(n_jobs)
