@@ -1,7 +1,8 @@
 """Benchmark: every motion for a grid of wearers, with the body-weight support it needs.
 
 For each wearer (stature [m], body mass [kg]) and motion: the feasibility analysis
-(:mod:`solver.feasibility`: least support, binding actuator), then a solve at that support
+(:mod:`solver.feasibility`: least support, binding actuator, and for a sit or stand too
+fast for that support its least duration), then a solve at that support (and duration)
 with each backend, and its figures: converged, iterations, solve time [s], validation
 passed (and the checks that failed), the largest Table I excess in actuator space
 (``actuator_force_violation`` [N or Nm], range [m or rad], velocity) and the replay's CoM
@@ -45,7 +46,12 @@ def solve_row(height_m: float, mass_kg: float, kind: str, backend: str) -> dict[
     }
     if answer.min_body_weight_support is None:
         return row
-    params = parse_params(kind, {"body_weight_support": answer.min_body_weight_support})
+    values: dict[str, Any] = {"body_weight_support": answer.min_body_weight_support}
+    pace = analyse_motion(exo, parse_params(kind, values))
+    if not pace.feasible and pace.field == "duration_s" and pace.min_duration_s is not None:
+        values["duration_s"] = pace.min_duration_s
+        row.update(duration_s=pace.min_duration_s, too_fast=pace.limiting)
+    params = parse_params(kind, values)
     start = time.perf_counter()
     try:
         trajectory = solve(
@@ -83,10 +89,12 @@ def print_table(rows: list[dict[str, Any]]) -> None:
         "| solve [s] | validation | Table I excess | replay CoM error [mm] |"
     )
     print("|---|---|---|---|---|---|---|---|---|---|---|")
+    # a sit or stand planned at its least duration, not the default, says so in its motion
     for row in rows:
         wearer = f"{row['height_m']:.2f} m, {row['mass_kg']:.0f} kg"
         support = row["min_body_weight_support"]
-        head = f"| {wearer} | {row['motion']} | {'none' if support is None else f'{support:.2f}'}"
+        motion = row["motion"] + (f" ({row['duration_s']:g} s)" if "duration_s" in row else "")
+        head = f"| {wearer} | {motion} | {'none' if support is None else f'{support:.2f}'}"
         head += f" | {row['limiting'].split(' ')[0]} | {row['backend']}"
         if "error" in row:
             print(f"{head} | {row['error']} | | | | | |")

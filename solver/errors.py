@@ -66,18 +66,33 @@ class InvalidTrajectoryFile(SolverError):
         super().__init__(f"invalid trajectory file: {reason}")
 
 
-class InsufficientSupport(InvalidParameters, Infeasible):
-    """The motion needs more body-weight support than requested: an actuator limit binds.
+class Refusal(InvalidParameters, Infeasible):
+    """A motion refused before any solve: one parameter is too small for the wearer's load.
 
-    Both a bad parameter (``field`` = "body_weight_support", so the service answers 422
-    naming it) and an infeasible motion (``limit`` names the Table I actuator). ``required``:
-    the least support fraction that makes the motion feasible, None when none does.
+    Both a bad parameter (``field``, the class's FIELD, so the service answers 422 naming
+    it) and an infeasible motion (``limit`` names the Table I actuator). ``required``: the
+    least value of the parameter that makes the motion feasible, None when none does.
     """
 
+    FIELD = ""
+
     def __init__(self, limit: str, detail: str, required: float | None):
-        self.field = "body_weight_support"
+        self.field = self.FIELD
         self.limit = limit
         self.detail = detail
         self.reason = f"{limit}: {detail}"
         self.required = required
         SolverError.__init__(self, f"infeasible: {limit}: {detail}")
+
+
+class InsufficientSupport(Refusal):
+    """The motion needs more body-weight support (a fraction 0-1) than requested."""
+
+    FIELD = "body_weight_support"
+
+
+class InsufficientDuration(Refusal):
+    """The motion is too fast: along its reference an actuator limit binds; ``required`` is
+    the least ``duration_s`` in [s]."""
+
+    FIELD = "duration_s"

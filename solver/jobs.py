@@ -13,7 +13,8 @@ polled each iteration and True raises :class:`JobCancelled`. Bad parameters rais
 InvalidParameters(field, reason); an unreachable motion raises Infeasible(limit, detail); a
 motion the wearer's load makes infeasible with the requested ``body_weight_support`` raises
 InsufficientSupport (both an InvalidParameters on "body_weight_support" and an Infeasible
-naming the Table I actuator, :mod:`solver.feasibility`); a diverged solve raises
+naming the Table I actuator, :mod:`solver.feasibility`), a sit or stand too fast for it
+InsufficientDuration (the same on "duration_s"); a diverged solve raises
 SolverFailed(backend, detail). All derive from SolverError. ``check_params`` applies
 exactly the parsing and the feasibility analysis that ``run_motion`` starts with.
 
@@ -33,6 +34,7 @@ from typing import Any
 from solver.cache import cache_dir
 from solver.errors import (
     Infeasible,
+    InsufficientDuration,
     InsufficientSupport,
     InvalidParameters,
     JobCancelled,
@@ -48,6 +50,7 @@ DEFAULT_CASADI_CACHE_DIR = cache_dir("casadi")
 
 __all__ = [
     "Infeasible",
+    "InsufficientDuration",
     "InsufficientSupport",
     "InvalidParameters",
     "JobCancelled",
@@ -130,8 +133,8 @@ def check_params(
     0.1-10 s: the reference postures and, once per process, the kinematic hybrid model).
     Raises InvalidParameters(field, reason) naming the first bad parameter, and
     InsufficientSupport when the requested ``body_weight_support`` is below what the
-    wearer's load needs (a motion out of kinematic reach is left to the job, which reports
-    its Infeasible).
+    wearer's load needs, InsufficientDuration when a sit or stand is too fast for it (a
+    motion out of kinematic reach is left to the job, which reports its Infeasible).
     """
     from solver.ocp import parse_params
 
@@ -143,9 +146,7 @@ def check_params(
 
         answer = analyse_motion(build_model(parse_wearer(wearer)), parsed)
         if not answer.feasible and answer.limiting_share is not None:
-            raise InsufficientSupport(
-                answer.limiting, answer.detail, answer.min_body_weight_support
-            )
+            raise answer.refusal()
     return backend, parsed
 
 

@@ -1,4 +1,4 @@
-"""Feasibility of a motion for a wearer before any solve, and the least body-weight support.
+"""Feasibility of a motion for a wearer before any solve: the least support and duration.
 
 The postures a motion must hold (its start and every phase-end reference posture of
 :mod:`solver.ocp.problem`; a swing phase's with the stance sole alone) are loaded statically
@@ -8,30 +8,43 @@ STATIC_FORCE_SHARE of its Table I force form one interval [s_min, s_max]: the mo
 feasible with s when s lies in it, the least support is s_min rounded up to SUPPORT_STEP,
 and the actuator that sets s_min is the one that binds first. docs/wearer.md has the
 physics and the figures.
+
+A single-phase motion (sit, stand) is also loaded along its own minimum-jerk reference
+(:mod:`solver.feasibility.reference_load`): u = a + b s + c (T_ref / T)^2, so for the support
+s the durations T that keep every actuator within DYNAMIC_FORCE_SHARE of Table I at every
+instant are T >= T_min, and the least duration is T_min rounded up to DURATION_STEP_S. A
+request that is statically feasible but shorter is refused naming ``duration_s``.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from solver.errors import Infeasible, InsufficientSupport
+from solver.errors import Infeasible, InsufficientDuration, InsufficientSupport, Refusal
+from solver.feasibility.reference_load import ReferenceLoad, reference_actuator_forces
 from solver.feasibility.static_load import affine_actuator_forces
 from solver.model import ExoModel, actuators
 from solver.model.limits import ActuatorSpec
-from solver.ocp.params import MAX_BODY_WEIGHT_SUPPORT, Params
+from solver.ocp.params import MAX_BODY_WEIGHT_SUPPORT, MAX_DURATION_S, MIN_DURATION_S, Params
 from solver.ocp.problem import Problem, build_problem
-from solver.ocp.schedule import BOTH_FEET
+from solver.ocp.schedule import BOTH_FEET, knots_of
 
 # The plan may use this share of a Table I force at rest: the rest is the motion's own
 # (accelerations within the comfort bounds, a CoP kept 3 cm inside the sole, the load
 # transfer's ramps), which the solved motions need on top of the static load (docs/wearer.md).
 STATIC_FORCE_SHARE = 0.85
 SUPPORT_STEP = 0.01  # the least support is reported rounded up to this
+# Along its reference a single-phase motion may ask up to this share of a Table I force: the
+# plan can lean on a limit where the reference passes it briefly (the 1.95 m / 110 kg stand
+# at 0.26: 110 % at 1.5 s, and the plan then fails its final posture and replay; 101 % at
+# 1.8 s, where fddp still passes; docs/wearer.md, "How fast").
+DYNAMIC_FORCE_SHARE = 1.0
+DURATION_STEP_S = 0.1  # the least duration is reported rounded up to this
 
 
 @dataclass(frozen=True)
@@ -58,12 +71,16 @@ class Binding:
 class Feasibility:
     """The answer for one motion and wearer.
 
-    support: the requested fraction; feasible: whether it suffices; min_body_weight_support:
+    support: the requested fraction; feasible: whether it and the duration suffice;
+    min_body_weight_support:
     the least fraction that does (None if none up to MAX_BODY_WEIGHT_SUPPORT does);
     limiting: the limit that binds (the actuator setting the least support, or the most
     loaded one at the requested support when no support is needed; a joint range when the
     motion is kinematically out of reach); limiting_share: that actuator's static force at
-    the requested support over its Table I force; detail: the sentence for people.
+    the requested support over its Table I force; detail: the sentence for people;
+    duration_s / min_duration_s: a sit's or stand's requested and least duration [s] (the
+    least None when no duration up to MAX_DURATION_S suffices; both None for the walk);
+    field: the parameter to change when not feasible.
     """
 
     kind: str
@@ -73,10 +90,13 @@ class Feasibility:
     limiting: str
     limiting_share: float | None
     detail: str
+    duration_s: float | None = None
+    min_duration_s: float | None = None
+    field: str | None = None
 
     def to_dict(self) -> dict[str, Any]:
-        """The ``exo feasibility --json`` contract."""
-        return {
+        """The ``exo feasibility --json`` contract (the durations for sit and stand only)."""
+        answer: dict[str, Any] = {
             "motion": self.kind,
             "body_weight_support": self.support,
             "feasible": self.feasible,
@@ -86,6 +106,18 @@ class Feasibility:
             "static_force_share": STATIC_FORCE_SHARE,
             "detail": self.detail,
         }
+        if self.duration_s is not None:
+            answer["duration_s"] = self.duration_s
+            answer["min_duration_s"] = self.min_duration_s
+            answer["dynamic_force_share"] = DYNAMIC_FORCE_SHARE
+        return answer
+
+    def refusal(self) -> Refusal:
+        """The error refusing this motion: InsufficientDuration when it is only too fast,
+        InsufficientSupport otherwise."""
+        if self.field == InsufficientDuration.FIELD:
+            return InsufficientDuration(self.limiting, self.detail, self.min_duration_s)
+        return InsufficientSupport(self.limiting, self.detail, self.min_body_weight_support)
 
 
 @dataclass(frozen=True)
@@ -126,8 +158,8 @@ def _wearer_phrase(exo: ExoModel) -> str:
     return f"a {wearer.height_m:g} m, {wearer.body_mass_kg:g} kg wearer"
 
 
-def analyse_problem(problem: Problem) -> Feasibility:
-    """Feasibility of a built problem with its own ``body_weight_support``."""
+def _static_answer(problem: Problem) -> Feasibility:
+    """The answer from the rest postures alone (support only)."""
     specs = actuators()
     support = float(problem.params.body_weight_support)
     lower, upper = 0.0, MAX_BODY_WEIGHT_SUPPORT
@@ -179,7 +211,110 @@ def analyse_problem(problem: Problem) -> Feasibility:
             f"({STATIC_FORCE_SHARE:.0%} of Table I); body_weight_support {support:g} is "
             f"too little, at least {least:.2f} is needed"
         )
-    return Feasibility(problem.kind, support, feasible, least, binding.limit, most.share, detail)
+    return Feasibility(
+        problem.kind,
+        support,
+        feasible,
+        least,
+        binding.limit,
+        most.share,
+        detail,
+        field=None if feasible else InsufficientSupport.FIELD,
+    )
+
+
+def _least_duration(load: ReferenceLoad, support: float) -> tuple[float | None, int, int]:
+    """(T_min [s] or None, sample, actuator) along the reference at support ``support``:
+    the shortest duration keeping every |a + b s + c x| within DYNAMIC_FORCE_SHARE of Table
+    I, x = (T_ref / T)^2; the sample and actuator that set it."""
+    caps = DYNAMIC_FORCE_SHARE * np.array([spec.limit for spec in actuators()])
+    static = load.unsupported + support * load.slope
+    dynamic = load.dynamic
+    if np.any(np.abs(static) > caps):
+        sample, actuator = np.unravel_index(np.argmax(np.abs(static) / caps), static.shape)
+        return None, int(sample), int(actuator)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        reach = np.where(
+            np.abs(dynamic) > 1e-12, (np.sign(dynamic) * caps - static) / dynamic, np.inf
+        )
+    sample, actuator = np.unravel_index(np.argmin(reach), reach.shape)
+    x_max = float(reach[sample, actuator])
+    least = load.duration_s / math.sqrt(x_max) if x_max > 0.0 else None
+    return least, int(sample), int(actuator)
+
+
+def _rounded_duration(least_s: float, time_step_s: float) -> float | None:
+    """The least duration on the DURATION_STEP_S grid, and at least MIN_DURATION_S, whose
+    knots span at least least_s (None: longer than MAX_DURATION_S)."""
+    steps = math.ceil(max(least_s, MIN_DURATION_S) / DURATION_STEP_S - 1e-9)
+    while steps * DURATION_STEP_S <= MAX_DURATION_S + 1e-9:
+        duration = round(steps * DURATION_STEP_S, 6)
+        if knots_of(duration, time_step_s) * time_step_s >= least_s - 1e-9:
+            return duration
+        steps += 1
+    return None
+
+
+def _with_pace(problem: Problem, answer: Feasibility) -> Feasibility:
+    """The static answer of a sit or stand completed with its least duration.
+
+    The reference is built at the requested duration (T_ref = T, x = 1), so the answer at
+    the request is the largest |a + b s + c| over its samples; the least duration is for the
+    requested support when that suffices, for the least support otherwise.
+    """
+    duration = float(problem.params.duration_s)  # type: ignore[union-attr]
+    support = answer.support if answer.feasible else answer.min_body_weight_support
+    if support is None:
+        return replace(answer, duration_s=duration)
+    load = reference_actuator_forces(problem)
+    least, _, _ = _least_duration(load, support)
+    least_s = None if least is None else _rounded_duration(least, problem.time_step_s)
+    forces = load.unsupported + support * load.slope + load.dynamic
+    limits = np.array([spec.limit for spec in actuators()])
+    sample, index = np.unravel_index(np.argmax(np.abs(forces) / limits), forces.shape)
+    spec, force = actuators()[index], float(forces[sample, index])
+    share, when_s = abs(force) / spec.limit, float(load.times_s[sample])
+    if share <= DYNAMIC_FORCE_SHARE + 1e-9:
+        least_s = duration if least_s is None or least_s > duration else least_s
+        pace = replace(answer, duration_s=duration, min_duration_s=least_s)
+        if not answer.feasible:
+            return pace
+        return replace(
+            pace,
+            detail=f"{answer.detail}; along its {duration:g} s reference at most {share:.0%} "
+            f"({spec.name} at t = {when_s:.2f} s)",
+        )
+    pace = replace(answer, duration_s=duration, min_duration_s=least_s)
+    if not answer.feasible:
+        return pace
+    unit = "N" if spec.kind == "linear" else "Nm"
+    need = (
+        f"at least {least_s:g} s is needed"
+        if least_s is not None
+        else f"no duration up to {MAX_DURATION_S:g} s suffices"
+    )
+    return replace(
+        pace,
+        feasible=False,
+        limiting=Binding(spec, "reference", force).limit,
+        limiting_share=share,
+        field=InsufficientDuration.FIELD,
+        detail=(
+            f"{problem.kind} for {_wearer_phrase(problem.exo)} in {duration:g} s: its reference "
+            f"asks {abs(force):.1f} {unit} of {spec.name} at t = {when_s:.2f} s, {share:.0%} of "
+            f"its Table I {spec.limit:g} {unit} (allowed {DYNAMIC_FORCE_SHARE:.0%}); duration_s "
+            f"{duration:g} is too short, {need}"
+        ),
+    )
+
+
+def analyse_problem(problem: Problem) -> Feasibility:
+    """Feasibility of a built problem with its own ``body_weight_support`` (and, for a sit or
+    stand, its own ``duration_s``)."""
+    answer = _static_answer(problem)
+    if len(problem.phases) != 1:
+        return answer
+    return _with_pace(problem, answer)
 
 
 def analyse_motion(exo: ExoModel, params: Params) -> Feasibility:
@@ -205,9 +340,10 @@ def analyse_motion(exo: ExoModel, params: Params) -> Feasibility:
 
 
 def require_feasible(problem: Problem) -> Feasibility:
-    """The analysis of ``problem``; raises InsufficientSupport (field ``body_weight_support``,
-    limit the binding actuator) when its support does not make it feasible."""
+    """The analysis of ``problem``; raises its refusal when not feasible: InsufficientSupport
+    (field ``body_weight_support``) or InsufficientDuration (field ``duration_s``), the limit
+    the binding actuator."""
     answer = analyse_problem(problem)
     if not answer.feasible:
-        raise InsufficientSupport(answer.limiting, answer.detail, answer.min_body_weight_support)
+        raise answer.refusal()
     return answer

@@ -5,8 +5,12 @@ At rest the joints hold gravity against the floor and the harness,
 wrenches lambda_k the static split of what the harness leaves to the soles
 (:mod:`solver.ocp.force_distribution`: the lever rule in double support, the whole load on
 the stance sole in single support) and tau_h the harness's generalised force
-(:mod:`solver.model.harness`). The 20 actuators carry it through the explicit loop closures
-by virtual power, ``u . qd_act = tau_y . yd`` with ``qd_act = G_a yd``, so
+(:mod:`solver.model.harness`). Where the harness's attachments do not sit above the CoM
+(they are placed above the standing posture's, so in the sitting start they pull behind
+it), the split leaves a moment on the floating base; the soles take it as well
+(:func:`balancing_wrenches`: the least-norm extra wrench, a moment weighted as a force times
+MOMENT_ARM_M), so the base rows of eq. (2) vanish. The 20 actuators carry it through the
+explicit loop closures by virtual power, ``u . qd_act = tau_y . yd`` with ``qd_act = G_a yd``, so
 ``u = G_a^-T tau_y`` (G_a: ``HybridModel.actuator_jacobian``, the 3-motor transmissions of
 hips and ankles, the knee linkage and the spine's Stewart map). Both tau and u are affine in
 the support fraction s, which :func:`affine_actuator_forces` uses.
@@ -25,6 +29,29 @@ from solver.model import ExoModel
 from solver.model.harness import GRAVITY_M_S2, Harness
 from solver.ocp.force_distribution import reference_wrenches
 
+MOMENT_ARM_M = 0.05  # weight of a sole moment against a sole force in the balancing split [m]
+
+
+def sole_jacobians(exo: ExoModel, data: pin.Data, names: tuple[str, ...]) -> NDArray[np.float64]:
+    """Stacked LOCAL_WORLD_ALIGNED Jacobians (6 per sole, nv columns) of the soles ``names``
+    (joint Jacobians and frame placements of ``data`` already computed)."""
+    return np.vstack(
+        [
+            pin.getFrameJacobian(exo.model, data, exo.frame_id(name), pin.LOCAL_WORLD_ALIGNED)
+            for name in names
+        ]
+    )
+
+
+def balancing_wrenches(jacobians: NDArray, base_force: NDArray) -> NDArray[np.float64]:
+    """Extra sole wrenches w (stacked, 6 per sole) with J_base^T w = base_force (the
+    generalised force left on the floating base), least-norm in the metric that weighs a
+    moment as a force times MOMENT_ARM_M: a load goes first to shifting force between the
+    soles, to their moments (the ankles) only where the soles cannot share it otherwise."""
+    base = jacobians[:, :6].T  # (6, 6 n_soles)
+    scale = np.tile([1.0, 1.0, 1.0] + [MOMENT_ARM_M**2] * 3, jacobians.shape[0] // 6)
+    return scale * (base.T @ np.linalg.solve((base * scale) @ base.T, base_force))
+
 
 def static_joint_torques(
     exo: ExoModel,
@@ -42,11 +69,11 @@ def static_joint_torques(
     pin.updateFramePlacements(model, data)
     com = exo.com_m(q)
     wrenches = reference_wrenches(soles, contacts, com, (1.0 - fraction) * weight_n)
-    for name, wrench in wrenches.items():
-        # The reference is at the sole centre with world axes, the LOCAL_WORLD_ALIGNED dual.
-        jacobian = pin.getFrameJacobian(model, data, exo.frame_id(name), pin.LOCAL_WORLD_ALIGNED)
-        tau -= jacobian.T @ wrench
+    # The reference is at the sole centre with world axes, the LOCAL_WORLD_ALIGNED dual.
+    jacobians = sole_jacobians(exo, data, tuple(wrenches))
+    tau -= jacobians.T @ np.concatenate(list(wrenches.values()))
     tau -= Harness.of(exo, fraction).generalized_force(exo, q)
+    tau -= jacobians.T @ balancing_wrenches(jacobians, tau[:6])
     return tau[6:]
 
 

@@ -7,9 +7,14 @@ the warm start), so with a = act(y_ws) and G_a = d act / dy at y_ws, the rows
 
     lower <= a + G_a dy <= upper          (positions, Table I range, node k+1)
     |G_a yd| <= v_max                     (speeds, node k+1)
-    |G_a(y_k)^-T tau_k| <= F_max          (forces by virtual power, interval k)
+    |G_a(y_k)^-T tau_k + D_k dy_k| <= F_max   (forces by virtual power, interval k)
 
-are linear in the variables, so they add nothing to the Lagrangian Hessian and their
+with D_k = d(G_a^-T tau_ws) / dy at the warm start (tau_ws its torques; central
+differences of the compiled map, FORCE_STEP): the force rows' first-order term in the
+joints, without which a round's solution that moves the joints sees the force map of the
+joints it left, and the rounds did not settle where a limit binds while the posture
+changes fast (the 1.95 m / 110 kg stand: 23.8 of excess after 3 rounds; docs/wearer.md).
+All rows are linear in the variables, so they add nothing to the Lagrangian Hessian and their
 Jacobian is exact; ``tau_k`` are the tree abstraction's joint torques, which carry the
 contact wrenches and the harness already, so u = G_a^-T tau is actuation-space inverse
 dynamics with the trajectory's own forces. After a solve, the exact map
@@ -46,7 +51,8 @@ EXACT_TOLERANCE = 1e-4  # [m, rad, m/s, rad/s, N, Nm]: what the exact check lets
 # linearised at the bound (IPOPT relaxes its bounds by 1e-8 relative, and stops within its
 # constraint tolerance); beyond it the hybrid model's refusal stands
 RANGE_SLACK = 1e-6
-PARAMETERS = 20 + 400 + 400  # a, G_a (node k+1), G_a^-T (node k), column-major
+FORCE_STEP = 1e-6  # [m, rad]: central-difference step of D_k
+PARAMETERS = 20 + 400 + 400 + 400  # a, G_a (node k+1), G_a^-T and D (node k), column-major
 
 
 def limits() -> tuple[NDArray, NDArray, NDArray, NDArray]:
@@ -60,8 +66,9 @@ def limits() -> tuple[NDArray, NDArray, NDArray, NDArray]:
     )
 
 
-def linearisation(exo: ExoModel, q0: NDArray, q1: NDArray) -> NDArray[np.float64]:
-    """Parameters of one interval: act(y_1), G_a(y_1), G_a(y_0)^-T, flattened column-major.
+def linearisation(exo: ExoModel, q0: NDArray, q1: NDArray, tau0: NDArray) -> NDArray[np.float64]:
+    """Parameters of one interval: act(y_1), G_a(y_1), G_a(y_0)^-T and D(y_0, tau0),
+    flattened column-major (tau0: the warm start's 20 joint torques over the interval).
 
     A warm start slightly past a stroke is linearised there (the rows pull it back); one the
     full hybrid model refuses (a joint outside its Table II range, loops that cannot close)
@@ -72,11 +79,34 @@ def linearisation(exo: ExoModel, q0: NDArray, q1: NDArray) -> NDArray[np.float64
     try:
         position, jacobian1 = hybrid.actuator_map(y1)
         force_map = np.linalg.inv(hybrid.actuator_map(y0)[1]).T
+        derivative = _force_derivative(hybrid, y0, np.asarray(tau0, dtype=float))
     except HybridModelError as error:
         raise SolverFailed(
             "casadi", f"its warm start leaves the full hybrid model's reach: {error}"
         ) from error
-    return np.concatenate([position, jacobian1.ravel(order="F"), force_map.ravel(order="F")])
+    return np.concatenate(
+        [
+            position,
+            jacobian1.ravel(order="F"),
+            force_map.ravel(order="F"),
+            derivative.ravel(order="F"),
+        ]
+    )
+
+
+def _force_derivative(hybrid, y: NDArray, tau: NDArray) -> NDArray[np.float64]:
+    """d(G_a(y)^-T tau) / dy (20 x 20) by central differences, each joint stepped by
+    FORCE_STEP inward of a Table II bound it sits on (a one-sided difference there)."""
+    lower, upper = _table_ii()
+    derivative = np.empty((20, y.size))
+    for j in range(y.size):
+        ahead, behind = y.copy(), y.copy()
+        ahead[j] = min(y[j] + FORCE_STEP, upper[j])
+        behind[j] = max(y[j] - FORCE_STEP, lower[j])
+        forward = np.linalg.solve(hybrid.actuator_map(ahead)[1].T, tau)
+        backward = np.linalg.solve(hybrid.actuator_map(behind)[1].T, tau)
+        derivative[:, j] = (forward - backward) / (ahead[j] - behind[j])
+    return derivative
 
 
 def _table_ii() -> tuple[NDArray, NDArray]:

@@ -172,6 +172,7 @@ class _Transcription:
                         self.stages[k],
                         warm.q[k],
                         warm.q[k + 1],
+                        warm.tau[k],
                         neutral_x,
                         node_support_planes(problem, self.stages, k),
                     )

@@ -181,7 +181,7 @@ class StageFunction:
         rows.append((v1[6:] - v0[6:]) / dt)
         rows += [self._sole_corner_heights(sym, q1, name) for name in self._swinging()]
         actuators_at = planes_at + 3 * MAX_PLANES
-        rows += self._actuator_rows(z1, tau, p[actuators_at : actuators_at + ACTUATOR_PARAMS])
+        rows += self._actuator_rows(z0, z1, tau, p[actuators_at : actuators_at + ACTUATOR_PARAMS])
         references = p[offset + 12 * nc : offset + 18 * nc]
         scale = ca.DM(np.tile(problem.weights.contact_wrench_scale(), nc))
         cost += 0.5 * ca.sum1(scale * (lam - references) ** 2)
@@ -194,16 +194,18 @@ class StageFunction:
         support = float(self.problem.params.body_weight_support)
         return harness_force(self.problem.exo, Harness.of(self.problem.exo, support), q)
 
-    def _actuator_rows(self, z1: ca.SX, tau: ca.SX, linear: ca.SX) -> list[ca.SX]:
+    def _actuator_rows(self, z0: ca.SX, z1: ca.SX, tau: ca.SX, linear: ca.SX) -> list[ca.SX]:
         """Table I rows through the linearised loop closures (:mod:`casadi_actuators`):
-        actuator positions and speeds at node k+1, forces over the interval."""
+        actuator positions and speeds at node k+1, forces over the interval (with their
+        first-order term in node k's joints)."""
         nv = self.problem.exo.model.nv
         position, jacobian = linear[:20], ca.reshape(linear[20:420], 20, 20)
         force_map = ca.reshape(linear[420:820], 20, 20)
+        derivative = ca.reshape(linear[820:1220], 20, 20)
         return [
             position + jacobian @ z1[6:nv],
             jacobian @ z1[nv + 6 :],
-            force_map @ tau,
+            force_map @ tau + derivative @ z0[6:nv],
         ]
 
     def _swinging(self) -> tuple[str, ...]:
@@ -305,10 +307,16 @@ class StageFunction:
         return Rows(tuple(groups), np.concatenate(lower), np.concatenate(upper))
 
     def parameters(
-        self, stage: Stage, q_ws0: NDArray, q_ws1: NDArray, neutral_x: NDArray, planes: NDArray
+        self,
+        stage: Stage,
+        q_ws0: NDArray,
+        q_ws1: NDArray,
+        tau_ws: NDArray,
+        neutral_x: NDArray,
+        planes: NDArray,
     ) -> NDArray:
         """Numeric parameter vector of one interval (the actuator rows linearised about the
-        warm-start nodes q_ws0, q_ws1)."""
+        warm-start nodes q_ws0, q_ws1 and the interval's warm-start torques tau_ws)."""
         refs = [
             np.concatenate(
                 [
@@ -327,7 +335,7 @@ class StageFunction:
                 *refs,
                 *wrenches,
                 planes.ravel(order="F"),
-                linearisation(self.problem.exo, q_ws0, q_ws1),
+                linearisation(self.problem.exo, q_ws0, q_ws1, tau_ws),
                 [stage.acceleration_weight],
             ]
         )

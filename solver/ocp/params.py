@@ -29,8 +29,9 @@ JOINT_COUNT = 20  # independent joints, in ExoModel.joint_names order (paper Tab
 MAX_TIME_STEP_S = 0.05
 # Share of the wearer-plus-robot weight an overhead harness may carry (docs/wearer.md).
 MAX_BODY_WEIGHT_SUPPORT = 0.8
+MIN_DURATION_S, MAX_DURATION_S = 0.5, 10.0  # a sit's or stand's shortest and longest [s]
 _RANGES: dict[str, tuple[float, float, str]] = {
-    "duration_s": (0.5, 10.0, "s"),
+    "duration_s": (MIN_DURATION_S, MAX_DURATION_S, "s"),
     "time_step_s": (0.005, MAX_TIME_STEP_S, "s"),
     "com_drop_m": (0.005, 0.5, "m"),
     "com_rise_m": (0.005, 0.5, "m"),

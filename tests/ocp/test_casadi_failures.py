@@ -62,7 +62,7 @@ def test_a_warm_start_the_hybrid_model_refuses_is_a_solver_failure_naming_the_jo
     joint = independent_joint_names().index("right_ankle_yaw")
     q[7 + joint] = joint_range("right_ankle_yaw").lower - 0.2
     with pytest.raises(SolverFailed, match=r"casadi solver failed: .*right_ankle_yaw"):
-        linearisation(sit.exo, q, q)
+        linearisation(sit.exo, q, q, np.zeros(20))
 
 
 def test_a_joint_on_its_bound_as_ipopt_returns_it_is_linearised_at_the_bound() -> None:
@@ -77,10 +77,39 @@ def test_a_joint_on_its_bound_as_ipopt_returns_it_is_linearised_at_the_bound() -
     joint = 7 + independent_joint_names().index("spine_x")
     upper = joint_range("spine_x").upper
     q[joint] = upper
-    at_bound = linearisation(sit.exo, q, q)
+    tau = solved("sit").tau[0]
+    at_bound = linearisation(sit.exo, q, q, tau)
     q[joint] = upper + 0.5 * RANGE_SLACK
-    # the same up to the resolution's own convergence (it warm-starts from its last call)
-    assert np.allclose(linearisation(sit.exo, q, q), at_bound, rtol=0, atol=1e-9)
+    past = linearisation(sit.exo, q, q, tau)
+    # the same up to the resolution's own convergence (it warm-starts from its last call),
+    # which the force derivative's central differences divide by their 2e-6 step
+    assert np.allclose(past[:820], at_bound[:820], rtol=0, atol=1e-9)
+    assert np.allclose(past[820:], at_bound[820:], rtol=0, atol=1e-3)
     q[joint] = upper + 1e-3
     with pytest.raises(SolverFailed, match=r"spine_x"):
-        linearisation(sit.exo, q, q)
+        linearisation(sit.exo, q, q, tau)
+
+
+def test_the_force_rows_first_order_term_matches_the_exact_map() -> None:
+    """u(y + dy) = G_a(y + dy)^-T tau, the exact actuator forces, against the force rows'
+    G_a(y)^-T tau + D dy: the error is second order in dy (a tenth of dy, a hundredth of the
+    error), and without D it is first order (the rows the rounds did not settle with)."""
+    from solver.hybrid import shared_kinematic_model
+
+    sit = problem("sit")
+    hybrid = shared_kinematic_model(sit.exo)
+    q = solved("sit").q[len(solved("sit").q) // 2]
+    tau = solved("sit").tau[len(solved("sit").tau) // 2]
+    linear = linearisation(sit.exo, q, q, tau)
+    force_map = linear[420:820].reshape(20, 20, order="F")
+    derivative = linear[820:1220].reshape(20, 20, order="F")
+    direction = np.random.default_rng(7).normal(size=20)
+    direction /= np.linalg.norm(direction)
+    errors, zeroth = [], []
+    for size in (1e-2, 1e-3):
+        moved = q[7:] + size * direction
+        exact = np.linalg.solve(hybrid.actuator_map(moved)[1].T, tau)
+        errors.append(np.abs(exact - force_map @ tau - derivative @ (size * direction)).max())
+        zeroth.append(np.abs(exact - force_map @ tau).max())
+    assert zeroth[1] > 20 * errors[1]  # D carries the first-order part
+    assert errors[1] < 0.03 * errors[0]  # what is left is second order

@@ -17,7 +17,7 @@ from __future__ import annotations
 import pytest
 from hypothesis import Phase, given, settings
 from hypothesis import strategies as st
-from wearer_grid import problem_of, with_support
+from wearer_grid import planned, problem_of, with_support
 
 from solver.errors import Infeasible, InsufficientSupport
 from solver.feasibility import analyse_problem, require_feasible
@@ -43,7 +43,8 @@ def _agree(height_m: float, mass_kg: float, kind: str) -> Trajectory:
     problem = problem_of(height_m, mass_kg, kind, coarse=True)
     least = analyse_problem(problem).min_body_weight_support
     assert least is not None, f"{kind} for {height_m} m, {mass_kg} kg out of reach"
-    at_least = analyse_problem(with_support(problem, least))
+    plan = planned(height_m, mass_kg, kind, coarse=True)  # at the least duration if too fast
+    at_least = analyse_problem(plan)
     assert at_least.feasible
     if least > 0.0:
         name = at_least.limiting.split(" ")[0]
@@ -53,7 +54,7 @@ def _agree(height_m: float, mass_kg: float, kind: str) -> Trajectory:
         assert isinstance(refused.value, Infeasible)
         assert refused.value.limit == at_least.limiting and name in str(refused.value)
         assert refused.value.required == least
-    trajectory = solve(with_support(problem, least), "fddp")
+    trajectory = solve(plan, "fddp")
     checks = trajectory.validation["checks"]
     excess = {name: checks[name] for name in TABLE_I if not checks[name]["passed"]}
     assert excess == {}, f"{kind}, {height_m} m, {mass_kg} kg at {least}: {excess}"

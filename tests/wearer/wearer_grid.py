@@ -54,3 +54,19 @@ def with_support(problem: Problem, support: float) -> Problem:
 def answer(height_m: float, mass_kg: float, kind: str, support: float = 0.0) -> Feasibility:
     """The feasibility answer for a wearer, motion and support."""
     return analyse_problem(with_support(problem_of(height_m, mass_kg, kind), support))
+
+
+@cache
+def planned(height_m: float, mass_kg: float, kind: str, coarse: bool = False) -> Problem:
+    """The motion as the analysis asks it planned: at its least support, and a sit or stand
+    too fast for that support at its least duration (docs/wearer.md, "How fast")."""
+    problem = problem_of(height_m, mass_kg, kind, coarse)
+    least = analyse_problem(problem).min_body_weight_support
+    assert least is not None, f"{kind} for {height_m} m, {mass_kg} kg out of reach"
+    supported = with_support(problem, least)
+    pace = analyse_problem(supported)
+    if pace.feasible or pace.field != "duration_s":
+        return supported
+    assert pace.min_duration_s is not None, pace.detail
+    params = replace(supported.params, duration_s=pace.min_duration_s)
+    return build_problem(problem.exo, params)
