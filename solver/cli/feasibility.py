@@ -1,11 +1,14 @@
 """`exo feasibility {sit,stand,walk}`: can this wearer do this motion, and with what support.
 
-Prints whether the motion is feasible with the given ``--body-weight-support`` (default 0),
-the least support that makes it feasible and the limit that binds (with --json:
-{motion, body_weight_support, feasible, min_body_weight_support (null when no support
-does), limiting, limiting_share, static_force_share, detail}). Exit status 0 when feasible,
-3 when not (as `exo solve` for an infeasible motion), 2 for bad parameters. No solve runs:
-:mod:`solver.feasibility` loads the motion's reference postures statically.
+Prints whether the motion is feasible with the given ``--body-weight-support`` (default 0)
+and, for a sit or stand, ``--duration-s``; the least support that makes it feasible, a sit's
+or stand's least duration, and the limit that binds (with --json: {motion,
+body_weight_support, feasible, min_body_weight_support (null when no support does),
+limiting, limiting_share, static_force_share, detail}, and for a sit or stand duration_s,
+min_duration_s (null when no duration up to 10 s does) and dynamic_force_share). Exit
+status 0 when feasible, 3 when not (as `exo solve` for an infeasible motion), 2 for bad
+parameters. No solve runs: :mod:`solver.feasibility` loads the motion's reference postures
+statically and a sit's or stand's reference blend with its speeds and accelerations.
 """
 
 from __future__ import annotations
@@ -50,10 +53,17 @@ def run(args: argparse.Namespace) -> int:
         print(json.dumps(answer.to_dict(), indent=1))
     else:
         least = answer.min_body_weight_support
+        pace = ""
+        if answer.duration_s is not None:
+            slowest = answer.min_duration_s
+            pace = f" in {answer.duration_s:g} s; least duration " + (
+                "none suffices" if slowest is None else f"{slowest:g} s"
+            )
         print(
             f"{args.motion}: {'feasible' if answer.feasible else 'NOT feasible'} with "
             f"body_weight_support {answer.support:g}; least support "
-            f"{'none suffices' if least is None else f'{least:.2f}'}; limiting: {answer.limiting}"
+            f"{'none suffices' if least is None else f'{least:.2f}'}{pace}; "
+            f"limiting: {answer.limiting}"
         )
         print(f"  {answer.detail}")
     return 0 if answer.feasible else INFEASIBLE_EXIT

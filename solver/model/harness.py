@@ -22,7 +22,9 @@ The generalised force of a vertical world force f at a point x(q) of a link is J
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import threading
+from collections import OrderedDict
+from dataclasses import dataclass, replace
 
 import numpy as np
 import pinocchio as pin
@@ -67,21 +69,7 @@ class Harness:
         """Harness carrying ``fraction`` of the total weight of ``exo`` (robot + wearer)."""
         if fraction == 0.0:
             return cls(())
-        model, data = exo.model, exo.model.createData()
-        q = posture(exo, "standing")
-        pin.centerOfMass(model, data, q, True)  # with the CoM of every subtree
-        pin.framesForwardKinematics(model, data, q)
-        trunk_joint = model.frames[model.getFrameId(TRUNK_LINK)].parentJoint
-        total, upper = float(data.mass[0]), float(data.mass[trunk_joint])
-        upper_com, com = np.array(data.com[trunk_joint]), np.array(data.com[0])
-        rest_com = (total * com - upper * upper_com) / (total - upper)
-        weight = fraction * GRAVITY_M_S2
-        return cls(
-            (
-                _attachment(exo, data, PELVIS_LINK, rest_com, weight * (total - upper)),
-                _attachment(exo, data, TRUNK_LINK, upper_com, weight * upper),
-            )
-        )
+        return cls(tuple(replace(a, force_n=fraction * a.force_n) for a in _whole_weight(exo)))
 
     def point_mass_model(self, exo: ExoModel) -> pin.Model:
         """``exo``'s kinematic tree carrying only a point mass F_i / g at each attachment.
@@ -107,6 +95,41 @@ class Harness:
             return np.zeros(exo.model.nv)
         model = self.point_mass_model(exo)
         return pin.computeGeneralizedGravity(model, model.createData(), q).copy()
+
+
+# exo.identity -> the attachments carrying the whole weight; a few models per process (one
+# per wearer a worker or the API has planned for), each kept until MEMO_SIZE newer ones
+MEMO_SIZE = 32
+_WHOLE_WEIGHT: OrderedDict[str, tuple[Attachment, ...]] = OrderedDict()
+_MEMO_LOCK = threading.Lock()
+
+
+def _whole_weight(exo: ExoModel) -> tuple[Attachment, ...]:
+    """The attachments for a support of the whole weight (s = 1): pelvic belt and trunk
+    vest above the CoMs of what they hold in ``standing``. Memoised per model: the posture
+    and the subtree CoMs cost about 2.5 ms, and the feasibility analysis asks 80 times."""
+    with _MEMO_LOCK:  # the API checks motions in its threads
+        known = _WHOLE_WEIGHT.get(exo.identity)
+        if known is not None:
+            _WHOLE_WEIGHT.move_to_end(exo.identity)
+            return known
+    model, data = exo.model, exo.model.createData()
+    q = posture(exo, "standing")
+    pin.centerOfMass(model, data, q, True)  # with the CoM of every subtree
+    pin.framesForwardKinematics(model, data, q)
+    trunk_joint = model.frames[model.getFrameId(TRUNK_LINK)].parentJoint
+    total, upper = float(data.mass[0]), float(data.mass[trunk_joint])
+    upper_com, com = np.array(data.com[trunk_joint]), np.array(data.com[0])
+    rest_com = (total * com - upper * upper_com) / (total - upper)
+    attachments = (
+        _attachment(exo, data, PELVIS_LINK, rest_com, GRAVITY_M_S2 * (total - upper)),
+        _attachment(exo, data, TRUNK_LINK, upper_com, GRAVITY_M_S2 * upper),
+    )
+    with _MEMO_LOCK:
+        _WHOLE_WEIGHT[exo.identity] = attachments
+        while len(_WHOLE_WEIGHT) > MEMO_SIZE:
+            _WHOLE_WEIGHT.popitem(last=False)
+    return attachments
 
 
 def _attachment(

@@ -50,7 +50,11 @@ class ProgressCallback(crocoddyl.CallbackAbstract):
             feasibility = max(float(solver.ffeas), float(solver.hfeas))
             self.on_iteration(
                 Progress(
-                    iteration, float(solver.cost), feasibility, iteration / self.max_iterations
+                    iteration,
+                    float(solver.cost),
+                    feasibility,
+                    # the report on the stopping iteration of a full budget is one past it
+                    min(iteration / self.max_iterations, 1.0),
                 )
             )
         if self.should_cancel is not None and self.should_cancel():

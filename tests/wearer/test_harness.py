@@ -88,3 +88,15 @@ def test_the_fddp_derivative_matches_finite_differences(exo) -> None:
         minus = harness.generalized_force(exo, pin.integrate(exo.model, q, -step * direction))
         columns.append((plus - minus) / (2 * step))
     assert np.allclose(derivative, np.column_stack(columns), atol=1e-5)
+
+
+def test_each_wearer_gets_their_own_harness_from_the_memo(exo) -> None:
+    """Harness.of memoises the whole-weight attachments per model identity: interleaved
+    wearers each get theirs (forces of their own weight, points above their own CoMs)."""
+    other = exo_of(1.50, 45.0)
+    for model in (exo, other, exo, other):
+        harness = Harness.of(model, 0.4)
+        assert harness.force_n == pytest.approx(0.4 * model.total_mass_kg() * GRAVITY_M_S2)
+    points = [a.point_m for a in Harness.of(exo, 0.4).attachments]
+    assert not np.allclose(points[0], Harness.of(other, 0.4).attachments[0].point_m)
+    assert Harness.of(exo, 0.2).attachments[0].point_m is points[0]  # from the memo

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from wearer_grid import problem_of, with_support
+from wearer_grid import planned, problem_of, with_support
 
 from solver.errors import JobCancelled
 from solver.feasibility import analyse_problem
@@ -62,3 +62,20 @@ def test_a_cancel_in_the_second_stage_stops_the_solve() -> None:
             should_cancel=lambda: len(seen) >= 20,
         )
     assert caught.value.iteration == 20 == seen[-1]
+
+
+@pytest.mark.parametrize("backend", ["fddp", "casadi"])
+def test_the_heavy_stand_at_its_least_duration_passes_validation(backend: str) -> None:
+    """At 1.5 s this stand fails its final posture and the replay with both backends (the
+    ankles at 100 % for 0.6 s); the analysis refuses it and asks a least duration, at which
+    each backend's plan passes every check with no Table I excess. casadi's actuator rows
+    settle within their rounds (with the force rows' first-order term; before it: 5.1 of
+    exact excess after 3 rounds at 2.0 s)."""
+    plan = planned(1.95, 110.0, "stand", coarse=True)
+    assert plan.params.duration_s > 1.5 and analyse_problem(plan).feasible
+    trajectory = solve(plan, backend)
+    checks = trajectory.validation["checks"]
+    assert [name for name, item in checks.items() if not item["passed"]] == []
+    assert checks["actuator_force_violation"]["value"] == 0.0
+    if backend == "casadi":
+        assert trajectory.stats.extra["actuator_exact_excess"] <= 1e-4

@@ -1,6 +1,7 @@
 """Through the real service, a walk for a 1.75 m, 70 kg patient: with too little support it
 is refused with a 422 that names ``body_weight_support`` and the binding actuator; with the
-least support (a motion parameter) a real worker plans it and its validation passes."""
+least support (a motion parameter) a real worker plans it and its validation passes; a
+1.95 m, 110 kg patient's stand too fast for the ankles is refused naming ``duration_s``."""
 
 from __future__ import annotations
 
@@ -91,3 +92,40 @@ def test_a_walk_is_refused_below_the_least_support_and_planned_with_it(service: 
     assert planned.kind == "walk" and planned.params["body_weight_support"] == least
     # Planned with the patient in the robot: the model of a 1.75 m, 70 kg wearer.
     assert planned.model_identity == build_model(Wearer(HEIGHT_M, MASS_KG)).identity
+
+
+def test_a_stand_too_fast_for_a_heavy_patient_is_refused_naming_the_duration(
+    service: Service,
+) -> None:
+    """The 1.95 m, 110 kg patient's stand at its least support (0.26) in the default 1.5 s
+    asks 110 % of the ankle motors' 28 Nm along its reference: a 422 on ``duration_s`` with
+    the least duration; planned at that duration, a real worker's stand passes validation."""
+    exo = build_model(Wearer(1.95, 110.0))
+    answer = analyse_motion(exo, parse_params("stand", {"body_weight_support": 0.26}))
+    assert not answer.feasible and answer.min_duration_s is not None
+    with service.login("ther_a") as therapist:
+        created = therapist.post(
+            "/patients", json={"code": "BWS-2", "height_m": 1.95, "body_mass_kg": 110.0}
+        )
+        assert created.status_code == 201, created.text
+        body = {
+            "patient_id": created.json()["id"],
+            "type": "stand",
+            "params": {"backend": "fddp", "body_weight_support": 0.26},
+        }
+        refused = therapist.post("/motions", json=body, timeout=120)
+        assert refused.status_code == 422, refused.text
+        [error] = refused.json()["detail"]
+        assert error["loc"] == ["body", "params", "duration_s"]
+        assert "ankle_motor" in error["msg"] and "28 Nm (Table I)" in error["msg"]
+        assert f"at least {answer.min_duration_s:g} s is needed" in error["msg"]
+
+        body["params"]["duration_s"] = answer.min_duration_s
+        accepted = therapist.post("/motions", json=body, timeout=120)
+        assert accepted.status_code == 201, accepted.text
+        job = wait_for_job(therapist, accepted.json()["job_id"], PLAN_TIMEOUT_S)
+        assert job["state"] == "succeeded", job
+        trajectory = therapist.get(f"/trajectories/{job['trajectory_id']}").raise_for_status()
+        checks = trajectory.json()["validation"]["checks"]
+        assert [n for n, c in checks.items() if not c["passed"]] == []
+        assert checks["actuator_force_violation"]["value"] == 0.0
