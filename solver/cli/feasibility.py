@@ -56,7 +56,7 @@ def run(args: argparse.Namespace) -> int:
         pace = ""
         if answer.duration_s is not None:
             slowest = answer.min_duration_s
-            pace = f" in {answer.duration_s:g} s; least duration " + (
+            pace = f"; duration {answer.duration_s:g} s, least " + (
                 "none suffices" if slowest is None else f"{slowest:g} s"
             )
         print(
