@@ -19,7 +19,7 @@ from console.preview import spool
 from console.preview.errors import PreviewError, SceneNotFound
 from console.preview.mechanism import MechanismFrames, mechanism_frames
 from console.preview.scene import PreviewScene
-from solver.hybrid import HybridModelError, shared_hybrid_model
+from solver.hybrid import SHARED_MODEL_LOCK, HybridModelError, shared_hybrid_model
 from solver.model import build_model
 from solver.model.errors import ModelError
 from solver.model.wearer import Wearer
@@ -50,7 +50,6 @@ class PreviewServer:
         self.data_dir = Path(data_dir)
         self._scenes: dict[int, PreviewScene] = {}
         self._lock = threading.Lock()
-        self._model_lock = threading.Lock()  # a HybridModel is not thread-safe
         self._stopping = threading.Event()
         self.viser = viser.ViserServer(host="127.0.0.1", port=port, verbose=False)
         self.viser.on_client_connect(self._connect)
@@ -76,7 +75,7 @@ class PreviewServer:
         exo = build_model(Wearer(**wearer) if wearer else None)
         if exo.identity != trajectory.model_identity:
             raise PreviewError("the trajectory was solved for another robot model")
-        with self._model_lock:
+        with SHARED_MODEL_LOCK:  # a HybridModel is not thread-safe
             return mechanism_frames(shared_hybrid_model(exo), exo, trajectory)
 
     def _connect(self, client: viser.ClientHandle) -> None:

@@ -18,7 +18,12 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from solver.hybrid import HybridModelError, actuation_inverse_dynamics, shared_hybrid_model
+from solver.hybrid import (
+    SHARED_MODEL_LOCK,
+    HybridModelError,
+    actuation_inverse_dynamics,
+    shared_hybrid_model,
+)
 from solver.model import ExoModel
 from solver.model.harness import Harness
 from solver.ocp.validation.actuator_checks import external_wrenches
@@ -130,16 +135,17 @@ def build_setpoints(exo: ExoModel, traj: Trajectory, rate_hz: float) -> Setpoint
     if duration - (t[-1] - traj.time_s[0]) > 1e-9:
         t = np.append(t, traj.time_s[-1])
     y, yd, interval = hermite(t, traj)
-    hybrid = shared_hybrid_model(exo)
     position, velocity = np.zeros_like(y), np.zeros_like(y)
-    for j in range(len(t)):
-        try:
-            velocity[j] = hybrid.actuator_velocities(y[j], yd[j])
-            position[j] = hybrid.actuator_positions(y[j])
-        except HybridModelError as error:
-            raise SetpointError(f"row {j} (t = {t[j] - t[0]:.4f} s): {error}") from error
-    nodes = np.array([hybrid.actuator_positions(traj.q[k, 7:]) for k in range(traj.knots + 1)])
-    forces = interval_forces(exo, traj)
+    with SHARED_MODEL_LOCK:  # the supervisor's API threads share the model
+        hybrid = shared_hybrid_model(exo)
+        for j in range(len(t)):
+            try:
+                velocity[j] = hybrid.actuator_velocities(y[j], yd[j])
+                position[j] = hybrid.actuator_positions(y[j])
+            except HybridModelError as error:
+                raise SetpointError(f"row {j} (t = {t[j] - t[0]:.4f} s): {error}") from error
+        nodes = np.array([hybrid.actuator_positions(traj.q[k, 7:]) for k in range(traj.knots + 1)])
+        forces = interval_forces(exo, traj)
     return SetpointTable(
         rate_hz=float(rate_hz),
         time_s=t - t[0],

@@ -28,7 +28,7 @@ from server.db.sessions import Database
 from server.models import SessionState
 from server.supervisor import records
 from server.supervisor.channel import ChannelServer, CommandRefused, socket_path
-from solver.hybrid import shared_hybrid_model
+from solver.hybrid import SHARED_MODEL_LOCK, shared_hybrid_model
 from solver.model import build_model, posture
 
 log = logging.getLogger(__name__)
@@ -39,7 +39,8 @@ SESSION_ENDS = {"complete", "standstill", "fault_stop"}
 def posture_actuators(name: str) -> np.ndarray:
     """Actuator positions (Table I order) of a named posture of the default model."""
     exo = build_model()
-    return shared_hybrid_model(exo).actuator_positions(posture(exo, name)[7:])
+    with SHARED_MODEL_LOCK:
+        return shared_hybrid_model(exo).actuator_positions(posture(exo, name)[7:])
 
 
 class SupervisorProcess:
@@ -126,8 +127,9 @@ class SupervisorProcess:
         """The measured actuator positions, the independent joints they give and the soles on
         the floor (a motion planned from this pose starts there: docs/supervisor.md)."""
         snapshot = self.supervisor.snapshot()
-        hybrid = shared_hybrid_model(build_model())
-        joints = hybrid.independent_from_actuators(snapshot.position)
+        with SHARED_MODEL_LOCK:  # API threads share the model
+            hybrid = shared_hybrid_model(build_model())
+            joints = hybrid.independent_from_actuators(snapshot.position)
         return {
             "state": self.supervisor.lifecycle.state.value,
             "actuators": dict(zip(hybrid.actuator_names, snapshot.position.tolist(), strict=True)),

@@ -54,7 +54,7 @@ def run(args: argparse.Namespace) -> int:
     else:
         least = answer.min_body_weight_support
         pace = ""
-        if answer.duration_s is not None:
+        if answer.duration_s is not None and least is not None:
             slowest = answer.min_duration_s
             pace = f"; duration {answer.duration_s:g} s, least " + (
                 "none suffices" if slowest is None else f"{slowest:g} s"

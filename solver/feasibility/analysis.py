@@ -25,12 +25,19 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from solver.errors import Infeasible, InsufficientDuration, InsufficientSupport, Refusal
+from solver.errors import Infeasible, InsufficientDuration, InsufficientSupport
 from solver.feasibility.reference_load import ReferenceLoad, reference_actuator_forces
 from solver.feasibility.static_load import affine_actuator_forces
+from solver.hybrid import SHARED_MODEL_LOCK
 from solver.model import ExoModel, actuators
 from solver.model.limits import ActuatorSpec
-from solver.ocp.params import MAX_BODY_WEIGHT_SUPPORT, MAX_DURATION_S, MIN_DURATION_S, Params
+from solver.ocp.params import (
+    MAX_BODY_WEIGHT_SUPPORT,
+    MAX_DURATION_S,
+    MAX_KNOTS,
+    MIN_DURATION_S,
+    Params,
+)
 from solver.ocp.problem import Problem, build_problem
 from solver.ocp.schedule import BOTH_FEET, knots_of
 
@@ -112,9 +119,12 @@ class Feasibility:
             answer["dynamic_force_share"] = DYNAMIC_FORCE_SHARE
         return answer
 
-    def refusal(self) -> Refusal:
-        """The error refusing this motion: InsufficientDuration when it is only too fast,
-        InsufficientSupport otherwise."""
+    def refusal(self) -> Infeasible:
+        """The error refusing this motion: Infeasible when it is out of kinematic reach
+        (no limiting share), InsufficientDuration when it is too fast, InsufficientSupport
+        otherwise."""
+        if self.limiting_share is None:
+            return Infeasible(self.limiting, self.detail)
         if self.field == InsufficientDuration.FIELD:
             return InsufficientDuration(self.limiting, self.detail, self.min_duration_s)
         return InsufficientSupport(self.limiting, self.detail, self.min_body_weight_support)
@@ -245,9 +255,11 @@ def _least_duration(load: ReferenceLoad, support: float) -> tuple[float | None, 
 
 def _rounded_duration(least_s: float, time_step_s: float) -> float | None:
     """The least duration on the DURATION_STEP_S grid, and at least MIN_DURATION_S, whose
-    knots span at least least_s (None: longer than MAX_DURATION_S)."""
+    knots span at least least_s (None: longer than MAX_DURATION_S or than MAX_KNOTS time
+    steps, which the parameters refuse)."""
     steps = math.ceil(max(least_s, MIN_DURATION_S) / DURATION_STEP_S - 1e-9)
-    while steps * DURATION_STEP_S <= MAX_DURATION_S + 1e-9:
+    longest = min(MAX_DURATION_S, MAX_KNOTS * time_step_s)  # the parameters' own bounds
+    while steps * DURATION_STEP_S <= longest + 1e-9:
         duration = round(steps * DURATION_STEP_S, 6)
         if knots_of(duration, time_step_s) * time_step_s >= least_s - 1e-9:
             return duration
@@ -255,17 +267,42 @@ def _rounded_duration(least_s: float, time_step_s: float) -> float | None:
     return None
 
 
+def _blend_supports(load: ReferenceLoad) -> tuple[float, float, int, int]:
+    """(lower, upper, sample, actuator): the supports s keeping every |a + c + b s| within
+    DYNAMIC_FORCE_SHARE of Table I along the reference at its own duration (x = 1), and
+    the row that sets the lower end (lower > upper: none)."""
+    specs = actuators()
+    lower, upper, setter = 0.0, MAX_BODY_WEIGHT_SUPPORT, (0, 0)
+    at_duration = load.unsupported + load.dynamic
+    for sample in range(at_duration.shape[0]):
+        for index, spec in enumerate(specs):
+            low, high = _support_interval(
+                float(at_duration[sample, index]),
+                float(load.slope[sample, index]),
+                DYNAMIC_FORCE_SHARE * spec.limit,
+            )
+            if low > lower:
+                lower, setter = low, (sample, index)
+            upper = min(upper, high)
+    return lower, upper, *setter
+
+
 def _with_pace(problem: Problem, answer: Feasibility) -> Feasibility:
     """The static answer of a sit or stand completed with its least duration.
 
-    The reference is built at the requested duration (T_ref = T, x = 1), so the answer at
-    the request is the largest |a + b s + c| over its samples; the least duration is for the
-    requested support when that suffices, for the least support otherwise.
+    The reference is built at the requested duration (T_ref = knots x time step, x = 1), so
+    the answer at the request is the largest |a + b s + c| over its samples. The least
+    duration is for the requested support when that suffices at rest, for the least support
+    otherwise; it is the least on the DURATION_STEP_S grid, or the request itself when that
+    passes and lies between two grid points. When no duration suffices at that support (the
+    blend passes a posture that needs more than Table I at rest), the refusal names
+    ``body_weight_support`` with the least support along the blend at the requested duration.
+    Raises Infeasible when a posture of the blend is out of an actuator's stroke.
     """
     duration = float(problem.params.duration_s)  # type: ignore[union-attr]
-    support = answer.support if answer.feasible else answer.min_body_weight_support
-    if support is None:
+    if answer.min_body_weight_support is None:  # no support holds the postures at rest
         return replace(answer, duration_s=duration)
+    support = answer.support if answer.feasible else answer.min_body_weight_support
     load = reference_actuator_forces(problem)
     least, _, _ = _least_duration(load, support)
     least_s = None if least is None else _rounded_duration(least, problem.time_step_s)
@@ -281,40 +318,77 @@ def _with_pace(problem: Problem, answer: Feasibility) -> Feasibility:
             return pace
         return replace(
             pace,
-            detail=f"{answer.detail}; along its {duration:g} s reference at most {share:.0%} "
-            f"({spec.name} at t = {when_s:.2f} s)",
+            detail=f"{answer.detail}; along its {load.duration_s:g} s reference at most "
+            f"{share:.0%} ({spec.name} at t = {when_s:.2f} s)",
         )
     pace = replace(answer, duration_s=duration, min_duration_s=least_s)
     if not answer.feasible:
         return pace
     unit = "N" if spec.kind == "linear" else "Nm"
-    need = (
-        f"at least {least_s:g} s is needed"
-        if least_s is not None
-        else f"no duration up to {MAX_DURATION_S:g} s suffices"
+    asks = (
+        f"{problem.kind} for {_wearer_phrase(problem.exo)} in {load.duration_s:g} s: its "
+        f"reference asks {abs(force):.1f} {unit} of {spec.name} at t = {when_s:.2f} s, "
+        f"{share:.0%} of its Table I {spec.limit:g} {unit} (allowed {DYNAMIC_FORCE_SHARE:.0%})"
     )
+    common = {"limiting": Binding(spec, "reference", force).limit, "limiting_share": share}
+    if least_s is not None:
+        return replace(
+            pace,
+            feasible=False,
+            field=InsufficientDuration.FIELD,
+            detail=f"{asks}; duration_s {duration:g} is too short, at least {least_s:g} s is "
+            "needed",
+            **common,
+        )
+    lower, upper, *_ = _blend_supports(load)
+    more = math.ceil(lower / SUPPORT_STEP - 1e-9) * SUPPORT_STEP
+    if lower <= upper and support < more <= upper + 1e-9:
+        return replace(
+            pace,
+            feasible=False,
+            field=InsufficientSupport.FIELD,
+            min_body_weight_support=round(more, 2),
+            detail=f"{asks}; no duration up to {MAX_DURATION_S:g} s relieves it, "
+            f"body_weight_support {support:g} is too little, at least {more:.2f} is needed",
+            **common,
+        )
     return replace(
         pace,
         feasible=False,
-        limiting=Binding(spec, "reference", force).limit,
-        limiting_share=share,
         field=InsufficientDuration.FIELD,
-        detail=(
-            f"{problem.kind} for {_wearer_phrase(problem.exo)} in {duration:g} s: its reference "
-            f"asks {abs(force):.1f} {unit} of {spec.name} at t = {when_s:.2f} s, {share:.0%} of "
-            f"its Table I {spec.limit:g} {unit} (allowed {DYNAMIC_FORCE_SHARE:.0%}); duration_s "
-            f"{duration:g} is too short, {need}"
-        ),
+        min_body_weight_support=None,
+        detail=f"{asks}; no duration up to {MAX_DURATION_S:g} s and no body_weight_support up "
+        f"to {MAX_BODY_WEIGHT_SUPPORT:g} relieves it",
+        **common,
     )
 
 
 def analyse_problem(problem: Problem) -> Feasibility:
     """Feasibility of a built problem with its own ``body_weight_support`` (and, for a sit or
-    stand, its own ``duration_s``)."""
-    answer = _static_answer(problem)
-    if len(problem.phases) != 1:
-        return answer
-    return _with_pace(problem, answer)
+    stand, its own ``duration_s``). Thread-safe (the shared hybrid model is not)."""
+    with SHARED_MODEL_LOCK:
+        answer = _static_answer(problem)
+        if len(problem.phases) != 1:
+            return answer
+        try:
+            return _with_pace(problem, answer)
+        except Infeasible as error:  # a posture of the blend is out of reach
+            duration = float(problem.params.duration_s)  # type: ignore[union-attr]
+            return _out_of_reach(problem.params, error, duration)
+
+
+def _out_of_reach(params: Params, error: Infeasible, duration_s: float | None) -> Feasibility:
+    """The answer for a motion out of kinematic reach: infeasible whatever the support."""
+    return Feasibility(
+        params.kind,
+        float(params.body_weight_support),
+        False,
+        None,
+        error.limit,
+        None,
+        error.detail,
+        duration_s=duration_s,
+    )
 
 
 def analyse_motion(exo: ExoModel, params: Params) -> Feasibility:
@@ -324,19 +398,12 @@ def analyse_motion(exo: ExoModel, params: Params) -> Feasibility:
     :mod:`solver.ocp.targets`) is infeasible whatever the support: min support None, the
     limit the one the reach check names.
     """
-    try:
-        problem = build_problem(exo, params)
-    except Infeasible as error:
-        return Feasibility(
-            params.kind,
-            float(params.body_weight_support),
-            False,
-            None,
-            error.limit,
-            None,
-            error.detail,
-        )
-    return analyse_problem(problem)
+    with SHARED_MODEL_LOCK:
+        try:
+            problem = build_problem(exo, params)
+        except Infeasible as error:
+            return _out_of_reach(params, error, getattr(params, "duration_s", None))
+        return analyse_problem(problem)
 
 
 def require_feasible(problem: Problem) -> Feasibility:

@@ -31,12 +31,18 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
+from solver.errors import Infeasible
 from solver.feasibility.static_load import (
     balancing_wrenches,
     sole_jacobians,
     static_joint_torques,
 )
-from solver.hybrid import shared_kinematic_model
+from solver.hybrid import (
+    ActuatorOutOfRange,
+    HybridModelError,
+    OutOfRange,
+    shared_kinematic_model,
+)
 from solver.model import ExoModel
 from solver.ocp.problem import Problem
 from solver.ocp.profiles import smooth_step
@@ -86,10 +92,21 @@ def _dynamic_joint_torques(
     return dynamic[6:]
 
 
+def _limit_of(error: HybridModelError) -> str:
+    """The limit a hybrid model's refusal names, as the reach checks phrase it."""
+    if isinstance(error, ActuatorOutOfRange):
+        return f"{error.actuator} stroke (Table I)"
+    if isinstance(error, OutOfRange):
+        return f"{error.joint} range (Table II)"
+    return "loop closure (hybrid model)"
+
+
 def reference_actuator_forces(problem: Problem) -> ReferenceLoad:
     """a, b, c of the actuator forces along a single-phase problem's minimum-jerk reference.
 
-    Raises ValueError for a problem of more than one phase (the walk; see the module note).
+    Raises ValueError for a problem of more than one phase (the walk; see the module note),
+    Infeasible when a posture of the blend is out of the hybrid model's reach (its ends are
+    checked when the problem is built, the postures between them here).
     """
     if len(problem.phases) != 1:
         raise ValueError(f"the reference load is for single-phase motions, not {problem.kind}")
@@ -103,7 +120,14 @@ def reference_actuator_forces(problem: Problem) -> ReferenceLoad:
     rows: dict[str, list[NDArray]] = {"a": [], "b": [], "c": []}
     for t_s in times:
         q, v, a = blend_state(model, q0, phase.posture_target, duration_s, float(t_s))
-        transpose = kinematics.actuator_jacobian(np.asarray(q[7:], dtype=float)).T
+        try:
+            transpose = kinematics.actuator_jacobian(np.asarray(q[7:], dtype=float)).T
+        except HybridModelError as error:
+            raise Infeasible(
+                _limit_of(error),
+                f"{problem.kind}: the posture of its reference at t = {t_s:.2f} s is out of "
+                f"reach: {error}",
+            ) from error
         bare = static_joint_torques(exo, q, phase.soles, phase.spec.contacts, 0.0)
         carried = static_joint_torques(exo, q, phase.soles, phase.spec.contacts, 1.0)
         dynamic = _dynamic_joint_torques(exo, phase.spec.contacts, q, v, a)

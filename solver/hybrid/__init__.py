@@ -14,7 +14,12 @@ from solver.hybrid.actuation_dynamics import (
     actuation_inverse_dynamics_details,
     actuation_inverse_dynamics_fixed,
 )
-from solver.hybrid.build import build_hybrid_model, shared_hybrid_model, shared_kinematic_model
+from solver.hybrid.build import (
+    SHARED_MODEL_LOCK,
+    build_hybrid_model,
+    shared_hybrid_model,
+    shared_kinematic_model,
+)
 from solver.hybrid.errors import (
     ActuatorOutOfRange,
     AssemblyModeError,
@@ -31,6 +36,7 @@ from solver.hybrid.hybrid_model import HybridModel, Resolution
 from solver.hybrid.reachability import reachable_share, sample_reachable
 
 __all__ = [
+    "SHARED_MODEL_LOCK",
     "ActuationForces",
     "ActuatorOutOfRange",
     "AssemblyModeError",

@@ -9,6 +9,7 @@ identity in each process, since a build takes seconds.
 
 from __future__ import annotations
 
+import threading
 from pathlib import Path
 
 from solver.cache import cache_dir
@@ -30,6 +31,10 @@ from solver.hybrid.spine_stewart import SPINE_MAX_CONDITION, StewartGeometry, la
 from solver.model import ExoModel, build_model
 
 _SHARED: dict[str, HybridModel] = {}
+# Held by whoever uses a shared model from a thread that may not be the process's only one
+# (the API checks motions in its thread pool: solver.feasibility): a HybridModel keeps its
+# warm start and last Jacobian in its buffers. Re-entrant, so nested analyses may take it.
+SHARED_MODEL_LOCK = threading.RLock()
 CYCLE_CONSTANTS = {
     "HY_TOLERANCE": RESIDUAL_TOLERANCE_M,
     "HY_MAX_ITERATIONS": MAX_ITERATIONS,
@@ -73,7 +78,9 @@ def shared_kinematic_model(exo: ExoModel) -> HybridModel:
 
 def shared_hybrid_model(exo: ExoModel) -> HybridModel:
     """The process's one `build_hybrid_model(exo)` per model identity (not thread-safe:
-    a `HybridModel` keeps its warm start in its buffers)."""
-    if exo.identity not in _SHARED:
-        _SHARED[exo.identity] = build_hybrid_model(exo)
-    return _SHARED[exo.identity]
+    a `HybridModel` keeps its warm start in its buffers; hold SHARED_MODEL_LOCK to use it
+    from more than one thread)."""
+    with SHARED_MODEL_LOCK:
+        if exo.identity not in _SHARED:
+            _SHARED[exo.identity] = build_hybrid_model(exo)
+        return _SHARED[exo.identity]

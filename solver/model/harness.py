@@ -138,7 +138,9 @@ def _attachment(
     """Attachment on ``link`` above the world point ``com_m``, at the link origin's height."""
     placement = data.oMf[exo.frame_id(link)]
     above = np.array([com_m[0], com_m[1], placement.translation[2]])
-    return Attachment(link, np.array(placement.actInv(above)), float(force_n))
+    point = np.array(placement.actInv(above))
+    point.setflags(write=False)  # memoised and shared by every Harness of this model
+    return Attachment(link, point, float(force_n))
 
 
 def support_force_n(exo: ExoModel, fraction: float) -> float:

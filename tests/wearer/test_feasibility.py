@@ -200,3 +200,74 @@ def test_the_balanced_static_load_leaves_no_force_on_the_floating_base() -> None
         residual = gravity - harness - np.concatenate([np.zeros(6), tau_y])
         carried = np.linalg.lstsq(jacobians.T, residual, rcond=None)[0]
         assert np.allclose(jacobians.T @ carried, residual, atol=1e-6)
+
+
+def test_a_blend_posture_out_of_reach_is_infeasible_not_a_crash(monkeypatch) -> None:
+    """The ends of a sit's blend are checked for reach when the problem is built, the
+    postures between them by the reference load: a refusal there is an Infeasible naming
+    the stroke (a job's failure, a 422 never), not the hybrid model's own error."""
+    from solver.feasibility import reference_load
+    from solver.hybrid import ActuatorOutOfRange
+
+    real = reference_load.shared_kinematic_model
+
+    class MidBlendRefusal:
+        def __init__(self, exo) -> None:
+            self.model, self.calls = real(exo), 0
+
+        def actuator_jacobian(self, y):
+            self.calls += 1
+            if self.calls == reference_load.SAMPLES // 2:
+                raise ActuatorOutOfRange("right_knee_actuator", 0.2, 0.0, 0.1)
+            return self.model.actuator_jacobian(y)
+
+    monkeypatch.setattr(reference_load, "shared_kinematic_model", MidBlendRefusal)
+    sit = problem_of(1.75, 70.0, "sit")
+    answer = analyse_problem(sit)
+    assert not answer.feasible and answer.limiting_share is None
+    assert answer.limiting == "right_knee_actuator stroke (Table I)"
+    assert answer.min_body_weight_support is None and answer.duration_s == 1.5
+    with pytest.raises(Infeasible) as caught:
+        require_feasible(sit)
+    assert not isinstance(caught.value, InvalidParameters)  # not a parameter's fault
+
+
+def test_a_blend_that_needs_more_support_at_rest_is_refused_naming_the_support(
+    monkeypatch,
+) -> None:
+    """A posture between the blend's ends that needs more than Table I at rest cannot be
+    relieved by a longer motion: the refusal names body_weight_support with the least
+    support along the blend (a synthetic reference load; none of the grid's blends does)."""
+    from solver.feasibility import analysis
+    from solver.feasibility.reference_load import ReferenceLoad
+
+    stand = problem_of(1.75, 70.0, "stand")
+    real = reference_actuator_forces(stand)
+    knee = [spec.name for spec in actuators()].index("right_knee_actuator")
+    unsupported, slope = real.unsupported.copy(), real.slope.copy()
+    dynamic, middle = real.dynamic.copy(), len(real.times_s) // 2
+    limit = actuators()[knee].limit
+    unsupported[middle, knee], slope[middle, knee] = 1.1 * limit, -limit  # s = 0.1 holds it
+    dynamic[middle, knee] = 0.0
+    crafted = ReferenceLoad(real.duration_s, real.times_s, unsupported, slope, dynamic)
+    monkeypatch.setattr(analysis, "reference_actuator_forces", lambda problem: crafted)
+    answer = analyse_problem(stand)
+    assert not answer.feasible and answer.field == "body_weight_support"
+    assert answer.min_body_weight_support == pytest.approx(0.1, abs=1e-9)
+    assert "right_knee_actuator" in answer.limiting and "no duration" in answer.detail
+    with pytest.raises(InsufficientSupport):
+        require_feasible(stand)
+
+
+def test_concurrent_analyses_agree_with_sequential_ones() -> None:
+    """The API checks motions in its thread pool; the analysis shares one hybrid model (its
+    warm start and last Jacobian in its buffers), so it runs under SHARED_MODEL_LOCK: four
+    threads analysing different wearers' stands give the sequential answers exactly."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    wearers = [(1.95, 110.0, 0.26), (1.50, 45.0, 0.0), (1.75, 70.0, 0.1), (1.95, 45.0, 0.0)]
+    problems = [with_support(problem_of(h, m, "stand"), s) for h, m, s in wearers]
+    sequential = [analyse_problem(p).to_dict() for p in problems]
+    with ThreadPoolExecutor(4) as pool:
+        for _ in range(2):
+            assert list(pool.map(lambda p: analyse_problem(p).to_dict(), problems)) == sequential
