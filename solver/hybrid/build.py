@@ -35,6 +35,9 @@ _SHARED: dict[str, HybridModel] = {}
 # (the API checks motions in its thread pool: solver.feasibility): a HybridModel keeps its
 # warm start and last Jacobian in its buffers. Re-entrant, so nested analyses may take it.
 SHARED_MODEL_LOCK = threading.RLock()
+# wearer model identity -> the shared model of its bare geometry (a reference, not a build)
+_KINEMATIC: dict[str, HybridModel] = {}
+MAX_KINEMATIC_ENTRIES = 256
 CYCLE_CONSTANTS = {
     "HY_TOLERANCE": RESIDUAL_TOLERANCE_M,
     "HY_MAX_ITERATIONS": MAX_ITERATIONS,
@@ -72,8 +75,18 @@ def build_hybrid_model(exo: ExoModel | None = None, build_dir: Path | None = Non
 
 def shared_kinematic_model(exo: ExoModel) -> HybridModel:
     """The shared hybrid model of ``exo``'s geometry without its wearer: actuator positions,
-    velocities and Jacobians depend on the geometry only, so every wearer shares one build."""
-    return shared_hybrid_model(build_model(dimensions=exo.description.dimensions))
+    velocities and Jacobians depend on the geometry only, so every wearer shares one build.
+
+    Looked up by ``exo``'s identity (building the bare model to find it costs milliseconds,
+    its URDF text included, and the feasibility analysis asks about 80 times per motion)."""
+    with SHARED_MODEL_LOCK:
+        known = _KINEMATIC.get(exo.identity)
+        if known is None:
+            known = shared_hybrid_model(build_model(dimensions=exo.description.dimensions))
+            if len(_KINEMATIC) >= MAX_KINEMATIC_ENTRIES:
+                _KINEMATIC.pop(next(iter(_KINEMATIC)))
+            _KINEMATIC[exo.identity] = known
+        return known
 
 
 def shared_hybrid_model(exo: ExoModel) -> HybridModel:
