@@ -60,10 +60,18 @@ def test_a_frozen_loop_is_detected_within_the_window(tripped) -> None:
 
 
 def test_a_skipped_checkpoint_is_detected_at_once(tripped) -> None:
-    watchdog, reasons, _ = tripped
-    watchdog.arm()
-    watchdog.kick(SENT)
-    watchdog.kick(SENT)  # RECEIVED was skipped
+    watchdog, reasons, event = tripped
+    for _ in range(5):
+        watchdog.arm()
+        watchdog.kick(SENT)
+        watchdog.kick(SENT)  # RECEIVED was skipped
+        if not reasons or "late" not in reasons[0] and "no checkpoint" not in reasons[0]:
+            break
+        # this thread lost the CPU for a window between arm() and the kicks (a loaded host,
+        # seen in CI at load 13: "checkpoint late by 21.7 ms"): the watchdog rightly reported
+        # that first; start afresh
+        reasons.clear()
+        event.clear()
     assert reasons == ["checkpoint 1 out of sequence (expected 2)"]
 
 
