@@ -65,7 +65,7 @@ def test_a_skipped_checkpoint_is_detected_at_once(tripped) -> None:
         watchdog.arm()
         watchdog.kick(SENT)
         watchdog.kick(SENT)  # RECEIVED was skipped
-        if not reasons or "late" not in reasons[0] and "no checkpoint" not in reasons[0]:
+        if not reasons or ("late" not in reasons[0] and "no checkpoint" not in reasons[0]):
             break
         # this thread lost the CPU for a window between arm() and the kicks (a loaded host,
         # seen in CI at load 13: "checkpoint late by 21.7 ms"): the watchdog rightly reported
