@@ -60,16 +60,24 @@ class PdoCodec:
             raise MappingError(layout.name, f"maps objects we do not stream: {unknown}")
         self.pick = tuple(objects.index(f.index) for f in layout.value_fields)
         self._picked = _picker(self.pick)
+        # the hot paths copy a contiguous pick as one slice: vector[first:stop]; None if the
+        # mapping picks objects out of order (then the values go one by one)
+        contiguous = bool(self.pick) and self.pick == tuple(
+            range(self.pick[0], self.pick[0] + len(self.pick))
+        )
+        self.first = self.pick[0] if contiguous else None
+        self.stop = self.pick[0] + len(self.pick) if contiguous else None
         fmt = "<" + "".join(f.fmt for f in layout.value_fields) + ("B" if self.integrity else "")
         self._struct = struct.Struct(fmt)
-        self._pack_into = self._struct.pack_into
+        self._pack_into = self.pack_into = self._struct.pack_into
         # decode(data): the mapped values in mapping order, then the counter if integrity is on
         self.decode = self._struct.unpack_from
         self.crc_offset = self._struct.size
-        self._crc_start = crc8_start(self.cob_id)
-        self._buffer = bytearray(self.length)
+        self._crc_start = self.crc_start = crc8_start(self.cob_id)
+        self._buffer = self.buffer = bytearray(self.length)
         native = native_crc()
         self._crc8, self._seal = native.crc8, native.seal
+        self.crc8, self.seal = native.crc8, native.seal  # for the hot paths that inline encode
 
     def encode(self, values: Sequence[int], counter: int) -> bytes:
         """The frame data: the picked ``values`` (drive units), the counter and the CRC,

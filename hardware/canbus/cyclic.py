@@ -42,7 +42,6 @@ from hardware.canbus.codec import (
 from hardware.canbus.dictionary import EMCY_BASE, HEARTBEAT_BASE, SYNC_COB_ID, load_dictionary
 from hardware.canbus.frame import Frame
 from hardware.canbus.heartbeat import HeartbeatMonitor
-from hardware.canbus.integrity import counter_advance
 from hardware.canbus.pdo_layout import read_layouts
 from hardware.canbus.recorder import BlfRecorder
 from hardware.canbus.scaling import axis_scaling
@@ -89,12 +88,18 @@ class DriveStatus:
 
 
 class _TxSlot:
-    __slots__ = ("codec", "counter", "drive", "message")
+    __slots__ = ("buffer", "codec", "counter", "crc_offset", "crc_start", "drive", "message")
+    __slots__ += ("pack_into", "seal", "whole")
 
     def __init__(self, codec: PdoCodec, drive: int, fd: bool) -> None:
         self.codec = codec
         self.drive = drive
         self.counter = 0
+        # the codec's parts, for the inline encode of a PDO that carries the whole command
+        # with integrity (CAN FD): codec.encode without its call and pick
+        self.whole = codec.integrity and codec.pick == tuple(range(len(COMMAND_OBJECTS)))
+        self.pack_into, self.buffer, self.seal = codec.pack_into, codec.buffer, codec.seal
+        self.crc_start, self.crc_offset = codec.crc_start, codec.crc_offset
         self.message = Frame(
             arbitration_id=codec.cob_id,
             is_extended_id=False,
@@ -105,7 +110,8 @@ class _TxSlot:
 
 
 class _RxSlot:
-    __slots__ = ("codec", "counter", "drive", "length", "name", "seen")
+    __slots__ = ("codec", "counter", "crc8", "crc_offset", "crc_start", "decode", "drive")
+    __slots__ += ("first", "integrity", "length", "n", "name", "pick", "seen", "stop")
 
     def __init__(self, codec: PdoCodec, drive: int, name: str) -> None:
         self.codec = codec
@@ -114,6 +120,11 @@ class _RxSlot:
         self.length = codec.length
         self.counter: int | None = None
         self.seen = -1
+        # the codec's parts, for the inline decode and checks of _accept
+        self.decode, self.integrity = codec.decode, codec.integrity
+        self.crc8, self.crc_start, self.crc_offset = codec.crc8, codec.crc_start, codec.crc_offset
+        self.pick, self.first, self.stop = codec.pick, codec.first, codec.stop
+        self.n = len(codec.pick)
 
 
 class _BusIo:
@@ -240,7 +251,12 @@ class CyclicExchange:
                 io.sync.data = _SYNC_PAYLOADS[self.sync_counter]
             for slot in io.tx:
                 slot.counter = counter = (slot.counter + 1) & 0xFF
-                slot.message.data = slot.codec.encode(commands[slot.drive], counter)
+                if slot.whole:  # codec.encode inline: values, counter, CRC sealed
+                    buffer = slot.buffer
+                    slot.pack_into(buffer, 0, *commands[slot.drive], counter)
+                    slot.message.data = slot.seal(buffer, slot.crc_start, slot.crc_offset)
+                else:
+                    slot.message.data = slot.codec.encode(commands[slot.drive], counter)
             send = io.bus.send
             try:
                 for message in io.frames:
@@ -297,33 +313,35 @@ class CyclicExchange:
         return faults
 
     def _accept(self, slot: _RxSlot, data: bytearray, cycle: int, faults: list) -> bool:
-        codec = slot.codec
         if len(data) != slot.length:
-            faults.append(WrongLength(slot.name, codec.cob_id, slot.length, len(data)))
+            faults.append(WrongLength(slot.name, slot.codec.cob_id, slot.length, len(data)))
             return False
         late = slot.seen == cycle
         if late:
-            faults.append(LateFrame(slot.name, codec.cob_id, cycle))
-        values = codec.decode(data)
-        if codec.integrity:
-            crc = codec.crc(data)
-            if data[codec.crc_offset] != crc:
+            faults.append(LateFrame(slot.name, slot.codec.cob_id, cycle))
+        values = slot.decode(data)
+        if slot.integrity:
+            offset = slot.crc_offset
+            crc = slot.crc8(slot.crc_start, data, offset)
+            if data[offset] != crc:
                 faults.append(
-                    CrcMismatch(slot.name, codec.cob_id, crc, data[codec.crc_offset], bytes(data))
+                    CrcMismatch(slot.name, slot.codec.cob_id, crc, data[offset], bytes(data))
                 )
                 return False
             counter, previous = values[-1], slot.counter
             slot.counter = counter
-            if previous is not None and not 1 <= counter_advance(previous, counter) <= (
-                self.max_delta
-            ):
+            # integrity.counter_advance, inline: the advance must be 1..MaxDelta
+            if previous is not None and not 1 <= (counter - previous) & 0xFF <= self.max_delta:
                 faults.append(
-                    CounterError(slot.name, codec.cob_id, previous, counter, self.max_delta)
+                    CounterError(slot.name, slot.codec.cob_id, previous, counter, self.max_delta)
                 )
                 return False
-        raw = self._raw[slot.drive]
-        for k, value in zip(codec.pick, values, strict=False):
-            raw[k] = value
+        if slot.first is not None:
+            self._raw[slot.drive][slot.first : slot.stop] = values[: slot.n]
+        else:
+            raw = self._raw[slot.drive]
+            for k, value in zip(slot.pick, values, strict=False):
+                raw[k] = value
         self.status.received[slot.drive] = True
         slot.seen = cycle
         return not late

@@ -38,7 +38,6 @@ from hardware.canbus.dictionary import (
     load_dictionary,
 )
 from hardware.canbus.frame import Frame
-from hardware.canbus.integrity import counter_advance
 from hardware.canbus.pdo_layout import read_layouts
 from hardware.canbus.scaling import axis_scaling, rated_force_milli
 from hardware.sim.encoder_noise import EncoderNoise
@@ -69,6 +68,42 @@ _STATUS_BASE = {
     | (cia402.SW_FOLLOWS_TARGET if state == cia402.OPERATION_ENABLED else 0)
     for state in cia402.STATE_BITS
 }
+_OPERATION_ENABLED = cia402.OPERATION_ENABLED
+_SW_FOLLOWING_ERROR = cia402.SW_FOLLOWING_ERROR
+_SW_INTERNAL_LIMIT = cia402.SW_INTERNAL_LIMIT
+
+
+class _RxPdo:
+    """A command PDO as the drive receives it: its codec's parts and the last counter."""
+
+    __slots__ = ("counter", "crc8", "crc_offset", "crc_start", "decode", "first", "integrity")
+    __slots__ += ("length", "n", "pick", "stop")
+
+    def __init__(self, codec: PdoCodec) -> None:
+        self.length, self.decode, self.integrity = codec.length, codec.decode, codec.integrity
+        self.crc8, self.crc_start, self.crc_offset = codec.crc8, codec.crc_start, codec.crc_offset
+        self.pick, self.first, self.stop = codec.pick, codec.first, codec.stop
+        self.n = len(codec.pick)
+        self.counter: int | None = None
+
+
+class _TxPdo:
+    """A status PDO as the drive sends it: its codec's parts, counter and frame."""
+
+    __slots__ = ("buffer", "codec", "counter", "crc_offset", "crc_start", "first", "integrity")
+    __slots__ += ("message", "pack_into", "seal", "stop", "whole")
+
+    def __init__(self, codec: PdoCodec, message: Frame) -> None:
+        self.codec, self.message = codec, message
+        self.pack_into, self.buffer, self.seal = codec.pack_into, codec.buffer, codec.seal
+        self.crc_start, self.crc_offset, self.integrity = (
+            codec.crc_start,
+            codec.crc_offset,
+            codec.integrity,
+        )
+        self.first, self.stop = codec.first, codec.stop
+        self.whole = codec.pick == tuple(range(len(STATUS_OBJECTS)))  # the whole status
+        self.counter = 0
 
 
 class SimulatedDrive:
@@ -103,10 +138,10 @@ class SimulatedDrive:
         self.load_index = 0
         self.next_load: list[float] | None = None  # taken up with the next command frame
         self._configured = False
-        self._rx: dict[int, PdoCodec] = {}
-        self._rx_counters: dict[int, int | None] = {}
-        self._tx: list[tuple[PdoCodec, Frame]] = []
-        self._tx_counters: list[int] = []
+        self._rx: dict[int, _RxPdo] = {}
+        self._tx: list[_TxPdo] = []
+        self._tx_whole: _TxPdo | None = None  # the one status PDO, when it carries it all
+        self._nmt = self.node.nmt
         self._last_sync_counter: int | None = None
 
     # configuration, read when the drive enters OPERATIONAL
@@ -126,11 +161,10 @@ class SimulatedDrive:
         self.window = self._value(FOLLOWING_ERROR_WINDOW) / self.scaling.counts_per_unit
         rx = read_layouts(self.od, "rx", protocol, self.integrity, self._value)
         tx = read_layouts(self.od, "tx", protocol, self.integrity, self._value)
-        self._rx = {layout.cob_id: PdoCodec(layout, COMMAND_OBJECTS) for layout in rx}
-        self._rx_counters = dict.fromkeys(self._rx)
+        self._rx = {layout.cob_id: _RxPdo(PdoCodec(layout, COMMAND_OBJECTS)) for layout in rx}
         fd = protocol == "fd"
         self._tx = [
-            (
+            _TxPdo(
                 PdoCodec(layout, STATUS_OBJECTS),
                 Frame(
                     arbitration_id=layout.cob_id,
@@ -142,8 +176,10 @@ class SimulatedDrive:
             )
             for layout in tx
         ]
-        self._tx_counters = [0] * len(self._tx)
+        whole = len(self._tx) == 1 and self._tx[0].whole and self._tx[0].integrity
+        self._tx_whole = self._tx[0] if whole else None
         self._frame_faults = self.bus.faults.drives[self.name]
+        self._send = self.bus.send_status
         self._counts_per_unit = self.scaling.counts_per_unit
         self._force_per_unit = self.scaling.force_per_unit
         self.bus.register_rpdos(self, tuple(self._rx))
@@ -204,32 +240,33 @@ class SimulatedDrive:
             word |= cia402.SW_INTERNAL_LIMIT
         return word
 
-    # the cyclic exchange
+    # the cyclic exchange (the hot path: 20 drives a cycle, each with its own frames)
     def on_rpdo(self, cob_id: int, data: bytearray, now_s: float) -> None:
         """Latch a command PDO (applied at the next SYNC) after the length and integrity
         checks; a failed check keeps the previous command and is counted."""
-        codec = self._rx[cob_id]
-        if len(data) != codec.length:
+        pdo = self._rx[cob_id]
+        if len(data) != pdo.length:
             self.rx_errors["length"] += 1
             self.node.emcy.send(EMCY_PDO_LENGTH, 0x10)
             return
-        values = codec.decode(data)
-        if codec.integrity:
-            if data[codec.crc_offset] != codec.crc(data):
+        values = pdo.decode(data)
+        if pdo.integrity:
+            offset = pdo.crc_offset
+            if data[offset] != pdo.crc8(pdo.crc_start, data, offset):
                 self.rx_errors["crc"] += 1
                 return
-            previous = self._rx_counters[cob_id]
-            counter = values[-1]
-            if previous is not None and not 1 <= counter_advance(previous, counter) <= (
-                self.max_delta
-            ):
+            previous, counter = pdo.counter, values[-1]
+            pdo.counter = counter
+            # integrity.counter_advance, inline: the advance must be 1..MaxDelta
+            if previous is not None and not 1 <= (counter - previous) & 0xFF <= self.max_delta:
                 self.rx_errors["counter"] += 1
-                self._rx_counters[cob_id] = counter
                 return
-            self._rx_counters[cob_id] = counter
-        command = self.command
-        for k, value in zip(codec.pick, values, strict=False):
-            command[k] = value
+        if pdo.first is not None:
+            self.command[pdo.first : pdo.stop] = values[: pdo.n]
+        else:
+            command = self.command
+            for k, value in zip(pdo.pick, values, strict=False):
+                command[k] = value
         if self.next_load is not None:  # the load of the motion this command starts
             self.load, self.load_index, self.next_load = self.next_load, 0, None
         self.fresh_command = True
@@ -237,7 +274,7 @@ class SimulatedDrive:
 
     def on_sync(self, counter: int | None, now_s: float) -> None:
         """SYNC: send the status sampled now, take the latched command, advance the plant."""
-        if self.node.nmt.state != "OPERATIONAL":
+        if self._nmt.state != "OPERATIONAL":
             self._configured = False
             return
         if not self._configured:
@@ -248,9 +285,36 @@ class SimulatedDrive:
         self._last_sync_counter = counter
         self.last_life_s = now_s
         self._send_status()
-        if self.fresh_command and self.command[0] != self.controlword:
-            self.apply_controlword(self.command[0])
-        self._advance()
+        command = self.command
+        if self.fresh_command and command[0] != self.controlword:
+            self.apply_controlword(command[0])
+        # the plant, one period on (drive-side interpolation from x_ref to the target)
+        plant, period = self.plant, self.period_s
+        loads, k = self.load, self.load_index
+        load = loads[k] if k < len(loads) else loads[-1]
+        self.load_index = k + 1
+        state = self.state
+        if state == _OPERATION_ENABLED:
+            if self.fresh_command:
+                self.x_ref = plant.step(
+                    period,
+                    self.x_ref,
+                    command[1] / self._counts_per_unit,
+                    command[2] * self._force_per_unit,
+                    load,
+                )
+            else:
+                self.x_ref = plant.step(period, self.x_ref, self.x_ref, 0.0, load)
+        elif state == cia402.QUICK_STOP_ACTIVE:
+            f_ff = command[2] * self._force_per_unit
+            decel = QUICK_STOP_DECELERATION[self.scaling.unit] * period
+            v = self.qs_velocity
+            self.qs_velocity = math.copysign(max(abs(v) - decel, 0.0), v)
+            target = self.x_ref + self.qs_velocity * period
+            self.x_ref = plant.step(period, self.x_ref, target, f_ff, load)
+        else:
+            plant.hold()
+            self.x_ref = plant.x
 
     def check_connection(self, now_s: float) -> None:
         """0x6007: react to a lost master (no SYNC or RPDO within the RPDO timeout)."""
@@ -270,45 +334,42 @@ class SimulatedDrive:
             self.node.emcy.send(EMCY_RPDO_TIMEOUT, 0x10)
 
     def _send_status(self) -> None:
+        """The status PDOs sampled now (statusword as :meth:`statusword`), each through the
+        bus's frame faults."""
         plant, cpu = self.plant, self._counts_per_unit
+        state = self.state
+        word = _STATUS_BASE[state]
+        x = plant.x
+        if state == _OPERATION_ENABLED and abs(self.x_ref - x) > self.window:
+            word |= _SW_FOLLOWING_ERROR  # (configured: the SYNC path configures first)
+        if plant.limited:
+            word |= _SW_INTERNAL_LIMIT
         force = round(plant.force / self._force_per_unit)
         if force > INT16_MAX:  # saturated in the field, as a drive reports it
             force = INT16_MAX
         elif force < INT16_MIN:
             force = INT16_MIN
-        status = (
-            self.statusword(),
-            round(plant.x * cpu + self._noise()),
-            round(plant.v * cpu),
-            force,
-        )
-        faults, counters, send = self._frame_faults, self._tx_counters, self.bus.send_status
-        for k, (codec, message) in enumerate(self._tx):
+        position = round(x * cpu + self._noise())
+        velocity = round(plant.v * cpu)
+        faults = self._frame_faults
+        pdo = self._tx_whole
+        if pdo is not None:  # CAN FD with integrity: one frame carries the whole status
             if faults.repeat_counter_frames > 0:
                 faults.repeat_counter_frames -= 1
             else:
-                counters[k] = (counters[k] + 1) & 0xFF
-            message.data = codec.encode(status, counters[k])
-            send(self, message)
-
-    def _advance(self) -> None:
-        plant, period = self.plant, self.period_s
-        loads, k = self.load, self.load_index
-        load = loads[k] if k < len(loads) else loads[-1]
-        self.load_index = k + 1
-        f_ff = self.command[2] * self._force_per_unit
-        if self.state == cia402.OPERATION_ENABLED:
-            if self.fresh_command:
-                target = self.command[1] / self._counts_per_unit
+                pdo.counter = (pdo.counter + 1) & 0xFF
+            buffer = pdo.buffer
+            pdo.pack_into(buffer, 0, word, position, velocity, force, pdo.counter)
+            message = pdo.message
+            message.data = pdo.seal(buffer, pdo.crc_start, pdo.crc_offset)
+            self._send(self, message)
+            return
+        status = (word, position, velocity, force)
+        for pdo in self._tx:
+            if faults.repeat_counter_frames > 0:
+                faults.repeat_counter_frames -= 1
             else:
-                target, f_ff = self.x_ref, 0.0
-            self.x_ref = plant.step(period, self.x_ref, target, f_ff, load)
-        elif self.state == cia402.QUICK_STOP_ACTIVE:
-            decel = QUICK_STOP_DECELERATION[self.scaling.unit] * period
-            v = self.qs_velocity
-            self.qs_velocity = math.copysign(max(abs(v) - decel, 0.0), v)
-            target = self.x_ref + self.qs_velocity * period
-            self.x_ref = plant.step(period, self.x_ref, target, f_ff, load)
-        else:
-            plant.hold()
-            self.x_ref = plant.x
+                pdo.counter = (pdo.counter + 1) & 0xFF
+            message = pdo.message
+            message.data = pdo.codec.encode(status, pdo.counter)
+            self._send(self, message)

@@ -15,7 +15,6 @@ Units: m, m/s, N on linear axes; rad, rad/s, Nm on rotary ones; m in kg or kg m^
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
 
 from solver.model.limits import ActuatorSpec
 
@@ -29,23 +28,82 @@ FRICTION_PER_INERTIA = 2.0  # viscous friction b / m in [1/s]
 END_STOP_MARGIN = 0.002  # m or rad beyond the Table I range
 
 
-@dataclass
 class ServoAxis:
-    """State (x, v, force) and parameters of one axis; see the module docstring."""
+    """State (x, v, force) and parameters of one axis; see the module docstring.
 
-    mass: float
-    force_limit: float
-    velocity_limit: float
-    lower: float
-    upper: float
-    x: float = 0.0
-    v: float = 0.0
-    force: float = 0.0
-    gain_scale: float = 1.0  # fault injection: < 1 makes the drive lag
-    force_scale: float = 1.0  # fault injection: < 1 saturates the drive early
-    limited: bool = False
-    _key: tuple = field(default=(), init=False, repr=False, compare=False)
-    _gains: tuple = field(default=(), init=False, repr=False, compare=False)
+    The loop constants of :meth:`step` are computed once per period and fault scale:
+    setting ``gain_scale`` or ``force_scale`` (fault injection) invalidates them.
+    """
+
+    __slots__ = (
+        "_force_scale",
+        "_gain_scale",
+        "_gains",
+        "_period_s",
+        "force",
+        "force_limit",
+        "limited",
+        "lower",
+        "mass",
+        "upper",
+        "v",
+        "velocity_limit",
+        "x",
+    )
+
+    def __init__(
+        self,
+        mass: float,
+        force_limit: float,
+        velocity_limit: float,
+        lower: float,
+        upper: float,
+        x: float = 0.0,
+        v: float = 0.0,
+        force: float = 0.0,
+        gain_scale: float = 1.0,
+        force_scale: float = 1.0,
+        limited: bool = False,
+    ) -> None:
+        self.mass = mass
+        self.force_limit = force_limit
+        self.velocity_limit = velocity_limit
+        self.lower = lower
+        self.upper = upper
+        self.x = x
+        self.v = v
+        self.force = force
+        self._gain_scale = gain_scale  # fault injection: < 1 makes the drive lag
+        self._force_scale = force_scale  # fault injection: < 1 saturates the drive early
+        self.limited = limited
+        self._period_s = math.nan  # the period [s] the cached loop constants are for
+        self._gains: tuple = ()
+
+    def __repr__(self) -> str:
+        return (
+            f"ServoAxis(mass={self.mass!r}, x={self.x!r}, v={self.v!r}, force={self.force!r}, "
+            f"gain_scale={self._gain_scale!r}, force_scale={self._force_scale!r})"
+        )
+
+    @property
+    def gain_scale(self) -> float:
+        """Scale of the position-loop bandwidth (fault injection: < 1 makes the drive lag)."""
+        return self._gain_scale
+
+    @gain_scale.setter
+    def gain_scale(self, value: float) -> None:
+        self._gain_scale = value
+        self._period_s = math.nan  # recompute the loop constants at the next step
+
+    @property
+    def force_scale(self) -> float:
+        """Scale of the force limit (fault injection: < 1 saturates the drive early)."""
+        return self._force_scale
+
+    @force_scale.setter
+    def force_scale(self, value: float) -> None:
+        self._force_scale = value
+        self._period_s = math.nan
 
     @classmethod
     def for_actuator(cls, spec: ActuatorSpec, x0: float) -> ServoAxis:
@@ -58,16 +116,33 @@ class ServoAxis:
     ) -> float:
         """Advance by ``period_s`` while the set-point ramps from ``x_from`` to ``x_to``
         (drive-side linear interpolation); returns the reference at the end."""
-        key = (period_s, self.gain_scale, self.force_scale)
-        if key != self._key:
+        if period_s != self._period_s:  # also after a fault scale changed (NaN)
             self._gains = self._loop_constants(period_s)
-            self._key = key
+            self._period_s = period_s
         steps, dt, kp, kd, limit, v_max, x_low, x_high, friction, m = self._gains
         ramp = x_to - x_from
         v_ref = ramp / period_s
         x, v = self.x, self.v
-        force = self.force
         limited = False
+        if steps == 1:  # one integration step a period (periods up to MAX_STEP_S): no loop
+            force = kp * (x_from + ramp - x) + kd * (v_ref - v) + f_ff
+            if force > limit:
+                force, limited = limit, True
+            elif force < -limit:
+                force, limited = -limit, True
+            v += (force - f_load - friction * v) / m * dt
+            if v > v_max:
+                v, limited = v_max, True
+            elif v < -v_max:
+                v, limited = -v_max, True
+            x += v * dt
+            if x < x_low:
+                x, v = x_low, 0.0
+            elif x > x_high:
+                x, v = x_high, 0.0
+            self.x, self.v, self.force, self.limited = x, v, force, limited
+            return x_to
+        force = self.force
         for k in range(1, steps + 1):
             force = kp * (x_from + ramp * k / steps - x) + kd * (v_ref - v) + f_ff
             if force > limit:
