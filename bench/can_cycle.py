@@ -16,12 +16,19 @@ unpaced cycles at the top rate between two ``os.getppid()`` calls (with ``--reco
 recording and writing every frame), so that
 ``valgrind --tool=callgrind --dump-before=getppid python bench/can_cycle.py --marked 300``
 writes the N cycles alone into the dump ``callgrind.out.<pid>.2`` (divide its total by N).
+With ``--parts``, the three parts of each cycle are called through three C functions so that
+``callgrind_annotate --inclusive=yes`` gives each one on its own: the master's ``send``
+through ``operator.call`` (``_operator_call``), the robot's ``poll`` through a
+``functools.partial`` (``partial_vectorcall``), the master's ``receive`` through ``map``
+(``map_next``); each must show N calls (300 with ``--marked 300``).
 """
 
 from __future__ import annotations
 
 import argparse
+import functools
 import math
+import operator
 import os
 import statistics
 import time
@@ -76,9 +83,11 @@ def _marked(
     rate_hz: float,
     n: int,
     recorder: BlfRecorder | None = None,
+    parts: bool = False,
 ) -> None:
     """``n`` unpaced cycles of the bench's motion between two os.getppid() calls (callgrind's
-    dump markers); with a recorder, every frame recorded and written in the cycle."""
+    dump markers); with a recorder, every frame recorded and written in the cycle; with
+    ``parts``, each part called through its own C function (see the module docstring)."""
     amplitude = [0.002 if s.unit == "m" else 0.02 for s in exchange.scalings]
     forces = [0.0] * len(start)
     positions = list(start)
@@ -91,9 +100,15 @@ def _marked(
         s = math.sin(math.pi * k / rate_hz)
         for i in range(len(positions)):
             positions[i] = start[i] + amplitude[i] * s
-        exchange.send(positions, forces, now)
-        robot.poll(now)
-        exchange.receive(now)
+        if parts:
+            operator.call(exchange.send, positions, forces, now)
+            functools.partial(robot.poll, now)()
+            for _ in map(exchange.receive, (now,)):
+                pass
+        else:
+            exchange.send(positions, forces, now)
+            robot.poll(now)
+            exchange.receive(now)
         if recorder is not None:
             recorder.write_pending()
     os.getppid()
@@ -120,6 +135,7 @@ def main() -> None:
     parser.add_argument("--rates", type=float, nargs="+", default=[250.0, 500.0, 1000.0])
     parser.add_argument("--record", metavar="FILE", help="one recorded run at the top rate")
     parser.add_argument("--marked", type=int, default=0, help="unpaced cycles between markers")
+    parser.add_argument("--parts", action="store_true", help="with --marked: parts apart")
     args = parser.parse_args()
     if args.marked:
         args.rates, args.repeats = [max(args.rates)], 0
@@ -139,7 +155,7 @@ def main() -> None:
             exchange = master.start_cyclic(time.monotonic())
             if args.marked:
                 recorder = BlfRecorder(args.record) if args.record else None
-                _marked(exchange, robot, start, rate, args.marked, recorder)
+                _marked(exchange, robot, start, rate, args.marked, recorder, args.parts)
                 if recorder is not None:
                     recorder.close()
                 print(f"  {args.marked} cycles at {rate:g} Hz between the markers")

@@ -124,7 +124,7 @@ class SimulatedDrive:
         self.node.add_read_callback(self._on_read)
         self.node.add_write_callback(self._on_write)
         self.plant = ServoAxis.for_actuator(spec, x0)
-        self._noise = noise.sample
+        self._noise = noise.draw
         self.state = cia402.SWITCH_ON_DISABLED
         self.controlword = 0
         self.x_ref = x0
@@ -178,7 +178,7 @@ class SimulatedDrive:
         ]
         whole = len(self._tx) == 1 and self._tx[0].whole and self._tx[0].integrity
         self._tx_whole = self._tx[0] if whole else None
-        self._frame_faults = self.bus.faults.drives[self.name]
+        self.frame_faults = self.bus.faults.drives[self.name]  # DriveFaults, read per frame
         self._send = self.bus.send_status
         self._counts_per_unit = self.scaling.counts_per_unit
         self._force_per_unit = self.scaling.force_per_unit
@@ -273,7 +273,11 @@ class SimulatedDrive:
         self.last_life_s = now_s
 
     def on_sync(self, counter: int | None, now_s: float) -> None:
-        """SYNC: send the status sampled now, take the latched command, advance the plant."""
+        """SYNC: send the status sampled now, take the latched command, advance the plant.
+
+        The hot path of the simulated robot (20 drives a cycle): written out in one method,
+        with the codecs' parts prepared by ``_configure`` (docs/can-protocol.md has what it
+        costs)."""
         if self._nmt.state != "OPERATIONAL":
             self._configured = False
             return
@@ -284,12 +288,50 @@ class SimulatedDrive:
             self.sync_gaps += counter != expected
         self._last_sync_counter = counter
         self.last_life_s = now_s
-        self._send_status()
+        # the status PDOs sampled now (the statusword as statusword(), configured here),
+        # each through the bus's frame faults
+        plant, cpu = self.plant, self._counts_per_unit
+        state = self.state
+        word = _STATUS_BASE[state]
+        x = plant.x
+        if state == _OPERATION_ENABLED and abs(self.x_ref - x) > self.window:
+            word |= _SW_FOLLOWING_ERROR
+        if plant.limited:
+            word |= _SW_INTERNAL_LIMIT
+        force = round(plant.force / self._force_per_unit)
+        if force > INT16_MAX:  # saturated in the field, as a drive reports it
+            force = INT16_MAX
+        elif force < INT16_MIN:
+            force = INT16_MIN
+        position = round(x * cpu + self._noise())
+        velocity = round(plant.v * cpu)
+        faults = self.frame_faults
+        pdo = self._tx_whole
+        if pdo is not None:  # CAN FD with integrity: one frame carries the whole status
+            if faults.repeat_counter_frames > 0:
+                faults.repeat_counter_frames -= 1
+            else:
+                pdo.counter = (pdo.counter + 1) & 0xFF
+            buffer = pdo.buffer
+            pdo.pack_into(buffer, 0, word, position, velocity, force, pdo.counter)
+            message = pdo.message
+            message.data = pdo.seal(buffer, pdo.crc_start, pdo.crc_offset)
+            self._send(self, message)
+        else:
+            status = (word, position, velocity, force)
+            for pdo in self._tx:
+                if faults.repeat_counter_frames > 0:
+                    faults.repeat_counter_frames -= 1
+                else:
+                    pdo.counter = (pdo.counter + 1) & 0xFF
+                message = pdo.message
+                message.data = pdo.codec.encode(status, pdo.counter)
+                self._send(self, message)
         command = self.command
         if self.fresh_command and command[0] != self.controlword:
             self.apply_controlword(command[0])
         # the plant, one period on (drive-side interpolation from x_ref to the target)
-        plant, period = self.plant, self.period_s
+        period = self.period_s
         loads, k = self.load, self.load_index
         load = loads[k] if k < len(loads) else loads[-1]
         self.load_index = k + 1
@@ -332,44 +374,3 @@ class SimulatedDrive:
                 self.qs_velocity = self.plant.v
             self.state = state
             self.node.emcy.send(EMCY_RPDO_TIMEOUT, 0x10)
-
-    def _send_status(self) -> None:
-        """The status PDOs sampled now (statusword as :meth:`statusword`), each through the
-        bus's frame faults."""
-        plant, cpu = self.plant, self._counts_per_unit
-        state = self.state
-        word = _STATUS_BASE[state]
-        x = plant.x
-        if state == _OPERATION_ENABLED and abs(self.x_ref - x) > self.window:
-            word |= _SW_FOLLOWING_ERROR  # (configured: the SYNC path configures first)
-        if plant.limited:
-            word |= _SW_INTERNAL_LIMIT
-        force = round(plant.force / self._force_per_unit)
-        if force > INT16_MAX:  # saturated in the field, as a drive reports it
-            force = INT16_MAX
-        elif force < INT16_MIN:
-            force = INT16_MIN
-        position = round(x * cpu + self._noise())
-        velocity = round(plant.v * cpu)
-        faults = self._frame_faults
-        pdo = self._tx_whole
-        if pdo is not None:  # CAN FD with integrity: one frame carries the whole status
-            if faults.repeat_counter_frames > 0:
-                faults.repeat_counter_frames -= 1
-            else:
-                pdo.counter = (pdo.counter + 1) & 0xFF
-            buffer = pdo.buffer
-            pdo.pack_into(buffer, 0, word, position, velocity, force, pdo.counter)
-            message = pdo.message
-            message.data = pdo.seal(buffer, pdo.crc_start, pdo.crc_offset)
-            self._send(self, message)
-            return
-        status = (word, position, velocity, force)
-        for pdo in self._tx:
-            if faults.repeat_counter_frames > 0:
-                faults.repeat_counter_frames -= 1
-            else:
-                pdo.counter = (pdo.counter + 1) & 0xFF
-            message = pdo.message
-            message.data = pdo.codec.encode(status, pdo.counter)
-            self._send(self, message)

@@ -4,10 +4,14 @@ One generator for the whole robot (the drives draw from it in poll order, as fro
 stream). ``random.gauss`` per sample cost 1.6 us a drive and cycle in Python; a block of
 ``BLOCK`` samples from numpy's generator costs about that once per ``BLOCK`` samples, so a
 sample is a list read. A block is small enough that refilling it (a few microseconds) never
-weighs on one cycle.
+weighs on one cycle. The blocks are chained into one C iterator: :attr:`EncoderNoise.draw`
+(its ``__next__``) takes a sample without a Python call, about a fifth of ``sample()``'s cost.
 """
 
 from __future__ import annotations
+
+import itertools
+from collections.abc import Iterator
 
 import numpy as np
 
@@ -20,14 +24,13 @@ class EncoderNoise:
     def __init__(self, sigma_counts: float, seed: int) -> None:
         self.sigma_counts = sigma_counts
         self._generator = np.random.default_rng(seed)
-        self._block: list[float] = []
-        self._next = 0
+        self._stream = itertools.chain.from_iterable(self._blocks())
+        self.draw = self._stream.__next__  # draw() -> the next sample [counts], as sample()
+
+    def _blocks(self) -> Iterator[list[float]]:
+        while True:
+            yield self._generator.normal(0.0, self.sigma_counts, BLOCK).tolist()
 
     def sample(self) -> float:
-        """The next sample [counts]."""
-        k = self._next
-        if k == len(self._block):
-            self._block = self._generator.normal(0.0, self.sigma_counts, BLOCK).tolist()
-            k = 0
-        self._next = k + 1
-        return self._block[k]
+        """The next sample [counts] (the same stream as :attr:`draw`)."""
+        return next(self._stream)

@@ -49,7 +49,7 @@ class PolledNetwork(canopen.Network):
         super().__init__(None)
         self._send = send
         self.tasks: list[PolledPeriodicTask] = []
-        self._next_due_s = -math.inf  # no task is due before this time [s]
+        self.next_due_s = -math.inf  # no task is due before this time [s] (read by the poll)
 
     def send_message(self, can_id: int, data: bytes, remote: bool = False) -> None:
         """Send through the simulated bus (its fault injection applies)."""
@@ -63,15 +63,15 @@ class PolledNetwork(canopen.Network):
         del remote
         task = PolledPeriodicTask(can_id, data, period)
         self.tasks.append(task)
-        self._next_due_s = -math.inf  # a new task is due at once
+        self.next_due_s = -math.inf  # a new task is due at once
         return task
 
     def due_tasks(self, now_s: float) -> list[PolledPeriodicTask]:
         """The tasks due at ``now_s``, their schedules advanced; stopped tasks are dropped.
         Cheap when none is due (one comparison: heartbeats are every 20 ms or so)."""
-        if now_s < self._next_due_s:
+        if now_s < self.next_due_s:
             return []
         self.tasks = [task for task in self.tasks if not task.stopped]
         due = [task for task in self.tasks if task.due(now_s)]
-        self._next_due_s = min((task.next_s for task in self.tasks), default=math.inf)
+        self.next_due_s = min((task.next_s for task in self.tasks), default=math.inf)
         return due

@@ -18,6 +18,7 @@ from collections.abc import Iterator, Mapping, Sequence
 
 import can
 
+from hardware.canbus.cia402 import OPERATION_ENABLED
 from hardware.canbus.dictionary import NMT_COB_ID, SYNC_COB_ID
 from hardware.canbus.frame import Frame
 from hardware.canbus.settings import BusSettings, CanSettings
@@ -77,7 +78,7 @@ class SimBus:
         frame faults."""
         if self._is_silent:
             return
-        faults = self.faults.drives[drive.name]
+        faults = drive.frame_faults
         if faults.drop_frames > 0:
             faults.drop_frames -= 1
             return
@@ -114,11 +115,12 @@ class SimBus:
                     )
                 )
             bus_faults.error_frames.clear()
-        for task in self.network.due_tasks(now_s):
-            if not silent:
-                drive_faults = self.robot.heartbeat_faults.get(task.can_id)
-                if drive_faults is None or not drive_faults.heartbeat_silent:
-                    self.send_raw(task.can_id, task.data)
+        if now_s >= self.network.next_due_s:  # a heartbeat is due (every 20 ms or so)
+            for task in self.network.due_tasks(now_s):
+                if not silent:
+                    drive_faults = self.robot.heartbeat_faults.get(task.can_id)
+                    if drive_faults is None or not drive_faults.heartbeat_silent:
+                        self.send_raw(task.can_id, task.data)
         if self._delayed:
             due = [m for t, m in self._delayed if t <= now_s]
             self._delayed = [(t, m) for t, m in self._delayed if t > now_s]
@@ -140,7 +142,8 @@ class SimBus:
                 if cob_id == NMT_COB_ID:
                     self._finish_boot()
         for drive in drives:
-            drive.check_connection(now_s)
+            if drive.state == OPERATION_ENABLED:  # the only state 0x6007 acts in
+                drive.check_connection(now_s)
 
     def _finish_boot(self) -> None:
         # a node in INITIALISING (after a reset) sends its boot-up and enters PRE-OPERATIONAL
