@@ -69,29 +69,30 @@ class PdoCodec:
         self.stop = self.pick[0] + len(self.pick) if contiguous else None
         fmt = "<" + "".join(f.fmt for f in layout.value_fields) + ("B" if self.integrity else "")
         self._struct = struct.Struct(fmt)
-        self._pack_into = self.pack_into = self._struct.pack_into
+        self.pack_into = self._struct.pack_into
         # decode(data): the mapped values in mapping order, then the counter if integrity is on
         self.decode = self._struct.unpack_from
         self.crc_offset = self._struct.size
-        self._crc_start = self.crc_start = crc8_start(self.cob_id)
-        self._buffer = self.buffer = bytearray(self.length)
+        self.crc_start = crc8_start(self.cob_id)
+        self.buffer = bytearray(self.length)  # encode packs here
         native = native_crc()
-        self._crc8, self._seal = native.crc8, native.seal
-        self.crc8, self.seal = native.crc8, native.seal  # for the hot paths that inline encode
+        # public, as the struct and the buffer: the hot paths (the master's send, the
+        # simulated drives) inline encode for a PDO that carries a whole vector
+        self.crc8, self.seal = native.crc8, native.seal
 
     def encode(self, values: Sequence[int], counter: int) -> bytes:
         """The frame data: the picked ``values`` (drive units), the counter and the CRC,
         zero-padded to the frame length."""
-        buffer = self._buffer
+        buffer = self.buffer
         if self.integrity:
-            self._pack_into(buffer, 0, *self._picked(values), counter)
-            return self._seal(buffer, self._crc_start, self.crc_offset)
-        self._pack_into(buffer, 0, *self._picked(values))
+            self.pack_into(buffer, 0, *self._picked(values), counter)
+            return self.seal(buffer, self.crc_start, self.crc_offset)
+        self.pack_into(buffer, 0, *self._picked(values))
         return bytes(buffer)
 
     def crc(self, data: bytes | bytearray) -> int:
         """The CRC the frame should carry (``integrity.crc8`` over the bytes before it)."""
-        return self._crc8(self._crc_start, data, self.crc_offset)
+        return self.crc8(self.crc_start, data, self.crc_offset)
 
 
 def position_counts(field: str, value: float, scaling: AxisScaling) -> int:

@@ -19,3 +19,12 @@ def test_the_noise_is_seeded_and_of_its_deviation() -> None:
     # the blocks are one stream: numpy's generator drawing everything at once gives it
     expected = np.random.default_rng(3).normal(0.0, NOISE_COUNTS, 20 * BLOCK)
     np.testing.assert_allclose(drawn, expected, rtol=0, atol=0)
+
+
+def test_draw_and_sample_take_from_one_stream() -> None:
+    """``draw`` (the drives' hot path) and ``sample`` interleaved: numpy's stream, in order,
+    across block boundaries."""
+    noise = EncoderNoise(NOISE_COUNTS, 5)
+    drawn = [noise.draw() if k % 3 else noise.sample() for k in range(3 * BLOCK + 7)]
+    expected = np.random.default_rng(5).normal(0.0, NOISE_COUNTS, 4 * BLOCK)[: len(drawn)]
+    np.testing.assert_allclose(drawn, expected, rtol=0, atol=0)
