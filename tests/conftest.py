@@ -17,6 +17,14 @@ import tempfile
 from typing import Any
 
 import pytest
+from hypothesis import settings
+
+# Hypothesis's per-example deadline (200 ms) is a timing check, not a correctness one: on a
+# shared 2-core host at load 9-13 an example that parses the drive's EDS took longer and
+# failed a codec property that holds (tests/hardware/test_codec.py, twice on 2026-12-17).
+# Speed is measured by the benchmarks; the examples keep their counts and their assertions.
+settings.register_profile("suite", deadline=None)
+settings.load_profile("suite")
 
 # Folders whose tests share session-scoped fixtures: a running `exo up` and a browser
 # (console), the compiled hybrid model and its samples (hybrid).
