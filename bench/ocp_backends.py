@@ -1,15 +1,16 @@
 """Benchmark: both OCP backends on the same default problems, and Box-FDDP against
 Crocoddyl's own Talos walking example on this machine.
 
-For each motion: solve time [s] (wall; for fddp also its process CPU time), iterations, the
+For each motion: solve time [s] (wall, and the process CPU time), iterations, the
 paper's cost (eq. (6), the same stage terms evaluated on each solution by
 ``solver.ocp.paper_cost``), and the worst violation of the hard constraints recomputed by the
 validation. The casadi backend is warm-started from the fddp solution of the same problem (its
-time excludes that solve; its NLP build time is shown and drops to about a second once the
-stage functions are cached).
+time excludes that solve; its NLP build time, wall and CPU, is shown and drops to a few
+seconds once the stage functions are cached and compiled; ``--cold`` builds from an empty
+cache, compilation included).
 
     python bench/ocp_backends.py [--motions sit stand walk] [--backends fddp casadi] [--json]
-        [--cache DIR]
+        [--cache DIR | --cold]
 
 Beside each figure it prints the aim of issue 15 where there is one (``AIMS_S``).
 """
@@ -18,6 +19,8 @@ from __future__ import annotations
 
 import argparse
 import json
+import shutil
+import tempfile
 import time
 from pathlib import Path
 from typing import Any
@@ -72,6 +75,7 @@ def row(motion: str, trajectory: Trajectory) -> dict[str, Any]:
         "solve_time_s": stats.solve_time_s,
         "solve_cpu_s": stats.extra.get("solve_cpu_s"),
         "build_time_s": stats.extra.get("build_time_s", 0.0),
+        "build_cpu_s": stats.extra.get("build_cpu_s"),
         "paper_cost": stats.paper_cost,
         "worst_violation": worst,
         "worst_check": where,
@@ -84,10 +88,11 @@ def row(motion: str, trajectory: Trajectory) -> dict[str, Any]:
     }
 
 
-def cpu_s(result: dict[str, Any]) -> str:
-    """The process CPU time of an fddp solve [s] (one thread: on a loaded host what the solve
-    itself cost), or '-' for casadi, whose figure is wall time only."""
-    value = result["solve_cpu_s"]
+def cpu_s(result: dict[str, Any], name: str = "solve_cpu_s") -> str:
+    """The process CPU time of a solve (or of casadi's NLP build) [s]: on a loaded host what
+    the solve itself cost; '-' where there is none. casadi's build CPU leaves out gcc's
+    (a child process) when it compiles the stage derivatives."""
+    value = result.get(name)
     return "-" if value is None else f"{value:.2f}"
 
 
@@ -138,7 +143,15 @@ def main() -> None:
         default=DEFAULT_CASADI_CACHE_DIR,
         help="casadi stage-function cache (build time drops once warm)",
     )
+    parser.add_argument(
+        "--cold",
+        action="store_true",
+        help="casadi from an empty cache folder (a temporary one): the cold build, compilation "
+        "of the stage derivatives included",
+    )
     args = parser.parse_args()
+    if args.cold:
+        args.cache = Path(tempfile.mkdtemp(prefix="casadi-cold-"))
     unknown = sorted(set(args.backends) - {"fddp", "casadi"})
     if unknown:
         parser.error(f"unknown backends {unknown}: known backends are fddp, casadi")
@@ -152,6 +165,8 @@ def main() -> None:
         if "casadi" in args.backends:  # warm-started from the fddp solve above, as the worker
             casadi = solve_casadi(problem, warm=fddp, cache_dir=args.cache)
             rows.append(row(motion, casadi.with_validation(validate(exo, casadi))))
+    if args.cold:
+        shutil.rmtree(args.cache, ignore_errors=True)
     talos = talos_reference()
     fddp_rows = [r for r in rows if r["backend"] == "fddp"]
     result = {
@@ -167,14 +182,15 @@ def main() -> None:
         return
     print(
         f"{'motion':6s} {'backend':7s} {'knots':>5s} {'conv':>5s} {'iter':>5s} "
-        f"{'solve s':>8s} {'cpu s':>6s} {'build s':>8s} {'paper cost':>11s} {'worst viol.':>12s} "
+        f"{'solve s':>8s} {'cpu s':>6s} {'build s':>8s} {'b cpu s':>7s} {'paper cost':>11s} "
+        f"{'worst viol.':>12s} "
         f"{'(check)':24s} {'ms/knot/it':>10s} valid  aim s"
     )
     for r in rows:
         print(
             f"{r['motion']:6s} {r['backend']:7s} {r['knots']:5d} {r['converged']!s:>5s} "
             f"{r['iterations']:5d} {r['solve_time_s']:8.2f} {cpu_s(r):>6s} "
-            f"{r['build_time_s']:8.2f} "
+            f"{r['build_time_s']:8.2f} {cpu_s(r, 'build_cpu_s'):>7s} "
             f"{r['paper_cost']:11.5g} {r['worst_violation']:12.3g} {r['worst_check']:24s} "
             f"{r['ms_per_knot_iteration']:10.3f} {r['validation_passed']!s:5s}  {aim(r)}"
         )

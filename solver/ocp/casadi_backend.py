@@ -17,8 +17,10 @@ stays small.
 
 from __future__ import annotations
 
+import ctypes
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 import casadi as ca
@@ -66,6 +68,29 @@ IPOPT_OPTIONS = {
     "linear_solver": "mumps",
     "sb": "yes",
 }  # sb: no banner on stdout (it would break `exo solve --json`)
+
+
+@contextmanager
+def _one_blas_thread() -> Iterator[None]:
+    """Holds the OpenBLAS that CasADi ships for MUMPS (``libcasadi-tp-openblas``, which
+    threadpoolctl does not recognise) to one thread for the solve, and restores its count.
+
+    MUMPS's dense frontal updates are small; on our shared 2-core hosts a second BLAS
+    thread mostly waits for a core (docs/ocp.md, "Compiled stage functions")."""
+    found = sorted(Path(ca.__file__).parent.glob("libcasadi-tp-openblas.so*"))
+    try:
+        blas = ctypes.CDLL(str(found[0])) if found else None
+        before = int(blas.openblas_get_num_threads()) if blas is not None else None
+    except (OSError, AttributeError):
+        blas, before = None, None
+    if blas is None or before is None:
+        yield
+        return
+    blas.openblas_set_num_threads(1)
+    try:
+        yield
+    finally:
+        blas.openblas_set_num_threads(before)
 
 
 class _IterationCallback(ca.Callback):
@@ -151,6 +176,12 @@ class _Transcription:
         sym = SymbolicModel(problem.exo)
         keys = sorted({stage.contacts for stage in self.stages})
         self.functions = {key: StageFunction(problem, sym, key, cache) for key in keys}
+        requests = [r for key in keys for r in self.functions[key].requests()]
+        loaded = iter(cache.many(requests))
+        # per contact set: (Jacobian, cost gradient, Hessian), compiled when the cache is; the
+        # NLP's f and g stay CasADi functions (nlpsol differentiates them once for its
+        # multipliers, a compiled function has no derivatives)
+        self.evaluators = {key: tuple(next(loaded) for _ in range(3)) for key in keys}
         self.indices = {
             key: [k for k, s in enumerate(self.stages) if s.contacts == key] for key in keys
         }
@@ -220,7 +251,7 @@ class _Transcription:
             u = ca.reshape(x[x_offset : x_offset + nu * count], nu, count)
             ng = function.function.size1_out(0)
             mu = ca.reshape(lam_g[g_offset : g_offset + ng * count], ng, count)
-            hessian = function.hessian()
+            hessian = self.evaluators[key][2]
             local = hessian.sparsity_out(0)
             block = hessian.map(count)(
                 z[:, idx],
@@ -249,16 +280,13 @@ class _Transcription:
         size = self.x.numel()
         pattern = ca.Sparsity.triplet(size, size, rows_all.tolist(), cols_all.tolist())
         flat = np.ravel_multi_index((cols_all, rows_all), (size, size))  # column-major
-        order = {
-            value: i
-            for i, value in enumerate(
-                np.ravel_multi_index(pattern.get_triplet()[::-1], (size, size))
-            )
-        }
+        # the pattern's nonzeros are its column-major linear indices, sorted: each block
+        # entry's place among them
+        order = np.searchsorted(
+            np.ravel_multi_index(pattern.get_triplet()[::-1], (size, size)), flat
+        )
         scatter = ca.DM(
-            ca.Sparsity.triplet(
-                pattern.nnz(), len(flat), [order[v] for v in flat], list(range(len(flat)))
-            ),
+            ca.Sparsity.triplet(pattern.nnz(), len(flat), order.tolist(), list(range(len(flat)))),
             1.0,
         )
         values = ca.mtimes(scatter, ca.vertcat(*blocks))
@@ -283,7 +311,7 @@ class _Transcription:
             function, idx = self.functions[key], self.indices[key]
             nu, count = function.nu, len(idx)
             u = ca.reshape(x[x_offset : x_offset + nu * count], nu, count)
-            jacobian = function.jacobian()
+            jacobian = self.evaluators[key][0]
             ng = function.function.size1_out(0)
             local_r, local_c = jacobian.sparsity_out(1).get_triplet()
             g, jac = jacobian.map(count)(
@@ -309,17 +337,12 @@ class _Transcription:
             self.g.numel(), self.x.numel(), rows_all.tolist(), cols_all.tolist()
         )
         shape = (self.g.numel(), self.x.numel())
-        order = {
-            value: i
-            for i, value in enumerate(
-                np.ravel_multi_index(pattern.get_triplet()[::-1], shape[::-1])
-            )
-        }
         flat = np.ravel_multi_index((cols_all, rows_all), shape[::-1])
+        order = np.searchsorted(
+            np.ravel_multi_index(pattern.get_triplet()[::-1], shape[::-1]), flat
+        )  # as in hessian_function
         permutation = ca.DM(
-            ca.Sparsity.triplet(
-                pattern.nnz(), len(flat), [order[v] for v in flat], list(range(len(flat)))
-            ),
+            ca.Sparsity.triplet(pattern.nnz(), len(flat), order.tolist(), list(range(len(flat)))),
             1.0,
         )
         jac_g = ca.MX(pattern, ca.mtimes(permutation, ca.vertcat(*blocks)))
@@ -330,6 +353,57 @@ class _Transcription:
             ["x", "p"],
             ["g", "jac_g_x"],
         )
+
+    def gradient_function(self) -> ca.Function:
+        """grad_f(x, p) -> (f, df/dx), from one explicit SX cost gradient per stage function
+        mapped over its intervals (CasADi's own reverse mode through the mapped functions
+        is what it replaces)."""
+        problem, nv = self.problem, self.problem.exo.model.nv
+        n, nz, dt = problem.knots, 2 * nv, problem.time_step_s
+        x = ca.MX.sym("x", self.x.numel())
+        z = ca.reshape(x[: nz * (n + 1)], nz, n + 1)
+        rows, blocks, costs = [], [], []
+        x_offset = nz * (n + 1)
+        for key in self.keys:
+            function, idx = self.functions[key], self.indices[key]
+            nu, count = function.nu, len(idx)
+            u = ca.reshape(x[x_offset : x_offset + nu * count], nu, count)
+            cost, gradient = self.evaluators[key][1].map(count)(
+                z[:, idx], z[:, [k + 1 for k in idx]], u, ca.DM(self.params[key])
+            )
+            for j, k in enumerate(idx):
+                rows.append(
+                    np.concatenate(
+                        [np.arange(k * nz, (k + 2) * nz), x_offset + j * nu + np.arange(nu)]
+                    )
+                )
+            costs.append(ca.sum2(cost))
+            blocks.append(dt * ca.vec(gradient))
+            x_offset += nu * count
+        terminal_cost, terminal_gradient = self._terminal_gradient()(z[:, -1])
+        rows.append(n * nz + np.arange(nz))
+        blocks.append(terminal_gradient)
+        rows_all = np.concatenate(rows)
+        # each block entry lands on its variable's row; entries of one variable add up
+        scatter = ca.DM(
+            ca.Sparsity.triplet(
+                self.x.numel(), len(rows_all), rows_all.tolist(), list(range(len(rows_all)))
+            ),
+            1.0,
+        )
+        return ca.Function(
+            "grad_f",
+            [x, ca.MX.sym("p", 0)],
+            [dt * sum(costs) + terminal_cost, ca.mtimes(scatter, ca.vertcat(*blocks))],
+            ["x", "p"],
+            ["f", "grad_f_x"],
+        )
+
+    def _terminal_gradient(self) -> ca.Function:
+        nv = self.problem.exo.model.nv
+        z = ca.SX.sym("z", 2 * nv)
+        cost = self.terminal(z)
+        return ca.Function("terminal_gradient", [z], [cost, ca.gradient(cost, z)], {"cse": True})
 
     def _terminal_hessian(self) -> ca.Function:
         nv = self.problem.exo.model.nv
@@ -452,11 +526,14 @@ def solve_casadi(
     should_cancel: Callable[[], bool] | None = None,
     warm: Trajectory | None = None,
     cache_dir: Path | None = None,
+    compiled: bool = True,
 ) -> Trajectory:
     """Solve with IPOPT from a warm start (the ``fddp`` solution unless given).
 
     cache_dir: where the stage functions and their derivatives are kept between solves
-    (:mod:`solver.ocp.casadi_cache`); None builds them every time.
+    (:mod:`solver.ocp.casadi_cache`); None builds them every time. compiled: with a
+    cache_dir, evaluate them as C compiled by gcc (compiled once per cache key, about 30 s of
+    CPU per contact set) instead of CasADi's virtual machine.
 
     Raises Infeasible naming the most violated constraint group if IPOPT proves the
     constrained problem locally infeasible; SolverFailed naming the constraint group if the
@@ -471,7 +548,7 @@ def solve_casadi(
     if warm is None:
         warm = fddp_warm_start(problem, on_iteration, should_cancel)
         fraction_start = WARM_START_SHARE
-    cache = FunctionCache(cache_dir)
+    cache = FunctionCache(cache_dir, compiled=compiled)
     jerk = JerkRows.of(problem)  # the same constant rows in every round
     rounds = 0
     while True:
@@ -504,7 +581,7 @@ def _solve_around(
 ) -> Trajectory:
     """One IPOPT solve of the transcription around ``warm`` (see :func:`solve_casadi`)."""
     check_cancel(should_cancel)
-    build_start = time.perf_counter()
+    build_start, build_cpu = time.perf_counter(), time.process_time()
     nlp = _Transcription(problem, warm, cache, jerk)
     check_cancel(should_cancel)
     lbx, ubx, x0, x_groups = nlp.bounds()
@@ -522,12 +599,14 @@ def _solve_around(
             "iteration_callback": callback,
             "hess_lag": nlp.hessian_function(),
             "jac_g": nlp.jacobian_function(),
+            "grad_f": nlp.gradient_function(),
         },
     )
     check_cancel(should_cancel)
-    start = time.perf_counter()
-    result = solver(x0=x0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
-    elapsed = time.perf_counter() - start
+    start, cpu = time.perf_counter(), time.process_time()
+    with _one_blas_thread():
+        result = solver(x0=x0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+    elapsed, elapsed_cpu = time.perf_counter() - start, time.process_time() - cpu
     stats = solver.stats()
     if callback.cancelled:
         raise JobCancelled(callback.iteration)
@@ -557,6 +636,9 @@ def _solve_around(
         extra={
             "status": stats["return_status"],
             "build_time_s": start - build_start,
+            # CPU time of this process (all its threads; gcc's, a child's, is not in it)
+            "build_cpu_s": cpu - build_cpu,
+            "solve_cpu_s": elapsed_cpu,
             "warm_start_solve_time_s": warm.stats.solve_time_s,
             "variables": int(nlp.x.numel()),
             "constraints": int(nlp.g.numel()),

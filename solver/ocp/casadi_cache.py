@@ -1,10 +1,18 @@
-"""On-disk cache of the CasADi stage functions and their derivatives.
+"""On-disk cache of the CasADi stage functions and their derivatives, saved and compiled.
 
 Building the SX Jacobian and Hessian of a stage takes seconds to tens of seconds; they depend
 only on the model, the contact configuration and the transcription constants, not on the
 targets (those are parameters). The key hashes all of that plus the source of the modules
 that build the expressions and of the whole ``solver.symbolic`` package, so a code change
 never loads a stale function; a file that cannot be loaded is deleted and rebuilt.
+
+Two forms are kept under one key: the function itself (``<hash>.casadi``, CasADi's
+serialisation, evaluated by CasADi's SX virtual machine) and, when the cache is asked for
+compiled functions, its generated C compiled by gcc (``<hash>_<source hash>.so``, built,
+verified against a sha256 sidecar and written atomically by :mod:`solver.native.library`),
+loaded with ``casadi.external``. The compiled Jacobians and Hessians evaluate 3-4x faster
+than the virtual machine (docs/ocp.md, "Compiled stage functions"); at COMPILE_FLAGS
+(``-O0``) gcc takes about 20 s of CPU for a stage Hessian, ``-O1`` about 115 s.
 """
 
 from __future__ import annotations
@@ -12,12 +20,23 @@ from __future__ import annotations
 import hashlib
 import inspect
 import os
+import sys
 import tempfile
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
 from pathlib import Path
 from types import ModuleType
 
 import casadi as ca
+
+from solver.native import library
+from solver.native.errors import CompilationError
+
+# -O0: the generated code is one straight-line function of up to 420k operations; gcc's
+# optimising passes are superlinear in it (stage Hessian: 20 s of CPU at -O0, 115 s at -O1,
+# -Og as slow as -O1) for 3.4x (-O0) or 4.7x (-O1) over the virtual machine.
+COMPILE_FLAGS = ("-O0", "-fPIC", "-shared")
 
 
 def source_digest(*modules: object) -> str:
@@ -38,22 +57,38 @@ def package_digest(package: ModuleType) -> str:
     return digest.hexdigest()
 
 
+@dataclass(frozen=True)
+class Request:
+    """One function asked of the cache: its key, the name CasADi gives it (the C symbol of
+    its compiled form) and how to build it on a miss."""
+
+    key: str
+    name: str
+    build: Callable[[], ca.Function]
+
+
 class FunctionCache:
     """Loads a saved ``casadi.Function`` by key, or builds and saves it.
 
     directory: where functions are stored (created if missing); None disables the cache.
+    compiled: `many` returns the functions compiled to C (and compiles them on a miss);
+    ignored without a directory.
     """
 
-    def __init__(self, directory: Path | None):
+    def __init__(self, directory: Path | None, compiled: bool = False):
         self.directory = directory
+        self.compiled = compiled and directory is not None
         if directory is not None:
             directory.mkdir(parents=True, exist_ok=True)
+
+    def _stem(self, key: str) -> str:
+        return hashlib.sha256(key.encode()).hexdigest()[:32]
 
     def get(self, key: str, build: Callable[[], ca.Function]) -> ca.Function:
         """The function stored under ``key``; built (and stored) on a miss."""
         if self.directory is None:
             return build()
-        path = self.directory / f"{hashlib.sha256(key.encode()).hexdigest()[:32]}.casadi"
+        path = self.directory / f"{self._stem(key)}.casadi"
         if path.exists():
             try:
                 return ca.Function.load(str(path))
@@ -70,3 +105,68 @@ class FunctionCache:
         finally:
             Path(partial).unlink(missing_ok=True)
         return function
+
+    def many(self, requests: Sequence[Request]) -> list[ca.Function]:
+        """The functions of ``requests`` in order: compiled if the cache is, else as `get`.
+
+        Missing libraries are generated one by one and compiled in parallel (one gcc per
+        core). A library that fails its sha256 check or that ``casadi.external`` cannot load
+        is deleted and compiled again; CompilationError if gcc fails or the rebuilt library
+        cannot be loaded either.
+        """
+        if not self.compiled:
+            return [self.get(r.key, r.build) for r in requests]
+        loaded: dict[int, ca.Function] = {}
+        for i, request in enumerate(requests):
+            function = self._load_compiled(request)
+            if function is not None:
+                loaded[i] = function
+        missing = [i for i in range(len(requests)) if i not in loaded]
+        sources = {i: _source(self.get(requests[i].key, requests[i].build)) for i in missing}
+        workers = max(1, min(len(missing), os.cpu_count() or 1))
+        with ThreadPoolExecutor(max_workers=workers) as pool:
+            compiled = pool.map(lambda i: self._compile(requests[i], sources[i]), missing)
+            paths = dict(zip(missing, compiled, strict=True))
+        for i in missing:
+            try:
+                loaded[i] = ca.external(requests[i].name, str(paths[i]))
+            except RuntimeError as failure:
+                library.remove(paths[i])
+                raise CompilationError(f"load {paths[i]}", str(failure)) from failure
+        return [loaded[i] for i in range(len(requests))]
+
+    def _library_key(self, request: Request) -> str:
+        """What the compiled library of ``request`` depends on beyond its generated source:
+        the function's key (the code that builds it) and how it is compiled."""
+        return request.key + "|" + source_digest(sys.modules[__name__]) + repr(COMPILE_FLAGS)
+
+    def _load_compiled(self, request: Request) -> ca.Function | None:
+        """The compiled library of ``request`` if one is cached, verified and loadable."""
+        assert self.directory is not None
+        stem = self._stem(self._library_key(request))
+        for path in sorted(self.directory.glob(f"{stem}_*.so")):
+            if not library.verified(path):  # deletes a library that fails its sidecar
+                continue
+            try:
+                return ca.external(request.name, str(path))
+            except RuntimeError:  # casadi could not load it: rebuild
+                library.remove(path)
+        return None
+
+    def _compile(self, request: Request, source: str) -> Path:
+        assert self.directory is not None
+        return library.compile_library(
+            source,
+            self.directory,
+            self._stem(self._library_key(request)),
+            flags=COMPILE_FLAGS,
+            extra_key=(ca.__version__,),
+            source_name=f"{request.name}.c",
+        )
+
+
+def _source(function: ca.Function) -> str:
+    """The C source CasADi generates for ``function`` (one file, no header)."""
+    generator = ca.CodeGenerator(f"{function.name()}_source.c", {"with_header": False})
+    generator.add(function)
+    return generator.dump()

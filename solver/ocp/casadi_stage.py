@@ -24,7 +24,7 @@ from solver.ocp import casadi_actuators, casadi_terms, harness_terms
 from solver.ocp.casadi_actuators import PARAMETERS as ACTUATOR_PARAMS
 from solver.ocp.casadi_actuators import limits as actuator_limits
 from solver.ocp.casadi_actuators import linearisation
-from solver.ocp.casadi_cache import FunctionCache, package_digest, source_digest
+from solver.ocp.casadi_cache import FunctionCache, Request, package_digest, source_digest
 from solver.ocp.casadi_terms import SymbolicModel, slot_cost, slot_values, slots
 from solver.ocp.harness_terms import harness_force
 from solver.ocp.problem import Problem
@@ -135,7 +135,6 @@ class StageFunction:
         )
         self.key = _cache_key(problem, contacts)
         self.function = cache.get(self.key + "|stage", self._build)
-        self._hessian: ca.Function | None = None
 
     def _build(self) -> ca.Function:
         z0, z1 = ca.SX.sym("z0", self.nz), ca.SX.sym("z1", self.nz)
@@ -221,40 +220,44 @@ class StageFunction:
             *[position[2] + rotation[2, 0] * x + rotation[2, 1] * y for x, y in corners]
         )
 
-    def jacobian(self) -> ca.Function:
-        """(z0, z1, u, p) -> (g, dg/d(z0, z1, u))."""
-        return self.cache.get(self.key + "|jacobian", self._build_jacobian)
+    def _symbols(self) -> tuple[ca.SX, ca.SX, ca.SX, ca.SX, ca.SX]:
+        """(z0, z1, u, p, w = (z0, z1, u)) as SX symbols of this stage's sizes."""
+        z0, z1 = ca.SX.sym("z0", self.nz), ca.SX.sym("z1", self.nz)
+        u, p = ca.SX.sym("u", self.nu), ca.SX.sym("p", self.np)
+        return z0, z1, u, p, ca.vertcat(z0, z1, u)
+
+    def requests(self) -> list[Request]:
+        """The stage function's Jacobian, cost gradient and Lagrangian Hessian as cache
+        requests (:meth:`FunctionCache.many`), in that order."""
+        name = self.function.name()
+        return [
+            Request(self.key + "|jacobian", f"jac_{name}", self._build_jacobian),
+            Request(self.key + "|gradient", f"grad_{name}", self._build_gradient),
+            Request(self.key + "|hessian", f"hess_{name}", self._build_hessian),
+        ]
 
     def _build_jacobian(self) -> ca.Function:
-        f = self.function
-        w, p = ca.SX.sym("w", 2 * self.nz + self.nu), ca.SX.sym("p", self.np)
-        g, _ = f(w[: self.nz], w[self.nz : 2 * self.nz], w[2 * self.nz :], p)
-        inner = ca.Function("j", [w, p], [g, ca.jacobian(g, w)], {"cse": True})
-        z0, z1 = ca.SX.sym("z0", self.nz), ca.SX.sym("z1", self.nz)
-        u = ca.SX.sym("u", self.nu)
-        return ca.Function(f"jac_{f.name()}", [z0, z1, u, p], inner(ca.vertcat(z0, z1, u), p))
+        """(z0, z1, u, p) -> (g, dg/d(z0, z1, u))."""
+        z0, z1, u, p, w = self._symbols()
+        g, _ = self.function(z0, z1, u, p)
+        name = f"jac_{self.function.name()}"
+        return ca.Function(name, [z0, z1, u, p], [g, ca.jacobian(g, w)], {"cse": True})
 
-    def hessian(self) -> ca.Function:
-        """(z0, z1, u, p, sigma, mu) -> triu Hessian of sigma * cost + mu' g w.r.t. (z0, z1, u)."""
-        if self._hessian is None:
-            self._hessian = self.cache.get(self.key + "|hessian", self._build_hessian)
-        return self._hessian
+    def _build_gradient(self) -> ca.Function:
+        """(z0, z1, u, p) -> (running cost, its gradient w.r.t. (z0, z1, u))."""
+        z0, z1, u, p, w = self._symbols()
+        _, cost = self.function(z0, z1, u, p)
+        name = f"grad_{self.function.name()}"
+        return ca.Function(name, [z0, z1, u, p], [cost, ca.gradient(cost, w)], {"cse": True})
 
     def _build_hessian(self) -> ca.Function:
-        f = self.function
-        w = ca.SX.sym("w", 2 * self.nz + self.nu)
-        p, sigma = ca.SX.sym("p", self.np), ca.SX.sym("sigma")
-        mu = ca.SX.sym("mu", f.size1_out(0))
-        g, cost = f(w[: self.nz], w[self.nz : 2 * self.nz], w[2 * self.nz :], p)
+        """(z0, z1, u, p, sigma, mu) -> triu Hessian of sigma * cost + mu' g w.r.t. (z0, z1, u)."""
+        z0, z1, u, p, w = self._symbols()
+        sigma, mu = ca.SX.sym("sigma"), ca.SX.sym("mu", self.function.size1_out(0))
+        g, cost = self.function(z0, z1, u, p)
         hess = ca.triu(ca.hessian(sigma * cost + ca.dot(mu, g), w)[0])
-        z0, z1 = ca.SX.sym("z0", self.nz), ca.SX.sym("z1", self.nz)
-        u = ca.SX.sym("u", self.nu)
-        inner = ca.Function("h", [w, p, sigma, mu], [hess], {"cse": True})
-        return ca.Function(
-            f"hess_{f.name()}",
-            [z0, z1, u, p, sigma, mu],
-            [inner(ca.vertcat(z0, z1, u), p, sigma, mu)],
-        )
+        name = f"hess_{self.function.name()}"
+        return ca.Function(name, [z0, z1, u, p, sigma, mu], [hess], {"cse": True})
 
     def _contact_limits(self, lam: ca.SX) -> list[ca.SX]:
         """Friction pyramid inside friction_share x mu (inner, so the ratio stays below it)

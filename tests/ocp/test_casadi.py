@@ -2,16 +2,23 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
+import casadi as ca
 import numpy as np
+import pinocchio as pin
 import pytest
 from solved import exo, problem, solved
 
 from solver.errors import JobCancelled
 from solver.ocp import build_problem, parse_params
 from solver.ocp.casadi_backend import solve_casadi
-from solver.ocp.casadi_stage import support_planes
+from solver.ocp.casadi_cache import FunctionCache
+from solver.ocp.casadi_stage import StageFunction, node_support_planes, support_planes
+from solver.ocp.casadi_terms import SymbolicModel
 from solver.ocp.casadi_violations import HARD_TOLERANCE
 from solver.ocp.paper_cost import paper_cost, regularisation_cost
+from solver.ocp.schedule import BOTH_FEET
 from solver.ocp.stages import stages
 from solver.ocp.validation import validate
 
@@ -67,12 +74,56 @@ def test_exo_identity_is_kept() -> None:
     assert solved("sit", "casadi").model_identity == exo().identity
 
 
-def test_cached_stage_functions_give_the_same_solution(tmp_path) -> None:
-    first = solve_casadi(problem("sit"), warm=solved("sit"), cache_dir=tmp_path)
-    second = solve_casadi(problem("sit"), warm=solved("sit"), cache_dir=tmp_path)
-    assert len(list(tmp_path.glob("*.casadi"))) == 3  # stage, its Jacobian, its Hessian
+@pytest.fixture(scope="module")
+def sit_cache(tmp_path_factory) -> Path:
+    """A cache folder holding the default sit's stage functions, saved and compiled."""
+    return tmp_path_factory.mktemp("casadi-cache")
+
+
+def test_cached_stage_functions_give_the_same_solution(sit_cache: Path) -> None:
+    first = solve_casadi(problem("sit"), warm=solved("sit"), cache_dir=sit_cache)
+    second = solve_casadi(problem("sit"), warm=solved("sit"), cache_dir=sit_cache)
+    # stage, its Jacobian, its cost gradient, its Hessian; the last three compiled
+    assert len(list(sit_cache.glob("*.casadi"))) == 4
+    assert len(list(sit_cache.glob("*.so"))) == 3
     np.testing.assert_allclose(second.q, first.q, atol=1e-9)
     assert second.stats.extra["build_time_s"] < first.stats.extra["build_time_s"]
+    # the compiled derivatives reach the optimum of CasADi's own evaluation (no cache)
+    reference = solved("sit", "casadi")
+    assert second.stats.iterations == reference.stats.iterations
+    assert second.stats.cost == pytest.approx(reference.stats.cost, rel=1e-9)
+    np.testing.assert_allclose(second.q, reference.q, atol=1e-7)
+    np.testing.assert_allclose(second.tau, reference.tau, atol=1e-5)
+
+
+def test_compiled_stage_derivatives_equal_casadi_s_on_random_inputs(sit_cache: Path) -> None:
+    sit, warm = problem("sit"), solved("sit")
+    stage = StageFunction(sit, SymbolicModel(sit.exo), BOTH_FEET, FunctionCache(sit_cache))
+    requests = stage.requests()
+    compiled = FunctionCache(sit_cache, compiled=True).many(requests)
+    assert [f.class_name() for f in compiled] == ["External"] * 3
+    sx = [FunctionCache(None).get(r.key, r.build) for r in requests]  # built again, in SX
+    neutral_x = np.concatenate([pin.neutral(sit.exo.model), np.zeros(sit.exo.model.nv)])
+    k = 20
+    p = stage.parameters(
+        stages(sit)[k],
+        warm.q[k],
+        warm.q[k + 1],
+        warm.tau[k],
+        neutral_x,
+        node_support_planes(sit, stages(sit), k),
+    )
+    rng = np.random.default_rng(15)
+    for _ in range(3):
+        z0, z1 = 0.05 * rng.standard_normal(stage.nz), 0.05 * rng.standard_normal(stage.nz)
+        u = np.concatenate([10 * rng.standard_normal(20), 100 * rng.standard_normal(12)])
+        mu = rng.standard_normal(stage.function.size1_out(0))
+        arguments = [[z0, z1, u, p], [z0, z1, u, p], [z0, z1, u, p, 0.03, mu]]
+        for fast, reference, args in zip(compiled, sx, arguments, strict=True):
+            for out_fast, out_ref in zip(fast(*args), reference(*args), strict=True):
+                a, b = np.asarray(ca.densify(out_fast)), np.asarray(ca.densify(out_ref))
+                assert np.all(np.isfinite(b))
+                np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-9 * max(1.0, np.abs(b).max()))
 
 
 def test_a_lowered_jerk_bound_is_held_to_the_ipopt_tolerance() -> None:

@@ -1,12 +1,18 @@
-"""The casadi function cache never loads a stale or unreadable function."""
+"""The casadi function cache never loads a stale or unreadable function, saved or compiled."""
 
 from __future__ import annotations
 
+import hashlib
+import subprocess
+import sys
 from types import SimpleNamespace
 
 import casadi as ca
+import numpy as np
+import pytest
 
-from solver.ocp.casadi_cache import FunctionCache, package_digest
+from solver.native.library import verified
+from solver.ocp.casadi_cache import FunctionCache, Request, package_digest
 
 
 def _doubling() -> ca.Function:
@@ -32,3 +38,71 @@ def test_package_digest_changes_with_any_module_of_the_package(tmp_path) -> None
     before = package_digest(package)
     (tmp_path / "spatial.py").write_text("X = 2\n")
     assert package_digest(package) != before
+
+
+def _request(name: str = "triple") -> Request:
+    x = ca.SX.sym("x", 3)
+    return Request(name, name, lambda: ca.Function(name, [x], [3 * x, ca.sin(x) * x[0]]))
+
+
+def test_a_compiled_function_is_loaded_from_its_library(tmp_path) -> None:
+    (function,) = FunctionCache(tmp_path, compiled=True).many([_request()])
+    assert function.class_name() == "External"
+    (library,) = tmp_path.glob("*.so")
+    assert library.with_name(library.name + ".sha256").exists()
+    (again,) = FunctionCache(tmp_path, compiled=True).many([_request()])
+    assert float(again([1.0, 2.0, 3.0])[0][2]) == 9.0
+    assert list(tmp_path.glob("*.so")) == [library]  # loaded, not compiled again
+
+
+def test_without_compilation_the_casadi_function_is_returned(tmp_path) -> None:
+    (function,) = FunctionCache(tmp_path).many([_request()])
+    assert function.class_name() == "SXFunction"
+    assert not list(tmp_path.glob("*.so"))
+
+
+@pytest.mark.parametrize("keep_sidecar", [False, True])
+def test_a_corrupted_library_is_rebuilt(tmp_path, keep_sidecar: bool) -> None:
+    FunctionCache(tmp_path, compiled=True).many([_request()])
+    (library,) = tmp_path.glob("*.so")
+    library.write_bytes(b"\x7fELF truncated")
+    sidecar = library.with_name(library.name + ".sha256")
+    if keep_sidecar:  # the sidecar matches, so only casadi's loader can refuse it
+        sidecar.write_text(hashlib.sha256(library.read_bytes()).hexdigest() + "\n")
+    (function,) = FunctionCache(tmp_path, compiled=True).many([_request()])
+    np.testing.assert_allclose(np.asarray(function([1.0, 2.0, 3.0])[0]).ravel(), [3, 6, 9])
+    assert library.read_bytes()[:4] == b"\x7fELF" and len(library.read_bytes()) > 1000
+
+
+_BUILDER = """
+import sys
+from pathlib import Path
+import casadi as ca
+from solver.ocp.casadi_cache import FunctionCache, Request
+
+x = ca.SX.sym("x", 40)
+expression = x
+for _ in range(60):  # a few thousand operations: gcc takes a moment, the builds overlap
+    expression = ca.sin(expression) * ca.cos(ca.sum1(expression)) + x
+request = Request("chain", "chain", lambda: ca.Function("chain", [x], [expression]))
+(function,) = FunctionCache(Path(sys.argv[1]), compiled=True).many([request])
+print(repr(float(ca.sum1(function(ca.DM.ones(40) * 0.1)))))
+"""
+
+
+def test_two_processes_compiling_at_once_both_get_a_working_function(tmp_path) -> None:
+    script = tmp_path / "builder.py"
+    script.write_text(_BUILDER)
+    cache = tmp_path / "cache"
+    runs = [
+        subprocess.Popen(
+            [sys.executable, str(script), str(cache)], stdout=subprocess.PIPE, text=True
+        )
+        for _ in range(2)
+    ]
+    outputs = [run.communicate(timeout=300)[0].strip() for run in runs]
+    assert [run.returncode for run in runs] == [0, 0]
+    assert outputs[0] == outputs[1] and float(outputs[0]) != 0.0
+    libraries = list(cache.glob("*.so"))
+    assert len(libraries) == 1 and verified(libraries[0])
+    assert not [p for p in cache.iterdir() if p.is_dir() or p.suffix == ".tmp"]  # no leftovers
