@@ -18,6 +18,7 @@ stays small.
 from __future__ import annotations
 
 import ctypes
+import os
 import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
@@ -70,20 +71,23 @@ IPOPT_OPTIONS = {
 }  # sb: no banner on stdout (it would break `exo solve --json`)
 
 
+# The OpenBLAS CasADi ships for MUMPS, by the name libcoinmumps links it with (the wheel
+# holds three copies of it under different names: loading another one by path would start a
+# second, unused OpenBLAS)
+CASADI_OPENBLAS = "libcasadi-tp-openblas.so.0"
+
+
 @contextmanager
 def _one_blas_thread() -> Iterator[None]:
-    """Holds the OpenBLAS that CasADi ships for MUMPS (``libcasadi-tp-openblas``, which
-    threadpoolctl does not recognise) to one thread for the solve, and restores its count.
+    """Holds MUMPS's OpenBLAS (CASADI_OPENBLAS, which threadpoolctl does not recognise) to
+    one thread for the solve, and restores its count; nothing if it is not loaded.
 
-    MUMPS's dense frontal updates are small; on our shared 2-core hosts a second BLAS
-    thread mostly waits for a core (docs/ocp.md, "Compiled stage functions")."""
-    found = sorted(Path(ca.__file__).parent.glob("libcasadi-tp-openblas.so*"))
-    try:
-        blas = ctypes.CDLL(str(found[0])) if found else None
-        before = int(blas.openblas_get_num_threads()) if blas is not None else None
+    MUMPS's dense frontal updates are small; on our shared 2-core hosts the second BLAS
+    thread mostly spins waiting for a core (docs/ocp.md, "Compiled stage functions")."""
+    try:  # RTLD_NOLOAD: the copy the process already has, or OSError
+        blas = ctypes.CDLL(CASADI_OPENBLAS, mode=os.RTLD_NOLOAD | os.RTLD_LAZY)
+        before = int(blas.openblas_get_num_threads())
     except (OSError, AttributeError):
-        blas, before = None, None
-    if blas is None or before is None:
         yield
         return
     blas.openblas_set_num_threads(1)
