@@ -71,13 +71,17 @@ class FunctionCache:
     """Loads a saved ``casadi.Function`` by key, or builds and saves it.
 
     directory: where functions are stored (created if missing); None disables the cache.
-    compiled: `many` returns the functions compiled to C (and compiles them on a miss);
-    ignored without a directory.
+    compiled: `many` returns the functions compiled to C, compiling them on a miss, from
+    their second use on: a function built by this call (its first use: a new model, wearer
+    or parameter set in its key) is returned as built, so a one-off problem does not pay
+    gcc's 30 s of CPU per contact set on top of the build; first_use also compiles those.
+    Ignored without a directory.
     """
 
-    def __init__(self, directory: Path | None, compiled: bool = False):
+    def __init__(self, directory: Path | None, compiled: bool = False, first_use: bool = False):
         self.directory = directory
         self.compiled = compiled and directory is not None
+        self.first_use = first_use
         if directory is not None:
             directory.mkdir(parents=True, exist_ok=True)
 
@@ -107,7 +111,8 @@ class FunctionCache:
         return function
 
     def many(self, requests: Sequence[Request]) -> list[ca.Function]:
-        """The functions of ``requests`` in order: compiled if the cache is, else as `get`.
+        """The functions of ``requests`` in order: compiled if the cache is (from their second
+        use, see the class), else as `get`.
 
         Missing libraries are generated one by one and compiled in parallel (one gcc per
         core). A library that fails its sha256 check or that ``casadi.external`` cannot load
@@ -121,7 +126,14 @@ class FunctionCache:
             function = self._load_compiled(request)
             if function is not None:
                 loaded[i] = function
-        missing = [i for i in range(len(requests)) if i not in loaded]
+        missing = []
+        for i in (i for i in range(len(requests)) if i not in loaded):
+            saved = self._saved(requests[i].key)
+            function = self.get(requests[i].key, requests[i].build)
+            if saved or self.first_use:
+                missing.append(i)
+            else:  # first use: evaluated by CasADi this time, compiled the next
+                loaded[i] = function
         sources = {i: _source(self.get(requests[i].key, requests[i].build)) for i in missing}
         workers = max(1, min(len(missing), os.cpu_count() or 1))
         with ThreadPoolExecutor(max_workers=workers) as pool:
@@ -134,6 +146,11 @@ class FunctionCache:
                 library.remove(paths[i])
                 raise CompilationError(f"load {paths[i]}", str(failure)) from failure
         return [loaded[i] for i in range(len(requests))]
+
+    def _saved(self, key: str) -> bool:
+        """True if the function of ``key`` is saved (it was built by an earlier call)."""
+        assert self.directory is not None
+        return (self.directory / f"{self._stem(key)}.casadi").exists()
 
     def _library_key(self, request: Request) -> str:
         """What the compiled library of ``request`` depends on beyond its generated source:

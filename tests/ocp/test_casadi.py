@@ -82,25 +82,29 @@ def sit_cache(tmp_path_factory) -> Path:
 
 def test_cached_stage_functions_give_the_same_solution(sit_cache: Path) -> None:
     first = solve_casadi(problem("sit"), warm=solved("sit"), cache_dir=sit_cache)
+    assert not list(sit_cache.glob("*.so"))  # a first use is not compiled
     second = solve_casadi(problem("sit"), warm=solved("sit"), cache_dir=sit_cache)
-    # stage, its Jacobian, its cost gradient, its Hessian; the last three compiled
+    # stage, its Jacobian, its cost gradient, its Hessian; the last three compiled by the
+    # second solve (their second use) and loaded by the third
     assert len(list(sit_cache.glob("*.casadi"))) == 4
     assert len(list(sit_cache.glob("*.so"))) == 3
+    third = solve_casadi(problem("sit"), warm=solved("sit"), cache_dir=sit_cache)
     np.testing.assert_allclose(second.q, first.q, atol=1e-9)
-    assert second.stats.extra["build_time_s"] < first.stats.extra["build_time_s"]
+    np.testing.assert_allclose(third.q, second.q, atol=1e-12)
+    assert third.stats.extra["build_time_s"] < first.stats.extra["build_time_s"]
     # the compiled derivatives reach the optimum of CasADi's own evaluation (no cache)
     reference = solved("sit", "casadi")
-    assert second.stats.iterations == reference.stats.iterations
-    assert second.stats.cost == pytest.approx(reference.stats.cost, rel=1e-9)
-    np.testing.assert_allclose(second.q, reference.q, atol=1e-7)
-    np.testing.assert_allclose(second.tau, reference.tau, atol=1e-5)
+    assert third.stats.iterations == reference.stats.iterations
+    assert third.stats.cost == pytest.approx(reference.stats.cost, rel=1e-9)
+    np.testing.assert_allclose(third.q, reference.q, atol=1e-7)
+    np.testing.assert_allclose(third.tau, reference.tau, atol=1e-5)
 
 
 def test_compiled_stage_derivatives_equal_casadi_s_on_random_inputs(sit_cache: Path) -> None:
     sit, warm = problem("sit"), solved("sit")
     stage = StageFunction(sit, SymbolicModel(sit.exo), BOTH_FEET, FunctionCache(sit_cache))
     requests = stage.requests()
-    compiled = FunctionCache(sit_cache, compiled=True).many(requests)
+    compiled = FunctionCache(sit_cache, compiled=True, first_use=True).many(requests)
     assert [f.class_name() for f in compiled] == ["External"] * 3
     sx = [FunctionCache(None).get(r.key, r.build) for r in requests]  # built again, in SX
     neutral_x = np.concatenate([pin.neutral(sit.exo.model), np.zeros(sit.exo.model.nv)])

@@ -46,11 +46,11 @@ def _request(name: str = "triple") -> Request:
 
 
 def test_a_compiled_function_is_loaded_from_its_library(tmp_path) -> None:
-    (function,) = FunctionCache(tmp_path, compiled=True).many([_request()])
+    (function,) = FunctionCache(tmp_path, compiled=True, first_use=True).many([_request()])
     assert function.class_name() == "External"
     (library,) = tmp_path.glob("*.so")
     assert library.with_name(library.name + ".sha256").exists()
-    (again,) = FunctionCache(tmp_path, compiled=True).many([_request()])
+    (again,) = FunctionCache(tmp_path, compiled=True, first_use=True).many([_request()])
     assert float(again([1.0, 2.0, 3.0])[0][2]) == 9.0
     assert list(tmp_path.glob("*.so")) == [library]  # loaded, not compiled again
 
@@ -63,13 +63,13 @@ def test_without_compilation_the_casadi_function_is_returned(tmp_path) -> None:
 
 @pytest.mark.parametrize("keep_sidecar", [False, True])
 def test_a_corrupted_library_is_rebuilt(tmp_path, keep_sidecar: bool) -> None:
-    FunctionCache(tmp_path, compiled=True).many([_request()])
+    FunctionCache(tmp_path, compiled=True, first_use=True).many([_request()])
     (library,) = tmp_path.glob("*.so")
     library.write_bytes(b"\x7fELF truncated")
     sidecar = library.with_name(library.name + ".sha256")
     if keep_sidecar:  # the sidecar matches, so only casadi's loader can refuse it
         sidecar.write_text(hashlib.sha256(library.read_bytes()).hexdigest() + "\n")
-    (function,) = FunctionCache(tmp_path, compiled=True).many([_request()])
+    (function,) = FunctionCache(tmp_path, compiled=True, first_use=True).many([_request()])
     np.testing.assert_allclose(np.asarray(function([1.0, 2.0, 3.0])[0]).ravel(), [3, 6, 9])
     assert library.read_bytes()[:4] == b"\x7fELF" and len(library.read_bytes()) > 1000
 
@@ -85,7 +85,7 @@ expression = x
 for _ in range(60):  # a few thousand operations: gcc takes a moment, the builds overlap
     expression = ca.sin(expression) * ca.cos(ca.sum1(expression)) + x
 request = Request("chain", "chain", lambda: ca.Function("chain", [x], [expression]))
-(function,) = FunctionCache(Path(sys.argv[1]), compiled=True).many([request])
+(function,) = FunctionCache(Path(sys.argv[1]), compiled=True, first_use=True).many([request])
 print(repr(float(ca.sum1(function(ca.DM.ones(40) * 0.1)))))
 """
 
@@ -106,3 +106,10 @@ def test_two_processes_compiling_at_once_both_get_a_working_function(tmp_path) -
     libraries = list(cache.glob("*.so"))
     assert len(libraries) == 1 and verified(libraries[0])
     assert not [p for p in cache.iterdir() if p.is_dir() or p.suffix == ".tmp"]  # no leftovers
+
+
+def test_a_function_is_compiled_from_its_second_use_on(tmp_path) -> None:
+    (first,) = FunctionCache(tmp_path, compiled=True).many([_request()])
+    assert first.class_name() == "SXFunction" and not list(tmp_path.glob("*.so"))
+    (second,) = FunctionCache(tmp_path, compiled=True).many([_request()])
+    assert second.class_name() == "External" and len(list(tmp_path.glob("*.so"))) == 1
