@@ -6,8 +6,8 @@ paper's cost (eq. (6), the same stage terms evaluated on each solution by
 ``solver.ocp.paper_cost``), and the worst violation of the hard constraints recomputed by the
 validation. The casadi backend is warm-started from the fddp solution of the same problem (its
 time excludes that solve; its NLP build time, wall and CPU, is shown and drops to a few
-seconds once the stage functions are cached and compiled; ``--cold`` builds from an empty
-cache, compilation included).
+seconds once the stage functions are cached and compiled, at their second use; ``--cold``
+builds from an empty cache, as a first use).
 
     python bench/ocp_backends.py [--motions sit stand walk] [--backends fddp casadi] [--json]
         [--cache DIR | --cold]
@@ -146,8 +146,8 @@ def main() -> None:
     parser.add_argument(
         "--cold",
         action="store_true",
-        help="casadi from an empty cache folder (a temporary one): the cold build, compilation "
-        "of the stage derivatives included",
+        help="casadi from an empty cache folder (a temporary one): the cold build of a first "
+        "use, evaluated by CasADi (the second solve with a cache key compiles it)",
     )
     args = parser.parse_args()
     if args.cold:
