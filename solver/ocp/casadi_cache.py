@@ -82,6 +82,7 @@ class FunctionCache:
         self.directory = directory
         self.compiled = compiled and directory is not None
         self.first_use = first_use
+        self._built: set[str] = set()  # keys this cache built: their later rounds are a first use
         if directory is not None:
             directory.mkdir(parents=True, exist_ok=True)
 
@@ -99,6 +100,7 @@ class FunctionCache:
             except RuntimeError:  # unreadable or truncated file: casadi's load error
                 path.unlink(missing_ok=True)
         function = build()
+        self._built.add(key)
         # a temp name of our own in the same directory: concurrent writers never share one,
         # and the rename is atomic
         handle, partial = tempfile.mkstemp(prefix=path.stem, suffix=".tmp", dir=self.directory)
@@ -128,7 +130,9 @@ class FunctionCache:
                 loaded[i] = function
         missing = []
         for i in (i for i in range(len(requests)) if i not in loaded):
-            saved = self._saved(requests[i].key)
+            # saved by an earlier solve (not by this cache: a solve's later actuator rounds
+            # would compile in the middle of it)
+            saved = self._saved(requests[i].key) and requests[i].key not in self._built
             function = self.get(requests[i].key, requests[i].build)
             if saved or self.first_use:
                 missing.append(i)

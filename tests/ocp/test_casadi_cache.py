@@ -113,3 +113,12 @@ def test_a_function_is_compiled_from_its_second_use_on(tmp_path) -> None:
     assert first.class_name() == "SXFunction" and not list(tmp_path.glob("*.so"))
     (second,) = FunctionCache(tmp_path, compiled=True).many([_request()])
     assert second.class_name() == "External" and len(list(tmp_path.glob("*.so"))) == 1
+
+
+def test_the_cache_that_built_a_function_does_not_compile_it(tmp_path) -> None:
+    cache = FunctionCache(tmp_path, compiled=True)  # one solve: its actuator rounds reuse it
+    assert [f.class_name() for f in cache.many([_request()]) + cache.many([_request()])] == [
+        "SXFunction",
+        "SXFunction",
+    ]
+    assert not list(tmp_path.glob("*.so"))
