@@ -124,7 +124,7 @@ def test_compiled_stage_derivatives_equal_casadi_s_on_random_inputs(sit_cache: P
         mu = rng.standard_normal(stage.function.size1_out(0))
         arguments = [[z0, z1, u, p], [z0, z1, u, p], [z0, z1, u, p, 0.03, mu]]
         for fast, reference, args in zip(compiled, sx, arguments, strict=True):
-            for out_fast, out_ref in zip(fast(*args), reference(*args), strict=True):
+            for out_fast, out_ref in zip(fast.call(args), reference.call(args), strict=True):
                 a, b = np.asarray(ca.densify(out_fast)), np.asarray(ca.densify(out_ref))
                 assert np.all(np.isfinite(b))
                 np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-9 * max(1.0, np.abs(b).max()))
