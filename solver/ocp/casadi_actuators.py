@@ -41,7 +41,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from solver.errors import SolverFailed
-from solver.hybrid import HybridModel, HybridModelError, shared_kinematic_model
+from solver.hybrid import HybridModelError, shared_kinematic_model
 from solver.model import ExoModel, actuators, independent_joint_names, joint_range
 
 MAX_ROUNDS = 3
@@ -53,16 +53,6 @@ EXACT_TOLERANCE = 1e-4  # [m, rad, m/s, rad/s, N, Nm]: what the exact check lets
 RANGE_SLACK = 1e-6
 FORCE_STEP = 1e-6  # [m, rad]: central-difference step of D_k
 PARAMETERS = 20 + 400 + 400 + 400  # a, G_a (node k+1), G_a^-T and D (node k), column-major
-_KINEMATICS: dict[str, HybridModel] = {}  # exo.identity -> its shared kinematic model
-
-
-def _kinematics(exo: ExoModel) -> HybridModel:
-    """``shared_kinematic_model(exo)``, looked up once per model: that call builds the
-    geometry's bare model (its URDF text and Pinocchio model, about 7 ms) to key its own
-    cache, once per interval before (1.2 s of a walk's transcription)."""
-    if exo.identity not in _KINEMATICS:
-        _KINEMATICS[exo.identity] = shared_kinematic_model(exo)
-    return _KINEMATICS[exo.identity]
 
 
 def limits() -> tuple[NDArray, NDArray, NDArray, NDArray]:
@@ -84,7 +74,7 @@ def linearisation(exo: ExoModel, q0: NDArray, q1: NDArray, tau0: NDArray) -> NDA
     full hybrid model refuses (a joint outside its Table II range, loops that cannot close)
     raises SolverFailed naming it: there is nothing to linearise about.
     """
-    hybrid = _kinematics(exo)
+    hybrid = shared_kinematic_model(exo)  # memoised per model identity
     y0, y1 = _within_ranges(q0[7:]), _within_ranges(q1[7:])
     try:
         position, jacobian1 = hybrid.actuator_map(y1)
@@ -139,7 +129,7 @@ def _within_ranges(y: NDArray) -> NDArray[np.float64]:
 def exact_excess(exo: ExoModel, q: NDArray, v: NDArray, tau: NDArray) -> float:
     """Largest excess over the rows' limits of the exact map at a solution: positions and
     speeds at nodes 1..N, forces over the intervals; inf where the hybrid model refuses."""
-    hybrid = _kinematics(exo)
+    hybrid = shared_kinematic_model(exo)  # memoised per model identity
     lower, upper, speed, force = limits()
     worst = 0.0
     for k in range(1, q.shape[0]):
