@@ -75,18 +75,21 @@ def test_n_workers_m_jobs_each_solved_exactly_once(
     n_jobs: int,
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
-    # These workers hold 10 s leases, not the module's 2 s: three of them start at once,
+    # These workers hold 60 s leases, not the module's 2 s: three of them start at once,
     # importing the solver on a shared 2-core host, and a fresh clone's CI once saw one
     # stall past 2 s after its claim, so its lease lapsed and the job ran again (as it
     # should; the lapse is what the kill -9 and dying-worker tests are about, not this one).
-    monkeypatch.setitem(queue_service.env, "EXO_LEASE_S", "10")
+    # 10 s was not enough either: on 2026-12-17 all three workers stood still for 22 s
+    # while the other test process started a fresh `exo up` (compiling its hybrid model,
+    # a browser), and job 2's lease lapsed on w2 ("lease lost; result discarded").
+    monkeypatch.setitem(queue_service.env, "EXO_LEASE_S", "60")
     client, patient = therapist
     jobs = [
         submit(client, patient, {"tag": f"m{i}", "steps": 3, "step_s": 0.03}) for i in range(n_jobs)
     ]
     for i in range(n_workers):
         queue_service.start_worker(f"w{i}")
-    wait_until(lambda: all(job_state(client, j) == "succeeded" for j in jobs), 60, "every job")
+    wait_until(lambda: all(job_state(client, j) == "succeeded" for j in jobs), 180, "every job")
     tags = {f"m{i}" for i in range(n_jobs)}
     assert count(queue_service.ledger, "start") == dict.fromkeys(tags, 1)
     assert count(queue_service.ledger, "finish") == dict.fromkeys(tags, 1)
