@@ -124,24 +124,6 @@ class ServoAxis:
         v_ref = ramp / period_s
         x, v = self.x, self.v
         limited = False
-        if steps == 1:  # one integration step a period (periods up to MAX_STEP_S): no loop
-            force = kp * (x_from + ramp - x) + kd * (v_ref - v) + f_ff
-            if force > limit:
-                force, limited = limit, True
-            elif force < -limit:
-                force, limited = -limit, True
-            v += (force - f_load - friction * v) / m * dt
-            if v > v_max:
-                v, limited = v_max, True
-            elif v < -v_max:
-                v, limited = -v_max, True
-            x += v * dt
-            if x < x_low:
-                x, v = x_low, 0.0
-            elif x > x_high:
-                x, v = x_high, 0.0
-            self.x, self.v, self.force, self.limited = x, v, force, limited
-            return x_to
         force = self.force
         for k in range(1, steps + 1):
             force = kp * (x_from + ramp * k / steps - x) + kd * (v_ref - v) + f_ff
