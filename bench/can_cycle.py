@@ -4,10 +4,10 @@ Prints per rate the achieved period (median / p99 / max), the share of missed de
 CPU share of the loop thread and the load of every bus, each the median over ``--repeats``
 runs. A cycle is the supervisor's: send SYNC and the 20 commands, give the simulated robot
 its turn (the drives decode, step their servo plants, answer), receive and check the 20
-status frames. Pacing: hardware.pacing (sleep then spin, SCHED_FIFO where permitted, GC
-paused in the loop and collected between runs). ``--record FILE`` adds one run at the
-highest rate that records the traffic to BLF (packed in the idle time, written by the
-recorder's writer process), and reads it back.
+status frames. Pacing: hardware.pacing (sleep then spin, SCHED_FIFO and the 0 us CPU
+latency request where permitted, GC paused in the loop and collected between runs).
+``--record FILE`` adds one run at the highest rate that records the traffic to BLF (packed
+in the idle time, written by the recorder's writer process), and reads it back.
 
     python bench/can_cycle.py [--seconds 10] [--repeats 3] [--record /tmp/can.blf]
 
@@ -141,7 +141,8 @@ def main() -> None:
         args.rates, args.repeats = [max(args.rates)], 0
     if not args.marked:
         print(f"{args.repeats} runs of {args.seconds:g} s per rate; medians over the runs\n")
-        print("  rate   period median    p99      max    missed   CPU    link faults   realtime")
+        header = "  rate   period median    p99      max    missed   CPU    link faults"
+        print(header + "   realtime  latency 0 us")
     loads = {}
     for rate in args.rates:
         settings = CanSettings.default().with_rate(rate).with_channel_prefix(f"bench{rate:g}-")
@@ -180,7 +181,8 @@ def main() -> None:
             print(
                 f"  {rate:>4g}   {us['period_median_s']:8.1f} us {us['period_p99_s']:8.1f}"
                 f" {us['period_max_s']:8.0f}  {med['missed_share']:7.2%} {med['cpu_share']:6.1%}"
-                f"   {sum(faults.values()):>6}       {stats[0].realtime}"
+                f"   {sum(faults.values()):>6}       {stats[0].realtime!s:<9}"
+                f" {stats[0].low_latency}"
             )
             if faults:
                 print(f"         faults over all runs: {dict(faults)}")

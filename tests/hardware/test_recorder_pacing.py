@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import signal
+import struct
 import time
 from pathlib import Path
 
@@ -14,7 +15,7 @@ from can_rig import Rig
 from hardware.canbus.blf_writer import WRITER_NICE, pack_chunk, unpack_chunks
 from hardware.canbus.recorder import _CHECK_CLOCK_EVERY, BlfRecorder
 from hardware.errors import RecordingFailed
-from hardware.pacing import CyclePacer
+from hardware.pacing import CPU_LATENCY_DEVICE, CyclePacer, request_cpu_latency
 
 
 def test_blf_recording_reads_back_exactly(rig: Rig, tmp_path: Path) -> None:
@@ -141,3 +142,33 @@ def test_pacing_keeps_the_period_and_counts_misses() -> None:
     assert stats.missed >= 3
     assert stats.period_max_s >= 0.007
     assert idle_calls and 0.0 < stats.cpu_share < 1.0
+
+
+def test_pacing_holds_the_cpu_latency_request_while_it_runs(tmp_path: Path) -> None:
+    # the request's write and its end, on a plain file in place of the kernel's device
+    device = tmp_path / "cpu_dma_latency"
+    device.write_bytes(b"")
+    with CyclePacer(0.002, latency_device=str(device)) as pacer:
+        fd = pacer._latency_fd
+        assert fd is not None and device.read_bytes() == struct.pack("i", 0)
+        pacer.wait()
+    assert pacer._latency_fd is None and pacer.stats().low_latency
+    with pytest.raises(OSError):
+        os.fstat(fd)  # closed: the kernel ends the request with the file
+    # a device that cannot be opened: the loop runs without it and says so
+    with CyclePacer(0.002, latency_device=str(tmp_path / "absent" / "device")) as pacer:
+        pacer.wait()
+    assert not pacer.stats().low_latency
+    assert request_cpu_latency(None) is None
+
+
+@pytest.mark.skipif(
+    not os.access(CPU_LATENCY_DEVICE, os.W_OK), reason="the PM QoS device needs root"
+)
+def test_pacing_sets_the_kernels_cpu_latency_to_zero() -> None:
+    with CyclePacer(0.002) as pacer:
+        # the kernel answers a read with the strictest request in force: ours, 0 us
+        with open(CPU_LATENCY_DEVICE, "rb") as device:
+            assert struct.unpack("i", device.read(4))[0] == 0
+        pacer.wait()
+    assert pacer.stats().low_latency
