@@ -94,7 +94,8 @@ def loop_and_tracking(rate_hz: float) -> None:
         )
         print(
             f"  {rate:6.0f} Hz  {median:8.0f} us {p99:8.0f} us {peak:8.0f} us  "
-            f"{stats.missed_share:6.2%}  (realtime={stats.realtime})"
+            f"{stats.missed_share:6.2%}  (realtime={stats.realtime}, "
+            f"latency 0 us={stats.low_latency})"
         )
     print(f"\nTracking error at {rate_hz:g} Hz, measured - reference actuator position")
     for kind, traj in motions.items():
