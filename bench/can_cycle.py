@@ -117,7 +117,7 @@ def _marked(
 
 def _recover(exchange: CyclicExchange, robot: SimulatedRobot, start: list[float]) -> None:
     """Back to OPERATION ENABLED through the cyclic controlword (after a stall tripped 0x6007)."""
-    for controlword in (0x00, 0x80, 0x06, 0x07, 0x0F):
+    for controlword in cia402.RECOVERY_CONTROLWORDS:
         exchange.set_controlword(controlword)
         for _ in range(3):
             now = time.monotonic()

@@ -23,6 +23,15 @@ CW_ENABLE_OPERATION = 0x000F
 CW_DISABLE_VOLTAGE = 0x0000
 CW_QUICK_STOP = 0x0002
 CW_FAULT_RESET = 0x0080
+# from any state (FAULT included) to OPERATION ENABLED, one controlword after the other, each
+# held until the drive has taken it: disable, fault reset, shutdown, switch on, enable
+RECOVERY_CONTROLWORDS = (
+    CW_DISABLE_VOLTAGE,
+    CW_FAULT_RESET,
+    CW_SHUTDOWN,
+    CW_SWITCH_ON,
+    CW_ENABLE_OPERATION,
+)
 
 # statusword: state bits (masked) and the profile bits we use
 STATE_BITS: dict[str, tuple[int, int]] = {

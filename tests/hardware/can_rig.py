@@ -71,13 +71,7 @@ class Rig:
         """Clear the injected faults and bring every drive back to OPERATION ENABLED through
         the controlword of the cyclic frames (disable, fault reset, shutdown, on, enable)."""
         self.robot.faults.clear()
-        for controlword in (
-            cia402.CW_DISABLE_VOLTAGE,
-            cia402.CW_FAULT_RESET,
-            cia402.CW_SHUTDOWN,
-            cia402.CW_SWITCH_ON,
-            cia402.CW_ENABLE_OPERATION,
-        ):
+        for controlword in cia402.RECOVERY_CONTROLWORDS:
             self.exchange.set_controlword(controlword)
             self.cycle(3, positions=self.measured())
         self.start = self.measured()

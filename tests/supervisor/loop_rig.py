@@ -78,13 +78,7 @@ class LoopRig:
         self.robot.faults.clear()
         self.robot.place(self.table.position[0])
         start = list(self.table.position[0])
-        for controlword in (
-            cia402.CW_DISABLE_VOLTAGE,
-            cia402.CW_FAULT_RESET,
-            cia402.CW_SHUTDOWN,
-            cia402.CW_SWITCH_ON,
-            cia402.CW_ENABLE_OPERATION,
-        ):
+        for controlword in cia402.RECOVERY_CONTROLWORDS:
             self.exchange.set_controlword(controlword)
             for _ in range(3):
                 self.now += self.period
