@@ -12,7 +12,10 @@ builds from an empty cache, as a first use).
     python bench/ocp_backends.py [--motions sit stand walk] [--backends fddp casadi] [--json]
         [--cache DIR | --cold]
 
-Beside each figure it prints the aim of issue 15 where there is one (``AIMS_S``).
+Beside each figure it prints the aim of issue 15 where there is one (``AIMS_S``). ``knot-it``
+is the iterations weighed by their knots: a coarse-to-fine fddp walk's coarse iterations
+(:mod:`solver.ocp.fddp_coarse`) cost a quarter or a half of a fine one, and the ms per
+knot-iteration divides by it.
 """
 
 from __future__ import annotations
@@ -81,10 +84,11 @@ def row(motion: str, trajectory: Trajectory) -> dict[str, Any]:
         "worst_check": where,
         "validation_passed": trajectory.validation["passed"],
         "aim_s": AIMS_S.get((motion, stats.backend)),
+        # a coarse-to-fine fddp solve's iterations weighed by their knots (fddp_coarse)
+        "knot_iterations": stats.extra.get("knot_iterations", stats.iterations * trajectory.knots),
         "ms_per_knot_iteration": 1e3
         * stats.solve_time_s
-        / max(stats.iterations, 1)
-        / trajectory.knots,
+        / max(stats.extra.get("knot_iterations", stats.iterations * trajectory.knots), 1),
     }
 
 
@@ -181,7 +185,7 @@ def main() -> None:
         print(json.dumps(result, indent=1))
         return
     print(
-        f"{'motion':6s} {'backend':7s} {'knots':>5s} {'conv':>5s} {'iter':>5s} "
+        f"{'motion':6s} {'backend':7s} {'knots':>5s} {'conv':>5s} {'iter':>5s} {'knot-it':>7s} "
         f"{'solve s':>8s} {'cpu s':>6s} {'build s':>8s} {'b cpu s':>7s} {'paper cost':>11s} "
         f"{'worst viol.':>12s} "
         f"{'(check)':24s} {'ms/knot/it':>10s} valid  aim s"
@@ -189,7 +193,8 @@ def main() -> None:
     for r in rows:
         print(
             f"{r['motion']:6s} {r['backend']:7s} {r['knots']:5d} {r['converged']!s:>5s} "
-            f"{r['iterations']:5d} {r['solve_time_s']:8.2f} {cpu_s(r):>6s} "
+            f"{r['iterations']:5d} {r['knot_iterations']:7d} "
+            f"{r['solve_time_s']:8.2f} {cpu_s(r):>6s} "
             f"{r['build_time_s']:8.2f} {cpu_s(r, 'build_cpu_s'):>7s} "
             f"{r['paper_cost']:11.5g} {r['worst_violation']:12.3g} {r['worst_check']:24s} "
             f"{r['ms_per_knot_iteration']:10.3f} {r['validation_passed']!s:5s}  {aim(r)}"

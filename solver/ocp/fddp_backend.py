@@ -8,6 +8,7 @@ of a static swing are quadratic barriers, since DDP takes no hard state constrai
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable
 
 import crocoddyl
@@ -20,6 +21,7 @@ from solver.model import ExoModel
 from solver.model.harness import Harness
 from solver.ocp.assemble import assemble_trajectory, check_finite
 from solver.ocp.costs import FINAL_SPEED_BOUND, Term
+from solver.ocp.fddp_coarse import coarse_factors, coarse_problem, refine
 from solver.ocp.fddp_guess import Guess, checked_guess, reference_start
 from solver.ocp.fddp_run import (
     GAP_TOLERANCE,
@@ -94,8 +96,9 @@ class HarnessActuation(crocoddyl.ActuationModelAbstract):
 class _Builder:
     """Turns stages and terms into Crocoddyl models for one problem."""
 
-    def __init__(self, problem: Problem):
+    def __init__(self, problem: Problem, contact_gains: NDArray = CONTACT_GAINS):
         self.problem = problem
+        self.contact_gains = contact_gains
         self.exo = problem.exo
         self.state = crocoddyl.StateMultibody(problem.exo.model)
         support = float(problem.params.body_weight_support)
@@ -252,7 +255,7 @@ class _Builder:
                 placement,
                 pin.LOCAL_WORLD_ALIGNED,
                 self.nu,
-                CONTACT_GAINS,
+                self.contact_gains,
             )
             contacts.addContact(name, model)
         return contacts
@@ -280,9 +283,12 @@ class _Builder:
         return crocoddyl.ShootingProblem(self.problem.x0, running, terminal), problem_stages
 
 
-def build_shooting_problem(problem: Problem) -> tuple[crocoddyl.ShootingProblem, tuple[Stage, ...]]:
-    """Crocoddyl shooting problem of a motion and its stages."""
-    return _Builder(problem).shooting_problem()
+def build_shooting_problem(
+    problem: Problem, contact_gains: NDArray = CONTACT_GAINS
+) -> tuple[crocoddyl.ShootingProblem, tuple[Stage, ...]]:
+    """Crocoddyl shooting problem of a motion and its stages; ``contact_gains`` the
+    Baumgarte gains [1/s^2, 1/s] of its contacts (a coarse level's differ)."""
+    return _Builder(problem, contact_gains).shooting_problem()
 
 
 def solve_fddp(
@@ -297,13 +303,17 @@ def solve_fddp(
 
     guess: a warm start (xs, us) of this problem's knots, N + 1 states and N joint torques
     [N, Nm] (e.g. another solve of the same motion); ValueError if it does not fit. Without
-    it the solve starts from the reference-posture guess with Crocoddyl's quasi-static
-    torques and, if that does not converge and the motion has body-weight support, solves
-    again from the same states with the torques that balance the harness's force too
-    (:mod:`solver.ocp.fddp_guess`). Both stages share the budget of ``max_iterations``:
+    it a walk is first solved coarse-to-fine (:mod:`solver.ocp.fddp_coarse`: at 4 x and
+    2 x its time step, each level from the previous one's solution, then the fine problem
+    from the last); if that does not converge, or for the other motions, the solve starts
+    from the reference-posture guess with Crocoddyl's quasi-static torques and, if that
+    does not converge and the motion has body-weight support, solves again from the same
+    states with the torques that balance the harness's force too
+    (:mod:`solver.ocp.fddp_guess`). All stages share the budget of ``max_iterations``:
     progress counts on across them (iteration n1 + j, fraction (n1 + j) / max_iterations),
     ``should_cancel`` is polled in each, and the solution's iterations and times are the
-    totals (``FddpSolution.stages`` holds each stage's).
+    totals (``FddpSolution.stages`` holds each stage's; ``knot_iterations`` weighs each
+    stage's iterations by its knots).
 
     threads: OpenMP threads of the solve, Crocoddyl's per-knot calc and Eigen's matrix
     products alike; 1 by default, since our machines are shared 2-core hosts on which a
@@ -316,22 +326,91 @@ def solve_fddp(
         shooting, problem_stages = build_shooting_problem(problem)
         shooting.nthreads = threads
         callback = ProgressCallback(on_iteration, should_cancel, max_iterations)
+        stages_run: list[FddpStage] = []
         if guess is not None:
             start = checked_guess(problem, guess)
             feasible = max_gap(shooting, *start) <= GAP_TOLERANCE
             stage = solve_stage(shooting, callback, start, max_iterations, "guess", feasible)
+            stages_run.append(stage)
         else:
-            start = reference_start(problem, shooting, problem_stages, harness_statics=False)
-            stage = solve_stage(shooting, callback, start, max_iterations, "reference")
-        stages_run = [stage]
+            coarse_runs, solved = _solve_coarse_to_fine(
+                problem, shooting, callback, max_iterations, threads
+            )
+            stages_run.extend(coarse_runs)
+            if not solved:
+                callback.done = callback.calls
+                start = reference_start(problem, shooting, problem_stages, harness_statics=False)
+                remaining = max_iterations - sum(run.iterations for run in stages_run)
+                stages_run.append(solve_stage(shooting, callback, start, remaining, "reference"))
+            stage = stages_run[-1]
         support = float(problem.params.body_weight_support)
-        remaining = max_iterations - stage.iterations
+        remaining = max_iterations - sum(run.iterations for run in stages_run)
         if guess is None and not stage.converged and support > 0.0 and remaining > 0:
             callback.done = callback.calls
             start = reference_start(problem, shooting, problem_stages, harness_statics=True)
             stage = solve_stage(shooting, callback, start, remaining, "reference with harness")
             stages_run.append(stage)
     return FddpSolution(stage.solver, shooting, problem_stages, tuple(stages_run))
+
+
+def _solve_coarse_to_fine(
+    problem: Problem,
+    shooting: crocoddyl.ShootingProblem,
+    callback: ProgressCallback,
+    max_iterations: int,
+    threads: int,
+) -> tuple[list[FddpStage], bool]:
+    """The coarse levels of :mod:`solver.ocp.fddp_coarse` and the fine solve from their
+    refined solution: the stages run, and whether the fine solve ran and converged (no fine
+    stage runs if the motion has no coarse level, if one did not converge or if the budget
+    ran out first).
+
+    Each coarse stage's times include building its problem and refining the previous
+    level's solution onto it (work the fine solve alone would not do); the stages share
+    ``max_iterations`` and the callback's count, as the restarts of :func:`solve_fddp` do.
+    """
+    factors = coarse_factors(problem)
+    if not factors:
+        return [], False
+    stages_run: list[FddpStage] = []
+    start, previous = None, 1
+    for factor in factors:
+        remaining = max_iterations - sum(run.iterations for run in stages_run)
+        if remaining <= 0:
+            return stages_run, False
+        begin, begin_cpu = time.perf_counter(), time.process_time()
+        coarse = coarse_problem(problem, factor)
+        gains = CONTACT_GAINS / np.array([factor**2, factor])
+        coarse_shooting, coarse_stages = build_shooting_problem(coarse, gains)
+        coarse_shooting.nthreads = threads
+        if start is None:
+            start = reference_start(coarse, coarse_shooting, coarse_stages, harness_statics=False)
+        else:
+            start = refine(coarse, *start, previous // factor)
+        setup_s, setup_cpu_s = time.perf_counter() - begin, time.process_time() - begin_cpu
+        callback.done = callback.calls
+        stage = solve_stage(
+            coarse_shooting, callback, start, remaining, f"coarse, {factor} x the time step"
+        )
+        stage.solve_time_s += setup_s
+        stage.solve_cpu_s += setup_cpu_s
+        stages_run.append(stage)
+        if not stage.converged:
+            return stages_run, False
+        start = ([np.array(x) for x in stage.solver.xs], [np.array(u) for u in stage.solver.us])
+        previous = factor
+    remaining = max_iterations - sum(run.iterations for run in stages_run)
+    if remaining <= 0:
+        return stages_run, False
+    begin, begin_cpu = time.perf_counter(), time.process_time()
+    start = refine(problem, *start, previous)
+    setup_s, setup_cpu_s = time.perf_counter() - begin, time.process_time() - begin_cpu
+    callback.done = callback.calls
+    stage = solve_stage(shooting, callback, start, remaining, "coarse-to-fine")
+    stage.solve_time_s += setup_s
+    stage.solve_cpu_s += setup_cpu_s
+    stages_run.append(stage)
+    return stages_run, stage.converged
 
 
 def fddp_trajectory(
@@ -358,6 +437,7 @@ def fddp_trajectory(
             "feasibility": solution.feasibility,
             "stop": solution.stop,
             "knots": problem.knots,
+            "knot_iterations": solution.knot_iterations,
             "solve_cpu_s": solution.solve_cpu_s,
             **_stages_extra(solution),
         },
@@ -392,6 +472,8 @@ class FddpSolution:
         self.cost = float(solver.cost)
         self.stages = stages
         self.iterations = sum(stage.iterations for stage in stages)
+        # iterations times knots over the stages (a coarse level's iterations cost less)
+        self.knot_iterations = sum(stage.iterations * stage.knots for stage in stages)
         self.converged = stages[-1].converged
         self.solve_time_s = sum(stage.solve_time_s for stage in stages)
         self.solve_cpu_s = sum(stage.solve_cpu_s for stage in stages)  # load-independent

@@ -77,6 +77,7 @@ class FddpStage:
         self.guess = guess
         self.converged = converged
         self.iterations = int(solver.iter)
+        self.knots = int(solver.problem.T)
         self.solve_time_s = solve_time_s
         self.solve_cpu_s = solve_cpu_s
 
@@ -86,6 +87,7 @@ class FddpStage:
             "guess": self.guess,
             "converged": self.converged,
             "iterations": self.iterations,
+            "knots": self.knots,
             "solve_time_s": self.solve_time_s,
         }
 

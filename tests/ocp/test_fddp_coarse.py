@@ -1,0 +1,87 @@
+"""The coarse-to-fine start of the fddp walk (solver.ocp.fddp_coarse)."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from solved import exo, problem, solved
+
+from solver.ocp import build_problem
+from solver.ocp.fddp_coarse import coarse_factors, coarse_problem, refine
+from solver.ocp.stages import stages
+
+# The default walk from the reference-posture guess alone (docs/ocp.md): 51 iterations of
+# its 184 knots.
+REFERENCE_KNOT_ITERATIONS = 51 * 184
+
+
+def test_the_coarse_walk_samples_the_fine_one_every_factor_knots() -> None:
+    fine = problem("walk")
+    coarse = coarse_problem(fine, 4)
+    assert coarse.time_step_s == pytest.approx(4 * fine.time_step_s)
+    assert fine.time_step_s == pytest.approx(0.05)  # the fine problem's parameters untouched
+    assert coarse.knots * 4 == fine.knots
+    for f, c in zip(fine.phases, coarse.phases, strict=True):
+        assert c.spec.knots * 4 == f.spec.knots and c.spec.contacts == f.spec.contacts
+        assert np.array_equal(c.posture_target, f.posture_target)
+        if f.swing_reference_m is None:
+            assert c.swing_reference_m is None
+        else:  # coarse node i is fine node 4 i: the fine reference of that node
+            assert np.array_equal(c.swing_reference_m, f.swing_reference_m[3::4])
+    # running terms are weighted by the coarse step: the same motion, a quarter of the knots
+    assert len(stages(coarse)) == coarse.knots
+
+
+def test_refine_keeps_the_coarse_nodes_and_holds_each_control() -> None:
+    p = problem("walk")
+    model = exo().model
+    rng = np.random.default_rng(0)
+    xs = [
+        np.concatenate(
+            [
+                pin.randomConfiguration(model, -np.ones(model.nq), np.ones(model.nq)),
+                rng.normal(size=model.nv),
+            ]
+        )
+        for _ in range(4)
+    ]
+    us = [rng.normal(size=model.nv - 6) for _ in range(3)]
+    fine_xs, fine_us = refine(p, xs, us, 2)
+    assert len(fine_xs) == 7 and len(fine_us) == 6
+    for k in range(4):
+        assert np.allclose(fine_xs[2 * k], xs[k], atol=1e-12)
+    for k in range(3):
+        assert np.array_equal(fine_us[2 * k], us[k]) and np.array_equal(fine_us[2 * k + 1], us[k])
+        mid = pin.interpolate(model, xs[k][: model.nq], xs[k + 1][: model.nq], 0.5)
+        assert np.allclose(fine_xs[2 * k + 1][: model.nq], mid, atol=1e-12)
+        assert np.allclose(fine_xs[2 * k + 1][model.nq :], 0.5 * (xs[k] + xs[k + 1])[model.nq :])
+
+
+def test_only_walks_whose_phases_divide_are_solved_coarse_to_fine() -> None:
+    assert coarse_factors(problem("walk")) == (4, 2)
+    assert coarse_factors(problem("sit")) == () and coarse_factors(problem("stand")) == ()
+    # 0.85 s of swing is 17 knots of 0.05 s: no coarse level divides it
+    odd = build_problem(exo(), replace(problem("walk").params, swing_duration_s=0.85))
+    assert coarse_factors(odd) == ()
+    # 0.4 s of swing is 8 knots: 2 of 0.2 s is below the least phase, 4 of 0.1 s is not
+    short = build_problem(exo(), replace(problem("walk").params, swing_duration_s=0.4))
+    assert coarse_factors(short) == (2,)
+
+
+def test_the_default_walk_is_solved_coarse_to_fine_in_fewer_knot_iterations() -> None:
+    trajectory = solved("walk")
+    extra = trajectory.stats.extra
+    runs = extra["stages"]
+    assert [run["guess"] for run in runs] == [
+        "coarse, 4 x the time step",
+        "coarse, 2 x the time step",
+        "coarse-to-fine",
+    ]
+    assert [run["knots"] for run in runs] == [46, 92, 184] and all(r["converged"] for r in runs)
+    assert extra["knot_iterations"] == sum(run["iterations"] * run["knots"] for run in runs)
+    assert trajectory.stats.iterations == sum(run["iterations"] for run in runs)
+    assert extra["knot_iterations"] < REFERENCE_KNOT_ITERATIONS
+    assert trajectory.validation["passed"]
