@@ -13,8 +13,9 @@ targets, each phase's knots divided by ``factor``, its swing reference sampled a
 node times (the reference is a function of the phase fraction, so these are its values
 there), its running costs weighted by the coarse time step (the stage factory scales them by
 dt). Its contacts' Baumgarte gains are divided by factor^2 (position) and factor (velocity):
-the drift dynamics of a contact then take the same number of time steps to settle as at the
-fine step, where the fine gains over Euler steps of 0.2 s are unstable (|1 + dt s| = 1.58).
+Kp dt^2 and Kd dt stay as they are, so the contact error's semi-implicit Euler loop
+(docs/ocp.md, "Backend fddp") keeps the fine step's spectral radius, 0.64, where the fine
+gains would give 4.8 at 0.1 s and 19 at 0.2 s (unstable).
 Only the fine problem's solution is returned; the coarse ones are guesses.
 """
 
