@@ -12,7 +12,9 @@ Latency is measured twice: ``--concurrency`` clients without think time (the ser
 saturated: latency is then set by its throughput), and ``--think-clients`` clients each
 waiting about ``--think-s`` between requests (a ward of consoles); each line prints issue
 15's aim beside the figure, and the server's CPU time per request, the figure that least
-depends on what else the machine runs.
+depends on what else the machine runs, and the CPU wake-up latency in force (the kernel's
+PM QoS, see docs/service.md). ``--think-requests 0`` skips the second phase, ``--jobs 0``
+the throughput phase.
 
 By default workers run :func:`run_motion` below, a CPU-bound stand-in for the solver
 (``--job-work-s`` of busy work in 10 iterations, with progress reports), so throughput
@@ -31,6 +33,7 @@ import secrets
 import signal
 import socket
 import statistics
+import struct
 import subprocess
 import sys
 import tempfile
@@ -43,6 +46,7 @@ from typing import Any
 
 import httpx
 
+from hardware.pacing import CPU_LATENCY_DEVICE
 from server.accounts import create_user
 from server.db.engine import make_engine
 from server.db.migrate import upgrade
@@ -237,6 +241,16 @@ def _server_cpu_s(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
+def _cpu_latency_in_force() -> str:
+    """The kernel's CPU wake-up latency limit now (the strictest PM QoS request in force:
+    0 us while the API holds its request), or why it cannot be read."""
+    try:
+        with open(CPU_LATENCY_DEVICE, "rb") as device:
+            return f"{struct.unpack('i', device.read(4))[0]} us"
+    except OSError as error:
+        return f"unknown ({CPU_LATENCY_DEVICE}: {error.strerror})"
+
+
 def measure_latency(
     bench: Bench, requests: int, concurrency: int, deadline: float, think_s: float = 0.0
 ) -> dict:
@@ -284,6 +298,7 @@ def measure_latency(
                 time.sleep(rng.uniform(0.5, 1.5) * think_s)
         return done
 
+    cpu_latency = _cpu_latency_in_force()
     cpu_before = _server_cpu_s(bench.server.pid)
     with ThreadPoolExecutor(concurrency) as pool:
         results = list(pool.map(client_loop, range(concurrency)))
@@ -302,6 +317,7 @@ def measure_latency(
         "by_endpoint": samples,
         "errors": errors,
         "server_cpu_ms": 1e3 * cpu_s / max(len(every), 1),
+        "cpu_latency": cpu_latency,
     }
 
 
@@ -316,11 +332,14 @@ def _cancel_queued(bench: Bench) -> None:
 def measure_throughput(
     bench: Bench, workers: int, jobs: int, params: dict[str, Any], deadline: float
 ) -> tuple[float, float]:
-    """(jobs per second, seconds) for ``jobs`` queued jobs on ``workers`` worker processes.
+    """(jobs per second, seconds) for ``jobs`` (at least 1) queued jobs on ``workers`` worker
+    processes.
 
     The queue is filled first; the span runs from the first claim to the last finish, by
     the jobs' own timestamps, so neither worker start-up nor submission is counted.
     """
+    if jobs < 1:
+        raise ValueError(f"a throughput needs at least one job, got {jobs}")
     with httpx.Client(base_url=bench.base, headers=bench.headers, timeout=30) as client:
         ids = {
             client.post(
@@ -351,7 +370,10 @@ def _print_latency(latency: dict, clients: int, think_s: float, aim_ms: float) -
         f"API latency over {len(every)} requests, {clients} concurrent clients, {pace}, "
         f"{latency['errors']} errors (SQLite, loopback):"
     )
-    print(f"  load average before: {LOAD_BEFORE}, cores: {os.cpu_count()}")
+    print(
+        f"  load average before: {LOAD_BEFORE}, cores: {os.cpu_count()}, "
+        f"CPU wake-up latency limit: {latency['cpu_latency']}"
+    )
     p99 = _percentile(every, 99)
     verdict = "met" if p99 <= aim_ms else "NOT met"
     print(
@@ -373,7 +395,7 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--requests", type=int, default=2000)
     parser.add_argument("--concurrency", type=int, default=8)
-    parser.add_argument("--jobs", type=int, default=40)
+    parser.add_argument("--jobs", type=int, default=40, help="0 skips the throughput phase")
     parser.add_argument("--job-work-s", type=float, default=0.2)
     parser.add_argument("--max-seconds", type=float, default=180.0)
     parser.add_argument("--runner", default="api_load:run_motion")
@@ -396,7 +418,7 @@ def main() -> int:
                     continue
                 latency = measure_latency(bench, requests, clients, deadline, think_s)
                 _print_latency(latency, clients, think_s, aim_ms)
-            for work in ("cpu", "sleep"):
+            for work in ("cpu", "sleep") if args.jobs > 0 else ():
                 params = {"work_s": args.job_work_s, "work": work}
                 print(
                     f"Job throughput, {args.jobs} jobs of {args.job_work_s} s {work} work each "

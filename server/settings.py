@@ -11,6 +11,8 @@ from pathlib import Path
 from pydantic import AliasChoices, Field, field_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
+from hardware.pacing import CPU_LATENCY_DEVICE
+
 DEFAULT_JOB_RUNNER = "solver.jobs:run_motion"
 DEFAULT_PARAMS_CHECKER = "solver.jobs:check_params"
 
@@ -58,6 +60,13 @@ class Settings(BaseSettings):
         description="Secure attribute of the session cookies; unset: on unless the API is "
         "reached by a loopback address.",
     )
+    cpu_latency_device: str | None = Field(
+        CPU_LATENCY_DEVICE,
+        description="While the API runs it holds a 0 us CPU wake-up latency request on this "
+        "device where it may (root; as the real-time loop does): idle cores then poll instead "
+        "of halting, so a request never meets a cold core, at the cost of idle power. Empty: "
+        "no request.",
+    )
     console_dir: Path | None = Field(
         None, description="Static console files served at /console; default: console/static."
     )
@@ -69,6 +78,11 @@ class Settings(BaseSettings):
         if not sep or not module or not attribute:
             raise ValueError(f"must read 'module:function', got {value!r}")
         return value
+
+    @field_validator("cpu_latency_device")
+    @classmethod
+    def _empty_is_none(cls, value: str | None) -> str | None:
+        return value or None
 
     @property
     def resolved_database_url(self) -> str:

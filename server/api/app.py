@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import logging
+import os
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
 from pathlib import Path
@@ -10,6 +12,7 @@ from fastapi import APIRouter, FastAPI
 from fastapi.responses import RedirectResponse
 from fastapi.staticfiles import StaticFiles
 
+from hardware.pacing import request_cpu_latency
 from server.api.deps import API_PREFIX
 from server.api.errors import install_error_handlers
 from server.api.payload_limit import PayloadLimitMiddleware
@@ -38,6 +41,8 @@ from server.security.login_guard import LoginGuard
 from server.settings import Settings
 from server.supervisor.channel import ChannelClient, socket_path
 
+logger = logging.getLogger(__name__)
+
 
 def console_static_dir(settings: Settings) -> Path:
     """Folder served at ``/console``: the setting, or ``static/`` of the console package."""
@@ -46,14 +51,46 @@ def console_static_dir(settings: Settings) -> Path:
     return Path(__file__).resolve().parents[2] / "console" / "static"
 
 
+def hold_cpu_latency(settings: Settings) -> int | None:
+    """A 0 us CPU wake-up latency request on ``settings.cpu_latency_device``, held while the
+    returned file descriptor stays open; None when the setting is empty or the device may
+    not be written (not root), which is logged: the API then runs without it.
+
+    Why: on a host whose idle cores halt (this project's KVM guest: cpuidle ``haltpoll``) a
+    request that arrives at an idle core finds it cold, and the same work costs about 1.5 x
+    the CPU (docs/service.md, "The cold-core cost"). With the request the kernel keeps idle
+    cores polling, for every process on the machine: idle power as if busy, the trade a
+    latency-critical appliance makes (tuned's latency-performance profile does the same).
+    """
+    if settings.cpu_latency_device is None:
+        return None
+    fd = request_cpu_latency(settings.cpu_latency_device)
+    if fd is None:
+        logger.warning(
+            "the API runs without a CPU latency request: %s cannot be written "
+            "(root only; EXO_CPU_LATENCY_DEVICE= turns the request off)",
+            settings.cpu_latency_device,
+        )
+    else:
+        logger.info("holding a 0 us CPU latency request on %s", settings.cpu_latency_device)
+    return fd
+
+
 def create_app(settings: Settings, database: Database | None = None) -> FastAPI:
     """Build the API for ``settings``; the database must already be migrated."""
     db = database or anchored(Database(make_engine(settings)), head_path(settings.data_dir))
 
     @asynccontextmanager
-    async def lifespan(_app: FastAPI) -> AsyncIterator[None]:
-        yield
-        db.dispose()
+    async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        latency_fd = hold_cpu_latency(settings)
+        app.state.cpu_latency_held = latency_fd is not None
+        try:
+            yield
+        finally:
+            if latency_fd is not None:
+                os.close(latency_fd)  # the kernel ends the request with the file
+            app.state.cpu_latency_held = False
+            db.dispose()
 
     app = FastAPI(
         title="Recupera-Reha service",
@@ -62,6 +99,7 @@ def create_app(settings: Settings, database: Database | None = None) -> FastAPI:
         lifespan=lifespan,
     )
     app.state.settings = settings
+    app.state.cpu_latency_held = False  # True while the lifespan holds the request
     app.state.database = db
     app.state.params_checker = resolve_params_checker(settings.params_checker)
     app.state.login_guard = LoginGuard(settings)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 import re
 import signal
+import struct
 import subprocess
 import sys
 import time
@@ -154,6 +155,21 @@ def test_up_on_an_existing_database_prints_no_password(tmp_path: Path) -> None:
     try:
         assert password is None
         assert httpx.get(f"{url}/api/v1/health").json()["status"] == "ok"
+    finally:
+        process.send_signal(signal.SIGTERM)
+        assert process.wait(20) == 0
+
+
+def test_up_holds_the_cpu_latency_request_while_it_serves(tmp_path: Path) -> None:
+    # a plain file in place of /dev/cpu_dma_latency (docs/service.md, "The cold-core cost")
+    device = tmp_path / "cpu_dma_latency"
+    device.write_bytes(b"")
+    process, url, _password = _start_up(tmp_path, cpu_latency_device=str(device))
+    try:
+        assert httpx.get(f"{url}/api/v1/health").json()["status"] == "ok"
+        assert device.read_bytes() == struct.pack("i", 0)  # 0 us
+        held = [fd for fd in Path(f"/proc/{process.pid}/fd").iterdir() if fd.resolve() == device]
+        assert len(held) == 1
     finally:
         process.send_signal(signal.SIGTERM)
         assert process.wait(20) == 0
