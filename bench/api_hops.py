@@ -33,6 +33,7 @@ from typing import Any
 import anyio.to_thread
 
 from server.accounts import create_user
+from server.api import one_hop
 from server.api.app import create_app
 from server.db.engine import make_engine
 from server.db.migrate import upgrade
@@ -45,19 +46,18 @@ PASSWORD = "bench-password-correct-horse"
 
 
 class HopCounter:
-    """Counts calls of ``anyio.to_thread.run_sync`` (every thread-pool hop of the app:
-    FastAPI's and Starlette's ``run_in_threadpool`` call it) while installed, and times
-    each hop's parts [s]: waiting for a thread, running in it (wall and the thread's CPU)
-    and waiting for the event loop to resume the request afterwards."""
+    """Counts calls of ``anyio.to_thread.run_sync`` (FastAPI's and Starlette's
+    ``run_in_threadpool`` call it) and of ``server.api.one_hop.run_in_thread`` (the direct
+    hop of the ``@in_one_hop`` routes): every thread-pool hop of the app, while installed;
+    and times each hop's parts [s]: waiting for a thread, running in it (wall and the
+    thread's CPU) and waiting for the event loop to resume the request afterwards."""
 
     def __init__(self) -> None:
         self.hops = 0
         self.parts: list[tuple[float, float, float, float]] = []
-        self._original: Callable[..., Any] | None = None
+        self._originals: tuple[Callable[..., Any], Callable[..., Any]] | None = None
 
-    def __enter__(self) -> HopCounter:
-        self._original = original = anyio.to_thread.run_sync
-
+    def _counting(self, original: Callable[..., Any]) -> Callable[..., Any]:
         async def counted(func: Callable[..., Any], *args: Any, **kwargs: Any) -> Any:
             self.hops += 1
             times: list[float] = [time.perf_counter()]
@@ -81,11 +81,16 @@ class HopCounter:
                         (started - submitted, ended - started, cpu_s, resumed - ended)
                     )
 
-        anyio.to_thread.run_sync = counted
+        return counted
+
+    def __enter__(self) -> HopCounter:
+        self._originals = (anyio.to_thread.run_sync, one_hop.run_in_thread)
+        anyio.to_thread.run_sync = self._counting(self._originals[0])
+        one_hop.run_in_thread = self._counting(self._originals[1])
         return self
 
     def __exit__(self, *exc: object) -> None:
-        anyio.to_thread.run_sync = self._original
+        anyio.to_thread.run_sync, one_hop.run_in_thread = self._originals
 
 
 class AsgiClient:

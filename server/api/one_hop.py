@@ -19,11 +19,15 @@ them exactly as it did for the sync route.
 
 from __future__ import annotations
 
+import asyncio
+import contextvars
 import functools
 import inspect
 from collections.abc import Awaitable, Callable
+from concurrent.futures import ThreadPoolExecutor
 from typing import Any, ParamSpec, TypeVar
 
+import anyio
 import anyio.to_thread
 from fastapi import Request
 
@@ -35,6 +39,34 @@ DEFERRED_RENEWAL = "exo.deferred_renewal"
 # The request, as the wrapper's own keyword parameter when the route declares none.
 _REQUEST_PARAM = "exo_one_hop_request"
 _MARK = "exo_in_one_hop"
+# Threads of the direct hops. At most as many run as the default limiter of anyio's thread
+# pool has tokens (40): a direct hop borrows one, so the API's threads together never hold
+# more database connections than the engine's pool has (server/db/engine.py).
+_POOL = ThreadPoolExecutor(max_workers=40, thread_name_prefix="exo-hop")
+
+
+async def run_in_thread(func: Callable[..., T], *args: Any) -> T:
+    """``func(*args)`` in a pool thread, handed to it at once: ``anyio.to_thread.run_sync``
+    without its two checkpoints before the hand-over (each a round of the event loop through
+    every other ready request, under load the most of a hop's cost).
+
+    Otherwise the same: the call borrows a token of anyio's default thread limiter (when none
+    is free it waits for one in ``anyio.to_thread.run_sync`` itself), runs in a copy of the
+    caller's context, and the caller is shielded from cancellation until it returns.
+    """
+    limiter = anyio.to_thread.current_default_thread_limiter()
+    borrower = object()
+    try:
+        limiter.acquire_on_behalf_of_nowait(borrower)
+    except anyio.WouldBlock:
+        return await anyio.to_thread.run_sync(func, *args)
+    try:
+        context = contextvars.copy_context()
+        future = asyncio.get_running_loop().run_in_executor(_POOL, context.run, func, *args)
+        with anyio.CancelScope(shield=True):
+            return await future
+    finally:
+        limiter.release_on_behalf_of(borrower)
 
 
 def in_one_hop(route: Callable[P, T]) -> Callable[P, Awaitable[T]]:
@@ -61,7 +93,7 @@ def in_one_hop(route: Callable[P, T]) -> Callable[P, Awaitable[T]]:
     async def hop(*args: Any, **kwargs: Any) -> T:
         request: Request = kwargs[request_name] if own else kwargs.pop(_REQUEST_PARAM)
         renewal: Callable[[], None] | None = request.scope.pop(DEFERRED_RENEWAL, None)
-        return await anyio.to_thread.run_sync(_unit, renewal, route, args, kwargs)
+        return await run_in_thread(_unit, renewal, route, args, kwargs)
 
     hop.__signature__ = signature.replace(parameters=parameters)  # type: ignore[attr-defined]
     setattr(hop, _MARK, True)

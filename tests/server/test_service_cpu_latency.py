@@ -4,13 +4,13 @@ file stands in for the kernel's ``/dev/cpu_dma_latency``."""
 
 from __future__ import annotations
 
-import asyncio
 import logging
 import os
 import struct
 from pathlib import Path
 
 import pytest
+from fresh_loop import run_in_fresh_loop
 from service_harness import prepare_service
 
 from hardware.pacing import CPU_LATENCY_DEVICE
@@ -59,7 +59,7 @@ def test_the_lifespan_holds_the_request_and_ends_it(tmp_path: Path) -> None:
         assert app.state.cpu_latency_held is False
         assert _open_fds_on(os.getpid(), device) == []  # closed: the kernel ends the request
 
-    asyncio.run(run())
+    run_in_fresh_loop(run())
 
 
 @pytest.mark.parametrize("device", [None, "absent/cpu_dma_latency"], ids=["off", "not-writable"])
@@ -73,7 +73,7 @@ def test_without_the_request_the_api_still_runs(
             assert app.state.cpu_latency_held is False
 
     with caplog.at_level(logging.WARNING, logger="server.api.app"):
-        asyncio.run(run())
+        run_in_fresh_loop(run())
     # turned off: silent; asked for but refused (not root): said so
     assert ("without a CPU latency request" in caplog.text) == (device is not None)
     assert not (tmp_path / "absent").exists()

@@ -1,14 +1,16 @@
 """Write routes cost one thread-pool hop and never write on the event loop.
 
 The app runs in this process (its ASGI interface called through httpx, on an event loop of
-its own) with ``anyio.to_thread.run_sync`` wrapped to count every thread-pool hop (FastAPI's
-and Starlette's ``run_in_threadpool`` go through it) and an engine listener recording the
-thread of every transaction's BEGIN. See docs/service.md, "Durability and concurrency".
+its own) with ``anyio.to_thread.run_sync`` (FastAPI's and Starlette's ``run_in_threadpool``
+go through it) and ``server.api.one_hop.run_in_thread`` wrapped to count every thread-pool
+hop, and an engine listener recording the thread of every transaction's BEGIN. See
+docs/service.md, "Durability and concurrency".
 """
 
 from __future__ import annotations
 
 import asyncio
+import contextvars
 import importlib
 import inspect
 import pkgutil
@@ -29,6 +31,7 @@ from service_harness import TEST_PARAMS_CHECKER, password_of
 from sqlalchemy import event, select, update
 
 from server.accounts import create_user
+from server.api import one_hop
 from server.api import routes as route_modules
 from server.api.app import create_app
 from server.db.engine import TX_OPTION, make_engine
@@ -90,13 +93,16 @@ def service(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Iterator[InProce
         if connection.get_execution_options().get(TX_OPTION, "read") != "read":
             probe.writer_threads.append(threading.get_ident())
 
-    original = anyio.to_thread.run_sync
+    def counting(original: Callable[..., Any]) -> Callable[..., Any]:
+        async def counted(func: Callable[..., Any], *args: Any, **kwargs: Any) -> Any:
+            probe.hops += 1
+            return await original(func, *args, **kwargs)
 
-    async def counted(func: Callable[..., Any], *args: Any, **kwargs: Any) -> Any:
-        probe.hops += 1
-        return await original(func, *args, **kwargs)
+        return counted
 
-    monkeypatch.setattr(anyio.to_thread, "run_sync", counted)
+    # every hop: anyio's (FastAPI's and Starlette's run_in_threadpool) and the direct one
+    monkeypatch.setattr(anyio.to_thread, "run_sync", counting(anyio.to_thread.run_sync))
+    monkeypatch.setattr(one_hop, "run_in_thread", counting(one_hop.run_in_thread))
     yield InProcess(settings, app, db, probe)
     db.dispose()
 
@@ -341,3 +347,45 @@ def test_no_route_that_changes_anything_is_a_sync_route() -> None:
     assert len(unsafe) >= 20
     sync = [route.path for route in unsafe if not inspect.iscoroutinefunction(route.endpoint)]
     assert sync == []
+
+
+def test_the_direct_hop_runs_in_a_pool_thread_on_a_limiter_token() -> None:
+    """``run_in_thread`` keeps ``anyio.to_thread.run_sync``'s contract: the call runs in
+    another thread, in a copy of the caller's context, on one of the default limiter's
+    tokens (returned after), its result or error handed back; with no token free it waits
+    in ``anyio.to_thread.run_sync`` for one."""
+    request_id: contextvars.ContextVar[str] = contextvars.ContextVar("request_id")
+
+    def in_thread(seen: list[Any], limiter: Any) -> str:
+        seen.append((threading.get_ident(), request_id.get(), limiter.borrowed_tokens))
+        return "done"
+
+    def failing() -> None:
+        raise LookupError("from the thread")
+
+    async def scenario() -> tuple[list[Any], int, int, list[Any], int]:
+        limiter = anyio.to_thread.current_default_thread_limiter()
+        request_id.set("r-1")
+        seen: list[Any] = []
+        assert await one_hop.run_in_thread(in_thread, seen, limiter) == "done"
+        with pytest.raises(LookupError, match="from the thread"):
+            await one_hop.run_in_thread(failing)
+        after = limiter.borrowed_tokens
+        # every token taken: the call waits for one (here the limiter grows by one)
+        fallback: list[Any] = []
+        limiter.total_tokens, saved = 1, limiter.total_tokens
+        blocker = object()
+        limiter.acquire_on_behalf_of_nowait(blocker)
+        waiting = asyncio.ensure_future(one_hop.run_in_thread(in_thread, fallback, limiter))
+        await asyncio.sleep(0.05)
+        assert not fallback and not waiting.done()
+        limiter.release_on_behalf_of(blocker)
+        await waiting
+        limiter.total_tokens = saved
+        return seen, threading.get_ident(), after, fallback, limiter.borrowed_tokens
+
+    seen, loop_thread, after, fallback, left = run_in_fresh_loop(scenario())
+    assert len(seen) == 1 and seen[0][0] != loop_thread
+    assert seen[0][1:] == ("r-1", 1)  # the caller's context; one token borrowed
+    assert after == 0 and left == 0  # returned, after a result and after an error
+    assert len(fallback) == 1 and fallback[0][1:] == ("r-1", 1)
