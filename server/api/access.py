@@ -3,12 +3,16 @@
 Therapists reach the objects of the patients assigned to them; engineers reach jobs and
 trajectories of everyone (pseudonymous data, for diagnosing solves). Anything out of
 reach answers 404, exactly like an unknown id, so ids of others' patients leak nothing.
+A therapist's object and its assignment are read in one statement (the object's row only
+where the assignment exists).
 """
 
 from __future__ import annotations
 
-from sqlalchemy import Select, exists, select
-from sqlalchemy.orm import Session
+from typing import TypeVar
+
+from sqlalchemy import ColumnElement, Exists, Select, exists, select
+from sqlalchemy.orm import Session, joinedload
 
 from server.errors import NotFound
 from server.models import (
@@ -22,19 +26,19 @@ from server.models import (
     patient_therapists,
 )
 
+T = TypeVar("T")
+
+
+def _assigned(user: User, patient_id: ColumnElement[int] | int) -> Exists:
+    """SQL condition: ``user`` is one of the therapists of the patient ``patient_id``."""
+    return exists().where(
+        patient_therapists.c.patient_id == patient_id, patient_therapists.c.user_id == user.id
+    )
+
 
 def is_assigned(session: Session, user: User, patient_id: int) -> bool:
     """Whether ``user`` is one of the therapists of patient ``patient_id``."""
-    return bool(
-        session.scalar(
-            select(
-                exists().where(
-                    patient_therapists.c.patient_id == patient_id,
-                    patient_therapists.c.user_id == user.id,
-                )
-            )
-        )
-    )
+    return bool(session.scalar(select(_assigned(user, patient_id))))
 
 
 def assigned_patient_ids(user: User) -> Select[tuple[int]]:
@@ -42,32 +46,56 @@ def assigned_patient_ids(user: User) -> Select[tuple[int]]:
     return select(patient_therapists.c.patient_id).where(patient_therapists.c.user_id == user.id)
 
 
-def _reaches(session: Session, user: User, patient_id: int, *, engineers: bool) -> bool:
+def _reached(
+    session: Session,
+    user: User,
+    query: Select[tuple[T]],
+    patient_id: ColumnElement[int],
+    object_id: int,
+    *,
+    engineers: bool,
+) -> T | None:
+    """The object of ``query`` (one row: its id is ``object_id``) if ``user`` reaches its
+    patient ``patient_id``: for a therapist one statement, the object and the assignment
+    together; for an engineer (with ``engineers``) the object; for anyone else None, as
+    for an unknown id."""
     if user.role == Role.THERAPIST:
-        return is_assigned(session, user, patient_id)
-    return engineers and user.role == Role.ENGINEER
+        return session.scalars(query.where(_assigned(user, patient_id))).unique().one_or_none()
+    if engineers and user.role == Role.ENGINEER:
+        return session.scalars(query).unique().one_or_none()
+    return None
 
 
-def patient_for(session: Session, user: User, patient_id: int) -> Patient:
-    """Patient ``patient_id`` if assigned to ``user``."""
-    patient = session.get(Patient, patient_id)
-    if patient is None or not _reaches(session, user, patient_id, engineers=False):
+def patient_for(
+    session: Session, user: User, patient_id: int, *, with_therapists: bool = False
+) -> Patient:
+    """Patient ``patient_id`` if assigned to ``user`` (with ``with_therapists``: its
+    therapists loaded in the same statement)."""
+    query = select(Patient).where(Patient.id == patient_id)
+    if with_therapists:
+        query = query.options(joinedload(Patient.therapists))
+    patient = _reached(session, user, query, Patient.id, patient_id, engineers=False)
+    if patient is None:
         raise NotFound("patient", patient_id)
     return patient
 
 
 def motion_for(session: Session, user: User, motion_id: int) -> MotionRequest:
     """Motion request ``motion_id`` if its patient is assigned to ``user``."""
-    motion = session.get(MotionRequest, motion_id)
-    if motion is None or not _reaches(session, user, motion.patient_id, engineers=False):
+    query = select(MotionRequest).where(MotionRequest.id == motion_id)
+    motion = _reached(session, user, query, MotionRequest.patient_id, motion_id, engineers=False)
+    if motion is None:
         raise NotFound("motion request", motion_id)
     return motion
 
 
 def job_for(session: Session, user: User, job_id: int) -> Job:
     """Job ``job_id`` if ``user`` reaches its patient (engineers reach all)."""
-    job = session.get(Job, job_id)
-    if job is None or not _reaches(session, user, job.motion_request.patient_id, engineers=True):
+    query = select(Job).where(Job.id == job_id)
+    if user.role == Role.THERAPIST:  # the patient is the motion request's
+        query = query.join(Job.motion_request)
+    job = _reached(session, user, query, MotionRequest.patient_id, job_id, engineers=True)
+    if job is None:
         raise NotFound("job", job_id)
     return job
 
@@ -76,10 +104,11 @@ def trajectory_for(
     session: Session, user: User, trajectory_id: int, *, engineers: bool = True
 ) -> Trajectory:
     """Trajectory ``trajectory_id`` if ``user`` reaches its patient."""
-    trajectory = session.get(Trajectory, trajectory_id)
-    if trajectory is None or not _reaches(
-        session, user, trajectory.patient_id, engineers=engineers
-    ):
+    query = select(Trajectory).where(Trajectory.id == trajectory_id)
+    trajectory = _reached(
+        session, user, query, Trajectory.patient_id, trajectory_id, engineers=engineers
+    )
+    if trajectory is None:
         raise NotFound("trajectory", trajectory_id)
     return trajectory
 
@@ -89,7 +118,10 @@ def therapy_session_for(
 ) -> TherapySession:
     """Therapy session ``session_id`` if its patient is assigned to ``user`` (or, with
     ``engineers``, the user is an engineer: the pseudonymous technical exports)."""
-    therapy = session.get(TherapySession, session_id)
-    if therapy is None or not _reaches(session, user, therapy.patient_id, engineers=engineers):
+    query = select(TherapySession).where(TherapySession.id == session_id)
+    therapy = _reached(
+        session, user, query, TherapySession.patient_id, session_id, engineers=engineers
+    )
+    if therapy is None:
         raise NotFound("session", session_id)
     return therapy

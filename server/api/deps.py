@@ -11,6 +11,7 @@ from typing import Annotated
 
 from fastapi import Depends, Request, Response
 from fastapi.concurrency import run_in_threadpool
+from fastapi.dependencies.models import Dependant
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 from sqlalchemy import select
 from sqlalchemy.orm import Session
@@ -85,6 +86,7 @@ async def get_auth_session(
     db: DatabaseDep,
     settings: SettingsDep,
     credentials: Annotated[HTTPAuthorizationCredentials | None, Depends(_bearer)],
+    read: ReadSession,
 ) -> AsyncIterator[AuthSession]:
     """The caller's live login session, from the bearer token or the console's cookie.
 
@@ -93,8 +95,12 @@ async def get_auth_session(
     than a twentieth of the inactivity timeout is refreshed, except by a stop (the fastest
     path: it waits on no database write; the next request renews).
 
-    The lookup is one indexed read, run on the event loop: a read never waits on SQLite's
-    write lock (WAL), and a thread-pool hop costs more than the query. The rare renewal is a
+    The lookup is one indexed read (the session and its user), run on the event loop: a read
+    never waits on SQLite's write lock (WAL), and a thread-pool hop costs more than the
+    query. It runs in the request's read session (``ReadSession``, the same object for the
+    whole request), so a route that reads there reads in the same transaction, one BEGIN
+    for both; for any other route that session is closed right after the lookup, so a
+    write's hop or a stream holds no connection or WAL snapshot from it. The rare renewal is a
     write, so it runs in the thread pool, where waiting on the lock blocks no other request:
     in the route's own hop when the route is an ``@in_one_hop`` one, else in a hop of its
     own (also when a later check refuses the request before such a route ran).
@@ -102,10 +108,13 @@ async def get_auth_session(
     token = credentials.credentials if credentials else request.cookies.get(SESSION_COOKIE)
     if not token:
         raise NotAuthenticated("log in first: send 'Authorization: Bearer <access_token>'")
-    with db.session("read") as session:
-        auth = session.scalars(
+    try:
+        auth = read.scalars(
             select(AuthSession).where(AuthSession.token_sha256 == token_digest(token))
         ).first()
+    finally:
+        if not _route_reads(request):
+            read.close()
     now = utc_now()
     timeout = timedelta(seconds=settings.session_inactivity_timeout_s)
     if auth is None or auth.revoked_at is not None or not auth.user.active:
@@ -141,6 +150,31 @@ async def get_auth_session(
         # Still here if the route never ran (a role check or the body refused the request).
         if (left := request.scope.pop(DEFERRED_RENEWAL, None)) is not None:
             await run_in_threadpool(left)
+
+
+# Per route: whether it (or a dependency other than the login's) takes the ReadSession.
+_READS: dict[int, bool] = {}
+
+
+def _route_reads(request: Request) -> bool:
+    """Whether the route serving ``request`` reads in the request's ``ReadSession`` beyond
+    the login lookup of :func:`get_auth_session` (decided once per route)."""
+    route = request.scope.get("route")
+    dependant = getattr(route, "dependant", None)
+    if dependant is None:
+        return False
+    key = id(route)
+    if key not in _READS:
+        _READS[key] = _takes_read_session(dependant)
+    return _READS[key]
+
+
+def _takes_read_session(dependant: Dependant) -> bool:
+    return any(
+        sub.call is get_read_session
+        or (sub.call is not get_auth_session and _takes_read_session(sub))
+        for sub in dependant.dependencies
+    )
 
 
 def _renew(db: Database, auth_id: int, now: datetime) -> None:

@@ -389,3 +389,45 @@ def test_the_direct_hop_runs_in_a_pool_thread_on_a_limiter_token() -> None:
     assert seen[0][1:] == ("r-1", 1)  # the caller's context; one token borrowed
     assert after == 0 and left == 0  # returned, after a result and after an error
     assert len(fallback) == 1 and fallback[0][1:] == ("r-1", 1)
+
+
+def test_a_read_route_reads_in_the_logins_transaction_and_a_write_holds_no_read(
+    service: InProcess,
+) -> None:
+    """The console's polled reads: the login lookup and the route's reads are one read
+    transaction, one statement for the login and one for the object with its access
+    check. A write route's hop holds no connection of the lookup: when its write
+    transaction begins, its own is the only one checked out of the pool."""
+    statements: list[str] = []
+    checked_out_at_write: list[int] = []
+
+    @event.listens_for(service.db.engine, "before_cursor_execute")
+    def _statement(_conn: Any, _cursor: Any, sql: str, *_args: Any) -> None:
+        statements.append(sql.split()[0].upper())  # BEGIN too (server/db/engine.py)
+
+    @event.listens_for(service.db.engine, "begin")
+    def _begin(connection: Any) -> None:
+        if connection.get_execution_options().get(TX_OPTION, "read") != "read":
+            checked_out_at_write.append(service.db.engine.pool.checkedout())
+
+    async def scenario() -> dict[str, list[str]]:
+        ids = await _prepared(service)
+        seen = {}
+        async with _client(service.app, ids["token"]) as client:
+            for path in (f"/patients/{ids['patient']}", f"/jobs/{ids['job']}", "/patients"):
+                statements.clear()
+                answer = await client.get(path)
+                assert answer.status_code == 200, answer.text
+                seen[path] = list(statements)
+            checked_out_at_write.clear()
+            answer = await client.post("/motions", json={"patient_id": ids["patient"]})
+            assert answer.status_code == 422  # no type: refused before the route
+            answer = await client.post(
+                "/motions", json={"patient_id": ids["patient"], "type": "walk"}
+            )
+            assert answer.status_code == 201, answer.text
+        return seen
+
+    seen = run_in_fresh_loop(scenario(), timeout_s=60)
+    assert all(reads == ["BEGIN", "SELECT", "SELECT"] for reads in seen.values()), seen
+    assert checked_out_at_write == [1]

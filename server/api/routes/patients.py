@@ -7,7 +7,7 @@ from typing import Any
 from fastapi import APIRouter
 from sqlalchemy import select
 from sqlalchemy.exc import IntegrityError
-from sqlalchemy.orm import selectinload
+from sqlalchemy.orm import joinedload
 
 from server.api import access
 from server.api.deps import Admin, DatabaseDep, ReadSession, SettingsDep, Therapist
@@ -41,10 +41,10 @@ async def list_patients(user: Therapist, session: ReadSession) -> list[PatientPu
     query = (
         select(Patient)
         .where(Patient.id.in_(access.assigned_patient_ids(user)))
-        .options(selectinload(Patient.therapists))
+        .options(joinedload(Patient.therapists))  # one statement
         .order_by(Patient.id)
     )
-    return [to_public(p) for p in session.scalars(query)]
+    return [to_public(p) for p in session.scalars(query).unique()]
 
 
 @router.post("", status_code=201)
@@ -66,7 +66,7 @@ def create_patient(body: PatientCreate, user: Therapist, db: DatabaseDep) -> Pat
 @router.get("/{patient_id}")
 async def get_patient(patient_id: PathId, user: Therapist, session: ReadSession) -> PatientPublic:
     """One of the caller's patients."""
-    return to_public(access.patient_for(session, user, patient_id))
+    return to_public(access.patient_for(session, user, patient_id, with_therapists=True))
 
 
 @router.put("/{patient_id}/therapists")
