@@ -7,6 +7,7 @@ Everything is bounded: a request count, a job count and a wall-clock deadline.
     python bench/api_load.py [--requests 2000] [--concurrency 8] [--jobs 40]
                              [--job-work-s 0.2] [--max-seconds 180] [--runner MODULE:FN]
                              [--think-clients 50] [--think-s 0.5] [--think-requests 1000]
+                             [--no-cpu-latency-request]
 
 Latency is measured twice: ``--concurrency`` clients without think time (the server
 saturated: latency is then set by its throughput), and ``--think-clients`` clients each
@@ -135,7 +136,7 @@ def _percentile(samples: list[float], q: float) -> float:
 class Bench:
     """The processes under test and a logged-in therapist client."""
 
-    def __init__(self, data_dir: Path, runner: str) -> None:
+    def __init__(self, data_dir: Path, runner: str, cpu_latency_request: bool = True) -> None:
         self.env = {k: v for k, v in os.environ.items() if not k.startswith("EXO_")}
         self.env.pop("DATABASE_URL", None)
         self.env.update(
@@ -152,6 +153,8 @@ class Bench:
                 ),
             }
         )
+        if not cpu_latency_request:  # the API's default holds it (docs/service.md)
+            self.env["EXO_CPU_LATENCY_DEVICE"] = ""
         if runner.startswith("api_load:"):  # its params are not the solver's
             self.env["EXO_PARAMS_CHECKER"] = "api_load:check_params"
         self.data_dir = data_dir
@@ -402,12 +405,17 @@ def main() -> int:
     parser.add_argument("--think-clients", type=int, default=50)
     parser.add_argument("--think-s", type=float, default=0.5)
     parser.add_argument("--think-requests", type=int, default=1000, help="0 skips that phase")
+    parser.add_argument(
+        "--no-cpu-latency-request",
+        action="store_true",
+        help="the API without its 0 us CPU latency request (EXO_CPU_LATENCY_DEVICE empty)",
+    )
     args = parser.parse_args()
     deadline = time.monotonic() + args.max_seconds
     global LOAD_BEFORE
     LOAD_BEFORE = ", ".join(f"{x:.1f}" for x in os.getloadavg())
     with tempfile.TemporaryDirectory(prefix="exo-bench-") as tmp:
-        bench = Bench(Path(tmp), args.runner)
+        bench = Bench(Path(tmp), args.runner, not args.no_cpu_latency_request)
         try:
             scenarios = (
                 (args.concurrency, 0.0, args.requests, AIM_SATURATED_P99_MS),
