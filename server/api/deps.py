@@ -152,8 +152,10 @@ async def get_auth_session(
             await run_in_threadpool(left)
 
 
-# Per route: whether it (or a dependency other than the login's) takes the ReadSession.
-_READS: dict[int, bool] = {}
+# Attribute of an APIRoute: whether it (or a dependency other than the login's) takes the
+# ReadSession, decided at its first request (on the route itself: ids of the routes of a
+# discarded app could be reused by another app's).
+_READS = "exo_reads_in_request_session"
 
 
 def _route_reads(request: Request) -> bool:
@@ -163,10 +165,11 @@ def _route_reads(request: Request) -> bool:
     dependant = getattr(route, "dependant", None)
     if dependant is None:
         return False
-    key = id(route)
-    if key not in _READS:
-        _READS[key] = _takes_read_session(dependant)
-    return _READS[key]
+    reads = getattr(route, _READS, None)
+    if reads is None:
+        reads = _takes_read_session(dependant)
+        setattr(route, _READS, reads)
+    return reads
 
 
 def _takes_read_session(dependant: Dependant) -> bool:
