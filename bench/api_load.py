@@ -7,12 +7,15 @@ Everything is bounded: a request count, a job count and a wall-clock deadline.
     python bench/api_load.py [--requests 2000] [--concurrency 8] [--jobs 40]
                              [--job-work-s 0.2] [--max-seconds 180] [--runner MODULE:FN]
                              [--think-clients 50] [--think-s 0.5] [--think-requests 1000]
+                             [--no-cpu-latency-request]
 
 Latency is measured twice: ``--concurrency`` clients without think time (the server
 saturated: latency is then set by its throughput), and ``--think-clients`` clients each
 waiting about ``--think-s`` between requests (a ward of consoles); each line prints issue
 15's aim beside the figure, and the server's CPU time per request, the figure that least
-depends on what else the machine runs.
+depends on what else the machine runs, and the CPU wake-up latency in force (the kernel's
+PM QoS, see docs/service.md). ``--think-requests 0`` skips the second phase, ``--jobs 0``
+the throughput phase.
 
 By default workers run :func:`run_motion` below, a CPU-bound stand-in for the solver
 (``--job-work-s`` of busy work in 10 iterations, with progress reports), so throughput
@@ -31,6 +34,7 @@ import secrets
 import signal
 import socket
 import statistics
+import struct
 import subprocess
 import sys
 import tempfile
@@ -43,6 +47,7 @@ from typing import Any
 
 import httpx
 
+from hardware.pacing import CPU_LATENCY_DEVICE
 from server.accounts import create_user
 from server.db.engine import make_engine
 from server.db.migrate import upgrade
@@ -131,7 +136,7 @@ def _percentile(samples: list[float], q: float) -> float:
 class Bench:
     """The processes under test and a logged-in therapist client."""
 
-    def __init__(self, data_dir: Path, runner: str) -> None:
+    def __init__(self, data_dir: Path, runner: str, cpu_latency_request: bool = True) -> None:
         self.env = {k: v for k, v in os.environ.items() if not k.startswith("EXO_")}
         self.env.pop("DATABASE_URL", None)
         self.env.update(
@@ -148,6 +153,8 @@ class Bench:
                 ),
             }
         )
+        if not cpu_latency_request:  # the API's default holds it (docs/service.md)
+            self.env["EXO_CPU_LATENCY_DEVICE"] = ""
         if runner.startswith("api_load:"):  # its params are not the solver's
             self.env["EXO_PARAMS_CHECKER"] = "api_load:check_params"
         self.data_dir = data_dir
@@ -237,6 +244,16 @@ def _server_cpu_s(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
+def _cpu_latency_in_force() -> str:
+    """The kernel's CPU wake-up latency limit now (the strictest PM QoS request in force:
+    0 us while the API holds its request), or why it cannot be read."""
+    try:
+        with open(CPU_LATENCY_DEVICE, "rb") as device:
+            return f"{struct.unpack('i', device.read(4))[0]} us"
+    except OSError as error:
+        return f"unknown ({CPU_LATENCY_DEVICE}: {error.strerror})"
+
+
 def measure_latency(
     bench: Bench, requests: int, concurrency: int, deadline: float, think_s: float = 0.0
 ) -> dict:
@@ -284,6 +301,7 @@ def measure_latency(
                 time.sleep(rng.uniform(0.5, 1.5) * think_s)
         return done
 
+    cpu_latency = _cpu_latency_in_force()
     cpu_before = _server_cpu_s(bench.server.pid)
     with ThreadPoolExecutor(concurrency) as pool:
         results = list(pool.map(client_loop, range(concurrency)))
@@ -302,6 +320,7 @@ def measure_latency(
         "by_endpoint": samples,
         "errors": errors,
         "server_cpu_ms": 1e3 * cpu_s / max(len(every), 1),
+        "cpu_latency": cpu_latency,
     }
 
 
@@ -316,11 +335,14 @@ def _cancel_queued(bench: Bench) -> None:
 def measure_throughput(
     bench: Bench, workers: int, jobs: int, params: dict[str, Any], deadline: float
 ) -> tuple[float, float]:
-    """(jobs per second, seconds) for ``jobs`` queued jobs on ``workers`` worker processes.
+    """(jobs per second, seconds) for ``jobs`` (at least 1) queued jobs on ``workers`` worker
+    processes.
 
     The queue is filled first; the span runs from the first claim to the last finish, by
     the jobs' own timestamps, so neither worker start-up nor submission is counted.
     """
+    if jobs < 1:
+        raise ValueError(f"a throughput needs at least one job, got {jobs}")
     with httpx.Client(base_url=bench.base, headers=bench.headers, timeout=30) as client:
         ids = {
             client.post(
@@ -351,7 +373,10 @@ def _print_latency(latency: dict, clients: int, think_s: float, aim_ms: float) -
         f"API latency over {len(every)} requests, {clients} concurrent clients, {pace}, "
         f"{latency['errors']} errors (SQLite, loopback):"
     )
-    print(f"  load average before: {LOAD_BEFORE}, cores: {os.cpu_count()}")
+    print(
+        f"  load average before: {LOAD_BEFORE}, cores: {os.cpu_count()}, "
+        f"CPU wake-up latency limit: {latency['cpu_latency']}"
+    )
     p99 = _percentile(every, 99)
     verdict = "met" if p99 <= aim_ms else "NOT met"
     print(
@@ -373,19 +398,24 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--requests", type=int, default=2000)
     parser.add_argument("--concurrency", type=int, default=8)
-    parser.add_argument("--jobs", type=int, default=40)
+    parser.add_argument("--jobs", type=int, default=40, help="0 skips the throughput phase")
     parser.add_argument("--job-work-s", type=float, default=0.2)
     parser.add_argument("--max-seconds", type=float, default=180.0)
     parser.add_argument("--runner", default="api_load:run_motion")
     parser.add_argument("--think-clients", type=int, default=50)
     parser.add_argument("--think-s", type=float, default=0.5)
     parser.add_argument("--think-requests", type=int, default=1000, help="0 skips that phase")
+    parser.add_argument(
+        "--no-cpu-latency-request",
+        action="store_true",
+        help="the API without its 0 us CPU latency request (EXO_CPU_LATENCY_DEVICE empty)",
+    )
     args = parser.parse_args()
     deadline = time.monotonic() + args.max_seconds
     global LOAD_BEFORE
     LOAD_BEFORE = ", ".join(f"{x:.1f}" for x in os.getloadavg())
     with tempfile.TemporaryDirectory(prefix="exo-bench-") as tmp:
-        bench = Bench(Path(tmp), args.runner)
+        bench = Bench(Path(tmp), args.runner, not args.no_cpu_latency_request)
         try:
             scenarios = (
                 (args.concurrency, 0.0, args.requests, AIM_SATURATED_P99_MS),
@@ -396,7 +426,7 @@ def main() -> int:
                     continue
                 latency = measure_latency(bench, requests, clients, deadline, think_s)
                 _print_latency(latency, clients, think_s, aim_ms)
-            for work in ("cpu", "sleep"):
+            for work in ("cpu", "sleep") if args.jobs > 0 else ():
                 params = {"work_s": args.job_work_s, "work": work}
                 print(
                     f"Job throughput, {args.jobs} jobs of {args.job_work_s} s {work} work each "
