@@ -110,6 +110,11 @@ class CyclePacer:
         gc.enable()
         gc.collect()
 
+    @property
+    def low_latency(self) -> bool:
+        """Whether this run holds the 0 us CPU latency request (known once entered)."""
+        return self._held_latency
+
     def wait(self) -> float:
         """Block until the next cycle start; returns it (``time.perf_counter`` seconds)."""
         now = time.perf_counter()
@@ -146,7 +151,7 @@ class CyclePacer:
             missed_share=self.missed / max(cycles + self.missed, 1),
             cpu_share=cpu / wall if wall > 0 else 0.0,
             realtime=self.realtime,
-            low_latency=self._held_latency,
+            low_latency=self.low_latency,
         )
 
 

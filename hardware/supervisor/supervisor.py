@@ -284,6 +284,20 @@ class Supervisor:
 
         try:
             with CyclePacer(1.0 / self.rate_hz, idle=idle) as pacer:
+                if not (pacer.realtime and pacer.low_latency):
+                    log.warning(
+                        "control loop at %g Hz without %s (not permitted to this process): "
+                        "expect missed deadlines",
+                        self.rate_hz,
+                        " and ".join(
+                            what
+                            for what, held in (
+                                ("SCHED_FIFO", pacer.realtime),
+                                ("the 0 us CPU latency request", pacer.low_latency),
+                            )
+                            if not held
+                        ),
+                    )
                 engine.cycle(pacer.wait())
                 self._watchdog.arm()  # from the first cycle on: entering the pacer takes long
                 while engine.running:
