@@ -101,14 +101,16 @@ class CyclePacer:
 
     def __exit__(self, *exc: object) -> None:
         self._cpu, self._wall = time.thread_time(), time.perf_counter()
-        if self.realtime and self._previous_policy is not None:
-            policy, param = self._previous_policy
-            os.sched_setscheduler(0, policy, param)
-        if self._latency_fd is not None:
-            os.close(self._latency_fd)  # closing the file ends the request
-            self._latency_fd = None
-        gc.enable()
-        gc.collect()
+        try:
+            if self.realtime and self._previous_policy is not None:
+                policy, param = self._previous_policy
+                os.sched_setscheduler(0, policy, param)
+        finally:
+            if self._latency_fd is not None:
+                os.close(self._latency_fd)  # closing the file ends the request
+                self._latency_fd = None
+            gc.enable()
+            gc.collect()
 
     @property
     def low_latency(self) -> bool:

@@ -38,6 +38,10 @@ from solver.ocp.targets import RANGE_MARGIN
 from solver.trajectory import Trajectory
 
 CONTACT_GAINS = np.array([400.0, 25.0])  # Baumgarte (position [1/s^2], velocity [1/s])
+# a coarse level of the walk may take at most this share of the solve's iteration budget
+# (the default walk's 4 x level takes 76 of 200; a 0.2 m step's 175 would leave the fine
+# solve nothing); a chain that fails falls back to the reference solve with a budget of its own
+COARSE_LEVEL_SHARE = 0.5
 
 
 UNBOUNDED = 1e5  # stand-in for an infinite barrier bound
@@ -309,8 +313,12 @@ def solve_fddp(
     from the reference-posture guess with Crocoddyl's quasi-static torques and, if that
     does not converge and the motion has body-weight support, solves again from the same
     states with the torques that balance the harness's force too
-    (:mod:`solver.ocp.fddp_guess`). All stages share the budget of ``max_iterations``:
-    progress counts on across them (iteration n1 + j, fraction (n1 + j) / max_iterations),
+    (:mod:`solver.ocp.fddp_guess`). Budgets of ``max_iterations``: the coarse-to-fine
+    chain has one (each coarse level at most ``COARSE_LEVEL_SHARE`` of it), the reference
+    solve and its harness restart another, so a chain that fails costs time but never an
+    iteration of the solve as it was without it (at most twice ``max_iterations`` in all).
+    Progress counts on across the stages (iteration n1 + j), its fraction never falls and
+    reaches 1 only at the end of the last budget (``ProgressCallback.rebase``);
     ``should_cancel`` is polled in each, and the solution's iterations and times are the
     totals (``FddpSolution.stages`` holds each stage's; ``knot_iterations`` weighs each
     stage's iterations by its knots).
@@ -338,13 +346,19 @@ def solve_fddp(
             )
             stages_run.extend(coarse_runs)
             if not solved:
+                # the solve as it was before coarse-to-fine, with a budget of its own: a
+                # chain that failed never leaves a motion fewer iterations than it had
+                if coarse_runs:
+                    callback.rebase(max_iterations)
                 callback.done = callback.calls
                 start = reference_start(problem, shooting, problem_stages, harness_statics=False)
-                remaining = max_iterations - sum(run.iterations for run in stages_run)
-                stages_run.append(solve_stage(shooting, callback, start, remaining, "reference"))
+                stages_run.append(
+                    solve_stage(shooting, callback, start, max_iterations, "reference")
+                )
             stage = stages_run[-1]
         support = float(problem.params.body_weight_support)
-        remaining = max_iterations - sum(run.iterations for run in stages_run)
+        fallback = [run for run in stages_run if run.guess.startswith("reference")]
+        remaining = max_iterations - sum(run.iterations for run in fallback or stages_run)
         if guess is None and not stage.converged and support > 0.0 and remaining > 0:
             callback.done = callback.calls
             start = reference_start(problem, shooting, problem_stages, harness_statics=True)
@@ -375,7 +389,11 @@ def _solve_coarse_to_fine(
     stages_run: list[FddpStage] = []
     start, previous = None, 1
     for factor in factors:
-        remaining = max_iterations - sum(run.iterations for run in stages_run)
+        # no level may take the whole budget: the fine solve must keep some
+        remaining = min(
+            max_iterations - sum(run.iterations for run in stages_run),
+            max(1, int(COARSE_LEVEL_SHARE * max_iterations)),
+        )
         if remaining <= 0:
             return stages_run, False
         begin, begin_cpu = time.perf_counter(), time.process_time()

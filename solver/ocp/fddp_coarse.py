@@ -5,8 +5,9 @@ the reference guess diverges around the first lift-off; docs/ocp.md, "The fddp w
 loaded host"): 76 on the walk at 0.2 s, 84 at 0.1 s, 51 at 0.05 s. An iteration costs in
 proportion to the knots, so the walk is solved at 4 x its time step (a quarter of the
 knots) from the reference-posture guess, that solution refined (interpolated) to 2 x, solved
-there, refined again, and the fine problem solved from it: 11 iterations on the default walk
-instead of 51 (docs/ocp.md, "Coarse-to-fine").
+there, refined again, and the fine problem solved from it: on the default walk 76 + 23 + 11
+iterations, 7,636 knot-iterations against 9,384 from the reference guess alone (-19 %;
+docs/ocp.md, "Coarse-to-fine").
 
 A coarse problem is the same motion sampled every ``factor`` knots: the same phases and
 targets, each phase's knots divided by ``factor``, its swing reference sampled at the coarse

@@ -42,21 +42,27 @@ class ProgressCallback(crocoddyl.CallbackAbstract):
         # at which it stops converged, which its ``iter`` does not count.
         self.calls = 0
         self.done = 0  # reports of the stages before this one
+        self._base = 0.0  # the fraction reached when the current budget began
+        self._budget_start = 0  # the report count at which it began
+        self.fraction = 0.0  # the last fraction reported
+
+    def rebase(self, max_iterations: int) -> None:
+        """A new budget of ``max_iterations`` from the next report on (a fallback solve
+        after a stage that used its own): the fraction goes on from the last one reported
+        and fills what is left of 1 over the new budget, so it never falls and never
+        passes 1; the iteration numbers count on."""
+        self._base, self._budget_start = self.fraction, self.calls
+        self.max_iterations = max_iterations
 
     def __call__(self, solver: crocoddyl.SolverAbstract) -> None:
         self.calls += 1
         iteration = self.done + int(solver.iter) + 1
+        # the report on the stopping iteration of a full budget is one past it
+        used = min((iteration - self._budget_start) / self.max_iterations, 1.0)
+        self.fraction = max(self.fraction, self._base + (1.0 - self._base) * used)
         if self.on_iteration is not None:
             feasibility = max(float(solver.ffeas), float(solver.hfeas))
-            self.on_iteration(
-                Progress(
-                    iteration,
-                    float(solver.cost),
-                    feasibility,
-                    # the report on the stopping iteration of a full budget is one past it
-                    min(iteration / self.max_iterations, 1.0),
-                )
-            )
+            self.on_iteration(Progress(iteration, float(solver.cost), feasibility, self.fraction))
         if self.should_cancel is not None and self.should_cancel():
             self.cancelled_at = iteration
             raise JobCancelled(iteration)

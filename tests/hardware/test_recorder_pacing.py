@@ -153,8 +153,7 @@ def test_pacing_holds_the_cpu_latency_request_while_it_runs(tmp_path: Path) -> N
         assert fd is not None and device.read_bytes() == struct.pack("i", 0)
         pacer.wait()
     assert pacer._latency_fd is None and pacer.stats().low_latency
-    with pytest.raises(OSError):
-        os.fstat(fd)  # closed: the kernel ends the request with the file
+    assert not _open_on(fd, device)  # closed: the kernel ends the request with the file
     # a device that cannot be opened: the loop runs without it and says so
     with CyclePacer(0.002, latency_device=str(tmp_path / "absent" / "device")) as pacer:
         pacer.wait()
@@ -167,8 +166,19 @@ def test_pacing_holds_the_cpu_latency_request_while_it_runs(tmp_path: Path) -> N
 )
 def test_pacing_sets_the_kernels_cpu_latency_to_zero() -> None:
     with CyclePacer(0.002) as pacer:
-        # the kernel answers a read with the strictest request in force: ours, 0 us
+        fd = pacer._latency_fd
+        assert fd is not None and _open_on(fd, Path(CPU_LATENCY_DEVICE))  # ours is held
+        # the kernel answers a read with the strictest request in force (any process's):
+        # 0 us, which ours asks for
         with open(CPU_LATENCY_DEVICE, "rb") as device:
             assert struct.unpack("i", device.read(4))[0] == 0
         pacer.wait()
-    assert pacer.stats().low_latency
+    assert pacer.stats().low_latency and not _open_on(fd, Path(CPU_LATENCY_DEVICE))
+
+
+def _open_on(fd: int, path: Path) -> bool:
+    """Whether this process's file descriptor ``fd`` is open on ``path`` (Linux /proc)."""
+    try:
+        return os.readlink(f"/proc/self/fd/{fd}") == str(path.resolve())
+    except OSError:
+        return False

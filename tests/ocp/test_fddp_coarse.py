@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import replace
 
 import numpy as np
@@ -10,7 +11,9 @@ import pytest
 from solved import exo, problem, solved
 
 from solver.ocp import build_problem
+from solver.ocp.fddp_backend import COARSE_LEVEL_SHARE, solve_fddp
 from solver.ocp.fddp_coarse import coarse_factors, coarse_problem, refine
+from solver.ocp.problem import _swing_reference
 from solver.ocp.stages import stages
 
 # The default walk from the reference-posture guess alone (docs/ocp.md): 51 iterations of
@@ -29,8 +32,11 @@ def test_the_coarse_walk_samples_the_fine_one_every_factor_knots() -> None:
         assert np.array_equal(c.posture_target, f.posture_target)
         if f.swing_reference_m is None:
             assert c.swing_reference_m is None
-        else:  # coarse node i is fine node 4 i: the fine reference of that node
-            assert np.array_equal(c.swing_reference_m, f.swing_reference_m[3::4])
+        else:  # the swing path built afresh at the coarse knot count: the same path
+            end = f.swing_reference_m[-1]
+            start = end - np.array([fine.params.step_length_m, 0.0, 0.0])
+            path = _swing_reference(start, end, fine.params.step_height_m, c.spec.knots)
+            np.testing.assert_allclose(c.swing_reference_m, path, rtol=0.0, atol=1e-12)
     # running terms are weighted by the coarse step: the same motion, a quarter of the knots
     assert len(stages(coarse)) == coarse.knots
 
@@ -85,3 +91,24 @@ def test_the_default_walk_is_solved_coarse_to_fine_in_fewer_knot_iterations() ->
     assert trajectory.stats.iterations == sum(run["iterations"] for run in runs)
     assert extra["knot_iterations"] < REFERENCE_KNOT_ITERATIONS
     assert trajectory.validation["passed"]
+
+
+def test_a_coarse_chain_that_fails_leaves_the_reference_solve_its_own_budget() -> None:
+    # a 0.2 m step: its 4 x level needs about 175 iterations, more than its share of 200
+    walk = build_problem(exo(), replace(problem("walk").params, step_length_m=0.2))
+    fractions: list[float] = []
+    iterations: list[int] = []
+
+    def report(progress) -> None:
+        fractions.append(progress.fraction)
+        iterations.append(progress.iteration)
+
+    solution = solve_fddp(walk, on_iteration=report)
+    guesses = [stage.guess for stage in solution.stages]
+    assert guesses[0] == "coarse, 4 x the time step" and "reference" in guesses
+    assert solution.stages[0].iterations <= COARSE_LEVEL_SHARE * 200
+    reference = next(s for s in solution.stages if s.guess == "reference")
+    assert solution.converged and reference.converged and reference.iterations > 0
+    # progress: iteration numbers count on, the fraction never falls and stays within 1
+    assert iterations == sorted(iterations) and len(set(iterations)) == len(iterations)
+    assert all(b >= a for a, b in itertools.pairwise(fractions)) and fractions[-1] <= 1.0
