@@ -3,8 +3,9 @@
 ``(z_k, z_{k+1}, u_k, p_k) -> (constraints, running cost)`` with z = (dq, v), u = (tau,
 LOCAL sole wrenches) and p the interval's parameters (warm-start configurations, cost-term
 slots, contact references, support-polygon half-planes, the actuator rows' linearisation,
-the acceleration weight); plus its explicit Jacobian and
-Lagrangian Hessian, cached on disk (:mod:`solver.ocp.casadi_cache`). See docs/ocp.md.
+the acceleration weight, and the problem's CONSTANTS: body-weight support, friction
+slope, CoP box and load-split weights); plus its explicit Jacobian and Lagrangian Hessian,
+cached on disk (:mod:`solver.ocp.casadi_cache`). See docs/ocp.md.
 """
 
 from __future__ import annotations
@@ -35,6 +36,20 @@ from solver.symbolic.joints import read_tree
 
 STATIC_MARGIN_M = 0.005  # CoM margin inside the double-support polygon
 MAX_PLANES = 8  # half-planes of a support polygon (two rectangles: at most 8 hull edges)
+# Problem constants carried in every interval's parameters (not in the cache key), so a new
+# support level, friction, CoP margin or wearer weight reuses the built and compiled
+# functions: the harness's share of the whole weight [-] (its force is linear in it), the
+# friction pyramid's slope friction_share mu / sqrt(2) [-], the CoP box's half-length and
+# half-width [m] and the load-split weights of a sole force and moment (``CostWeights``,
+# load-scaled).
+CONSTANTS = (
+    "support",
+    "friction_slope",
+    "cop_half_length_m",
+    "cop_half_width_m",
+    "wrench_force_weight",
+    "wrench_moment_weight",
+)
 
 
 def support_planes(problem: Problem, stage: Stage) -> NDArray[np.float64]:
@@ -83,20 +98,19 @@ def node_support_planes(problem: Problem, stages: tuple[Stage, ...], k: int) -> 
 
 
 def _cache_key(problem: Problem, contacts: tuple[str, ...]) -> str:
-    """Everything a stage function depends on besides its parameters."""
+    """Everything a stage function depends on besides its parameters: the wearer model
+    (``exo.identity``), the contact set, the time step, the sole's size and whether a harness
+    pulls at all (support > 0: its force is the CONSTANTS' support times the whole-weight
+    harness's; without one the stage has no harness term)."""
     dims = problem.exo.description.dimensions
-    params, weights = problem.params, problem.weights
     constants = (
         contacts,
         problem.time_step_s,
-        float(params.friction_coefficient),
-        float(params.friction_share),
-        float(params.cop_margin_m),
-        float(params.body_weight_support),
+        float(problem.params.body_weight_support) > 0.0,
         dims.sole_length_m,
         dims.sole_width_m,
-        tuple(weights.contact_wrench_scale()),
         MAX_PLANES,
+        CONSTANTS,
         ca.__version__,
     )
     code = source_digest(
@@ -131,6 +145,7 @@ class StageFunction:
             + 18 * nc
             + 3 * MAX_PLANES
             + ACTUATOR_PARAMS
+            + len(CONSTANTS)
             + 1  # the stage's acceleration weight (solver.ocp.smoothness)
         )
         self.key = _cache_key(problem, contacts)
@@ -165,14 +180,17 @@ class StageFunction:
             [FrameContact(name) for name in self.contacts],
             "floating_base",
         )
-        rows = [sym.difference(sym.integrate(q0, v1 * dt), q1), dynamics - self._harness(q0)]
+        constants_at = self.np - 1 - len(CONSTANTS)
+        constant = dict(zip(CONSTANTS, ca.vertsplit(p[constants_at : self.np - 1]), strict=True))
+        harness = self._harness(q0, constant["support"])
+        rows = [sym.difference(sym.integrate(q0, v1 * dt), q1), dynamics - harness]
         holds, lands = [], []
         for i, name in enumerate(self.contacts):
             ref = p[offset + 12 * i : offset + 12 * i + 12]
             rotation, position = ca.reshape(ref[:9], 3, 3), ref[9:]
             holds.append(sym.placement_error(q1, name, rotation, position))
             lands.append(sym.placement_error(q0, name, rotation, position))
-        rows += holds + lands + self._contact_limits(lam)
+        rows += holds + lands + self._contact_limits(lam, constant)
         nc = len(self.contacts)
         planes_at = offset + 18 * nc
         planes = ca.reshape(p[planes_at : planes_at + 3 * MAX_PLANES], MAX_PLANES, 3)
@@ -182,16 +200,20 @@ class StageFunction:
         actuators_at = planes_at + 3 * MAX_PLANES
         rows += self._actuator_rows(z0, z1, tau, p[actuators_at : actuators_at + ACTUATOR_PARAMS])
         references = p[offset + 12 * nc : offset + 18 * nc]
-        scale = ca.DM(np.tile(problem.weights.contact_wrench_scale(), nc))
+        force, moment = constant["wrench_force_weight"], constant["wrench_moment_weight"]
+        scale = ca.repmat(ca.vertcat(force, force, force, moment, moment, moment), nc, 1)
         cost += 0.5 * ca.sum1(scale * (lam - references) ** 2)
         cost += 0.5 * p[-1] * ca.sumsqr((v1 - v0) / dt)
         return ca.vertcat(*rows), cost
 
-    def _harness(self, q: ca.SX) -> ca.SX:
+    def _harness(self, q: ca.SX, support: ca.SX) -> ca.SX:
         """The harness's generalised force at q (:mod:`solver.ocp.harness_terms`), so
-        eq. (2) reads M a + b = S^T tau + J^T lambda + tau_h."""
-        support = float(self.problem.params.body_weight_support)
-        return harness_force(self.problem.exo, Harness.of(self.problem.exo, support), q)
+        eq. (2) reads M a + b = S^T tau + J^T lambda + tau_h: ``support`` (a parameter) times
+        the force of a harness carrying the whole weight (``Harness.of`` scales every
+        attachment's force by the share); none without support (the key says which)."""
+        if float(self.problem.params.body_weight_support) == 0.0:
+            return ca.SX.zeros(self.problem.exo.model.nv, 1)
+        return support * harness_force(self.problem.exo, Harness.of(self.problem.exo, 1.0), q)
 
     def _actuator_rows(self, z0: ca.SX, z1: ca.SX, tau: ca.SX, linear: ca.SX) -> list[ca.SX]:
         """Table I rows through the linearised loop closures (:mod:`casadi_actuators`):
@@ -259,14 +281,12 @@ class StageFunction:
         name = f"hess_{self.function.name()}"
         return ca.Function(name, [z0, z1, u, p, sigma, mu], [hess], {"cse": True})
 
-    def _contact_limits(self, lam: ca.SX) -> list[ca.SX]:
+    def _contact_limits(self, lam: ca.SX, constant: dict[str, ca.SX]) -> list[ca.SX]:
         """Friction pyramid inside friction_share x mu (inner, so the ratio stays below it)
-        and the CoP box cop_margin_m inside every sole edge, per contact."""
-        dims = self.problem.exo.description.dimensions
-        params = self.problem.params
-        mu = params.friction_share * float(params.friction_coefficient) / np.sqrt(2.0)
-        hx = dims.sole_length_m / 2 - params.cop_margin_m
-        hy = dims.sole_width_m / 2 - params.cop_margin_m
+        and the CoP box cop_margin_m inside every sole edge, per contact (both from the
+        CONSTANTS parameters, :meth:`constants`)."""
+        mu = constant["friction_slope"]
+        hx, hy = constant["cop_half_length_m"], constant["cop_half_width_m"]
         friction, cop = [], []
         for i in range(len(self.contacts)):
             fx, fy, fz, mx, my = (lam[6 * i + j] for j in range(5))
@@ -339,7 +359,24 @@ class StageFunction:
                 *wrenches,
                 planes.ravel(order="F"),
                 linearisation(self.problem.exo, q_ws0, q_ws1, tau_ws),
+                self.constants(),
                 [stage.acceleration_weight],
+            ]
+        )
+
+    def constants(self) -> NDArray[np.float64]:
+        """The problem's CONSTANTS, in their order."""
+        dims = self.problem.exo.description.dimensions
+        params = self.problem.params
+        force, _, _, moment, _, _ = self.problem.weights.contact_wrench_scale()
+        return np.array(
+            [
+                float(params.body_weight_support),
+                params.friction_share * float(params.friction_coefficient) / np.sqrt(2.0),
+                dims.sole_length_m / 2 - params.cop_margin_m,
+                dims.sole_width_m / 2 - params.cop_margin_m,
+                force,
+                moment,
             ]
         )
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 import casadi as ca
@@ -128,6 +129,38 @@ def test_compiled_stage_derivatives_equal_casadi_s_on_random_inputs(sit_cache: P
                 a, b = np.asarray(ca.densify(out_fast)), np.asarray(ca.densify(out_ref))
                 assert np.all(np.isfinite(b))
                 np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-9 * max(1.0, np.abs(b).max()))
+
+
+def test_support_friction_cop_margin_and_load_reuse_the_stage_functions(tmp_path: Path) -> None:
+    """A new support level, friction share, CoP margin (and with the support the load-scaled
+    wrench weights) are parameters of the stage functions, not part of their key: the second
+    problem loads the first one's functions and reaches the optimum of its own fresh build."""
+    sit = problem("sit")
+
+    def variant(**changes: float):
+        return replace(sit, params=replace(sit.params, **changes))
+
+    first = variant(body_weight_support=0.1, cop_margin_m=0.02, friction_share=0.5)
+    second = variant(body_weight_support=0.3, cop_margin_m=0.035, friction_share=0.7)
+    sym = SymbolicModel(sit.exo)
+    stages_of = {
+        name: StageFunction(p, sym, BOTH_FEET, FunctionCache(None))
+        for name, p in (("none", sit), ("first", first), ("second", second))
+    }
+    assert stages_of["first"].key == stages_of["second"].key
+    assert stages_of["none"].key != stages_of["first"].key  # no harness term at all
+    assert np.all(stages_of["first"].constants() != stages_of["second"].constants())
+    solve_casadi(first, warm=solved("sit"), cache_dir=tmp_path, compiled=False)
+    saved = sorted(tmp_path.glob("*.casadi"))
+    assert len(saved) == 4  # stage, Jacobian, gradient, Hessian
+    reused = solve_casadi(second, warm=solved("sit"), cache_dir=tmp_path, compiled=False)
+    assert sorted(tmp_path.glob("*.casadi")) == saved  # loaded, nothing built
+    fresh = solve_casadi(second, warm=solved("sit"))  # built for this problem, no cache
+    assert reused.stats.converged and fresh.stats.converged
+    assert reused.stats.iterations == fresh.stats.iterations
+    assert reused.stats.cost == pytest.approx(fresh.stats.cost, rel=1e-9)
+    np.testing.assert_allclose(reused.q, fresh.q, atol=1e-9)
+    np.testing.assert_allclose(reused.tau, fresh.tau, atol=1e-6)
 
 
 def test_a_lowered_jerk_bound_is_held_to_the_ipopt_tolerance() -> None:
