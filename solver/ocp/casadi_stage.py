@@ -36,6 +36,11 @@ from solver.symbolic.joints import read_tree
 
 STATIC_MARGIN_M = 0.005  # CoM margin inside the double-support polygon
 MAX_PLANES = 8  # half-planes of a support polygon (two rectangles: at most 8 hull edges)
+# The Jacobian's and Hessian's SX functions are built without common subexpression
+# elimination: CasADi's "cse" pass took 4.4 of the 5.1 s of CPU of a stage Hessian's build
+# (1.1 of 1.4 s of a Jacobian's) and left 4 % (6 %) fewer operations, with identical outputs
+# (docs/ocp.md, "The cold build").
+DERIVATIVE_OPTIONS: dict[str, bool] = {"cse": False}
 # Problem constants carried in every interval's parameters (not in the cache key), so a new
 # support level, friction, CoP margin or wearer weight reuses the built and compiled
 # functions: the harness's share of the whole weight [-] (its force is linear in it), the
@@ -263,7 +268,7 @@ class StageFunction:
         z0, z1, u, p, w = self._symbols()
         g, _ = self.function(z0, z1, u, p)
         name = f"jac_{self.function.name()}"
-        return ca.Function(name, [z0, z1, u, p], [g, ca.jacobian(g, w)], {"cse": True})
+        return ca.Function(name, [z0, z1, u, p], [g, ca.jacobian(g, w)], DERIVATIVE_OPTIONS)
 
     def _build_gradient(self) -> ca.Function:
         """(z0, z1, u, p) -> (running cost, its gradient w.r.t. (z0, z1, u))."""
@@ -279,7 +284,7 @@ class StageFunction:
         g, cost = self.function(z0, z1, u, p)
         hess = ca.triu(ca.hessian(sigma * cost + ca.dot(mu, g), w)[0])
         name = f"hess_{self.function.name()}"
-        return ca.Function(name, [z0, z1, u, p, sigma, mu], [hess], {"cse": True})
+        return ca.Function(name, [z0, z1, u, p, sigma, mu], [hess], DERIVATIVE_OPTIONS)
 
     def _contact_limits(self, lam: ca.SX, constant: dict[str, ca.SX]) -> list[ca.SX]:
         """Friction pyramid inside friction_share x mu (inner, so the ratio stays below it)
