@@ -65,6 +65,19 @@ IPOPT_OPTIONS = {
     "print_level": 0,
     "bound_push": 1e-8,
     "bound_frac": 1e-8,
+    # IPOPT's warm-start initialisation: the primal point as given (pushed 1e-8 inside its
+    # bounds, as above), the bound multipliers from lam_x0 (zero) pushed to 1e-8 instead of
+    # bound_mult_init_val 1, and no least-squares estimate of the constraint multipliers.
+    # From the fddp solution the default sit and stand take 2 iterations instead of 6, the
+    # walk 13 instead of 11 for 27 % less CPU (fewer linear solves in the search direction),
+    # each at the same optimum (cost to 7e-10 relative; docs/ocp.md, "Warm-start
+    # initialisation").
+    "warm_start_init_point": "yes",
+    "warm_start_bound_push": 1e-8,
+    "warm_start_bound_frac": 1e-8,
+    "warm_start_slack_bound_push": 1e-8,
+    "warm_start_slack_bound_frac": 1e-8,
+    "warm_start_mult_bound_push": 1e-8,
     "mu_strategy": "adaptive",
     "linear_solver": "mumps",
     "sb": "yes",
