@@ -159,7 +159,7 @@ class FunctionCache:
     def _library_key(self, request: Request) -> str:
         """What the compiled library of ``request`` depends on beyond its generated source:
         the function's key (the code that builds it) and how it is compiled."""
-        return request.key + "|" + source_digest(sys.modules[__name__]) + repr(COMPILE_FLAGS)
+        return request.key + "|" + _SOURCE_DIGEST + repr(COMPILE_FLAGS)
 
     def _load_compiled(self, request: Request) -> ca.Function | None:
         """The compiled library of ``request`` if one is cached, verified and loadable."""
@@ -191,3 +191,7 @@ def _source(function: ca.Function) -> str:
     generator = ca.CodeGenerator(f"{function.name()}_source.c", {"with_header": False})
     generator.add(function)
     return generator.dump()
+
+
+# this module's source as imported (see casadi_stage.CODE_DIGEST)
+_SOURCE_DIGEST = source_digest(sys.modules[__name__])

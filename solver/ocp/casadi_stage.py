@@ -118,10 +118,7 @@ def _cache_key(problem: Problem, contacts: tuple[str, ...]) -> str:
         CONSTANTS,
         ca.__version__,
     )
-    code = source_digest(
-        sys.modules[__name__], casadi_terms, harness_terms, casadi_actuators
-    ) + package_digest(symbolic)
-    return f"{problem.exo.identity}|{constants!r}|{code}"
+    return f"{problem.exo.identity}|{constants!r}|{CODE_DIGEST}"
 
 
 @dataclass(frozen=True)
@@ -391,3 +388,11 @@ def _local(stage: Stage, frame: str, wrench: NDArray) -> NDArray[np.float64]:
     phase), the axes of the transcription's contact wrenches."""
     rotation = stage.phase.soles[frame].rotation
     return np.concatenate([rotation.T @ wrench[:3], rotation.T @ wrench[3:]])
+
+
+# The source of the code that builds the stage functions, read once when this module is
+# imported: the key names the code this process runs, so a source edit on disk while a worker
+# runs (a deployment) cannot save functions the old code built under the new code's key.
+CODE_DIGEST = source_digest(
+    sys.modules[__name__], casadi_terms, harness_terms, casadi_actuators
+) + package_digest(symbolic)

@@ -122,3 +122,19 @@ def test_the_cache_that_built_a_function_does_not_compile_it(tmp_path) -> None:
         "SXFunction",
     ]
     assert not list(tmp_path.glob("*.so"))
+
+
+def test_the_stage_key_names_the_imported_code_not_the_file_on_disk(monkeypatch) -> None:
+    """A stage module edited on disk after import (a deployment under a running worker) does
+    not change the key: the functions this process builds are the imported code's."""
+    from solved import problem
+
+    from solver.ocp import casadi_stage
+    from solver.ocp.schedule import BOTH_FEET
+
+    before = casadi_stage._cache_key(problem("sit"), BOTH_FEET)
+    assert casadi_stage.CODE_DIGEST in before
+    # what reading the sources again would give after an edit
+    monkeypatch.setattr(casadi_stage, "source_digest", lambda *modules: "edited")
+    monkeypatch.setattr(casadi_stage, "package_digest", lambda package: "edited")
+    assert casadi_stage._cache_key(problem("sit"), BOTH_FEET) == before
