@@ -25,6 +25,7 @@ from solver.feasibility import require_feasible
 from solver.jobs import DEFAULT_CASADI_CACHE_DIR, parse_wearer
 from solver.model import build_model
 from solver.ocp import BACKENDS, Progress, build_problem, parse_params, solve
+from solver.ocp.casadi_cache import compile_in_background
 from solver.ocp.params import PARAMS_OF
 from solver.ocp.validation.actuator_checks import actuator_positions
 from solver.ocp.validation.balance_checks import local_wrenches
@@ -198,4 +199,12 @@ def run(args: argparse.Namespace) -> int:
         print(json.dumps(finite_json(result), indent=1, allow_nan=False))
     else:
         _print_text(result)
+    compiling = compile_in_background()
+    if compiling:  # the process waits for them at exit: say why it has not ended yet
+        print(
+            f"exo solve: compiling {len(compiling)} casadi stage function(s) for later solves "
+            "(about a minute; the next solve of this motion loads them)",
+            file=sys.stderr,
+            flush=True,
+        )
     return 0 if result["converged"] and result["validation"]["passed"] else NOT_VALIDATED_EXIT

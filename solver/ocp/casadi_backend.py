@@ -565,7 +565,7 @@ def solve_casadi(
     if warm is None:
         warm = fddp_warm_start(problem, on_iteration, should_cancel)
         fraction_start = WARM_START_SHARE
-    cache = FunctionCache(cache_dir, compiled=compiled)
+    cache = FunctionCache(cache_dir, compiled=compiled, background=True)
     jerk = JerkRows.of(problem)  # the same constant rows in every round
     rounds = 0
     while True:

@@ -19,11 +19,13 @@ from __future__ import annotations
 
 import hashlib
 import inspect
+import logging
 import os
 import sys
 import tempfile
+import threading
 from collections.abc import Callable, Sequence
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 from types import ModuleType
@@ -32,6 +34,8 @@ import casadi as ca
 
 from solver.native import library
 from solver.native.errors import CompilationError
+
+log = logging.getLogger(__name__)
 
 # -O0: the generated code is one straight-line function of up to 420k operations; gcc's
 # optimising passes are superlinear in it (stage Hessian: 20 s of CPU at -O0, 115 s at -O1,
@@ -75,13 +79,23 @@ class FunctionCache:
     their second use on: a function built by this call (its first use: a new model, wearer
     or parameter set in its key) is returned as built, so a one-off problem does not pay
     gcc's 30 s of CPU per contact set on top of the build; first_use also compiles those.
-    Ignored without a directory.
+    background: a second use returns the functions as CasADi evaluates them and compiles
+    their libraries in this process's background thread (:func:`compile_in_background`),
+    so the solve never waits for gcc; a later use loads them once built. Ignored without a
+    directory.
     """
 
-    def __init__(self, directory: Path | None, compiled: bool = False, first_use: bool = False):
+    def __init__(
+        self,
+        directory: Path | None,
+        compiled: bool = False,
+        first_use: bool = False,
+        background: bool = False,
+    ):
         self.directory = directory
         self.compiled = compiled and directory is not None
         self.first_use = first_use
+        self.background = background and not first_use
         self._built: set[str] = set()  # keys this cache built: their later rounds are a first use
         if directory is not None:
             directory.mkdir(parents=True, exist_ok=True)
@@ -134,10 +148,12 @@ class FunctionCache:
             # would compile in the middle of it)
             saved = self._saved(requests[i].key) and requests[i].key not in self._built
             function = self.get(requests[i].key, requests[i].build)
-            if saved or self.first_use:
+            if (saved or self.first_use) and not self.background:
                 missing.append(i)
-            else:  # first use: evaluated by CasADi this time, compiled the next
+            else:  # evaluated by CasADi this time (a first use, or compiling meanwhile)
                 loaded[i] = function
+                if saved and self.background:
+                    self._compile_later(requests[i], function)
         sources = {i: _source(self.get(requests[i].key, requests[i].build)) for i in missing}
         workers = max(1, min(len(missing), os.cpu_count() or 1))
         with ThreadPoolExecutor(max_workers=workers) as pool:
@@ -150,6 +166,20 @@ class FunctionCache:
                 library.remove(paths[i])
                 raise CompilationError(f"load {paths[i]}", str(failure)) from failure
         return [loaded[i] for i in range(len(requests))]
+
+    def _compile_later(self, request: Request, function: ca.Function) -> None:
+        """Compile ``request``'s library in the background unless one is being compiled."""
+        stem = self._stem(self._library_key(request))
+        with _IN_FLIGHT_LOCK:
+            if stem in _IN_FLIGHT and not _IN_FLIGHT[stem].done():
+                return
+            # the C source is generated here, in the caller's thread: CasADi's functions are
+            # not shared with another thread; only gcc runs in the background
+            source = _source(function)
+            future = _background().submit(self._compile, request, source)
+            future.add_done_callback(_report_failure)
+            _IN_FLIGHT[stem] = future
+        log.info("compiling %s in the background for later solves", request.name)
 
     def _saved(self, key: str) -> bool:
         """True if the function of ``key`` is saved (it was built by an earlier call)."""
@@ -184,6 +214,42 @@ class FunctionCache:
             extra_key=(ca.__version__,),
             source_name=f"{request.name}.c",
         )
+
+
+_IN_FLIGHT: dict[str, Future[Path]] = {}  # library stem -> its background compile
+_IN_FLIGHT_LOCK = threading.Lock()
+_EXECUTOR: ThreadPoolExecutor | None = None
+
+
+def _background() -> ThreadPoolExecutor:
+    """The one thread that runs background compiles, one gcc at a time (a solve may be
+    running on the other core); the interpreter waits for it at exit, so a compile that
+    started is finished and its library written (atomically, by solver.native.library)."""
+    global _EXECUTOR
+    if _EXECUTOR is None:
+        _EXECUTOR = ThreadPoolExecutor(max_workers=1, thread_name_prefix="casadi-compile")
+    return _EXECUTOR
+
+
+def _report_failure(future: Future[Path]) -> None:
+    """A failed background compile is logged (the next second use compiles it again)."""
+    if not future.cancelled() and future.exception() is not None:
+        log.warning("background compile failed: %s", future.exception())
+
+
+def compile_in_background() -> list[Future[Path]]:
+    """The background compiles not finished yet (each a Future of its library's path)."""
+    with _IN_FLIGHT_LOCK:
+        return [future for future in _IN_FLIGHT.values() if not future.done()]
+
+
+def wait_for_background_compiles(timeout_s: float | None = None) -> None:
+    """Block until every background compile has ended (or ``timeout_s`` [s] passed); a
+    compile that failed raises its CompilationError here."""
+    with _IN_FLIGHT_LOCK:
+        futures = list(_IN_FLIGHT.values())
+    for future in futures:
+        future.result(timeout=timeout_s)
 
 
 def _source(function: ca.Function) -> str:

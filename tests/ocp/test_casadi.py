@@ -14,7 +14,7 @@ from solved import exo, problem, solved
 from solver.errors import JobCancelled
 from solver.ocp import build_problem, parse_params
 from solver.ocp.casadi_backend import solve_casadi
-from solver.ocp.casadi_cache import FunctionCache
+from solver.ocp.casadi_cache import FunctionCache, wait_for_background_compiles
 from solver.ocp.casadi_stage import StageFunction, node_support_planes, support_planes
 from solver.ocp.casadi_terms import SymbolicModel
 from solver.ocp.casadi_violations import HARD_TOLERANCE
@@ -85,13 +85,15 @@ def test_cached_stage_functions_give_the_same_solution(sit_cache: Path) -> None:
     first = solve_casadi(problem("sit"), warm=solved("sit"), cache_dir=sit_cache)
     assert not list(sit_cache.glob("*.so"))  # a first use is not compiled
     second = solve_casadi(problem("sit"), warm=solved("sit"), cache_dir=sit_cache)
-    # stage, its Jacobian, its cost gradient, its Hessian; the last three compiled by the
-    # second solve (their second use) and loaded by the third
+    # stage, its Jacobian, its cost gradient, its Hessian; the last three compiled in the
+    # background from the second solve (their second use) on, and loaded by the third
     assert len(list(sit_cache.glob("*.casadi"))) == 4
+    wait_for_background_compiles(timeout_s=600.0)
     assert len(list(sit_cache.glob("*.so"))) == 3
     third = solve_casadi(problem("sit"), warm=solved("sit"), cache_dir=sit_cache)
+    assert third.stats.extra["build_time_s"] < second.stats.extra["build_time_s"]
     np.testing.assert_allclose(second.q, first.q, atol=1e-9)
-    np.testing.assert_allclose(third.q, second.q, atol=1e-12)
+    np.testing.assert_allclose(third.q, second.q, atol=1e-7)  # compiled: rounds differently
     assert third.stats.extra["build_time_s"] < first.stats.extra["build_time_s"]
     # the compiled derivatives reach the optimum of CasADi's own evaluation (no cache)
     reference = solved("sit", "casadi")

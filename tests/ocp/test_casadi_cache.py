@@ -12,7 +12,13 @@ import numpy as np
 import pytest
 
 from solver.native.library import verified
-from solver.ocp.casadi_cache import FunctionCache, Request, package_digest
+from solver.ocp.casadi_cache import (
+    FunctionCache,
+    Request,
+    compile_in_background,
+    package_digest,
+    wait_for_background_compiles,
+)
 
 
 def _doubling() -> ca.Function:
@@ -138,3 +144,21 @@ def test_the_stage_key_names_the_imported_code_not_the_file_on_disk(monkeypatch)
     monkeypatch.setattr(casadi_stage, "source_digest", lambda *modules: "edited")
     monkeypatch.setattr(casadi_stage, "package_digest", lambda package: "edited")
     assert casadi_stage._cache_key(problem("sit"), BOTH_FEET) == before
+
+
+def test_a_second_use_compiles_in_the_background_and_a_later_use_loads_it(tmp_path) -> None:
+    def use() -> ca.Function:
+        (function,) = FunctionCache(tmp_path, compiled=True, background=True).many([_request()])
+        return function
+
+    assert use().class_name() == "SXFunction"  # the first use builds it
+    second = use()  # the second use: returned at once, its library compiled meanwhile
+    assert second.class_name() == "SXFunction"
+    wait_for_background_compiles(timeout_s=120.0)
+    assert compile_in_background() == []
+    (library,) = tmp_path.glob("*.so")
+    assert verified(library)
+    third = use()
+    assert third.class_name() == "External"
+    assert float(third([1.0, 2.0, 3.0])[0][2]) == float(second([1.0, 2.0, 3.0])[0][2]) == 9.0
+    assert list(tmp_path.glob("*.so")) == [library]  # loaded, not compiled again
