@@ -69,8 +69,6 @@ _STATUS_BASE = {
     for state in cia402.STATE_BITS
 }
 _OPERATION_ENABLED = cia402.OPERATION_ENABLED
-_SW_FOLLOWING_ERROR = cia402.SW_FOLLOWING_ERROR
-_SW_INTERNAL_LIMIT = cia402.SW_INTERNAL_LIMIT
 
 
 class _RxPdo:
@@ -288,16 +286,10 @@ class SimulatedDrive:
             self.sync_gaps += counter != expected
         self._last_sync_counter = counter
         self.last_life_s = now_s
-        # the status PDOs sampled now (the statusword as statusword(), configured here),
-        # each through the bus's frame faults
+        # the status PDOs sampled now, each through the bus's frame faults
         plant, cpu = self.plant, self._counts_per_unit
-        state = self.state
-        word = _STATUS_BASE[state]
+        word = self.statusword()
         x = plant.x
-        if state == _OPERATION_ENABLED and abs(self.x_ref - x) > self.window:
-            word |= _SW_FOLLOWING_ERROR
-        if plant.limited:
-            word |= _SW_INTERNAL_LIMIT
         force = round(plant.force / self._force_per_unit)
         if force > INT16_MAX:  # saturated in the field, as a drive reports it
             force = INT16_MAX

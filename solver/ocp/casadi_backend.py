@@ -549,8 +549,9 @@ def solve_casadi(
 
     cache_dir: where the stage functions and their derivatives are kept between solves
     (:mod:`solver.ocp.casadi_cache`); None builds them every time. compiled: with a
-    cache_dir, evaluate them as C compiled by gcc (compiled once per cache key, about 30 s of
-    CPU per contact set) instead of CasADi's virtual machine.
+    cache_dir, evaluate them as C compiled by gcc instead of CasADi's virtual machine (once
+    per cache key, from its second use on, in the background: that solve and the first use
+    run on the virtual machine; about 30 s of gcc CPU per contact set).
 
     Raises Infeasible naming the most violated constraint group if IPOPT proves the
     constrained problem locally infeasible; SolverFailed naming the constraint group if the

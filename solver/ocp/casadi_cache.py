@@ -131,9 +131,10 @@ class FunctionCache:
         use, see the class), else as `get`.
 
         Missing libraries are generated one by one and compiled in parallel (one gcc per
-        core). A library that fails its sha256 check or that ``casadi.external`` cannot load
-        is deleted and compiled again; CompilationError if gcc fails or the rebuilt library
-        cannot be loaded either.
+        core), or, with ``background``, handed to the background thread while the functions
+        are returned as CasADi evaluates them. A library that fails its sha256 check or that
+        ``casadi.external`` cannot load is deleted and compiled again; CompilationError if
+        gcc fails or the rebuilt library cannot be loaded either.
         """
         if not self.compiled:
             return [self.get(r.key, r.build) for r in requests]
@@ -142,7 +143,7 @@ class FunctionCache:
             function = self._load_compiled(request)
             if function is not None:
                 loaded[i] = function
-        missing = []
+        missing, built = [], {}
         for i in (i for i in range(len(requests)) if i not in loaded):
             # saved by an earlier solve (not by this cache: a solve's later actuator rounds
             # would compile in the middle of it)
@@ -150,11 +151,12 @@ class FunctionCache:
             function = self.get(requests[i].key, requests[i].build)
             if (saved or self.first_use) and not self.background:
                 missing.append(i)
+                built[i] = function
             else:  # evaluated by CasADi this time (a first use, or compiling meanwhile)
                 loaded[i] = function
                 if saved and self.background:
                     self._compile_later(requests[i], function)
-        sources = {i: _source(self.get(requests[i].key, requests[i].build)) for i in missing}
+        sources = {i: _source(built[i]) for i in missing}
         workers = max(1, min(len(missing), os.cpu_count() or 1))
         with ThreadPoolExecutor(max_workers=workers) as pool:
             compiled = pool.map(lambda i: self._compile(requests[i], sources[i]), missing)

@@ -370,15 +370,15 @@ class StageFunction:
         """The problem's CONSTANTS, in their order."""
         dims = self.problem.exo.description.dimensions
         params = self.problem.params
-        force, _, _, moment, _, _ = self.problem.weights.contact_wrench_scale()
+        weights = self.problem.weights  # contact_wrench_scale() is (f, f, f, m, m, m)
         return np.array(
             [
                 float(params.body_weight_support),
                 params.friction_share * float(params.friction_coefficient) / np.sqrt(2.0),
                 dims.sole_length_m / 2 - params.cop_margin_m,
                 dims.sole_width_m / 2 - params.cop_margin_m,
-                force,
-                moment,
+                weights.contact_force,
+                weights.contact_moment,
             ]
         )
 
