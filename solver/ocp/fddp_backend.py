@@ -8,6 +8,7 @@ of a static swing are quadratic barriers, since DDP takes no hard state constrai
 
 from __future__ import annotations
 
+import logging
 import time
 from collections.abc import Callable
 
@@ -23,6 +24,7 @@ from solver.ocp.assemble import assemble_trajectory, check_finite
 from solver.ocp.costs import FINAL_SPEED_BOUND, Term
 from solver.ocp.fddp_coarse import coarse_factors, coarse_problem, refine
 from solver.ocp.fddp_guess import Guess, checked_guess, reference_start
+from solver.ocp.fddp_library import SolutionLibrary
 from solver.ocp.fddp_run import (
     GAP_TOLERANCE,
     FddpStage,
@@ -30,6 +32,7 @@ from solver.ocp.fddp_run import (
     max_gap,
     solve_stage,
 )
+from solver.ocp.fddp_transfer import TransferFailed, transfer
 from solver.ocp.problem import Problem
 from solver.ocp.progress import Progress
 from solver.ocp.schedule import BOTH_FEET
@@ -42,6 +45,16 @@ CONTACT_GAINS = np.array([400.0, 25.0])  # Baumgarte (position [1/s^2], velocity
 # (the default walk's 4 x level takes 76 of 200; a 0.2 m step's 175 would leave the fine
 # solve nothing); a chain that fails falls back to the reference solve with a budget of its own
 COARSE_LEVEL_SHARE = 0.5
+# a solve from a library's neighbour may take at most this share of the budget: the cold
+# chain costs the default walk 7,636 knot-iterations, about 41 fine iterations, so a warm
+# solve past 50 costs more than it saves; one that fails falls back to the cold chain with
+# the budgets it has without a library
+NEIGHBOUR_SHARE = 0.25
+# Box-FDDP's initial regularisation from a neighbour (None: Crocoddyl's 1e-9); 0.1 took 41
+# iterations from the five neighbours of docs/ocp.md against 47 at 1e-9 and 43 at 1e-2
+NEIGHBOUR_START_REG: float | None = 0.1
+
+logger = logging.getLogger(__name__)
 
 
 UNBOUNDED = 1e5  # stand-in for an infinite barrier bound
@@ -302,6 +315,7 @@ def solve_fddp(
     max_iterations: int = 200,
     threads: int = 1,
     guess: Guess | None = None,
+    library: SolutionLibrary | None = None,
 ) -> FddpSolution:
     """Solve a motion with Box-FDDP from ``guess`` or from the reference-posture guess.
 
@@ -323,6 +337,13 @@ def solve_fddp(
     totals (``FddpSolution.stages`` holds each stage's; ``knot_iterations`` weighs each
     stage's iterations by its knots).
 
+    library: solved motions to start from (:mod:`solver.ocp.fddp_library`); without a
+    ``guess``, the nearest compatible one (same motion, model, schedule and start) is moved
+    onto this problem's soles (:mod:`solver.ocp.fddp_transfer`) and solved from, at most
+    ``NEIGHBOUR_SHARE`` of ``max_iterations``; if that does not converge (or the library
+    holds none, or it cannot be moved: logged), the solve goes on as without a library, with
+    its budgets (progress rebased as above).
+
     threads: OpenMP threads of the solve, Crocoddyl's per-knot calc and Eigen's matrix
     products alike; 1 by default, since our machines are shared 2-core hosts on which a
     second thread mostly waits. Eigen parallelises every product above about 50^3 flops (our
@@ -338,24 +359,26 @@ def solve_fddp(
         if guess is not None:
             start = checked_guess(problem, guess)
             feasible = max_gap(shooting, *start) <= GAP_TOLERANCE
-            stage = solve_stage(shooting, callback, start, max_iterations, "guess", feasible)
-            stages_run.append(stage)
-        else:
-            coarse_runs, solved = _solve_coarse_to_fine(
-                problem, shooting, callback, max_iterations, threads
+            stages_run.append(
+                solve_stage(shooting, callback, start, max_iterations, "guess", feasible)
             )
-            stages_run.extend(coarse_runs)
-            if not solved:
-                # the solve as it was before coarse-to-fine, with a budget of its own: a
-                # chain that failed never leaves a motion fewer iterations than it had
-                if coarse_runs:
-                    callback.rebase(max_iterations)
-                callback.done = callback.calls
-                start = reference_start(problem, shooting, problem_stages, harness_statics=False)
-                stages_run.append(
-                    solve_stage(shooting, callback, start, max_iterations, "reference")
+        else:
+            neighbour = None
+            if library is not None:
+                neighbour = _solve_from_neighbour(
+                    problem, shooting, callback, library, max_iterations
                 )
-            stage = stages_run[-1]
+            if neighbour is not None:
+                stages_run.append(neighbour)
+                if not neighbour.converged:  # the cold solve as without a library
+                    callback.rebase(max_iterations)
+            if neighbour is None or not neighbour.converged:
+                stages_run.extend(
+                    _solve_cold(
+                        problem, shooting, problem_stages, callback, max_iterations, threads
+                    )
+                )
+        stage = stages_run[-1]
         support = float(problem.params.body_weight_support)
         fallback = [run for run in stages_run if run.guess.startswith("reference")]
         remaining = max_iterations - sum(run.iterations for run in fallback or stages_run)
@@ -365,6 +388,59 @@ def solve_fddp(
             stage = solve_stage(shooting, callback, start, remaining, "reference with harness")
             stages_run.append(stage)
     return FddpSolution(stage.solver, shooting, problem_stages, tuple(stages_run))
+
+
+def _solve_cold(
+    problem: Problem,
+    shooting: crocoddyl.ShootingProblem,
+    problem_stages: tuple[Stage, ...],
+    callback: ProgressCallback,
+    max_iterations: int,
+    threads: int,
+) -> list[FddpStage]:
+    """The solve without a warm start: coarse-to-fine where the motion allows it, and from
+    the reference-posture guess if that does not converge (or for the other motions)."""
+    stages_run, solved = _solve_coarse_to_fine(problem, shooting, callback, max_iterations, threads)
+    if not solved:
+        # the solve as it was before coarse-to-fine, with a budget of its own: a chain that
+        # failed never leaves a motion fewer iterations than it had
+        if stages_run:
+            callback.rebase(max_iterations)
+        callback.done = callback.calls
+        start = reference_start(problem, shooting, problem_stages, harness_statics=False)
+        stages_run.append(solve_stage(shooting, callback, start, max_iterations, "reference"))
+    return stages_run
+
+
+def _solve_from_neighbour(
+    problem: Problem,
+    shooting: crocoddyl.ShootingProblem,
+    callback: ProgressCallback,
+    library: SolutionLibrary,
+    max_iterations: int,
+) -> FddpStage | None:
+    """Box-FDDP from the library's nearest solution moved onto this problem's soles
+    (:mod:`solver.ocp.fddp_transfer`), at most ``NEIGHBOUR_SHARE`` of the budget; None if the
+    library holds no compatible solution or it cannot be moved (logged). The stage's times
+    include the move."""
+    solved = library.nearest(problem)
+    if solved is None:
+        return None
+    begin, begin_cpu = time.perf_counter(), time.process_time()
+    try:
+        start = transfer(problem, solved)
+    except TransferFailed as error:
+        logger.warning("warm start from a solved neighbour skipped: %s", error)
+        return None
+    setup_s, setup_cpu_s = time.perf_counter() - begin, time.process_time() - begin_cpu
+    budget = max(1, int(NEIGHBOUR_SHARE * max_iterations))
+    callback.done = callback.calls
+    stage = solve_stage(
+        shooting, callback, start, budget, "solved neighbour", init_reg=NEIGHBOUR_START_REG
+    )
+    stage.solve_time_s += setup_s
+    stage.solve_cpu_s += setup_cpu_s
+    return stage
 
 
 def _solve_coarse_to_fine(
@@ -436,11 +512,12 @@ def fddp_trajectory(
     on_iteration: Callable[[Progress], None] | None = None,
     should_cancel: Callable[[], bool] | None = None,
     guess: Guess | None = None,
+    library: SolutionLibrary | None = None,
 ) -> Trajectory:
     """The Box-FDDP solution as a Trajectory, not validated (the casadi warm start needs no
-    validation), from ``guess`` if given (see :func:`solve_fddp`); raises SolverFailed if it
-    diverged, JobCancelled if asked to stop."""
-    solution = solve_fddp(problem, on_iteration, should_cancel, guess=guess)
+    validation), from ``guess`` or ``library`` if given (see :func:`solve_fddp`); raises
+    SolverFailed if it diverged, JobCancelled if asked to stop."""
+    solution = solve_fddp(problem, on_iteration, should_cancel, guess=guess, library=library)
     trajectory = assemble_trajectory(
         problem,
         solution.xs,

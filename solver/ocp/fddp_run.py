@@ -115,6 +115,7 @@ def solve_stage(
     max_iterations: int,
     guess: str,
     feasible: bool = False,
+    init_reg: float | None = None,
 ) -> FddpStage:
     """Box-FDDP from ``start`` for at most ``max_iterations``; JobCancelled if asked to.
 
@@ -126,7 +127,10 @@ def solve_stage(
     xs, us = start
     begin, begin_cpu = time.perf_counter(), time.process_time()
     try:
-        converged = solver.solve(xs, us, max_iterations, feasible)
+        if init_reg is None:
+            converged = solver.solve(xs, us, max_iterations, feasible)
+        else:
+            converged = solver.solve(xs, us, max_iterations, feasible, init_reg)
     except Exception as error:  # Crocoddyl wraps what the callback raised
         if callback.cancelled_at is not None:
             raise JobCancelled(callback.cancelled_at) from error

@@ -1,0 +1,121 @@
+"""Benchmark: the default fddp walk warm-started from a solved neighbour (issue 15).
+
+For each neighbour (the same walk at another step length or apex), a library holding only
+its solution seeds the default walk (:mod:`solver.ocp.fddp_library`,
+:mod:`solver.ocp.fddp_transfer`); beside it the cold solve (coarse-to-fine), interleaved
+round by round. Prints iterations per stage, knot-iterations, the solve's wall and process
+CPU time [s] (the move onto the new soles included), the cost's relative difference to the
+cold solve's and whether the validation passes (MuJoCo replay included), with the aim.
+
+    python bench/fddp_warm_start.py [--rounds 3] [--neighbours step_length_m=0.08 ...]
+        [--library DIR] [--json]
+
+``--library DIR`` keeps the neighbours' solutions there (solved once, loaded afterwards).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+from pathlib import Path
+from typing import Any
+
+from solver.model import build_model
+from solver.ocp import build_problem, parse_params
+from solver.ocp.fddp_backend import fddp_trajectory
+from solver.ocp.fddp_library import SolutionLibrary, SolvedMotion
+from solver.ocp.problem import Problem
+from solver.ocp.validation import validate
+
+AIM_S = 1.0  # issue 15: the default walk planned in a second
+NEIGHBOURS = (
+    "step_length_m=0.08",
+    "step_length_m=0.09",
+    "step_length_m=0.11",
+    "step_length_m=0.12",
+    "step_height_m=0.04",
+)
+
+
+def neighbour_params(spec: str) -> dict[str, float]:
+    """``name=value`` as a parameter mapping."""
+    name, value = spec.split("=")
+    return {name: float(value)}
+
+
+def solved_neighbour(exo, spec: str, directory: Path | None) -> SolvedMotion:
+    """The neighbour's solution: loaded from ``directory`` if kept there, else solved."""
+    path = None if directory is None else directory / f"{spec}.npz"
+    if path is not None and path.exists():
+        return SolvedMotion.load(path)
+    problem = build_problem(exo, parse_params("walk", neighbour_params(spec)))
+    solved = SolvedMotion.of_trajectory(problem, fddp_trajectory(problem))
+    if path is not None:
+        directory.mkdir(parents=True, exist_ok=True)
+        solved.save(path)
+    return solved
+
+
+def run(problem: Problem, library: SolutionLibrary | None) -> dict[str, Any]:
+    """One solve of ``problem`` (from ``library`` if given) and its validation."""
+    trajectory = fddp_trajectory(problem, library=library)
+    stats = trajectory.stats
+    stages = stats.extra.get("stages", [{"iterations": stats.iterations}])
+    valid = validate(problem.exo, trajectory)["passed"]
+    return {
+        "iterations": [stage["iterations"] for stage in stages],
+        "knot_iterations": stats.extra["knot_iterations"],
+        "solve_time_s": stats.solve_time_s,
+        "solve_cpu_s": stats.extra["solve_cpu_s"],
+        "cost": stats.cost,
+        "valid": bool(valid),
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--rounds", type=int, default=3)
+    parser.add_argument("--neighbours", nargs="+", default=list(NEIGHBOURS))
+    parser.add_argument("--library", type=Path, default=None)
+    parser.add_argument("--json", action="store_true")
+    args = parser.parse_args()
+    exo = build_model()
+    problem = build_problem(exo, parse_params("walk", {}))
+    neighbours = {spec: solved_neighbour(exo, spec, args.library) for spec in args.neighbours}
+    results: dict[str, list[dict[str, Any]]] = {"cold": [], **{spec: [] for spec in neighbours}}
+    for _ in range(args.rounds):  # interleaved: cold, then each neighbour, each round
+        for name in results:
+            library = None if name == "cold" else SolutionLibrary([neighbours[name]])
+            result = run(problem, library)
+            result["load"] = os.getloadavg()[0]
+            results[name].append(result)
+    cold_cost = results["cold"][0]["cost"]
+    if args.json:
+        print(json.dumps(results, indent=1))
+        return
+    print(
+        f"{'from':20s} {'iterations':>14s} {'knot-it':>8s} {'CPU s (range)':>20s} "
+        f"{'wall s (range)':>20s} {'cost vs cold':>12s} valid  aim {AIM_S:g} s (CPU)"
+    )
+    for name, runs in results.items():
+        cpu = [r["solve_cpu_s"] for r in runs]
+        wall = [r["solve_time_s"] for r in runs]
+        relative = max(abs(r["cost"] - cold_cost) / cold_cost for r in runs)
+        median = statistics.median(cpu)
+        met = "met" if median <= AIM_S else f"not met, {median / AIM_S:.1f}x"
+        print(
+            f"{name:20s} {'+'.join(map(str, runs[0]['iterations'])):>14s} "
+            f"{runs[0]['knot_iterations']:8d} "
+            f"{median:6.2f} ({min(cpu):.2f}-{max(cpu):.2f})".rjust(20)
+            + " "
+            + f"{statistics.median(wall):6.2f} ({min(wall):.2f}-{max(wall):.2f})".rjust(20)
+            + f" {relative:12.1e} {all(r['valid'] for r in runs)!s:5s}  {met}"
+        )
+    loads = [r["load"] for runs in results.values() for r in runs]
+    print(f"load average during the runs: {min(loads):.1f}-{max(loads):.1f}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,220 @@
+"""Solved motions kept for warm starts: the nearest one seeds a new Box-FDDP solve (issue 15).
+
+A :class:`SolvedMotion` is one converged solve (states, torques, cost) with what a later
+solve needs to reuse it without rebuilding its problem: the motion, the model's identity
+(wearer included), the phase schedule, the start state, the parameters and, per knot, the
+swing-sole targets of its stages (:mod:`solver.ocp.fddp_transfer` moves the soles by how far
+those differ). A :class:`SolutionLibrary` is an in-memory list of them, saved to and loaded
+from a directory of ``.npz`` files; ``nearest(problem)`` returns the compatible entry (same
+motion, model, schedule and start) whose parameters differ least. Who fills it is the
+caller's business: the solver never adds to a library by itself.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Iterable
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from solver.errors import SolverError
+from solver.ocp.problem import Problem
+from solver.ocp.schedule import BOTH_FEET
+from solver.ocp.stages import stages
+from solver.trajectory import Trajectory
+
+START_TOLERANCE = 1e-9  # start states closer than this [m, rad, m/s, rad/s] are the same start
+FILE_VERSION = 1
+
+Schedule = tuple[tuple[int, tuple[str, ...]], ...]
+
+
+class InvalidLibraryFile(SolverError):
+    """A stored solution cannot be read: wrong format, other version or corrupted."""
+
+    def __init__(self, path: Path, reason: str):
+        self.path = path
+        self.reason = reason
+        super().__init__(f"invalid solution file {path}: {reason}")
+
+
+def schedule_of(problem: Problem) -> Schedule:
+    """The phases' (knots, contact soles): what two problems must share to reuse a solution."""
+    return tuple((phase.spec.knots, tuple(phase.spec.contacts)) for phase in problem.phases)
+
+
+def swing_targets_of(problem: Problem) -> NDArray[np.float64]:
+    """Per state x_k (N + 1) and sole of BOTH_FEET, its swing target [m] (the stage's
+    ``foot_translation`` term; the terminal node repeats the last stage's), NaN where none."""
+    problem_stages = stages(problem)
+    targets = np.full((problem.knots + 1, len(BOTH_FEET), 3), np.nan)
+    for k in range(problem.knots + 1):
+        for term in problem_stages[min(k, problem.knots - 1)].terms:
+            if term.kind == "foot_translation" and term.frame in BOTH_FEET:
+                targets[k, BOTH_FEET.index(term.frame)] = term.target
+    return targets
+
+
+@dataclass(frozen=True)
+class SolvedMotion:
+    """One converged solve kept for warm starts.
+
+    xs: (N + 1, nq + nv) states; us: (N, nv - 6) joint torques [N, Nm]; cost: its Box-FDDP
+    cost; swing_targets_m: (N + 1, 2, 3) :func:`swing_targets_of`; params: the motion's
+    parameters as plain values (SI units, the names of :mod:`solver.ocp.params`).
+    """
+
+    kind: str
+    model_identity: str
+    schedule: Schedule
+    x0: NDArray[np.float64]
+    params: dict[str, Any]
+    xs: NDArray[np.float64]
+    us: NDArray[np.float64]
+    cost: float
+    swing_targets_m: NDArray[np.float64]
+
+    @classmethod
+    def of(
+        cls, problem: Problem, xs: Iterable[NDArray], us: Iterable[NDArray], cost: float
+    ) -> SolvedMotion:
+        """The record of a solve of ``problem``; ValueError if the sizes do not fit."""
+        states, torques = np.array(list(xs), dtype=np.float64), np.array(list(us), dtype=np.float64)
+        model = problem.exo.model
+        expected = ((problem.knots + 1, model.nq + model.nv), (problem.knots, model.nv - 6))
+        if (states.shape, torques.shape) != expected:
+            raise ValueError(
+                f"states {states.shape} and torques {torques.shape}; {expected} expected"
+            )
+        return cls(
+            problem.kind,
+            problem.exo.identity,
+            schedule_of(problem),
+            problem.x0.copy(),
+            asdict(problem.params),
+            states,
+            torques,
+            float(cost),
+            swing_targets_of(problem),
+        )
+
+    @classmethod
+    def of_trajectory(cls, problem: Problem, trajectory: Trajectory) -> SolvedMotion:
+        """The record of a solved trajectory of ``problem`` (its q, v, tau and cost)."""
+        xs = np.hstack([trajectory.q, trajectory.v])
+        return cls.of(problem, xs, trajectory.tau, trajectory.stats.cost)
+
+    def compatible(self, problem: Problem) -> bool:
+        """Whether this solution can seed ``problem``: the same motion and model (wearer),
+        the same schedule and the same start state."""
+        return (
+            self.kind == problem.kind
+            and self.model_identity == problem.exo.identity
+            and self.schedule == schedule_of(problem)
+            and self.x0.shape == problem.x0.shape
+            and float(np.max(np.abs(self.x0 - problem.x0))) <= START_TOLERANCE
+        )
+
+    def distance(self, problem: Problem) -> float:
+        """How far apart the parameters are [-]: the sum over numeric parameters of
+        |a - b| / max(|a|, |b|) (0 for equal values); inf if another one differs."""
+        total = 0.0
+        for name, value in asdict(problem.params).items():
+            mine = self.params.get(name)
+            numeric = isinstance(value, float) and isinstance(mine, float)
+            if numeric and value != mine:
+                total += abs(value - mine) / max(abs(value), abs(mine))
+            elif not numeric and mine != value:
+                return float("inf")
+        return total
+
+    def save(self, path: Path) -> None:
+        """Write this record as one ``.npz`` file (arrays, and the rest as JSON)."""
+        meta = {
+            "version": FILE_VERSION,
+            "kind": self.kind,
+            "model_identity": self.model_identity,
+            "schedule": [[knots, list(contacts)] for knots, contacts in self.schedule],
+            "params": self.params,
+            "cost": self.cost,
+        }
+        with open(path, "wb") as file:
+            np.savez(
+                file,
+                meta=np.array(json.dumps(meta)),
+                x0=self.x0,
+                xs=self.xs,
+                us=self.us,
+                swing_targets_m=self.swing_targets_m,
+            )
+
+    @classmethod
+    def load(cls, path: Path) -> SolvedMotion:
+        """Read a record written by :meth:`save`; InvalidLibraryFile if it cannot be."""
+        try:
+            with np.load(path, allow_pickle=False) as data:
+                meta = json.loads(str(data["meta"]))
+                arrays = {name: np.array(data[name]) for name in ("x0", "xs", "us")}
+                swing = np.array(data["swing_targets_m"])
+        except (OSError, KeyError, ValueError) as error:
+            raise InvalidLibraryFile(path, str(error)) from error
+        if meta.get("version") != FILE_VERSION:
+            raise InvalidLibraryFile(
+                path, f"version {meta.get('version')!r}, {FILE_VERSION} expected"
+            )
+        schedule = tuple((int(knots), tuple(contacts)) for knots, contacts in meta["schedule"])
+        return cls(
+            meta["kind"],
+            meta["model_identity"],
+            schedule,
+            arrays["x0"],
+            meta["params"],
+            arrays["xs"],
+            arrays["us"],
+            float(meta["cost"]),
+            swing,
+        )
+
+
+class SolutionLibrary:
+    """Solved motions a solve may start from (:func:`solver.ocp.fddp_backend.solve_fddp`'s
+    ``library``): a list in memory, optionally saved to a directory."""
+
+    def __init__(self, solutions: Iterable[SolvedMotion] = ()):
+        self.solutions: list[SolvedMotion] = list(solutions)
+
+    def __len__(self) -> int:
+        return len(self.solutions)
+
+    def add(self, solution: SolvedMotion) -> None:
+        """Keep one more solution."""
+        self.solutions.append(solution)
+
+    def nearest(self, problem: Problem) -> SolvedMotion | None:
+        """The compatible solution with the least :meth:`SolvedMotion.distance` (ties: the
+        first added), or None."""
+        candidates = [
+            (solution.distance(problem), i)
+            for i, solution in enumerate(self.solutions)
+            if solution.compatible(problem)
+        ]
+        candidates = [(d, i) for d, i in candidates if d < float("inf")]
+        if not candidates:
+            return None
+        return self.solutions[min(candidates)[1]]
+
+    def save(self, directory: Path) -> None:
+        """Write every solution as ``directory/solution-<i>.npz`` (the directory is made)."""
+        directory.mkdir(parents=True, exist_ok=True)
+        for i, solution in enumerate(self.solutions):
+            solution.save(directory / f"solution-{i}.npz")
+
+    @classmethod
+    def load(cls, directory: Path) -> SolutionLibrary:
+        """Every ``*.npz`` of ``directory``, in name order; InvalidLibraryFile for one that
+        cannot be read."""
+        return cls(SolvedMotion.load(path) for path in sorted(directory.glob("*.npz")))
