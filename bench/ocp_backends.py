@@ -10,12 +10,14 @@ seconds once the stage functions are cached and compiled, at their second use; `
 builds from an empty cache, as a first use).
 
     python bench/ocp_backends.py [--motions sit stand walk] [--backends fddp casadi] [--json]
-        [--cache DIR | --cold]
+        [--cache DIR | --cold] [--fddp-library DIR]
 
 Beside each figure it prints the aim of issue 15 where there is one (``AIMS_S``). ``knot-it``
 is the iterations weighed by their knots: a coarse-to-fine fddp walk's coarse iterations
 (:mod:`solver.ocp.fddp_coarse`) cost a quarter or a half of a fine one, and the ms per
-knot-iteration divides by it.
+knot-iteration divides by it. ``--fddp-library DIR`` gives fddp the solved motions of DIR
+(:class:`solver.ocp.fddp_library.SolutionLibrary`, e.g. the neighbours that
+``bench/fddp_warm_start.py --library DIR`` keeps) to start from.
 """
 
 from __future__ import annotations
@@ -32,6 +34,7 @@ from solver.jobs import DEFAULT_CASADI_CACHE_DIR
 from solver.model import build_model
 from solver.ocp import build_problem, parse_params
 from solver.ocp.casadi_backend import solve_casadi
+from solver.ocp.fddp_library import SolutionLibrary
 from solver.ocp.solve import solve
 from solver.ocp.validation import validate
 from solver.trajectory import Trajectory
@@ -153,7 +156,14 @@ def main() -> None:
         help="casadi from an empty cache folder (a temporary one): the cold build of a first "
         "use, evaluated by CasADi (the second solve with a cache key compiles it)",
     )
+    parser.add_argument(
+        "--fddp-library",
+        type=Path,
+        default=None,
+        help="a directory of solved motions fddp may start from (the nearest compatible one)",
+    )
     args = parser.parse_args()
+    library = None if args.fddp_library is None else SolutionLibrary.load(args.fddp_library)
     if args.cold:
         args.cache = Path(tempfile.mkdtemp(prefix="casadi-cold-"))
     unknown = sorted(set(args.backends) - {"fddp", "casadi"})
@@ -163,7 +173,7 @@ def main() -> None:
     rows = []
     for motion in args.motions:
         problem = build_problem(exo, parse_params(motion, {}))
-        fddp = solve(problem, "fddp")
+        fddp = solve(problem, "fddp", fddp_library=library)
         if "fddp" in args.backends:
             rows.append(row(motion, fddp))
         if "casadi" in args.backends:  # warm-started from the fddp solve above, as the worker

@@ -119,7 +119,8 @@ def solve_stage(
 ) -> FddpStage:
     """Box-FDDP from ``start`` for at most ``max_iterations``; JobCancelled if asked to.
 
-    feasible: ``start`` is the rollout of its controls (Crocoddyl's ``is_feasible``).
+    feasible: ``start`` is the rollout of its controls (Crocoddyl's ``is_feasible``);
+    init_reg: Box-FDDP's initial regularisation (None: Crocoddyl's default, 1e-9).
     """
     solver = crocoddyl.SolverBoxFDDP(shooting)
     solver.th_stop = STOP_THRESHOLD

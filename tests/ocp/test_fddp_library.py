@@ -16,12 +16,11 @@ from solved import exo, problem, solved
 
 import solver.ocp.fddp_backend as fddp_backend
 import solver.ocp.fddp_transfer as fddp_transfer
-from solver.ocp import build_problem
-from solver.ocp.fddp_backend import fddp_trajectory, solve_fddp
+from solver.ocp import build_problem, solve
+from solver.ocp.fddp_backend import solve_fddp
 from solver.ocp.fddp_library import InvalidLibraryFile, SolutionLibrary, SolvedMotion
 from solver.ocp.fddp_transfer import TransferFailed, transfer
 from solver.ocp.stages import sole_placements, stages
-from solver.ocp.validation import validate
 
 # the default walk's cold solve (coarse-to-fine): 76 + 23 + 11 iterations, 7,636 knot-iterations
 COLD_KNOT_ITERATIONS = 7636
@@ -119,14 +118,14 @@ def test_an_incompatible_or_unreachable_solution_is_not_moved(monkeypatch) -> No
 
 def test_a_solved_neighbour_seeds_the_default_walk() -> None:
     walk = problem("walk")
-    trajectory = fddp_trajectory(walk, library=SolutionLibrary([neighbour()]))
+    trajectory = solve(walk, "fddp", fddp_library=SolutionLibrary([neighbour()]))
     stats = trajectory.stats
     assert stats.converged and "stages" not in stats.extra  # one stage, from the neighbour
     assert stats.iterations <= fddp_backend.NEIGHBOUR_SHARE * 200
     assert stats.extra["knot_iterations"] < COLD_KNOT_ITERATIONS / 2
     cold = solved("walk").stats.cost
     assert abs(stats.cost - cold) <= SAME_COST * cold
-    assert validate(walk.exo, trajectory)["passed"]
+    assert trajectory.validation["passed"]  # MuJoCo replay included
 
 
 def test_a_neighbour_solve_that_fails_falls_back_to_the_cold_chain(monkeypatch) -> None:
