@@ -330,7 +330,8 @@ def solve_fddp(
     (:mod:`solver.ocp.fddp_guess`). Budgets of ``max_iterations``: the coarse-to-fine
     chain has one (each coarse level at most ``COARSE_LEVEL_SHARE`` of it), the reference
     solve and its harness restart another, so a chain that fails costs time but never an
-    iteration of the solve as it was without it (at most twice ``max_iterations`` in all).
+    iteration of the solve as it was without it (at most twice ``max_iterations`` in all, and
+    ``NEIGHBOUR_SHARE`` of it more from a ``library``).
     Progress counts on across the stages (iteration n1 + j), its fraction never falls and
     reaches 1 only at the end of the last budget (``ProgressCallback.rebase``);
     ``should_cancel`` is polled in each, and the solution's iterations and times are the

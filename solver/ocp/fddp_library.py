@@ -59,6 +59,12 @@ def swing_targets_of(problem: Problem) -> NDArray[np.float64]:
     return targets
 
 
+def plain_params(problem: Problem) -> dict[str, Any]:
+    """The problem's parameters as JSON values (tuples as lists), as a stored record has
+    them after a round trip through its file."""
+    return json.loads(json.dumps(asdict(problem.params)))
+
+
 @dataclass(frozen=True)
 class SolvedMotion:
     """One converged solve kept for warm starts.
@@ -95,7 +101,7 @@ class SolvedMotion:
             problem.exo.identity,
             schedule_of(problem),
             problem.x0.copy(),
-            asdict(problem.params),
+            plain_params(problem),
             states,
             torques,
             float(cost),
@@ -123,7 +129,7 @@ class SolvedMotion:
         """How far apart the parameters are [-]: the sum over numeric parameters of
         |a - b| / max(|a|, |b|) (0 for equal values); inf if another one differs."""
         total = 0.0
-        for name, value in asdict(problem.params).items():
+        for name, value in plain_params(problem).items():
             mine = self.params.get(name)
             numeric = isinstance(value, float) and isinstance(mine, float)
             if numeric and value != mine:
