@@ -47,6 +47,9 @@ from solver.model.wearer import Wearer
 # The casadi backend's stage derivatives take tens of seconds to build and depend only on the
 # model and the transcription; the worker keeps them here between jobs.
 DEFAULT_CASADI_CACHE_DIR = cache_dir("casadi")
+# Solved motions the fddp backend starts a new solve from (the nearest compatible one:
+# solver.ocp.fddp_store); every converged, validated fddp solve adds its own.
+DEFAULT_FDDP_LIBRARY_DIR = cache_dir("fddp-library")
 
 __all__ = [
     "Infeasible",
@@ -69,7 +72,9 @@ class MotionResult:
     trajectory_file: the versioned trajectory file (docs/trajectory-format.md);
     content_hash: sha256 hex of those bytes; summary: converged, iterations, solve_time_s,
     cost, paper_cost, backend, validation_passed (False when a hard-limit or target check
-    failed: the job finished but the motion must not be played); validation: {"passed",
+    failed: the job finished but the motion must not be played) and for fddp the start of
+    the solve ("solved neighbour" from the solution store, else the cold solve's first
+    stage, e.g. "coarse, 4 x the time step"); validation: {"passed",
     "checks": {NAME: {"value", "limit", "passed"}}, "unavailable"}; series: "t" [s] and
     knee/hip/ankle positions [m, rad], downsampled for plots.
     """
@@ -158,14 +163,19 @@ def run_motion(
     on_progress: Callable[[dict[str, Any]], None],
     should_cancel: Callable[[], bool],
     casadi_cache_dir: Path | None = DEFAULT_CASADI_CACHE_DIR,
+    fddp_library_dir: Path | None = DEFAULT_FDDP_LIBRARY_DIR,
 ) -> MotionResult:
     """Build, solve, validate and serialise one motion (see the module docstring).
 
     casadi_cache_dir: cache of the casadi backend's stage functions (None: no cache).
+    fddp_library_dir: the solved motions an fddp solve starts from and adds to
+    (:mod:`solver.ocp.fddp_store`; None: every solve cold, nothing kept).
     """
     from solver.feasibility import require_feasible
     from solver.model import build_model
     from solver.ocp import build_problem, solve
+    from solver.ocp.fddp_library import SolvedMotion
+    from solver.ocp.fddp_store import SolutionStore
     from solver.trajectory import to_bytes
     from solver.trajectory.plots import downsample
 
@@ -173,15 +183,20 @@ def run_motion(
     exo = build_model(parse_wearer(wearer))
     problem = build_problem(exo, parsed)
     require_feasible(problem)
+    store = SolutionStore(fddp_library_dir) if fddp_library_dir is not None else None
     trajectory = solve(
         problem,
         backend,
         on_iteration=lambda p: on_progress(p.to_dict()),
         should_cancel=should_cancel,
         casadi_cache_dir=casadi_cache_dir,
+        fddp_library=store.library_for(problem) if store and backend == "fddp" else None,
     )
-    payload = to_bytes(trajectory)
     stats = trajectory.stats
+    passed = bool((trajectory.validation or {}).get("passed", False))
+    if store and backend == "fddp" and stats.converged and passed:
+        store.keep(problem, SolvedMotion.of_trajectory(problem, trajectory))
+    payload = to_bytes(trajectory)
     summary = {
         "converged": stats.converged,
         "iterations": stats.iterations,
@@ -189,8 +204,10 @@ def run_motion(
         "cost": stats.cost,
         "paper_cost": stats.paper_cost,
         "backend": stats.backend,
-        "validation_passed": bool((trajectory.validation or {}).get("passed", False)),
+        "validation_passed": passed,
     }
+    if backend == "fddp":
+        summary["start"] = stats.extra.get("start")
     return MotionResult(
         payload,
         hashlib.sha256(payload).hexdigest(),

@@ -535,6 +535,7 @@ def fddp_trajectory(
             "knots": problem.knots,
             "knot_iterations": solution.knot_iterations,
             "solve_cpu_s": solution.solve_cpu_s,
+            "start": solution.stages[0].guess,  # "solved neighbour" for a warm start
             **_stages_extra(solution),
         },
     )

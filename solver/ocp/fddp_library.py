@@ -13,10 +13,11 @@ caller's business: the solver never adds to a library by itself.
 from __future__ import annotations
 
 import json
+import zipfile
 from collections.abc import Iterable
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, BinaryIO
 
 import numpy as np
 from numpy.typing import NDArray
@@ -140,6 +141,11 @@ class SolvedMotion:
 
     def save(self, path: Path) -> None:
         """Write this record as one ``.npz`` file (arrays, and the rest as JSON)."""
+        with open(path, "wb") as file:
+            self.save_to(file)
+
+    def save_to(self, file: BinaryIO) -> None:
+        """Write this record in :meth:`save`'s format to an open binary file."""
         meta = {
             "version": FILE_VERSION,
             "kind": self.kind,
@@ -148,42 +154,47 @@ class SolvedMotion:
             "params": self.params,
             "cost": self.cost,
         }
-        with open(path, "wb") as file:
-            np.savez(
-                file,
-                meta=np.array(json.dumps(meta)),
-                x0=self.x0,
-                xs=self.xs,
-                us=self.us,
-                swing_targets_m=self.swing_targets_m,
-            )
+        np.savez(
+            file,
+            meta=np.array(json.dumps(meta)),
+            x0=self.x0,
+            xs=self.xs,
+            us=self.us,
+            swing_targets_m=self.swing_targets_m,
+        )
 
     @classmethod
     def load(cls, path: Path) -> SolvedMotion:
-        """Read a record written by :meth:`save`; InvalidLibraryFile if it cannot be."""
+        """Read a record written by :meth:`save`; InvalidLibraryFile if it cannot be (not
+        an npz, truncated, another version, a field missing or of the wrong type)."""
         try:
             with np.load(path, allow_pickle=False) as data:
                 meta = json.loads(str(data["meta"]))
                 arrays = {name: np.array(data[name]) for name in ("x0", "xs", "us")}
                 swing = np.array(data["swing_targets_m"])
-        except (OSError, KeyError, ValueError) as error:
-            raise InvalidLibraryFile(path, str(error)) from error
-        if meta.get("version") != FILE_VERSION:
-            raise InvalidLibraryFile(
-                path, f"version {meta.get('version')!r}, {FILE_VERSION} expected"
+        except (OSError, KeyError, ValueError, EOFError, zipfile.BadZipFile) as error:
+            raise InvalidLibraryFile(path, str(error) or type(error).__name__) from error
+        if not isinstance(meta, dict) or meta.get("version") != FILE_VERSION:
+            version = meta.get("version") if isinstance(meta, dict) else None
+            raise InvalidLibraryFile(path, f"version {version!r}, {FILE_VERSION} expected")
+        try:
+            schedule = tuple(
+                (int(knots), tuple(str(c) for c in contacts))
+                for knots, contacts in meta["schedule"]
             )
-        schedule = tuple((int(knots), tuple(contacts)) for knots, contacts in meta["schedule"])
-        return cls(
-            meta["kind"],
-            meta["model_identity"],
-            schedule,
-            arrays["x0"],
-            meta["params"],
-            arrays["xs"],
-            arrays["us"],
-            float(meta["cost"]),
-            swing,
-        )
+            return cls(
+                str(meta["kind"]),
+                str(meta["model_identity"]),
+                schedule,
+                arrays["x0"],
+                dict(meta["params"]),
+                arrays["xs"],
+                arrays["us"],
+                float(meta["cost"]),
+                swing,
+            )
+        except (KeyError, TypeError, ValueError) as error:
+            raise InvalidLibraryFile(path, f"bad field: {error!r}") from error
 
 
 class SolutionLibrary:
