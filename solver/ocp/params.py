@@ -24,7 +24,7 @@ MEASURED = "measured"
 JOINT_COUNT = 20  # independent joints, in ExoModel.joint_names order (paper Table II)
 
 # field -> (lower, upper, unit); bounds inclusive. The time step's upper bound keeps fddp's
-# Baumgarte contact loop stable (fddp_backend.CONTACT_GAINS: spectral radius 0.64 at 0.05 s,
+# Baumgarte contact loop stable (fddp_models.CONTACT_GAINS: spectral radius 0.64 at 0.05 s,
 # 1.32 at 0.06 s; docs/ocp.md), so with the shortest phase (0.2 s) every phase has >= 4 knots.
 MAX_TIME_STEP_S = 0.05
 # Share of the wearer-plus-robot weight an overhead harness may carry (docs/wearer.md).

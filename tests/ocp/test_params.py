@@ -7,7 +7,7 @@ import pytest
 
 from solver.errors import InvalidParameters
 from solver.ocp import SitParams, WalkParams, parse_params
-from solver.ocp.fddp_backend import CONTACT_GAINS
+from solver.ocp.fddp_models import CONTACT_GAINS
 from solver.ocp.params import MAX_TIME_STEP_S
 from solver.ocp.schedule import swinging_feet, walk_schedule
 
