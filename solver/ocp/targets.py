@@ -65,6 +65,57 @@ def _weights(exo: ExoModel, target: PostureTarget) -> NDArray[np.float64]:
     return np.sqrt(POSTURE_WEIGHT * weights)
 
 
+class PostureResidual:
+    """The IK's weighted residual r(dq) and its Jacobian dr/d(dq) [per unit of dq], with
+    q = seed (+) dq on the configuration manifold: the sole placement errors log6(P^-1 oMf)
+    (per sole, 6), the CoM error (3) and the deviation from the nominal posture (nv).
+
+    The Jacobian is Pinocchio's (frame Jacobians through Jlog6, the CoM Jacobian, the
+    derivatives of difference and integrate): one evaluation instead of the nv + 1 residuals
+    a finite-difference Jacobian takes (tests/ocp/test_problem.py checks it against central
+    differences)."""
+
+    def __init__(self, exo: ExoModel, target: PostureTarget):
+        self.model, self.data = exo.model, exo.model.createData()
+        self.target = target
+        self.seed = target.nominal.copy()
+        self.sole_ids = {name: exo.frame_id(name) for name in target.soles}
+        self.posture_weights = _weights(exo, target)
+
+    def configuration(self, dq: NDArray) -> NDArray:
+        """q = seed (+) dq."""
+        return pin.integrate(self.model, self.seed, dq)
+
+    def __call__(self, dq: NDArray) -> NDArray:
+        model, data, target = self.model, self.data, self.target
+        q = self.configuration(dq)
+        pin.framesForwardKinematics(model, data, q)
+        parts = [
+            CONTACT_WEIGHT * pin.log6(placement.actInv(data.oMf[self.sole_ids[name]])).vector
+            for name, placement in target.soles.items()
+        ]
+        parts.append(COM_WEIGHT * (pin.centerOfMass(model, data, q, False) - target.com_m))
+        parts.append(self.posture_weights * pin.difference(model, target.nominal, q))
+        return np.concatenate(parts)
+
+    def jacobian(self, dq: NDArray) -> NDArray:
+        """dr/d(dq) ((6 soles + 3 + nv) x nv)."""
+        model, data, target = self.model, self.data, self.target
+        q = self.configuration(dq)
+        pin.computeJointJacobians(model, data, q)  # forward kinematics included
+        pin.updateFramePlacements(model, data)
+        rows = []
+        for name, placement in target.soles.items():
+            frame = self.sole_ids[name]
+            error = placement.actInv(data.oMf[frame])  # oMf (+) J v: log6 moves by Jlog6 J v
+            local = pin.getFrameJacobian(model, data, frame, pin.ReferenceFrame.LOCAL)
+            rows.append(CONTACT_WEIGHT * pin.Jlog6(error) @ local)
+        rows.append(COM_WEIGHT * pin.jacobianCenterOfMass(model, data, q, False))
+        deviation = pin.dDifference(model, target.nominal, q, pin.ArgumentPosition.ARG1)
+        rows.append(self.posture_weights[:, None] * deviation)
+        return np.vstack(rows) @ pin.dIntegrate(model, self.seed, dq, pin.ArgumentPosition.ARG1)
+
+
 def solve_posture(exo: ExoModel, target: PostureTarget, what: str) -> NDArray[np.float64]:
     """Reference posture q (nq) meeting ``target``; raises Infeasible naming the binding limit.
 
@@ -73,30 +124,13 @@ def solve_posture(exo: ExoModel, target: PostureTarget, what: str) -> NDArray[np
 
     ``what`` describes the requested motion for the error message (e.g. "CoM drop 0.30 m").
     """
-    model, data = exo.model, exo.model.createData()
-    seed = target.nominal.copy()
-    sole_ids = {name: exo.frame_id(name) for name in target.soles}
-    posture_weights = _weights(exo, target)
-
-    def configuration(dq: NDArray) -> NDArray:
-        return pin.integrate(model, seed, dq)
-
-    def residual(dq: NDArray) -> NDArray:
-        q = configuration(dq)
-        pin.framesForwardKinematics(model, data, q)
-        parts = [
-            CONTACT_WEIGHT * pin.log6(placement.actInv(data.oMf[sole_ids[name]])).vector
-            for name, placement in target.soles.items()
-        ]
-        parts.append(COM_WEIGHT * (pin.centerOfMass(model, data, q, False) - target.com_m))
-        parts.append(posture_weights * pin.difference(model, target.nominal, q))
-        return np.concatenate(parts)
-
-    lower, upper = _bounds(exo, seed)
-    start = np.clip(np.zeros(model.nv), lower, upper)
+    residual = PostureResidual(exo, target)
+    lower, upper = _bounds(exo, residual.seed)
+    start = np.clip(np.zeros(exo.model.nv), lower, upper)
     result = least_squares(
         residual,
         start,
+        jac=residual.jacobian,
         bounds=(lower, upper),
         method="trf",
         xtol=1e-12,
@@ -104,7 +138,7 @@ def solve_posture(exo: ExoModel, target: PostureTarget, what: str) -> NDArray[np
         gtol=1e-10,
         max_nfev=400,
     )
-    q = configuration(result.x)
+    q = residual.configuration(result.x)
     _check_reached(exo, q, target, result, what)
     check_actuator_reach(exo, q, what)
     return q

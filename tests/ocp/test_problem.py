@@ -40,3 +40,39 @@ def test_step_longer_than_the_leg_allows_is_infeasible() -> None:
     assert "(Table II)" in caught.value.limit
     assert "step length 0.8 m" in caught.value.detail
     assert str(caught.value).startswith("infeasible: ")
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_the_posture_jacobian_matches_central_differences(seed: int) -> None:
+    """targets.PostureResidual.jacobian (Pinocchio's derivatives) against central
+    differences of the residual, at random tangent offsets from a standing nominal with
+    displaced soles and CoM (two soles, so every block of the residual is exercised)."""
+    import pinocchio as pin
+
+    from solver.ocp.problem import WALK_JOINT_WEIGHTS
+    from solver.ocp.targets import PostureResidual, PostureTarget
+
+    model = exo()
+    nominal = posture(model, "standing")
+    rng = np.random.default_rng(seed)
+    data = model.model.createData()
+    pin.framesForwardKinematics(model.model, data, nominal)
+    soles = {
+        name: data.oMf[model.frame_id(name)] * pin.exp6(0.05 * rng.standard_normal(6))
+        for name in ("left_sole", "right_sole")
+    }
+    target = PostureTarget(
+        soles, model.com_m(nominal) + np.array([0.02, -0.01, -0.03]), nominal, WALK_JOINT_WEIGHTS
+    )
+    residual = PostureResidual(model, target)
+    dq = 0.05 * rng.standard_normal(model.model.nv)
+    step = 1e-6
+    numeric = np.column_stack(
+        [
+            (residual(dq + step * e) - residual(dq - step * e)) / (2 * step)
+            for e in np.eye(model.model.nv)
+        ]
+    )
+    analytic = residual.jacobian(dq)
+    assert analytic.shape == numeric.shape == (6 + 6 + 3 + model.model.nv, model.model.nv)
+    np.testing.assert_allclose(analytic, numeric, rtol=1e-5, atol=1e-4 * np.abs(numeric).max())
