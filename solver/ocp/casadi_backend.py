@@ -88,6 +88,16 @@ IPOPT_OPTIONS = {
 # holds three copies of it under different names: loading another one by path would start a
 # second, unused OpenBLAS)
 CASADI_OPENBLAS = "libcasadi-tp-openblas.so.0"
+# Threads evaluating the mapped stage derivatives (Jacobian, cost gradient, Hessian) of one
+# IPOPT call: CasADi's "thread" map splits the intervals into this many chunks, each on a
+# std::thread of its own for that call (no pool spinning between calls). Each interval's
+# block is computed alone, so the values are the serial map's bit for bit (tested).
+EVALUATION_THREADS = min(2, os.cpu_count() or 1)
+
+
+def _parallel() -> tuple[str, int]:
+    """The map's parallelisation ("serial" with one thread) and its thread count."""
+    return ("thread", EVALUATION_THREADS) if EVALUATION_THREADS > 1 else ("serial", 1)
 
 
 @contextmanager
@@ -270,7 +280,7 @@ class _Transcription:
             mu = ca.reshape(lam_g[g_offset : g_offset + ng * count], ng, count)
             hessian = self.evaluators[key][2]
             local = hessian.sparsity_out(0)
-            block = hessian.map(count)(
+            block = hessian.map(count, *_parallel())(
                 z[:, idx],
                 z[:, [k + 1 for k in idx]],
                 u,
@@ -331,7 +341,7 @@ class _Transcription:
             jacobian = self.evaluators[key][0]
             ng = function.function.size1_out(0)
             local_r, local_c = jacobian.sparsity_out(1).get_triplet()
-            g, jac = jacobian.map(count)(
+            g, jac = jacobian.map(count, *_parallel())(
                 z[:, idx], z[:, [k + 1 for k in idx]], u, ca.DM(self.params[key])
             )
             for j, k in enumerate(idx):
@@ -385,7 +395,7 @@ class _Transcription:
             function, idx = self.functions[key], self.indices[key]
             nu, count = function.nu, len(idx)
             u = ca.reshape(x[x_offset : x_offset + nu * count], nu, count)
-            cost, gradient = self.evaluators[key][1].map(count)(
+            cost, gradient = self.evaluators[key][1].map(count, *_parallel())(
                 z[:, idx], z[:, [k + 1 for k in idx]], u, ca.DM(self.params[key])
             )
             for j, k in enumerate(idx):
