@@ -92,7 +92,7 @@ CASADI_OPENBLAS = "libcasadi-tp-openblas.so.0"
 # IPOPT call: above 1, CasADi's "thread" map splits the intervals into this many chunks, each
 # on a std::thread of its own for that call. Each interval's block is computed alone, so the
 # values are the serial map's bit for bit (tested). Kept at 1: on the shared host (load 3-6)
-# two threads gave the walk no measurable gain and the sit 15-60 % more CPU (docs/ocp.md,
+# two threads gave the walk no measurable gain and the sit up to 60 % more CPU (docs/ocp.md,
 # "Where a two-iteration sit spends its time"); a quiet-host measurement is still to do.
 EVALUATION_THREADS = 1
 
