@@ -80,6 +80,11 @@ IPOPT_OPTIONS = {
     "warm_start_mult_bound_push": 1e-8,
     "mu_strategy": "adaptive",
     "linear_solver": "mumps",
+    # MUMPS's pivot order AMD instead of the AMF its automatic choice takes here: the sit's
+    # analysis 21 % fewer instructions for 8 % more per factorisation, 6.3 % fewer in all
+    # (callgrind); the walk's IPOPT CPU less in 5 of 6 interleaved rounds; the same iterates
+    # to 1e-10 (docs/ocp.md, "Where a two-iteration sit spends its time")
+    "mumps_pivot_order": 0,
     "sb": "yes",
 }  # sb: no banner on stdout (it would break `exo solve --json`)
 
