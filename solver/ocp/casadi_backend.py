@@ -80,6 +80,11 @@ IPOPT_OPTIONS = {
     "warm_start_mult_bound_push": 1e-8,
     "mu_strategy": "adaptive",
     "linear_solver": "mumps",
+    # MUMPS's pivot order AMD instead of the AMF its automatic choice takes here: the sit's
+    # analysis 21 % fewer instructions for 8 % more per factorisation, 6.3 % fewer in all
+    # (callgrind); the walk's IPOPT CPU less in 5 of 6 interleaved rounds; the same iterates
+    # to 1e-10 (docs/ocp.md, "Where a two-iteration sit spends its time")
+    "mumps_pivot_order": 0,
     "sb": "yes",
 }  # sb: no banner on stdout (it would break `exo solve --json`)
 
@@ -88,6 +93,18 @@ IPOPT_OPTIONS = {
 # holds three copies of it under different names: loading another one by path would start a
 # second, unused OpenBLAS)
 CASADI_OPENBLAS = "libcasadi-tp-openblas.so.0"
+# Threads evaluating the mapped stage derivatives (Jacobian, cost gradient, Hessian) of one
+# IPOPT call: above 1, CasADi's "thread" map splits the intervals into this many chunks, each
+# on a std::thread of its own for that call. Each interval's block is computed alone, so the
+# values are the serial map's bit for bit (tested). Kept at 1: on the shared host (load 3-6)
+# two threads gave the walk no measurable gain and the sit up to 60 % more CPU (docs/ocp.md,
+# "Where a two-iteration sit spends its time"); a quiet-host measurement is still to do.
+EVALUATION_THREADS = 1
+
+
+def _parallel() -> tuple[str, int]:
+    """The map's parallelisation ("serial" with one thread) and its thread count."""
+    return ("thread", EVALUATION_THREADS) if EVALUATION_THREADS > 1 else ("serial", 1)
 
 
 @contextmanager
@@ -270,7 +287,7 @@ class _Transcription:
             mu = ca.reshape(lam_g[g_offset : g_offset + ng * count], ng, count)
             hessian = self.evaluators[key][2]
             local = hessian.sparsity_out(0)
-            block = hessian.map(count)(
+            block = hessian.map(count, *_parallel())(
                 z[:, idx],
                 z[:, [k + 1 for k in idx]],
                 u,
@@ -331,7 +348,7 @@ class _Transcription:
             jacobian = self.evaluators[key][0]
             ng = function.function.size1_out(0)
             local_r, local_c = jacobian.sparsity_out(1).get_triplet()
-            g, jac = jacobian.map(count)(
+            g, jac = jacobian.map(count, *_parallel())(
                 z[:, idx], z[:, [k + 1 for k in idx]], u, ca.DM(self.params[key])
             )
             for j, k in enumerate(idx):
@@ -385,7 +402,7 @@ class _Transcription:
             function, idx = self.functions[key], self.indices[key]
             nu, count = function.nu, len(idx)
             u = ca.reshape(x[x_offset : x_offset + nu * count], nu, count)
-            cost, gradient = self.evaluators[key][1].map(count)(
+            cost, gradient = self.evaluators[key][1].map(count, *_parallel())(
                 z[:, idx], z[:, [k + 1 for k in idx]], u, ca.DM(self.params[key])
             )
             for j, k in enumerate(idx):
