@@ -190,7 +190,7 @@ def run_motion(
         on_iteration=lambda p: on_progress(p.to_dict()),
         should_cancel=should_cancel,
         casadi_cache_dir=casadi_cache_dir,
-        fddp_library=store.library_for(problem) if store and backend == "fddp" else None,
+        fddp_library=store.library_for(problem) if store else None,
     )
     stats = trajectory.stats
     passed = bool((trajectory.validation or {}).get("passed", False))

@@ -39,6 +39,7 @@ from solver.ocp.casadi_terms import SymbolicModel, slot_cost, slot_values, slots
 from solver.ocp.casadi_violations import HARD_TOLERANCE, check_hard_constraints, worst_violations
 from solver.ocp.casadi_warm_start import WARM_START_SHARE, check_cancel, fddp_warm_start
 from solver.ocp.costs import FINAL_SPEED_BOUND
+from solver.ocp.fddp_library import SolutionLibrary
 from solver.ocp.problem import Problem
 from solver.ocp.progress import Progress
 from solver.ocp.schedule import BOTH_FEET
@@ -561,8 +562,10 @@ def solve_casadi(
     warm: Trajectory | None = None,
     cache_dir: Path | None = None,
     compiled: bool = True,
+    fddp_library: SolutionLibrary | None = None,
 ) -> Trajectory:
-    """Solve with IPOPT from a warm start (the ``fddp`` solution unless given).
+    """Solve with IPOPT from a warm start (the ``fddp`` solution unless given; that fddp
+    solve starts from ``fddp_library``'s nearest solution, :mod:`solver.ocp.fddp_library`).
 
     cache_dir: where the stage functions and their derivatives are kept between solves
     (:mod:`solver.ocp.casadi_cache`); None builds them every time. compiled: with a
@@ -581,7 +584,7 @@ def solve_casadi(
     """
     fraction_start = 0.0
     if warm is None:
-        warm = fddp_warm_start(problem, on_iteration, should_cancel)
+        warm = fddp_warm_start(problem, on_iteration, should_cancel, fddp_library)
         fraction_start = WARM_START_SHARE
     cache = FunctionCache(cache_dir, compiled=compiled, background=True)
     jerk = JerkRows.of(problem)  # the same constant rows in every round

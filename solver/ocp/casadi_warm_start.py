@@ -12,6 +12,7 @@ from collections.abc import Callable
 
 from solver.errors import JobCancelled
 from solver.ocp.fddp_backend import fddp_trajectory
+from solver.ocp.fddp_library import SolutionLibrary
 from solver.ocp.problem import Problem
 from solver.ocp.progress import Progress
 from solver.trajectory import Trajectory
@@ -31,8 +32,10 @@ def fddp_warm_start(
     problem: Problem,
     on_iteration: Callable[[Progress], None] | None,
     should_cancel: Callable[[], bool] | None,
+    library: SolutionLibrary | None = None,
 ) -> Trajectory:
-    """The unvalidated fddp solution, its progress scaled into [0, WARM_START_SHARE]."""
+    """The unvalidated fddp solution (from ``library``'s nearest solution where it has
+    one), its progress scaled into [0, WARM_START_SHARE]."""
 
     def scaled(progress: Progress) -> None:
         if on_iteration is not None:
@@ -41,4 +44,4 @@ def fddp_warm_start(
                 Progress(progress.iteration, progress.cost, progress.feasibility, fraction)
             )
 
-    return fddp_trajectory(problem, scaled, should_cancel)
+    return fddp_trajectory(problem, scaled, should_cancel, library=library)

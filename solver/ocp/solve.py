@@ -32,14 +32,21 @@ def solve(
     with hard constraints, IPOPT). on_iteration receives a Progress per solver iteration;
     should_cancel is polled each iteration and True raises JobCancelled; a diverged solve
     raises SolverFailed. casadi_cache_dir keeps the casadi backend's compiled-once stage
-    derivatives between solves. fddp_library: solved motions the fddp backend may start
-    from (:mod:`solver.ocp.fddp_library`; the nearest compatible one, else the cold solve).
+    derivatives between solves. fddp_library: solved motions the fddp backend (and the
+    casadi backend's fddp warm start) may start from (:mod:`solver.ocp.fddp_library`; the
+    nearest compatible one, else the cold solve).
     """
     if backend not in BACKENDS:
         raise UnknownBackend(backend, BACKENDS)
     if backend == "fddp":
         trajectory = fddp_trajectory(problem, on_iteration, should_cancel, library=fddp_library)
     else:
-        trajectory = solve_casadi(problem, on_iteration, should_cancel, cache_dir=casadi_cache_dir)
+        trajectory = solve_casadi(
+            problem,
+            on_iteration,
+            should_cancel,
+            cache_dir=casadi_cache_dir,
+            fddp_library=fddp_library,
+        )
         check_finite(trajectory, backend)
     return trajectory.with_validation(validate(problem.exo, trajectory))

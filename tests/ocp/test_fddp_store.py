@@ -126,3 +126,14 @@ def test_run_motion_starts_a_walk_from_a_stored_neighbour_and_keeps_its_own(
     assert summary["validation_passed"] and summary["iterations"] < 30  # cold: 110
     assert [p["fraction"] for p in progress] == sorted(p["fraction"] for p in progress)
     assert len(list(tmp_path.glob("walk-*.npz"))) == 2  # the new walk kept beside the old
+
+
+def test_the_casadi_backends_fddp_warm_start_starts_from_the_library() -> None:
+    from solver.ocp.casadi_warm_start import fddp_warm_start
+    from solver.ocp.fddp_library import SolutionLibrary
+
+    sit = _sit(cop_margin_m=0.035)
+    library = SolutionLibrary([_record()])
+    warm = fddp_warm_start(sit, None, None, library)
+    assert warm.stats.extra["start"] == "solved neighbour" and warm.stats.converged
+    assert fddp_warm_start(sit, None, None).stats.extra["start"] == "reference"
