@@ -29,16 +29,17 @@ from server.models import (
 T = TypeVar("T")
 
 
-def _assigned(user: User, patient_id: ColumnElement[int] | int) -> Exists:
-    """SQL condition: ``user`` is one of the therapists of the patient ``patient_id``."""
+def assigned(user_id: ColumnElement[int] | int, patient_id: ColumnElement[int] | int) -> Exists:
+    """SQL condition: the user ``user_id`` is one of the therapists of the patient
+    ``patient_id`` (either may be a bound parameter of a statement built once)."""
     return exists().where(
-        patient_therapists.c.patient_id == patient_id, patient_therapists.c.user_id == user.id
+        patient_therapists.c.patient_id == patient_id, patient_therapists.c.user_id == user_id
     )
 
 
 def is_assigned(session: Session, user: User, patient_id: int) -> bool:
     """Whether ``user`` is one of the therapists of patient ``patient_id``."""
-    return bool(session.scalar(select(_assigned(user, patient_id))))
+    return bool(session.scalar(select(assigned(user.id, patient_id))))
 
 
 def assigned_patient_ids(user: User) -> Select[tuple[int]]:
@@ -60,7 +61,7 @@ def _reached(
     together; for an engineer (with ``engineers``) the object; for anyone else None, as
     for an unknown id."""
     if user.role == Role.THERAPIST:
-        return session.scalars(query.where(_assigned(user, patient_id))).unique().one_or_none()
+        return session.scalars(query.where(assigned(user.id, patient_id))).unique().one_or_none()
     if engineers and user.role == Role.ENGINEER:
         return session.scalars(query).unique().one_or_none()
     return None

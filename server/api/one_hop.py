@@ -100,8 +100,32 @@ def in_one_hop(route: Callable[P, T]) -> Callable[P, Awaitable[T]]:
     return hop
 
 
+def reads_then_one_hop(route: Callable[P, Awaitable[T]]) -> Callable[P, Awaitable[T]]:
+    """Mark ``route`` (an async route) as one that reads on the loop first and then hands
+    its blocking rest to ONE hop, :func:`route_hop`: a login renewal due on its request
+    is deferred to that hop, as for an :func:`in_one_hop` route (and run in a hop of its
+    own, :func:`server.api.deps.get_auth_session`, when the route refuses before it).
+
+    For a write whose checks read: the reads share the login lookup's transaction on the
+    loop, where a read costs no hop and no thread waiting for the GIL after every
+    statement (the sqlite3 module releases it around each one).
+    """
+    if not inspect.iscoroutinefunction(route):
+        raise TypeError(f"{route.__qualname__} is sync: decorate it with in_one_hop instead")
+    setattr(route, _MARK, True)
+    return route
+
+
+async def route_hop(request: Request, func: Callable[..., T], *args: Any) -> T:
+    """``func(*args)`` in one pool thread (:func:`run_in_thread`), after the login renewal
+    deferred to the route serving ``request`` (a :func:`reads_then_one_hop` route), if any."""
+    renewal: Callable[[], None] | None = request.scope.pop(DEFERRED_RENEWAL, None)
+    return await run_in_thread(_unit, renewal, func, args, {})
+
+
 def runs_in_one_hop(request: Request) -> bool:
-    """Whether the route that serves ``request`` is an :func:`in_one_hop` route."""
+    """Whether the route that serves ``request`` is an :func:`in_one_hop` or a
+    :func:`reads_then_one_hop` route."""
     return getattr(request.scope.get("endpoint"), _MARK, False)
 
 

@@ -6,22 +6,24 @@ from typing import Any
 
 from fastapi import APIRouter, Query, Request
 from fastapi.exceptions import RequestValidationError
-from sqlalchemy import func, select, text
+from sqlalchemy import bindparam, func, insert, select, text
 from sqlalchemy.orm import Session, contains_eager
 
 from server.api import access
 from server.api.deps import DatabaseDep, ReadSession, SettingsDep, Therapist
-from server.api.one_hop import in_one_hop
+from server.api.one_hop import in_one_hop, reads_then_one_hop, route_hop
 from server.api.routes.jobs import job_public
 from server.api.schemas.common import ERROR_RESPONSES, MAX_ID, ErrorPublic, PathId
 from server.api.schemas.jobs import JobPublic
 from server.api.schemas.motions import MotionCreate, MotionPublic
 from server.db.sessions import Database
-from server.errors import SupervisorUnavailable, TooManyJobs
+from server.db.types import utc_now
+from server.errors import NotFound, SupervisorUnavailable, TooManyJobs
 from server.models import Job, JobState, MotionRequest, User
 from server.motion_params import invalid_field
 from server.motion_start import StartRefused, wants_measured_start, with_measured_start
 from server.queue import claims
+from server.settings import Settings
 from server.supervisor import channel
 
 # Namespace of the per-user advisory locks of the job quota (any constant).
@@ -73,13 +75,6 @@ def _start_params(request: Request, user: User, params: dict[str, Any]) -> dict[
         raise _invalid("start", refused.reason) from refused
 
 
-def _wearer_of(db: Database, user: User, patient_id: int) -> dict[str, float]:
-    """The patient's wearer (404 if not the caller's patient), read before the write
-    transaction so the feasibility check holds no lock."""
-    with db.transaction("read") as session:
-        return access.patient_for(session, user, patient_id).wearer
-
-
 def _check_params(
     request: Request, kind: str, params: dict[str, Any], wearer: dict[str, float]
 ) -> None:
@@ -92,24 +87,80 @@ def _check_params(
         raise _invalid(*bad) from error
 
 
-def _check_job_quota(session: Session, user: User, limit: int) -> None:
-    """Refuse a job beyond ``limit`` queued or running ones of ``user`` (OWASP API4)."""
+# The write's check, built once (the route's statements bind only values): whether the
+# patient is still the caller's, and how many jobs of the caller are queued or running.
+_WRITE_CHECK = select(
+    access.assigned(bindparam("user_id"), bindparam("patient_id")),
+    select(func.count())
+    .select_from(Job)
+    .join(Job.motion_request)
+    .where(
+        MotionRequest.requested_by_id == bindparam("user_id"),
+        Job.state.in_([JobState.QUEUED, JobState.RUNNING]),
+    )
+    .scalar_subquery(),
+)
+_INSERT_MOTION = insert(MotionRequest.__table__)
+_INSERT_JOB = insert(Job.__table__)
+
+
+def _check_write(session: Session, user: User, patient_id: int, limit: int) -> None:
+    """In the write transaction: 404 unless the patient ``patient_id`` is still assigned to
+    ``user``; :class:`TooManyJobs` beyond ``limit`` queued or running jobs of ``user``
+    (OWASP API4). One statement for both."""
     if session.get_bind().dialect.name == "postgresql":  # SQLite: BEGIN IMMEDIATE serialises
         session.execute(
             text("SELECT pg_advisory_xact_lock(:space, :user)"),
             {"space": _PG_QUOTA_LOCK_SPACE, "user": user.id},
         )
-    active = session.scalar(
-        select(func.count())
-        .select_from(Job)
-        .join(Job.motion_request)
-        .where(
-            MotionRequest.requested_by_id == user.id,
-            Job.state.in_([JobState.QUEUED, JobState.RUNNING]),
-        )
-    )
+    reached, active = session.execute(
+        _WRITE_CHECK, {"user_id": user.id, "patient_id": patient_id}
+    ).one()
+    if not reached:
+        raise NotFound("patient", patient_id)
     if active >= limit:
         raise TooManyJobs(active, limit)
+
+
+def _queue_motion(
+    db: Database,
+    settings: Settings,
+    request: Request,
+    user: User,
+    body: MotionCreate,
+    wearer: dict[str, float],
+) -> MotionPublic:
+    """In the route's pool thread: the start pose, the parameter check, then the request
+    and its job inserted in one write transaction (Core inserts: the rows are not read
+    back, the answer is made from what was written)."""
+    params = _start_params(request, user, dict(body.params))
+    _check_params(request, body.type.value, params, wearer)
+    requested_at = utc_now()
+    with db.transaction("write") as session:
+        _check_write(session, user, body.patient_id, settings.max_active_jobs_per_user)
+        motion_id = session.execute(
+            _INSERT_MOTION,
+            {
+                "patient_id": body.patient_id,
+                "type": body.type,
+                "params": params,
+                "requested_by_id": user.id,
+                "requested_at": requested_at,
+            },
+        ).inserted_primary_key[0]
+        job_id = session.execute(
+            _INSERT_JOB, {"motion_request_id": motion_id, "state": JobState.QUEUED}
+        ).inserted_primary_key[0]
+    return MotionPublic(
+        id=motion_id,
+        patient_id=body.patient_id,
+        type=body.type,
+        params=params,
+        requested_by=user.id,
+        requested_at=requested_at,
+        job_id=job_id,
+        job_state=JobState.QUEUED,
+    )
 
 
 @router.post(
@@ -117,9 +168,14 @@ def _check_job_quota(session: Session, user: User, limit: int) -> None:
     status_code=201,
     responses={429: {"model": ErrorPublic, "description": "Too many queued or running jobs"}},
 )
-@in_one_hop
-def create_motion(
-    body: MotionCreate, user: Therapist, db: DatabaseDep, settings: SettingsDep, request: Request
+@reads_then_one_hop
+async def create_motion(
+    body: MotionCreate,
+    user: Therapist,
+    read: ReadSession,
+    db: DatabaseDep,
+    settings: SettingsDep,
+    request: Request,
 ) -> MotionPublic:
     """Request a motion for one of the caller's patients; its job is queued at once.
 
@@ -130,22 +186,16 @@ def create_motion(
     or running gets 429. With ``start: "measured"`` the robot's joints are read from the
     hardware supervisor now and stored as ``start_joints_rad`` (503 when it does not
     answer; 422 on ``start`` when the robot does not stand on both soles).
+
+    The patient (404 if not the caller's: no pose read for it) is read on the loop in the
+    login's read transaction, which is closed before the hop, so the feasibility check and
+    the write hold no read; the rest runs in one pool thread.
     """
-    wearer = _wearer_of(db, user, body.patient_id)  # no pose read for a patient not theirs
-    params = _start_params(request, user, dict(body.params))
-    _check_params(request, body.type.value, params, wearer)
-    with db.transaction("write") as session:
-        access.patient_for(session, user, body.patient_id)
-        _check_job_quota(session, user, settings.max_active_jobs_per_user)
-        motion = MotionRequest(
-            patient_id=body.patient_id, type=body.type, params=params, requested_by_id=user.id
-        )
-        session.add(motion)
-        session.flush()
-        job = Job(motion_request=motion)
-        session.add(job)
-        session.flush()
-        return _public(job)
+    try:
+        wearer = access.patient_for(read, user, body.patient_id).wearer
+    finally:
+        read.close()
+    return await route_hop(request, _queue_motion, db, settings, request, user, body, wearer)
 
 
 @router.get("")
