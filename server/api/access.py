@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from typing import TypeVar
 
-from sqlalchemy import ColumnElement, Exists, Select, exists, select
+from sqlalchemy import ColumnElement, Exists, Select, bindparam, exists, select
 from sqlalchemy.orm import Session, joinedload
 
 from server.errors import NotFound
@@ -67,15 +67,40 @@ def _reached(
     return None
 
 
+# A therapist's patient and job, the console's most frequent reads (and the patient check of
+# POST /motions), as statements built once: building one costs more than running it.
+_THERAPISTS_PATIENT = select(Patient).where(
+    Patient.id == bindparam("object_id"), assigned(bindparam("user_id"), Patient.id)
+)
+_THERAPISTS_JOB = (
+    select(Job)
+    .join(Job.motion_request)
+    .where(
+        Job.id == bindparam("object_id"),
+        assigned(bindparam("user_id"), MotionRequest.patient_id),
+    )
+)
+
+
+def _therapists(session: Session, query: Select[tuple[T]], user: User, object_id: int) -> T | None:
+    """The object of the prebuilt ``query`` with id ``object_id`` if its patient is assigned
+    to ``user``, a therapist."""
+    params = {"object_id": object_id, "user_id": user.id}
+    return session.scalars(query, params).unique().one_or_none()
+
+
 def patient_for(
     session: Session, user: User, patient_id: int, *, with_therapists: bool = False
 ) -> Patient:
     """Patient ``patient_id`` if assigned to ``user`` (with ``with_therapists``: its
     therapists loaded in the same statement)."""
-    query = select(Patient).where(Patient.id == patient_id)
-    if with_therapists:
-        query = query.options(joinedload(Patient.therapists))
-    patient = _reached(session, user, query, Patient.id, patient_id, engineers=False)
+    if user.role == Role.THERAPIST and not with_therapists:
+        patient = _therapists(session, _THERAPISTS_PATIENT, user, patient_id)
+    else:
+        query = select(Patient).where(Patient.id == patient_id)
+        if with_therapists:
+            query = query.options(joinedload(Patient.therapists))
+        patient = _reached(session, user, query, Patient.id, patient_id, engineers=False)
     if patient is None:
         raise NotFound("patient", patient_id)
     return patient
@@ -92,10 +117,11 @@ def motion_for(session: Session, user: User, motion_id: int) -> MotionRequest:
 
 def job_for(session: Session, user: User, job_id: int) -> Job:
     """Job ``job_id`` if ``user`` reaches its patient (engineers reach all)."""
-    query = select(Job).where(Job.id == job_id)
     if user.role == Role.THERAPIST:  # the patient is the motion request's
-        query = query.join(Job.motion_request)
-    job = _reached(session, user, query, MotionRequest.patient_id, job_id, engineers=True)
+        job = _therapists(session, _THERAPISTS_JOB, user, job_id)
+    else:
+        query = select(Job).where(Job.id == job_id)
+        job = _reached(session, user, query, MotionRequest.patient_id, job_id, engineers=True)
     if job is None:
         raise NotFound("job", job_id)
     return job

@@ -13,7 +13,7 @@ from fastapi import Depends, Request, Response
 from fastapi.concurrency import run_in_threadpool
 from fastapi.dependencies.models import Dependant
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
-from sqlalchemy import select
+from sqlalchemy import bindparam, select
 from sqlalchemy.orm import Session
 
 from server.api.cookies import SESSION_COOKIE, set_session_cookies
@@ -38,6 +38,9 @@ _PASSWORD_CHANGE_PATHS = frozenset(
 _STOP_PATH = re.compile(rf"^{API_PREFIX}/sessions/\d+/(stop|estop)$")
 
 _bearer = HTTPBearer(auto_error=False, description="The `access_token` of a login.")
+# The login lookup of every request, built once (building a select costs more than
+# binding a value: about 0.1 ms a request on the project's 2-core host).
+_LOGIN_BY_DIGEST = select(AuthSession).where(AuthSession.token_sha256 == bindparam("digest"))
 
 
 # Dependencies that do no I/O are async: FastAPI runs sync ones in the thread pool, one
@@ -109,9 +112,7 @@ async def get_auth_session(
     if not token:
         raise NotAuthenticated("log in first: send 'Authorization: Bearer <access_token>'")
     try:
-        auth = read.scalars(
-            select(AuthSession).where(AuthSession.token_sha256 == token_digest(token))
-        ).first()
+        auth = read.scalars(_LOGIN_BY_DIGEST, {"digest": token_digest(token)}).first()
     finally:
         if not _route_reads(request):
             read.close()
