@@ -135,9 +135,9 @@ def _queue_motion(
     back, the answer is made from what was written)."""
     params = _start_params(request, user, dict(body.params))
     _check_params(request, body.type.value, params, wearer)
-    requested_at = utc_now()
     with db.transaction("write") as session:
         _check_write(session, user, body.patient_id, settings.max_active_jobs_per_user)
+        requested_at = utc_now()  # in the transaction, as the ORM default was
         motion_id = session.execute(
             _INSERT_MOTION,
             {
