@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from typing import TypeVar
 
-from sqlalchemy import ColumnElement, Exists, Select, exists, select
+from sqlalchemy import ColumnElement, Exists, Select, bindparam, exists, select
 from sqlalchemy.orm import Session, joinedload
 
 from server.errors import NotFound
@@ -29,16 +29,17 @@ from server.models import (
 T = TypeVar("T")
 
 
-def _assigned(user: User, patient_id: ColumnElement[int] | int) -> Exists:
-    """SQL condition: ``user`` is one of the therapists of the patient ``patient_id``."""
+def assigned(user_id: ColumnElement[int] | int, patient_id: ColumnElement[int] | int) -> Exists:
+    """SQL condition: the user ``user_id`` is one of the therapists of the patient
+    ``patient_id`` (either may be a bound parameter of a statement built once)."""
     return exists().where(
-        patient_therapists.c.patient_id == patient_id, patient_therapists.c.user_id == user.id
+        patient_therapists.c.patient_id == patient_id, patient_therapists.c.user_id == user_id
     )
 
 
 def is_assigned(session: Session, user: User, patient_id: int) -> bool:
     """Whether ``user`` is one of the therapists of patient ``patient_id``."""
-    return bool(session.scalar(select(_assigned(user, patient_id))))
+    return bool(session.scalar(select(assigned(user.id, patient_id))))
 
 
 def assigned_patient_ids(user: User) -> Select[tuple[int]]:
@@ -60,10 +61,32 @@ def _reached(
     together; for an engineer (with ``engineers``) the object; for anyone else None, as
     for an unknown id."""
     if user.role == Role.THERAPIST:
-        return session.scalars(query.where(_assigned(user, patient_id))).unique().one_or_none()
+        return session.scalars(query.where(assigned(user.id, patient_id))).unique().one_or_none()
     if engineers and user.role == Role.ENGINEER:
         return session.scalars(query).unique().one_or_none()
     return None
+
+
+# A therapist's patient and job, the console's most frequent reads (and the patient check of
+# POST /motions), as statements built once: building one costs more than running it.
+_THERAPISTS_PATIENT = select(Patient).where(
+    Patient.id == bindparam("object_id"), assigned(bindparam("user_id"), Patient.id)
+)
+_THERAPISTS_JOB = (
+    select(Job)
+    .join(Job.motion_request)
+    .where(
+        Job.id == bindparam("object_id"),
+        assigned(bindparam("user_id"), MotionRequest.patient_id),
+    )
+)
+
+
+def _therapists(session: Session, query: Select[tuple[T]], user: User, object_id: int) -> T | None:
+    """The object of the prebuilt ``query`` with id ``object_id`` if its patient is assigned
+    to ``user``, a therapist."""
+    params = {"object_id": object_id, "user_id": user.id}
+    return session.scalars(query, params).unique().one_or_none()
 
 
 def patient_for(
@@ -71,10 +94,13 @@ def patient_for(
 ) -> Patient:
     """Patient ``patient_id`` if assigned to ``user`` (with ``with_therapists``: its
     therapists loaded in the same statement)."""
-    query = select(Patient).where(Patient.id == patient_id)
-    if with_therapists:
-        query = query.options(joinedload(Patient.therapists))
-    patient = _reached(session, user, query, Patient.id, patient_id, engineers=False)
+    if user.role == Role.THERAPIST and not with_therapists:
+        patient = _therapists(session, _THERAPISTS_PATIENT, user, patient_id)
+    else:
+        query = select(Patient).where(Patient.id == patient_id)
+        if with_therapists:
+            query = query.options(joinedload(Patient.therapists))
+        patient = _reached(session, user, query, Patient.id, patient_id, engineers=False)
     if patient is None:
         raise NotFound("patient", patient_id)
     return patient
@@ -91,10 +117,11 @@ def motion_for(session: Session, user: User, motion_id: int) -> MotionRequest:
 
 def job_for(session: Session, user: User, job_id: int) -> Job:
     """Job ``job_id`` if ``user`` reaches its patient (engineers reach all)."""
-    query = select(Job).where(Job.id == job_id)
     if user.role == Role.THERAPIST:  # the patient is the motion request's
-        query = query.join(Job.motion_request)
-    job = _reached(session, user, query, MotionRequest.patient_id, job_id, engineers=True)
+        job = _therapists(session, _THERAPISTS_JOB, user, job_id)
+    else:
+        query = select(Job).where(Job.id == job_id)
+        job = _reached(session, user, query, MotionRequest.patient_id, job_id, engineers=True)
     if job is None:
         raise NotFound("job", job_id)
     return job
