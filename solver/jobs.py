@@ -26,6 +26,7 @@ types of this door at start-up, and those libraries cost about 1.5 s to import.
 from __future__ import annotations
 
 import hashlib
+import os
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -48,8 +49,19 @@ from solver.model.wearer import Wearer
 # model and the transcription; the worker keeps them here between jobs.
 DEFAULT_CASADI_CACHE_DIR = cache_dir("casadi")
 # Solved motions the fddp backend starts a new solve from (the nearest compatible one:
-# solver.ocp.fddp_store); every converged, validated fddp solve adds its own.
-DEFAULT_FDDP_LIBRARY_DIR = cache_dir("fddp-library")
+# solver.ocp.fddp_store); every converged, validated fddp solve adds its own. The variable,
+# read when this module is imported, moves the folder; set empty, it turns the store off.
+FDDP_LIBRARY_VARIABLE = "RECUPERA_FDDP_LIBRARY_DIR"  # not EXO_: the server settings' prefix
+
+
+def _fddp_library_dir() -> Path | None:
+    value = os.environ.get(FDDP_LIBRARY_VARIABLE)
+    if value is None:
+        return cache_dir("fddp-library")
+    return Path(value) if value else None
+
+
+DEFAULT_FDDP_LIBRARY_DIR = _fddp_library_dir()
 
 __all__ = [
     "Infeasible",

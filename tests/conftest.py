@@ -26,6 +26,13 @@ from hypothesis import settings
 settings.register_profile("suite", deadline=None)
 settings.load_profile("suite")
 
+# The solution store (solver.jobs, read at its import: this module is imported before any
+# test module) is off in the suite, so that a job's solve does not depend on what earlier
+# runs on the machine left in the user's cache; tests/ocp/test_fddp_store.py passes folders
+# of its own. Server and worker processes the tests start inherit it (their harnesses pass
+# every variable on but the EXO_ ones).
+os.environ.setdefault("RECUPERA_FDDP_LIBRARY_DIR", "")
+
 # Folders whose tests share session-scoped fixtures: a running `exo up` and a browser
 # (console), the compiled hybrid model and its samples (hybrid).
 SHARED_FOLDERS = ("console", "hybrid")

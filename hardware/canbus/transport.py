@@ -4,15 +4,16 @@
 ``pcan``, ``kvaser`` and the other python-can interfaces for hardware, with interface
 specific arguments in the bus's ``options``. ``udp_multicast`` is refused by name.
 
-A ``virtual`` bus gets a :class:`queue.SimpleQueue` inbox (:func:`simple_inbox`): python-can
-hands every frame sent on a channel to the inbox queue of each other bus object on it, a
-``queue.Queue`` whose put and get take a Python-level lock and condition each (about 4 us a
-frame here, against 0.2 us for the C-implemented SimpleQueue), and a simulated cycle at 1 kHz
-moves about 47 frames each way (docs/can-protocol.md, "Cost per cycle").
+A ``virtual`` bus gets a :class:`queue.SimpleQueue` inbox (:func:`join_with_simple_inbox`):
+python-can hands every frame sent on a channel to the inbox queue of each other bus object on
+it, a ``queue.Queue`` whose put and get take a Python-level lock and condition each (about 4
+us a frame here, against 0.2 us for the C-implemented SimpleQueue), and a simulated cycle at
+1 kHz moves about 47 frames each way (docs/can-protocol.md, "The virtual bus's inboxes").
 """
 
 from __future__ import annotations
 
+import itertools
 import queue
 
 import can
@@ -41,30 +42,46 @@ def open_bus(bus: BusSettings) -> can.BusABC:
         kwargs.update(fd=True, data_bitrate=bus.data_bitrate)
         if bus.interface == "virtual":
             kwargs["protocol"] = can.CanProtocol.CAN_FD
-    opened = can.Bus(interface=bus.interface, channel=bus.channel, **kwargs)
-    if isinstance(opened, virtual.VirtualBus):
-        simple_inbox(opened)
+    if bus.interface != "virtual":
+        return can.Bus(interface=bus.interface, channel=bus.channel, **kwargs)
+    # opened on a channel of its own, nobody sends to it while its inbox is swapped
+    opened = can.Bus(interface="virtual", channel=(_OPENING, bus.channel, next(_opened)), **kwargs)
+    if not join_with_simple_inbox(opened, bus.channel):  # not python-can 4.x's layout
+        opened.shutdown()
+        opened = can.Bus(interface="virtual", channel=bus.channel, **kwargs)
     return opened
 
 
-def simple_inbox(bus: virtual.VirtualBus) -> bool:
-    """Replace ``bus``'s inbox, in its channel too, by an unbounded ``queue.SimpleQueue``.
+_OPENING = "opening"  # the private channels' tag
+_opened = itertools.count()
 
-    What python-can's VirtualBus does with its inbox is ``put(frame, block=True,
-    timeout=...)`` from the senders, ``get(block=True, timeout=...)`` in its receive (raising
-    ``queue.Empty``) and removal from the channel list on shutdown, all of which a SimpleQueue
-    does alike. The swap is made under the channel lock before any frame can arrive (the bus
-    was opened just now) and only if the bus is laid out as that (python-can 4.x: ``queue``,
-    ``channel``); it returns whether it was made. A bus opened with a bounded
-    ``rx_queue_size`` keeps its Queue (a SimpleQueue has no bound).
+
+def join_with_simple_inbox(bus: virtual.VirtualBus, channel_id: object) -> bool:
+    """Give ``bus``, opened on a private channel, an unbounded ``queue.SimpleQueue`` inbox
+    and move it onto the channel ``channel_id``; False (nothing changed) if the bus is not
+    laid out as python-can 4.x's (``queue``, ``channel``, ``channel_id``), or was opened
+    with a bounded ``rx_queue_size`` (a SimpleQueue has no bound).
+
+    What the virtual bus does with an inbox is ``put(frame, block=True, timeout=...)`` from
+    the senders, ``get(block=True, timeout=...)`` in its receive (raising ``queue.Empty``)
+    and removal from its channel's list on shutdown, all of which a SimpleQueue does alike.
+    A sender walks the channel's list without python-can's channel lock, so an inbox swapped
+    in place could take a frame into the queue it replaced; the bus therefore joins the
+    channel only once its inbox is the SimpleQueue, under the lock.
     """
     inbox = getattr(bus, "queue", None)
-    channel = getattr(bus, "channel", None)
-    if type(inbox) is not queue.Queue or not isinstance(channel, list) or inbox.maxsize:
+    private = getattr(bus, "channel", None)
+    if type(inbox) is not queue.Queue or inbox.maxsize or not isinstance(private, list):
+        return False
+    if not hasattr(bus, "channel_id"):
         return False
     with virtual.channels_lock:
-        for i, member in enumerate(channel):
-            if member is inbox and inbox.empty():
-                bus.queue = channel[i] = queue.SimpleQueue()
-                return True
-    return False
+        private.remove(inbox)
+        if not private:
+            virtual.channels.pop(bus.channel_id, None)
+        bus.queue = queue.SimpleQueue()
+        bus.channel_id = channel_id
+        bus.channel = virtual.channels.setdefault(channel_id, [])
+        bus.channel.append(bus.queue)
+        bus.channel_info = f"Virtual bus channel {channel_id}"
+    return True

@@ -173,7 +173,8 @@ def _solve_from_neighbour(
     begin, begin_cpu = time.perf_counter(), time.process_time()
     try:
         start = transfer(problem, solved)
-    except TransferFailed as error:
+    except (TransferFailed, ArithmeticError, ValueError, np.linalg.LinAlgError) as error:
+        # a cache must not fail a solve: the cold chain runs as without a library
         logger.warning("warm start from a solved neighbour skipped: %s", error)
         return None
     setup_s, setup_cpu_s = time.perf_counter() - begin, time.process_time() - begin_cpu
@@ -278,12 +279,22 @@ def fddp_trajectory(
             "knots": problem.knots,
             "knot_iterations": solution.knot_iterations,
             "solve_cpu_s": solution.solve_cpu_s,
-            "start": solution.stages[0].guess,  # "solved neighbour" for a warm start
+            "start": start_of(solution),
             **_stages_extra(solution),
         },
     )
     check_finite(trajectory, "fddp")
     return trajectory
+
+
+def start_of(solution: FddpSolution) -> str:
+    """Where the solve that gave the solution started: "solved neighbour" for a warm start,
+    else the cold chain's first stage (a neighbour that did not converge is not the start
+    of the result)."""
+    neighbour = "solved neighbour"
+    if solution.stages[-1].guess == neighbour:
+        return neighbour
+    return next(stage.guess for stage in solution.stages if stage.guess != neighbour)
 
 
 def _stages_extra(solution: FddpSolution) -> dict[str, list[dict]]:

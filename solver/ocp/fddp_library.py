@@ -13,7 +13,6 @@ caller's business: the solver never adds to a library by itself.
 from __future__ import annotations
 
 import json
-import zipfile
 from collections.abc import Iterable
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -117,12 +116,17 @@ class SolvedMotion:
 
     def compatible(self, problem: Problem) -> bool:
         """Whether this solution can seed ``problem``: the same motion and model (wearer),
-        the same schedule and the same start state."""
+        the same schedule and the same start state, with arrays of the problem's sizes (a
+        record read from a file is checked here, not trusted)."""
+        nv, n = problem.exo.model.nv, problem.knots
         return (
             self.kind == problem.kind
             and self.model_identity == problem.exo.identity
             and self.schedule == schedule_of(problem)
             and self.x0.shape == problem.x0.shape
+            and self.xs.shape == (n + 1, problem.x0.shape[0])
+            and self.us.shape == (n, nv - 6)
+            and self.swing_targets_m.shape == (n + 1, len(BOTH_FEET), 3)
             and float(np.max(np.abs(self.x0 - problem.x0))) <= START_TOLERANCE
         )
 
@@ -169,11 +173,18 @@ class SolvedMotion:
         an npz, truncated, another version, a field missing or of the wrong type)."""
         try:
             with np.load(path, allow_pickle=False) as data:
+                if not isinstance(data, np.lib.npyio.NpzFile):
+                    raise ValueError("not an npz archive")
                 meta = json.loads(str(data["meta"]))
                 arrays = {name: np.array(data[name]) for name in ("x0", "xs", "us")}
                 swing = np.array(data["swing_targets_m"])
-        except (OSError, KeyError, ValueError, EOFError, zipfile.BadZipFile) as error:
+        except Exception as error:  # any unreadable file: the format's errors are many
             raise InvalidLibraryFile(path, str(error) or type(error).__name__) from error
+        for name, array in [*arrays.items(), ("swing_targets_m", swing)]:
+            if array.dtype != np.float64:
+                raise InvalidLibraryFile(path, f"{name} is {array.dtype}, float64 expected")
+            if name != "swing_targets_m" and not np.all(np.isfinite(array)):
+                raise InvalidLibraryFile(path, f"{name} is not finite")
         if not isinstance(meta, dict) or meta.get("version") != FILE_VERSION:
             version = meta.get("version") if isinstance(meta, dict) else None
             raise InvalidLibraryFile(path, f"version {version!r}, {FILE_VERSION} expected")

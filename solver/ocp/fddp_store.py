@@ -110,8 +110,11 @@ class SolutionStore:
                 dir=self.directory, prefix=f".{path.stem}-", suffix=".tmp"
             )
             try:
+                os.fchmod(handle, 0o644)  # mkstemp's 0600 would hide it from other users
                 with os.fdopen(handle, "wb") as file:
                     solution.save_to(file)
+                    file.flush()
+                    os.fsync(file.fileno())  # the new name never points at an empty file
                 os.replace(temporary, path)
             except BaseException:
                 with contextlib.suppress(OSError):

@@ -14,7 +14,7 @@ from can.interfaces import virtual
 
 from hardware.canbus.frame import Frame
 from hardware.canbus.settings import CanSettings
-from hardware.canbus.transport import open_bus, simple_inbox
+from hardware.canbus.transport import join_with_simple_inbox, open_bus
 from hardware.errors import ConfigError
 
 
@@ -79,19 +79,58 @@ def test_a_blocking_receive_waits_for_its_timeout_or_a_frame() -> None:
         robot.shutdown()
 
 
-def test_a_bounded_inbox_is_kept_and_a_used_one_is_not_swapped() -> None:
-    channel = "transport-d"
-    bounded = can.Bus(interface="virtual", channel=channel, rx_queue_size=4)
-    used = can.Bus(interface="virtual", channel=channel)
+def test_a_bus_joins_its_channel_only_with_its_simple_inbox() -> None:
+    """While a sender sends without pause, 40 buses open on its channel: every inbox the
+    sender meets in the channel is a SimpleQueue (a bus joins with it, nothing is swapped in a
+    list a sender walks), every bus receives every frame sent after it opened, in order, and
+    no private channel is left behind. (The GIL makes the old in-place swap's window rare:
+    this checks the design's property, it does not reproduce that race.)"""
+    settings = _settings("transport-d-")
+    sender = open_bus(settings)
+    members: list[type] = []
+    sent = [0]
+    stop = threading.Event()
+
+    def send() -> None:
+        while not stop.is_set():
+            members.extend(type(q) for q in virtual.channels[settings.channel])
+            sender.send(_frame(0x80, sent[0].to_bytes(4, "little")))
+            sent[0] += 1
+
+    thread = threading.Thread(target=send)
+    thread.start()
+    opened = []
     try:
-        assert simple_inbox(bounded) is False and type(bounded.queue) is queue.Queue
-        bounded.send(can.Message(arbitration_id=0x80, is_extended_id=False, data=[]))
-        assert simple_inbox(used) is False  # a frame is waiting in it
-        assert used.recv(0.0) is not None
-        assert simple_inbox(used) is True and type(used.queue) is queue.SimpleQueue
+        for _ in range(40):
+            bus = open_bus(settings)
+            opened.append((bus, sent[0]))  # frames from this count on are owed to it
+        time.sleep(0.05)
+    finally:
+        stop.set()
+        thread.join()
+    try:
+        assert set(members) == {queue.SimpleQueue} and len(members) > 40
+        assert not [c for c in virtual.channels if isinstance(c, tuple) and settings.channel in c]
+        for bus, first_owed in opened:
+            assert str(bus) == f"Virtual bus channel {settings.channel}"
+            got = []
+            while (message := bus.recv(0.0)) is not None:
+                got.append(int.from_bytes(message.data, "little"))
+            assert got == list(range(got[0], sent[0])) and got[0] <= first_owed
+    finally:
+        sender.shutdown()
+        for bus, _ in opened:
+            bus.shutdown()
+    assert settings.channel not in virtual.channels
+
+
+def test_a_bounded_inbox_is_not_swapped() -> None:
+    bounded = can.Bus(interface="virtual", channel="transport-private", rx_queue_size=4)
+    try:
+        assert join_with_simple_inbox(bounded, "transport-f") is False
+        assert type(bounded.queue) is queue.Queue and bounded.channel_id == "transport-private"
     finally:
         bounded.shutdown()
-        used.shutdown()
 
 
 def test_udp_multicast_is_still_refused_by_name() -> None:

@@ -121,7 +121,7 @@ def test_a_solved_neighbour_seeds_the_default_walk() -> None:
     trajectory = solve(walk, "fddp", fddp_library=SolutionLibrary([neighbour()]))
     stats = trajectory.stats
     assert stats.converged and "stages" not in stats.extra  # one stage, from the neighbour
-    assert stats.iterations <= fddp_backend.NEIGHBOUR_SHARE * 200
+    assert stats.extra["start"] == "solved neighbour" and stats.iterations < 20  # cold: 110
     assert stats.extra["knot_iterations"] < COLD_KNOT_ITERATIONS / 2
     cold = solved("walk").stats.cost
     assert abs(stats.cost - cold) <= SAME_COST * cold
@@ -148,6 +148,7 @@ def test_a_neighbour_solve_that_fails_falls_back_to_the_cold_chain(monkeypatch) 
     ]
     assert solution.stages[0].iterations == 1 and not solution.stages[0].converged
     assert solution.converged
+    assert fddp_backend.start_of(solution) == "coarse, 4 x the time step"  # not the neighbour
     cold = solved("walk").stats.cost
     assert abs(solution.cost - cold) <= SAME_COST * cold
     assert iterations == sorted(iterations) and len(set(iterations)) == len(iterations)

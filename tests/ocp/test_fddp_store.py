@@ -8,6 +8,7 @@ import time
 from dataclasses import replace
 from pathlib import Path
 
+import numpy as np
 import pytest
 from solved import exo, problem, solved
 
@@ -39,6 +40,7 @@ def test_a_kept_solution_is_found_again_and_replaced_by_a_newer_one(tmp_path: Pa
     assert path is not None and path.name.startswith("sit-") and path.suffix == ".npz"
     assert store.keep(sit, _record()) == path  # the same problem: the same file
     assert sorted(p.name for p in path.parent.iterdir()) == [path.name]
+    assert path.stat().st_mode & 0o777 == 0o644  # readable by a worker of another user
     (found,) = store.library_for(sit).solutions
     assert found.cost == solved("sit").stats.cost and found.compatible(sit)
 
@@ -75,6 +77,29 @@ def test_unreadable_files_are_skipped_with_a_warning(tmp_path: Path, caplog) -> 
         assert len(store.library_for(sit)) == 1
     skipped = [r.getMessage() for r in caplog.records]
     assert len(skipped) == 2 and all("skipped invalid solution file" in m for m in skipped)
+
+
+def test_files_of_the_wrong_layout_type_or_size_are_skipped(tmp_path: Path, caplog) -> None:
+    """Garbage a cache may hold (another program's file, a hand edit, an old layout)
+    never reaches the solver: read errors and wrong types are refused when loading, wrong
+    sizes make a record incompatible."""
+    store = SolutionStore(tmp_path)
+    sit = _sit()
+    good = store.keep(sit, _record())
+    np.save(tmp_path / "sit-plain.npy", np.zeros(3))
+    (tmp_path / "sit-plain.npy").rename(tmp_path / "sit-plain.npz")  # an .npy inside
+    record = _record()
+    with open(tmp_path / "sit-text-x0.npz", "wb") as file:
+        replace(record, x0=np.array(["a"] * record.x0.size)).save_to(file)
+    with open(tmp_path / "sit-nan.npz", "wb") as file:
+        replace(record, xs=np.full_like(record.xs, np.nan)).save_to(file)
+    with open(tmp_path / "sit-short.npz", "wb") as file:
+        replace(record, xs=record.xs[:-3]).save_to(file)
+    with caplog.at_level(logging.WARNING, logger="solver.ocp.fddp_store"):
+        (found,) = store.library_for(sit).solutions
+    assert found.xs.shape == record.xs.shape and good is not None
+    assert len(caplog.records) == 3  # the short one loads but is not compatible
+    assert "float64 expected" in caplog.text and "not finite" in caplog.text
 
 
 def test_a_directory_that_cannot_be_written_is_logged_not_raised(tmp_path: Path, caplog) -> None:
