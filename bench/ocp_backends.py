@@ -25,6 +25,7 @@ from __future__ import annotations
 import argparse
 import json
 import shutil
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -34,6 +35,7 @@ from solver.jobs import DEFAULT_CASADI_CACHE_DIR
 from solver.model import build_model
 from solver.ocp import build_problem, parse_params
 from solver.ocp.casadi_backend import solve_casadi
+from solver.ocp.casadi_cache import wait_for_background_compiles
 from solver.ocp.fddp_library import SolutionLibrary
 from solver.ocp.solve import solve
 from solver.ocp.validation import validate
@@ -180,6 +182,10 @@ def main() -> None:
             casadi = solve_casadi(problem, warm=fddp, cache_dir=args.cache)
             rows.append(row(motion, casadi.with_validation(validate(exo, casadi))))
     if args.cold:
+        # a second use of a key compiles it in the background: let gcc finish writing into the
+        # temporary folder before it goes (else the compile fails on a missing folder)
+        print("waiting for the background compiles before removing the temporary cache", file=sys.stderr)
+        wait_for_background_compiles()
         shutil.rmtree(args.cache, ignore_errors=True)
     talos = talos_reference()
     fddp_rows = [r for r in rows if r["backend"] == "fddp"]
