@@ -184,7 +184,10 @@ def main() -> None:
     if args.cold:
         # a second use of a key compiles it in the background: let gcc finish writing into the
         # temporary folder before it goes (else the compile fails on a missing folder)
-        print("waiting for the background compiles before removing the temporary cache", file=sys.stderr)
+        print(
+            "waiting for the background compiles before removing the temporary cache",
+            file=sys.stderr,
+        )
         wait_for_background_compiles()
         shutil.rmtree(args.cache, ignore_errors=True)
     talos = talos_reference()
