@@ -148,8 +148,10 @@ async def get_auth_session(
     try:
         yield auth
     finally:
-        # Still here if the route never ran (a role check or the body refused the request).
+        # Still here if the route never ran (a role check or the body refused the request):
+        # the request's reads are over, so its read session holds nothing during the write
         if (left := request.scope.pop(DEFERRED_RENEWAL, None)) is not None:
+            read.close()
             await run_in_threadpool(left)
 
 

@@ -39,13 +39,26 @@ _CODES = itertools.count(1)
 
 @pytest.fixture
 def patient(queue_server: Service) -> Iterator[tuple[httpx.Client, int]]:
-    """ther_a's client and a patient of ther_a's with two queued jobs of ther_a."""
-    client = queue_server.login("ther_a")
-    body = {"code": f"W-{next(_CODES)}", "height_m": 1.7, "body_mass_kg": 70}
-    made = client.post("/patients", json=body)
-    patient_id = made.raise_for_status().json()["id"]
+    """ther_a's client and a patient of ther_a's with two queued jobs of ther_a, beside a
+    cancelled job of ther_a's and a queued one of ther_b's on ther_b's own patient (neither
+    counts against ther_a's quota)."""
+    client, other = queue_server.login("ther_a"), queue_server.login("ther_b")
+
+    def new_patient(who: httpx.Client) -> int:
+        body = {"code": f"W-{next(_CODES)}", "height_m": 1.7, "body_mass_kg": 70}
+        return who.post("/patients", json=body).raise_for_status().json()["id"]
+
+    def queue(who: httpx.Client, patient_id: int, kind: str) -> dict:
+        made = who.post("/motions", json={"patient_id": patient_id, "type": kind})
+        return made.raise_for_status().json()
+
+    patient_id = new_patient(client)
     for kind in ("sit", "stand"):
-        client.post("/motions", json={"patient_id": patient_id, "type": kind}).raise_for_status()
+        queue(client, patient_id, kind)
+    cancelled = queue(client, patient_id, "sit")
+    client.post(f"/jobs/{cancelled['job_id']}/cancel").raise_for_status()
+    queue(other, new_patient(other), "sit")
+    other.close()
     yield client, patient_id
     client.close()
 
@@ -60,6 +73,7 @@ def test_the_write_check_refuses_an_unassigned_patient_and_counts_the_quota(
             owner, other = _user(session, "ther_a"), _user(session, "ther_b")
             active = _active_jobs(session, owner)
             assert active >= 2
+            assert session.scalar(select(func.count()).select_from(Job)) >= active + 2
             _check_write(session, owner, patient_id, active + 1)  # within the quota: passes
             with pytest.raises(TooManyJobs, match=f"{active} jobs queued or running"):
                 _check_write(session, owner, patient_id, active)
@@ -67,6 +81,8 @@ def test_the_write_check_refuses_an_unassigned_patient_and_counts_the_quota(
                 _check_write(session, other, patient_id, 1_000_000)
             with pytest.raises(NotFound):  # no such patient
                 _check_write(session, owner, 987_654, 1_000_000)
+            with pytest.raises(NotFound):  # not the caller's patient wins over a full quota
+                _check_write(session, other, patient_id, 0)
     finally:
         db.dispose()
 
