@@ -156,6 +156,11 @@ def test_inactivity_expiry_is_shown(
     page = tablet.new_page()
     page.clock.install()
     log_in(page, world.service.url, "ther_a")
+    # every answer renews the console's idea of the last activity: the start page's requests
+    # must be answered before the clock jumps (a late one, on a loaded machine, would renew
+    # it at the jumped time and hide the warning)
+    expect(page.locator("main table")).to_contain_text("P-SHARED")
+    page.wait_for_load_state("networkidle")
     page.clock.run_for(900_000 - 50_000)  # 50 s before the 900 s inactivity timeout
     expect(page.locator("#banner")).to_contain_text("You will be logged out in")
     page.screenshot(path=screenshots / "24-inactivity-warning.png")

@@ -48,7 +48,9 @@ def test_pulling_contact_force_fails_the_normal_force_check() -> None:
     wrench = solved("sit").contact_wrench.copy()
     wrench[7, 0, 2] = -5.0
     check = validate(exo(), _broken(contact_wrench=wrench))["checks"]["min_normal_force_N"]
-    assert check["value"] == -5.0 and not check["passed"]
+    # the check reads the normal force in the sole's frame, a rotation of the world-aligned
+    # wrench: exact up to rounding
+    assert check["value"] == pytest.approx(-5.0, abs=1e-9) and not check["passed"]
 
 
 def test_unavailable_actuator_checks_are_not_reported_as_passed() -> None:
