@@ -183,6 +183,22 @@ class SimulatedDrive:
         self.bus.register_rpdos(self, tuple(self._rx))
         self._configured = True
 
+    @property
+    def configured(self) -> bool:
+        """Whether the drive has read its PDO and supervision configuration (it does on
+        entering OPERATIONAL)."""
+        return self._configured
+
+    def on_nmt(self) -> None:
+        """After an NMT command on the bus: the configuration is read as the drive enters
+        OPERATIONAL, in the bring-up, and not by the first SYNC after it (20 drives' object
+        dictionaries read in the control loop's first cycle took 5-9 ms: missed deadlines
+        at every rate)."""
+        if self._nmt.state != "OPERATIONAL":
+            self._configured = False
+        elif not self._configured:
+            self._configure()
+
     # SDO access to the live objects
     def _on_read(self, index: int, subindex: int, od: object) -> int | None:
         del subindex, od
@@ -279,7 +295,7 @@ class SimulatedDrive:
         if self._nmt.state != "OPERATIONAL":
             self._configured = False
             return
-        if not self._configured:
+        if not self._configured:  # entered OPERATIONAL without an NMT frame on the bus
             self._configure()
         if counter is not None and self._last_sync_counter is not None:
             expected = self._last_sync_counter % self.bus.sync_overflow + 1

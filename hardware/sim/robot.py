@@ -141,6 +141,8 @@ class SimBus:
                 self.network.notify(cob_id, message.data, message.timestamp)
                 if cob_id == NMT_COB_ID:
                     self._finish_boot()
+                    for drive in drives:
+                        drive.on_nmt()
         for drive in drives:
             if drive.state == OPERATION_ENABLED:  # the only state 0x6007 acts in
                 drive.check_connection(now_s)
