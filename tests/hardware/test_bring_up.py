@@ -58,13 +58,13 @@ def brought_up() -> Iterator[tuple[SimulatedRobot, CanMaster, list]]:
     robot.close()
 
 
-
 def test_the_drives_read_their_configuration_on_entering_operational(brought_up) -> None:
     """Before any SYNC: the first cycle of the control loop must not read 20 object
     dictionaries (5-9 ms: missed deadlines at every rate)."""
     robot, _, _ = brought_up
     assert robot.drives and all(drive.node.nmt.state == "OPERATIONAL" for drive in robot.drives)
     assert all(drive.configured for drive in robot.drives)
+
 
 def test_bring_up_logs_no_warning(brought_up) -> None:
     """canopen's PDO-size check (classic CAN's 8 bytes, wrong for our FD PDOs) and its
