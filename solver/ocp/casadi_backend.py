@@ -94,18 +94,12 @@ IPOPT_OPTIONS = {
 # holds three copies of it under different names: loading another one by path would start a
 # second, unused OpenBLAS)
 CASADI_OPENBLAS = "libcasadi-tp-openblas.so.0"
-# Threads evaluating the mapped stage derivatives (Jacobian, cost gradient, Hessian) of one
-# IPOPT call: above 1, CasADi's "thread" map splits the intervals into this many chunks, each
-# on a std::thread of its own for that call. Each interval's block is computed alone, so the
-# values are the serial map's bit for bit (tested). Kept at 1: on the shared host (load 3-6)
-# two threads gave the walk no measurable gain and the sit up to 60 % more CPU (docs/ocp.md,
-# "Where a two-iteration sit spends its time"); a quiet-host measurement is still to do.
-EVALUATION_THREADS = 1
-
-
-def _parallel() -> tuple[str, int]:
-    """The map's parallelisation ("serial" with one thread) and its thread count."""
-    return ("thread", EVALUATION_THREADS) if EVALUATION_THREADS > 1 else ("serial", 1)
+# The mapped stage derivatives (Jacobian, cost gradient, Hessian) are evaluated by CasADi's
+# "serial" map. Its "thread" map (two threads) was tried and removed: it gained the walk
+# nothing measurable on the shared host, and its values, equal to the serial map's in every
+# run here, differed from them in one CI run (1,551 of 9,980 nonzeros, 3.4e-6 relative;
+# docs/ocp.md, "Threaded stage derivatives"), which a plan must not depend on.
+MAP = "serial"
 
 
 @contextmanager
@@ -288,7 +282,7 @@ class _Transcription:
             mu = ca.reshape(lam_g[g_offset : g_offset + ng * count], ng, count)
             hessian = self.evaluators[key][2]
             local = hessian.sparsity_out(0)
-            block = hessian.map(count, *_parallel())(
+            block = hessian.map(count, MAP)(
                 z[:, idx],
                 z[:, [k + 1 for k in idx]],
                 u,
@@ -349,7 +343,7 @@ class _Transcription:
             jacobian = self.evaluators[key][0]
             ng = function.function.size1_out(0)
             local_r, local_c = jacobian.sparsity_out(1).get_triplet()
-            g, jac = jacobian.map(count, *_parallel())(
+            g, jac = jacobian.map(count, MAP)(
                 z[:, idx], z[:, [k + 1 for k in idx]], u, ca.DM(self.params[key])
             )
             for j, k in enumerate(idx):
@@ -403,7 +397,7 @@ class _Transcription:
             function, idx = self.functions[key], self.indices[key]
             nu, count = function.nu, len(idx)
             u = ca.reshape(x[x_offset : x_offset + nu * count], nu, count)
-            cost, gradient = self.evaluators[key][1].map(count, *_parallel())(
+            cost, gradient = self.evaluators[key][1].map(count, MAP)(
                 z[:, idx], z[:, [k + 1 for k in idx]], u, ca.DM(self.params[key])
             )
             for j, k in enumerate(idx):
