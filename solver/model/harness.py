@@ -97,6 +97,77 @@ class Harness:
         return pin.computeGeneralizedGravity(model, model.createData(), q).copy()
 
 
+class HarnessForce:
+    """tau_h(q) and d tau_h / dq of one harness on one model, computed on the chain it pulls.
+
+    tau_h = sum_i J_i(q)^T f_i depends only on the joints that move an attachment, the
+    supports of the attachments' links (the floating base and the spine here), and acts only
+    on their coordinates: every other row and column of tau_h and of its derivative is zero.
+    So Pinocchio's generalised gravity of ``Harness.point_mass_model`` is taken on that chain
+    alone, a model of those joints with the same placements and point masses (13 of 27
+    coordinates, 12 of 26 velocities): 1.0 instead of 2.2 us, its derivatives 5.0 instead of
+    13.1 us (the fddp backend evaluates both at every knot of every iteration), equal to
+    the whole point-mass model's to the last bit (tests/wearer/test_harness.py).
+    """
+
+    def __init__(self, exo: ExoModel, harness: Harness):
+        if not harness.attachments:
+            raise ValueError("a harness without attachments (no support) exerts no force")
+        whole = harness.point_mass_model(exo)
+        chain = sorted(
+            {
+                joint
+                for attachment in harness.attachments
+                for joint in whole.supports[whole.frames[exo.frame_id(attachment.link)].parentJoint]
+            }
+            - {0}
+        )
+        model, index = pin.Model(), {0: 0}
+        for joint in chain:
+            index[joint] = model.addJoint(
+                index[whole.parents[joint]],
+                whole.joints[joint],
+                whole.jointPlacements[joint],
+                whole.names[joint],
+            )
+            model.appendBodyToJoint(index[joint], whole.inertias[joint], pin.SE3.Identity())
+        model.gravity = whole.gravity
+        self.model, self.data = model, model.createData()
+        self.nv = whole.nv
+        # the chain's coordinates in the whole model's q and v (a slice where contiguous)
+        self.q_index = _index(whole.idx_qs, whole.nqs, chain)
+        self.v_index = _index(whole.idx_vs, whole.nvs, chain)
+        self.block = (
+            (self.v_index, self.v_index)
+            if isinstance(self.v_index, slice)
+            else np.ix_(self.v_index, self.v_index)
+        )
+
+    def chain_force(self, q: NDArray) -> NDArray[np.float64]:
+        """tau_h's rows on the chain (``v_index``) at configuration q (nq, or a state
+        [q; v]) [N, Nm]; a view into Pinocchio's data, overwritten by the next call."""
+        return pin.computeGeneralizedGravity(self.model, self.data, q[self.q_index])
+
+    def chain_derivative(self, q: NDArray) -> NDArray[np.float64]:
+        """d tau_h / dq on the chain (rows and columns ``v_index``, ``block`` in the whole
+        nv x nv matrix; zero elsewhere) [N/m, Nm/rad]; overwritten by the next call."""
+        return pin.computeGeneralizedGravityDerivatives(self.model, self.data, q[self.q_index])
+
+    def force(self, q: NDArray) -> NDArray[np.float64]:
+        """tau_h(q) (nv) [N, Nm], a new array."""
+        tau = np.zeros(self.nv)
+        tau[self.v_index] = self.chain_force(q)
+        return tau
+
+
+def _index(starts, sizes, joints: list[int]) -> slice | NDArray[np.int64]:
+    """The coordinates of ``joints`` (their idx_q/nq or idx_v/nv), a slice where contiguous."""
+    index = np.concatenate([np.arange(starts[j], starts[j] + sizes[j]) for j in joints])
+    if np.array_equal(index, np.arange(index[0], index[0] + index.size)):
+        return slice(int(index[0]), int(index[0]) + index.size)
+    return index
+
+
 # exo.identity -> the attachments carrying the whole weight; a few models per process (one
 # per wearer a worker or the API has planned for), each kept until MEMO_SIZE newer ones
 MEMO_SIZE = 32

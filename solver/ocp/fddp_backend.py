@@ -65,8 +65,10 @@ def solve_fddp(
     guess: a warm start (xs, us) of this problem's knots, N + 1 states and N joint torques
     [N, Nm] (e.g. another solve of the same motion); ValueError if it does not fit. Without
     it a walk is first solved coarse-to-fine (:mod:`solver.ocp.fddp_coarse`: at 4 x and
-    2 x its time step, each level from the previous one's solution, then the fine problem
-    from the last); if that does not converge, or for the other motions, the solve starts
+    2 x its time step, the first level from the reference-posture guess, with the torques
+    that balance the harness's force too when the motion has body-weight support, each
+    further level from the previous one's solution, then the fine problem from the last); if
+    that does not converge, or for the other motions, the solve starts
     from the reference-posture guess with Crocoddyl's quasi-static torques and, if that
     does not converge and the motion has body-weight support, solves again from the same
     states with the torques that balance the harness's force too
@@ -207,6 +209,7 @@ def _solve_coarse_to_fine(
     factors = coarse_factors(problem)
     if not factors:
         return [], False
+    support = float(problem.params.body_weight_support)
     stages_run: list[FddpStage] = []
     start, previous = None, 1
     for factor in factors:
@@ -223,7 +226,13 @@ def _solve_coarse_to_fine(
         coarse_shooting, coarse_stages = build_shooting_problem(coarse, gains)
         coarse_shooting.nthreads = threads
         if start is None:
-            start = reference_start(coarse, coarse_shooting, coarse_stages, harness_statics=False)
+            # with support, Crocoddyl's torques leave the harness's force unbalanced: the 4 x
+            # level of the 1.60 m / 50 kg walk at 0.3 then stalls (19 iterations, steps of
+            # 1/256, regularisation at its maximum) and the chain falls back to 114 fine
+            # iterations; from the harness's statics it converges in 57 (docs/ocp.md)
+            start = reference_start(
+                coarse, coarse_shooting, coarse_stages, harness_statics=support > 0.0
+            )
         else:
             start = refine(coarse, *start, previous // factor)
         setup_s, setup_cpu_s = time.perf_counter() - begin, time.process_time() - begin_cpu

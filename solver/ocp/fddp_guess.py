@@ -15,7 +15,10 @@ share. The first solve keeps Crocoddyl's torques, which every grid row but that 
 solved from (with the harness's statics the 1.95 m / 110 kg sit converges to a lower-cost
 plan with the spine pitch at 100 % of its limit, which the replay cannot track:
 docs/wearer.md, "The heavy stand"); :func:`solver.ocp.fddp_backend.solve_fddp` restarts
-from the guess with the harness when that solve does not converge.
+from the guess with the harness when that solve does not converge. The coarse first level
+of a walk with support starts from the harness's statics (its solution is only a guess for
+the finer levels, and from Crocoddyl's torques it stalls: docs/ocp.md, "Walks with
+body-weight support").
 """
 
 from __future__ import annotations
@@ -27,7 +30,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from solver.model.harness import Harness
+from solver.model.harness import Harness, HarnessForce
 from solver.ocp.problem import Problem
 from solver.ocp.stages import Stage
 
@@ -71,13 +74,13 @@ def quasi_static_controls(
     if support == 0.0:
         return controls
     exo = problem.exo
-    harness_model = Harness.of(exo, support).point_mass_model(exo)
-    harness_data, data = harness_model.createData(), exo.model.createData()
+    harness = HarnessForce(exo, Harness.of(exo, support))
+    data = exo.model.createData()
     nu = exo.model.nv - 6
     selection = np.vstack([np.zeros((6, nu)), np.eye(nu)])
     for u, x, stage in zip(controls, xs[:-1], problem_stages, strict=True):
         q = x[: exo.model.nq]
-        tau_h = pin.computeGeneralizedGravity(harness_model, harness_data, q)
+        tau_h = harness.force(q)
         pin.computeJointJacobians(exo.model, data, q)
         pin.updateFramePlacements(exo.model, data)
         jacobians = [

@@ -15,7 +15,7 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from solver.model import ExoModel
-from solver.model.harness import Harness
+from solver.model.harness import Harness, HarnessForce
 from solver.ocp.costs import FINAL_SPEED_BOUND, Term
 from solver.ocp.problem import Problem
 from solver.ocp.schedule import BOTH_FEET
@@ -42,35 +42,35 @@ class HarnessActuation(crocoddyl.ActuationModelAbstract):
     the support is a known external force, and Crocoddyl's contact dynamics take the
     generalised force from the actuation model, so it enters eq. (5) here. tau_h and its
     derivative are Pinocchio's generalised gravity (and its derivatives) of the harness's
-    point-mass model (``Harness.point_mass_model``).
+    point-mass model on the chain it pulls (``HarnessForce``). Python, called at every knot:
+    the constant dtau_du is set once per data, only the chain's block of dtau_dx is written
+    (the rest stays zero) and nothing is allocated but Pinocchio's results.
     """
 
     def __init__(self, state: crocoddyl.StateMultibody, exo: ExoModel, harness: Harness):
         super().__init__(state, state.nv - 6)
-        self.model = harness.point_mass_model(exo)
-        self.data = self.model.createData()
+        self.force = HarnessForce(exo, harness)
         self.nq, self.nv = state.nq, state.nv
         self.selection = np.vstack([np.zeros((6, self.nu)), np.eye(self.nu)])
+        self.chain = self.force.v_index
+        self.block = self.force.block
 
-    def _force(self, x: NDArray) -> NDArray:
-        return pin.computeGeneralizedGravity(self.model, self.data, x[: self.nq])
+    def createData(self) -> crocoddyl.ActuationDataAbstract:
+        data = crocoddyl.ActuationDataAbstract(self)
+        data.dtau_du[:, :] = self.selection
+        return data
 
     def calc(self, data, x, u=None) -> None:
-        tau = self._force(x).copy()
-        if u is not None:
-            tau[6:] += u
-        data.tau[:] = tau
+        tau = data.tau
+        tau[:6] = 0.0
+        tau[6:] = 0.0 if u is None else u
+        tau[self.chain] += self.force.chain_force(x)
 
     def calcDiff(self, data, x, u=None) -> None:
-        dtau_dx = np.zeros((self.nv, 2 * self.nv))
-        dtau_dx[:, : self.nv] = pin.computeGeneralizedGravityDerivatives(
-            self.model, self.data, x[: self.nq]
-        )
-        data.dtau_dx[:, :] = dtau_dx
-        data.dtau_du[:, :] = self.selection
+        data.dtau_dx[self.block] = self.force.chain_derivative(x)
 
     def commands(self, data, x, tau) -> None:
-        data.u[:] = tau[6:] - self._force(x)[6:]
+        data.u[:] = tau[6:] - self.force.force(x)[6:]
 
     def torqueTransform(self, data, x, u) -> None:
         data.Mtau[:, :] = self.selection.T

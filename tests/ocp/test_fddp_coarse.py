@@ -10,7 +10,7 @@ import pinocchio as pin
 import pytest
 from solved import exo, problem, solved
 
-from solver.ocp import build_problem
+from solver.ocp import build_problem, solve
 from solver.ocp.fddp_backend import COARSE_LEVEL_SHARE, solve_fddp
 from solver.ocp.fddp_coarse import coarse_factors, coarse_problem, refine
 from solver.ocp.problem import _swing_reference
@@ -112,3 +112,25 @@ def test_a_coarse_chain_that_fails_leaves_the_reference_solve_its_own_budget() -
     # progress: iteration numbers count on, the fraction never falls and stays within 1
     assert iterations == sorted(iterations) and len(set(iterations)) == len(iterations)
     assert all(b >= a for a, b in itertools.pairwise(fractions)) and fractions[-1] <= 1.0
+
+
+def test_a_supported_walk_is_solved_coarse_to_fine_from_the_harness_statics() -> None:
+    """With body-weight support the 4 x level starts from the torques that balance the
+    harness's force too: from Crocoddyl's (which leave it out) this one-step walk at 0.4
+    stalled there for its 100 iterations and fell back to 50 fine ones (150 iterations,
+    3.3 s against 80 and 1.2 s); docs/ocp.md, "Walks with body-weight support"."""
+    params = replace(problem("walk").params, steps=1, body_weight_support=0.4)
+    trajectory = solve(build_problem(exo(), params), "fddp")
+    runs = trajectory.stats.extra["stages"]
+    assert [run["guess"] for run in runs] == [
+        "coarse, 4 x the time step",
+        "coarse, 2 x the time step",
+        "coarse-to-fine",
+    ]
+    assert all(run["converged"] for run in runs)
+    assert runs[0]["iterations"] < COARSE_LEVEL_SHARE * 200
+    assert trajectory.validation["passed"], {
+        name: check
+        for name, check in trajectory.validation["checks"].items()
+        if not check["passed"]
+    }

@@ -3,13 +3,15 @@
 from __future__ import annotations
 
 import casadi as ca
+import crocoddyl
 import numpy as np
 import pinocchio as pin
 import pytest
 from wearer_grid import exo_of
 
 from solver.model import posture
-from solver.model.harness import GRAVITY_M_S2, Harness
+from solver.model.harness import GRAVITY_M_S2, Harness, HarnessForce
+from solver.ocp.fddp_models import HarnessActuation
 from solver.ocp.harness_terms import harness_force
 
 
@@ -88,6 +90,55 @@ def test_the_fddp_derivative_matches_finite_differences(exo) -> None:
         minus = harness.generalized_force(exo, pin.integrate(exo.model, q, -step * direction))
         columns.append((plus - minus) / (2 * step))
     assert np.allclose(derivative, np.column_stack(columns), atol=1e-5)
+
+
+@pytest.mark.parametrize("seed", [3, 4])
+def test_the_chain_force_is_the_whole_point_mass_models(exo, seed: int) -> None:
+    """HarnessForce works on the floating base and the spine only; its force and derivative,
+    scattered into the whole nv, are Pinocchio's on the whole point-mass model, and the
+    legs' rows and columns of the whole model's are zero (what it leaves out)."""
+    q = _moved(exo, seed)
+    harness = Harness.of(exo, 0.35)
+    chain = HarnessForce(exo, harness)
+    model = harness.point_mass_model(exo)
+    data = model.createData()
+    assert chain.model.nq == 13 and chain.model.nv == 12  # base and the six spine joints
+    assert np.array_equal(chain.force(q), pin.computeGeneralizedGravity(model, data, q))
+    whole = pin.computeGeneralizedGravityDerivatives(model, data, q).copy()
+    derivative = np.zeros_like(whole)
+    derivative[chain.block] = chain.chain_derivative(q)
+    assert np.array_equal(derivative, whole)
+    assert np.abs(whole[12:]).max() == 0.0 and np.abs(whole[:, 12:]).max() == 0.0
+    with pytest.raises(ValueError, match="no support"):
+        HarnessForce(exo, Harness.of(exo, 0.0))
+
+
+def test_the_fddp_actuation_adds_the_harness_force_and_its_derivative(exo) -> None:
+    """HarnessActuation's data after Crocoddyl's calc and calcDiff: tau = [0; u] + tau_h,
+    dtau_dx = [d tau_h / dq, 0] and dtau_du the joint selection (set once, by its
+    createData), against the whole point-mass model."""
+    harness = Harness.of(exo, 0.35)
+    state = crocoddyl.StateMultibody(exo.model)
+    actuation = HarnessActuation(state, exo, harness)
+    data = actuation.createData()
+    model = harness.point_mass_model(exo)
+    pin_data = model.createData()
+    rng = np.random.default_rng(5)
+    for seed in (6, 7):
+        q = _moved(exo, seed)
+        x = np.concatenate([q, rng.normal(size=exo.model.nv)])
+        u = rng.normal(size=actuation.nu)
+        actuation.calc(data, x, u)
+        actuation.calcDiff(data, x, u)
+        tau = pin.computeGeneralizedGravity(model, pin_data, q).copy()
+        tau[6:] += u
+        assert np.allclose(data.tau, tau, rtol=0.0, atol=1e-12)
+        dtau_dx = np.zeros((exo.model.nv, 2 * exo.model.nv))
+        dtau_dx[:, : exo.model.nv] = pin.computeGeneralizedGravityDerivatives(model, pin_data, q)
+        assert np.array_equal(data.dtau_dx, dtau_dx)
+        assert np.array_equal(data.dtau_du, np.vstack([np.zeros((6, 20)), np.eye(20)]))
+        actuation.commands(data, x, data.tau)
+        assert np.allclose(data.u, u, rtol=0.0, atol=1e-12)
 
 
 def test_each_wearer_gets_their_own_harness_from_the_memo(exo) -> None:
