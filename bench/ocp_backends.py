@@ -11,13 +11,18 @@ builds from an empty cache, as a first use).
 
     python bench/ocp_backends.py [--motions sit stand walk] [--backends fddp casadi] [--json]
         [--cache DIR | --cold] [--fddp-library DIR]
+        [--wearer-height M --wearer-mass KG] [--body-weight-support S]
 
 Beside each figure it prints the aim of issue 15 where there is one (``AIMS_S``). ``knot-it``
 is the iterations weighed by their knots: a coarse-to-fine fddp walk's coarse iterations
 (:mod:`solver.ocp.fddp_coarse`) cost a quarter or a half of a fine one, and the ms per
 knot-iteration divides by it. ``--fddp-library DIR`` gives fddp the solved motions of DIR
 (:class:`solver.ocp.fddp_library.SolutionLibrary`, e.g. the neighbours that
-``bench/fddp_warm_start.py --library DIR`` keeps) to start from.
+``bench/fddp_warm_start.py --library DIR`` keeps) to start from. ``--wearer-height`` and
+``--wearer-mass`` load a wearer into the model (without them, the default wearer) and
+``--body-weight-support`` plans every motion with that share of the weight in the harness:
+a patient of ordinary size walks only with support (``exo feasibility walk``), e.g. 1.6 m,
+50 kg at 0.3. The aims are the default motions'; other wearers or a support print none.
 """
 
 from __future__ import annotations
@@ -31,7 +36,8 @@ import time
 from pathlib import Path
 from typing import Any
 
-from solver.jobs import DEFAULT_CASADI_CACHE_DIR
+from solver.errors import InvalidParameters
+from solver.jobs import DEFAULT_CASADI_CACHE_DIR, parse_wearer
 from solver.model import build_model
 from solver.ocp import build_problem, parse_params
 from solver.ocp.casadi_backend import solve_casadi
@@ -70,8 +76,8 @@ def worst_violation(trajectory: Trajectory) -> tuple[float, str]:
     return values[name], name
 
 
-def row(motion: str, trajectory: Trajectory) -> dict[str, Any]:
-    """One result line."""
+def row(motion: str, trajectory: Trajectory, aims: bool = True) -> dict[str, Any]:
+    """One result line (``aims``: the issue's aim applies, i.e. a default motion)."""
     stats = trajectory.stats
     worst, where = worst_violation(trajectory)
     return {
@@ -88,7 +94,7 @@ def row(motion: str, trajectory: Trajectory) -> dict[str, Any]:
         "worst_violation": worst,
         "worst_check": where,
         "validation_passed": trajectory.validation["passed"],
-        "aim_s": AIMS_S.get((motion, stats.backend)),
+        "aim_s": AIMS_S.get((motion, stats.backend)) if aims else None,
         # a coarse-to-fine fddp solve's iterations weighed by their knots (fddp_coarse)
         "knot_iterations": stats.extra.get("knot_iterations", stats.iterations * trajectory.knots),
         "ms_per_knot_iteration": 1e3
@@ -107,7 +113,7 @@ def cpu_s(result: dict[str, Any], name: str = "solve_cpu_s") -> str:
 
 def aim(result: dict[str, Any]) -> str:
     """The issue's aim for a row's solve time and whether it is met, or '-'."""
-    limit = AIMS_S.get((result["motion"], result["backend"]))
+    limit = result["aim_s"]
     if limit is None:
         return "-"
     return f"<= {limit:g} ({'met' if result['solve_time_s'] <= limit else 'not met'})"
@@ -158,6 +164,14 @@ def main() -> None:
         help="casadi from an empty cache folder (a temporary one): the cold build of a first "
         "use, evaluated by CasADi (the second solve with a cache key compiles it)",
     )
+    parser.add_argument("--wearer-height", type=float, default=None, help="stature [m]")
+    parser.add_argument("--wearer-mass", type=float, default=None, help="body mass [kg]")
+    parser.add_argument(
+        "--body-weight-support",
+        type=float,
+        default=0.0,
+        help="share [-] of the wearer-plus-robot weight the harness carries in every motion",
+    )
     parser.add_argument(
         "--fddp-library",
         type=Path,
@@ -171,16 +185,32 @@ def main() -> None:
     unknown = sorted(set(args.backends) - {"fddp", "casadi"})
     if unknown:
         parser.error(f"unknown backends {unknown}: known backends are fddp, casadi")
-    exo = build_model()
+    if (args.wearer_height is None) != (args.wearer_mass is None):
+        parser.error("--wearer-height and --wearer-mass go together")
+    try:
+        wearer = None
+        if args.wearer_height is not None:
+            wearer = parse_wearer(
+                {"height_m": args.wearer_height, "body_mass_kg": args.wearer_mass}
+            )
+        exo = build_model(wearer)
+        values = (
+            {"body_weight_support": args.body_weight_support} if args.body_weight_support else {}
+        )
+        problems = {
+            motion: build_problem(exo, parse_params(motion, values)) for motion in args.motions
+        }
+    except InvalidParameters as error:
+        parser.error(str(error))
+    aims = wearer is None and not values  # the issue's aims are the default motions'
     rows = []
-    for motion in args.motions:
-        problem = build_problem(exo, parse_params(motion, {}))
+    for motion, problem in problems.items():
         fddp = solve(problem, "fddp", fddp_library=library)
         if "fddp" in args.backends:
-            rows.append(row(motion, fddp))
+            rows.append(row(motion, fddp, aims))
         if "casadi" in args.backends:  # warm-started from the fddp solve above, as the worker
             casadi = solve_casadi(problem, warm=fddp, cache_dir=args.cache)
-            rows.append(row(motion, casadi.with_validation(validate(exo, casadi))))
+            rows.append(row(motion, casadi.with_validation(validate(exo, casadi)), aims))
     if args.cold:
         # a second use of a key compiles it in the background: let gcc finish writing into the
         # temporary folder before it goes (else the compile fails on a missing folder)
