@@ -8,9 +8,13 @@ CPU time [s] (the move onto the new soles included), the cost's relative differe
 cold solve's and whether the validation passes (MuJoCo replay included), with the aim.
 
     python bench/fddp_warm_start.py [--rounds 3] [--neighbours step_length_m=0.08 ...]
-        [--library DIR] [--json]
+        [--measured] [--library DIR] [--json]
 
 ``--library DIR`` keeps the neighbours' solutions there (solved once, loaded afterwards).
+``--measured`` plans the walk from the robot's measured pose as the console does after a
+stand: the pose the default stand ends in (6.7 mrad off the standing posture; a start of its
+own), with the default walk from the standing posture among the neighbours
+(``step_length_m=0.1``).
 """
 
 from __future__ import annotations
@@ -79,10 +83,18 @@ def main() -> None:
     parser.add_argument("--rounds", type=int, default=3)
     parser.add_argument("--neighbours", nargs="+", default=list(NEIGHBOURS))
     parser.add_argument("--library", type=Path, default=None)
+    parser.add_argument("--measured", action="store_true", help="from a stand's end pose")
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
     exo = build_model()
     problem = build_problem(exo, parse_params("walk", {}))
+    if args.measured:
+        stand = fddp_trajectory(build_problem(exo, parse_params("stand", {})))
+        joints = [float(v) for v in stand.q[-1][7:]]
+        values = {"start": "measured", "start_joints_rad": joints}
+        problem = build_problem(exo, parse_params("walk", values))
+        if "step_length_m=0.1" not in args.neighbours:
+            args.neighbours.insert(0, "step_length_m=0.1")
     neighbours = {spec: solved_neighbour(exo, spec, args.library) for spec in args.neighbours}
     results: dict[str, list[dict[str, Any]]] = {"cold": [], **{spec: [] for spec in neighbours}}
     for _ in range(args.rounds):  # interleaved: cold, then each neighbour, each round

@@ -6,8 +6,8 @@ solve needs to reuse it without rebuilding its problem: the motion, the model's 
 swing-sole targets of its stages (:mod:`solver.ocp.fddp_transfer` moves the soles by how far
 those differ). A :class:`SolutionLibrary` is an in-memory list of them, saved to and loaded
 from a directory of ``.npz`` files; ``nearest(problem)`` returns the compatible entry (same
-motion, model, schedule and start) whose parameters differ least. Who fills it is the
-caller's business: the solver never adds to a library by itself.
+motion, model and schedule, a start nearby) whose parameters and start differ least. Who
+fills it is the caller's business: the solver never adds to a library by itself.
 """
 
 from __future__ import annotations
@@ -27,7 +27,14 @@ from solver.ocp.schedule import BOTH_FEET
 from solver.ocp.stages import stages
 from solver.trajectory import Trajectory
 
-START_TOLERANCE = 1e-9  # start states closer than this [m, rad, m/s, rad/s] are the same start
+# A stored solve seeds a problem whose start state lies within this of its own (largest
+# |x0 - x0'| [m, rad, m/s, rad/s]): Box-FDDP closes the first gap itself. A measured start
+# (the pose the robot holds after a motion) is a few mrad off its plan's; a pose 5 mm or 2 deg
+# farther from a double stance is refused (solver.ocp.start), so 0.02 holds every measured
+# start near a stored one and keeps a far one (whose warm solve would fail) out.
+START_NEIGHBOURHOOD = 0.02
+# Parameters that say where the motion starts: x0 says it too, and is what the distance weighs.
+START_PARAMS = ("start", "start_joints_rad")
 FILE_VERSION = 1
 
 Schedule = tuple[tuple[int, tuple[str, ...]], ...]
@@ -116,8 +123,8 @@ class SolvedMotion:
 
     def compatible(self, problem: Problem) -> bool:
         """Whether this solution can seed ``problem``: the same motion and model (wearer),
-        the same schedule and the same start state, with arrays of the problem's sizes (a
-        record read from a file is checked here, not trusted)."""
+        the same schedule, a start state within ``START_NEIGHBOURHOOD`` and arrays of the
+        problem's sizes (a record read from a file is checked here, not trusted)."""
         nv, n = problem.exo.model.nv, problem.knots
         return (
             self.kind == problem.kind
@@ -127,14 +134,25 @@ class SolvedMotion:
             and self.xs.shape == (n + 1, problem.x0.shape[0])
             and self.us.shape == (n, nv - 6)
             and self.swing_targets_m.shape == (n + 1, len(BOTH_FEET), 3)
-            and float(np.max(np.abs(self.x0 - problem.x0))) <= START_TOLERANCE
+            and self.start_offset(problem) <= START_NEIGHBOURHOOD
         )
 
+    def start_offset(self, problem: Problem) -> float:
+        """Largest |x0 - x0'| between this solve's start state and ``problem``'s [m, rad,
+        m/s, rad/s]; inf if their sizes differ."""
+        if self.x0.shape != problem.x0.shape:
+            return float("inf")
+        return float(np.max(np.abs(self.x0 - problem.x0)))
+
     def distance(self, problem: Problem) -> float:
-        """How far apart the parameters are [-]: the sum over numeric parameters of
-        |a - b| / max(|a|, |b|) (0 for equal values); inf if another one differs."""
-        total = 0.0
+        """How far apart the problems are [-]: the sum over numeric parameters of
+        |a - b| / max(|a|, |b|) (0 for equal values), plus the start offset over
+        ``START_NEIGHBOURHOOD`` (the start's parameters, ``START_PARAMS``, are weighed by
+        it, not compared); inf if another parameter differs."""
+        total = self.start_offset(problem) / START_NEIGHBOURHOOD
         for name, value in plain_params(problem).items():
+            if name in START_PARAMS:
+                continue
             mine = self.params.get(name)
             numeric = isinstance(value, float) and isinstance(mine, float)
             if numeric and value != mine:

@@ -16,7 +16,10 @@ state onto the new problem's contacts, knot by knot:
   the contacts do not move (the velocity half of the Baumgarte error);
 - u: the old joint torques, unchanged.
 
-Only a compatible solution (the same motion, model, schedule and start:
+The first state is the new problem's start x0; a stored solve that started elsewhere (a
+walk from the robot's measured pose, a few mrad off the stored one's standing start) leaves
+a gap in the first interval, which Box-FDDP closes. Only a compatible solution (the same
+motion, model and schedule, a start within ``START_NEIGHBOURHOOD``:
 ``SolvedMotion.compatible``) can be moved this way.
 """
 
@@ -54,7 +57,7 @@ def transfer(
     states and N joint torques [N, Nm]; TransferFailed if it is not compatible or a knot's
     soles cannot be placed."""
     if not solved.compatible(problem):
-        raise TransferFailed(0, "not the same motion, model, schedule and start")
+        raise TransferFailed(0, "not the same motion, model and schedule with a start nearby")
     model = problem.exo.model
     data = model.createData()
     nq, n = model.nq, problem.knots

@@ -18,7 +18,12 @@ import solver.ocp.fddp_backend as fddp_backend
 import solver.ocp.fddp_transfer as fddp_transfer
 from solver.ocp import build_problem, solve
 from solver.ocp.fddp_backend import solve_fddp
-from solver.ocp.fddp_library import InvalidLibraryFile, SolutionLibrary, SolvedMotion
+from solver.ocp.fddp_library import (
+    START_NEIGHBOURHOOD,
+    InvalidLibraryFile,
+    SolutionLibrary,
+    SolvedMotion,
+)
 from solver.ocp.fddp_transfer import TransferFailed, transfer
 from solver.ocp.stages import sole_placements, stages
 
@@ -72,14 +77,40 @@ def test_the_nearest_compatible_solution_is_chosen() -> None:
     farther = replace(stored, params={**stored.params, "step_length_m": 0.12})
     other_model = replace(stored, model_identity="another wearer")
     other_schedule = replace(stored, schedule=stored.schedule[:-1])
-    other_start = replace(stored, x0=stored.x0 + 1e-6)
+    far_start = replace(stored, x0=stored.x0 + 1.5 * START_NEIGHBOURHOOD)
     other_choice = replace(stored, params={**stored.params, "first_foot": "right"})
-    library = SolutionLibrary([farther, other_model, other_schedule, other_start, other_choice])
+    library = SolutionLibrary([farther, other_model, other_schedule, far_start, other_choice])
     assert library.nearest(walk) is farther
     library.add(stored)
     assert library.nearest(walk) is stored  # 0.09 m is nearer to 0.10 m than 0.12 m
     assert stored.distance(walk) == pytest.approx(0.01 / 0.10)
-    assert SolutionLibrary([other_model, other_schedule, other_start]).nearest(walk) is None
+    assert SolutionLibrary([other_model, other_schedule, far_start]).nearest(walk) is None
+    # a start nearby is compatible, its offset weighed against the neighbourhood's size
+    near_start = replace(stored, x0=stored.x0 + 0.5 * START_NEIGHBOURHOOD)
+    assert near_start.compatible(walk) and not far_start.compatible(walk)
+    assert near_start.distance(walk) == pytest.approx(0.01 / 0.10 + 0.5)
+    assert SolutionLibrary([near_start, stored]).nearest(walk) is stored
+
+
+def test_a_walk_from_the_measured_pose_starts_from_the_stored_standing_walk() -> None:
+    """The console plans a walk from the pose the robot holds after a stand: the stand's
+    end, 6.7 mrad off the standing posture (plus the tracking error). Its start is not the
+    stored walk's, yet that walk seeds it (cold it takes 147 iterations), and the solve lands
+    on the cold solve's solution."""
+    walk = problem("walk")
+    joints = solved("stand").q[-1][7:]
+    params = replace(walk.params, start="measured", start_joints_rad=tuple(joints))
+    measured = build_problem(exo(), params)
+    stored = SolvedMotion.of_trajectory(walk, solved("walk"))
+    assert 1e-3 < stored.start_offset(measured) < START_NEIGHBOURHOOD
+    trajectory = solve(measured, "fddp", fddp_library=SolutionLibrary([stored]))
+    stats = trajectory.stats
+    assert stats.extra["start"] == "solved neighbour" and stats.iterations < 20
+    assert trajectory.validation["passed"]  # MuJoCo replay included
+    np.testing.assert_array_equal(trajectory.q[0], measured.x0[: exo().model.nq])
+    cold = solve_fddp(measured)
+    assert cold.stages[0].guess == "coarse, 4 x the time step" and cold.converged
+    assert abs(stats.cost - cold.cost) <= SAME_COST * cold.cost
 
 
 def test_transfer_puts_every_state_on_the_new_soles() -> None:
