@@ -50,10 +50,7 @@ class HarnessActuation(crocoddyl.ActuationModelAbstract):
     def __init__(self, state: crocoddyl.StateMultibody, exo: ExoModel, harness: Harness):
         super().__init__(state, state.nv - 6)
         self.force = HarnessForce(exo, harness)
-        self.nq, self.nv = state.nq, state.nv
         self.selection = np.vstack([np.zeros((6, self.nu)), np.eye(self.nu)])
-        self.chain = self.force.v_index
-        self.block = self.force.block
 
     def createData(self) -> crocoddyl.ActuationDataAbstract:
         data = crocoddyl.ActuationDataAbstract(self)
@@ -64,10 +61,10 @@ class HarnessActuation(crocoddyl.ActuationModelAbstract):
         tau = data.tau
         tau[:6] = 0.0
         tau[6:] = 0.0 if u is None else u
-        tau[self.chain] += self.force.chain_force(x)
+        tau[self.force.v_index] += self.force.chain_force(x)
 
     def calcDiff(self, data, x, u=None) -> None:
-        data.dtau_dx[self.block] = self.force.chain_derivative(x)
+        data.dtau_dx[self.force.block] = self.force.chain_derivative(x)
 
     def commands(self, data, x, tau) -> None:
         data.u[:] = tau[6:] - self.force.force(x)[6:]
