@@ -59,6 +59,7 @@ def cycle_layout(model: pin.Model) -> CycleLayout:
         ("inertia_nonzero", nj),
         ("com", 3 * nj),
         ("inertia", 9 * nj),
+        ("armature", nv),
         ("frame_R", 9 * nf),
         ("frame_p", 3 * nf),
         ("q_warm", n),

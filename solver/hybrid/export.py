@@ -5,7 +5,8 @@ closures.yaml lists the spanning-tree joint order of spanning_tree.urdf (the ord
 (Table I order, with the actuator names) and every submechanism with its joints, its
 independent and actuated joints and its cut joints, each as the pair of URDF frames that must
 coincide and the constraint type (spherical: 3D translation; planar_revolute: translation in
-the loop plane, given as two unit vectors in the frame of the submechanism's root link).
+the loop plane, given as two unit vectors in the frame of the submechanism's root link), and
+the independent joints' armature, which URDF cannot carry.
 """
 
 from __future__ import annotations
@@ -58,6 +59,15 @@ def closures(hybrid: HybridModel) -> dict[str, Any]:
         "actuated": actuated,
         "actuator_names": list(hybrid.actuator_names),
         "counts": hybrid.counts(),
+        # URDF has no field for it: set it as model.armature after loading either URDF
+        "armature": {
+            "about": "the drives' reflected inertia lumped at the independent joints "
+            "(kg for prismatic, kg m^2 for revolute), solver/model/drives.py",
+            "joints": {
+                name: float(hybrid.exo.model.armature[hybrid.exo.joint_v_index(name)])
+                for name in hybrid.independent_names
+            },
+        },
         "submechanisms": subs,
     }
 

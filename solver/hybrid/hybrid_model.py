@@ -55,6 +55,17 @@ _ZERO = np.zeros(20)
 _ZERO.flags.writeable = False
 
 
+def _lumped_armature(tree_model: pin.Model, exo_model: pin.Model) -> np.ndarray:
+    """The spanning tree's armature (nv): the tree abstraction's, on the same independent
+    joints, zero elsewhere (the drives' reflected inertia lumped where
+    :mod:`solver.model.drives` puts it, so u = P tau_q holds it as the OCP's dynamics do)."""
+    armature = np.zeros(tree_model.nv)
+    for name in independent_joint_names():
+        tree_dof = tree_model.joints[tree_model.getJointId(name)].idx_v
+        armature[tree_dof] = exo_model.armature[exo_model.joints[exo_model.getJointId(name)].idx_v]
+    return armature
+
+
 class HybridModel:
     """Spanning tree + cut joints of the exoskeleton, with real-time explicit constraints.
 
@@ -73,6 +84,7 @@ class HybridModel:
         self.tree = tree
         self.urdf = to_urdf(tree)
         self.model = to_pinocchio(self.urdf)
+        self.model.armature = _lumped_armature(self.model, exo.model)
         self.data = self.model.createData()
         self.library = library
         self.joint_names: tuple[str, ...] = tuple(self.model.names[2:])

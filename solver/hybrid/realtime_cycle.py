@@ -59,6 +59,7 @@ class CompiledCycle:
     def _fill_model(self, model: pin.Model) -> None:
         f, i = self.f, self.i
         f["gravity"][:] = model.gravity.linear
+        f["armature"][:] = model.armature
         for j in range(1, model.njoints):
             kind, axis = _joint_kind_and_axis(model.joints[j])
             i["parent"][j], i["kind"][j] = model.parents[j], kind

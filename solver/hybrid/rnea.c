@@ -4,7 +4,7 @@
    conventions (RBDA Table 5.1; pinocchio.rnea): forward, the placement liMi = placement *
    joint motion, v_i = liMi^-1 v_parent + S_i qd_i, a_i = liMi^-1 a_parent + S_i qdd_i +
    v_i x S_i qd_i from a_0 = -gravity, f_i = I_i a_i + v_i x* (I_i v_i) - fext_i; backward,
-   tau_i = S_i^T f_i and f_parent += liMi f_i. Joint types: Pinocchio's free flyer (xyz +
+   tau_i = S_i^T f_i + armature_i qdd_i and f_parent += liMi f_i. Joint types: Pinocchio's free flyer (xyz +
    quaternion xyzw, v and a in the base frame), revolute and prismatic about any axis. The
    placements, axes, inertias and frames come from the hy_state buffer, filled from the
    Pinocchio model (realtime_cycle.CompiledCycle); wrenches act on frames (LOCAL), as in
@@ -150,6 +150,8 @@ static void hy_rnea(hy_state* s, const int* index, int floating) {
     } else {
       s->tau[iv] = u[0] * fj[0] + u[1] * fj[1] + u[2] * fj[2];
     }
+    /* the drives' reflected inertia, as pinocchio.rnea's model.armature (1-DoF joints) */
+    if (kind != 0) s->tau[iv] += s->armature[iv] * s->qdd[iv - 6];
     if (parent > 0) {
       /* f_parent += liMi f_j = (R lin, R ang + p x R lin) */
       const double* Ri = R[j];

@@ -16,6 +16,7 @@ from solver.model.description import (
     Masses,
     build_description,
 )
+from solver.model.drives import joint_armature
 from solver.model.limits import independent_joint_names
 from solver.model.urdf import to_urdf
 from solver.model.wearer import Wearer
@@ -42,8 +43,10 @@ class ExoModel:
 
     @cached_property
     def identity(self) -> str:
-        """Content hash of the model (sha256 of its URDF): the model identity of a motion."""
-        return hashlib.sha256(self.urdf.encode()).hexdigest()
+        """Content hash of the model (sha256 of its URDF and of the joints' armature, which
+        URDF cannot carry): the model identity of a motion."""
+        armature = ",".join(f"{a:.12g}" for a in self.model.armature)
+        return hashlib.sha256((self.urdf + "\narmature " + armature).encode()).hexdigest()
 
     @property
     def joint_names(self) -> tuple[str, ...]:
@@ -148,6 +151,9 @@ def _to_pinocchio(description: Description) -> pin.Model:
         )
         placement_in_joint[joint.child] = pin.SE3.Identity()
         add_body(joint.child, joint_id, pin.SE3.Identity())
+    armature = np.zeros(model.nv)
+    armature[6:] = joint_armature()  # the drives' reflected inertia (solver.model.drives)
+    model.armature = armature
     return model
 
 

@@ -86,6 +86,8 @@ def build_scene(exo: ExoModel, gains: PdGains, friction_coefficient: float) -> S
         )
         foot.add_site(name=sole, pos=sole_in_foot)
     for i, name in enumerate(exo.joint_names):
+        # the drives' reflected inertia, which URDF cannot carry (solver.model.drives)
+        spec.joint(name).armature = float(exo.model.armature[exo.joint_v_index(name)])
         # force = kp ctrl - kp q - kd v, clipped to the effort limit; ctrl carries the
         # reference and the feed-forward (see replay.simulate.drive_command).
         actuator = spec.add_actuator(name=name, target=name, trntype=mujoco.mjtTrn.mjTRN_JOINT)

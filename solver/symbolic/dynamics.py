@@ -32,7 +32,8 @@ def inverse_dynamics(
     """RNEA backward pass on a `KinematicState` that has velocities and accelerations.
 
     Recursion (RBDA Table 5.1, world frame): ``f_i = Y_i (a_i - g) + v_i ×* Y_i v_i - fext_i``,
-    ``tau_i = S_i^T sum_{k in subtree(i)} f_k``; ``fext`` as in `rnea`.
+    ``tau_i = S_i^T sum_{k in subtree(i)} f_k``, plus ``armature_k qdd_k`` on every DoF with
+    an armature (as ``pin.rnea``); ``fext`` as in `rnea`.
     """
     inertias = world_inertias(tree, state)
     gravity = ca.DM(tree.gravity)
@@ -48,7 +49,10 @@ def inverse_dynamics(
         f = forces[joint.id]
         S = state.S[joint.id]
         for k in range(joint.nv):
-            tau[joint.idx_v + k] = ca.dot(S[:, k], f)
+            dof = joint.idx_v + k
+            tau[dof] = ca.dot(S[:, k], f)
+            if tree.armature[dof] != 0.0 and state.qdd is not None:
+                tau[dof] = tau[dof] + float(tree.armature[dof]) * state.qdd[dof]
         forces[joint.parent] = forces[joint.parent] + f
     return ca.vertcat(*tau)
 
@@ -69,7 +73,8 @@ def mass_matrix(tree: KinematicTree, state: KinematicState) -> Matrix:
     """CRBA on a `KinematicState` (only placements and motion subspaces are used).
 
     Composite inertias ``Yc_i = sum_{k in subtree(i)} Y_k`` (world frame), then
-    ``M[j, i] = S_j^T Yc_i S_i`` for ``j`` on the support of ``i`` (RBDA Table 6.2).
+    ``M[j, i] = S_j^T Yc_i S_i`` for ``j`` on the support of ``i`` (RBDA Table 6.2), and the
+    armature on the diagonal (as ``pin.crba``).
     """
     composite = list(world_inertias(tree, state))
     for joint in reversed(tree.moving_joints()):
@@ -86,6 +91,9 @@ def mass_matrix(tree: KinematicTree, state: KinematicState) -> Matrix:
                 for c in range(joint.nv):
                     M[ancestor.idx_v + r][joint.idx_v + c] = block[r, c]
                     M[joint.idx_v + c][ancestor.idx_v + r] = block[r, c]
+    for dof, armature in enumerate(tree.armature):
+        if armature != 0.0:
+            M[dof][dof] = M[dof][dof] + float(armature)
     return ca.vertcat(*(ca.horzcat(*row) for row in M))
 
 

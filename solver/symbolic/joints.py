@@ -102,7 +102,9 @@ class KinematicTree:
 
     ``joints[0]`` is the universe (``None``); ``dof_parent[k]`` is the DoF that precedes DoF
     ``k`` on the path to the root (-1 at the root), Featherstone's lambda for the tree-sparse
-    factorisation of the mass matrix. ``gravity`` is the spatial gravity ``[g; 0]`` in [m/s^2].
+    factorisation of the mass matrix. ``gravity`` is the spatial gravity ``[g; 0]`` in [m/s^2];
+    ``armature`` (nv) [kg or kg m^2] is added to the diagonal of M, as Pinocchio's
+    ``model.armature`` (the drives' reflected inertia: :mod:`solver.model.drives`).
     """
 
     joints: tuple[Joint | None, ...]
@@ -111,6 +113,7 @@ class KinematicTree:
     nv: int
     gravity: np.ndarray
     dof_parent: tuple[int, ...]
+    armature: np.ndarray
 
     @property
     def njoints(self) -> int:
@@ -197,4 +200,5 @@ def read_tree(model: pin.Model) -> KinematicTree:
         nv=model.nv,
         gravity=np.array(model.gravity.vector),
         dof_parent=_dof_parents(joints, model.nv),
+        armature=np.array(model.armature, dtype=float),
     )

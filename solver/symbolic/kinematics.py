@@ -25,13 +25,15 @@ class KinematicState:
 
     ``oMi`` placements, ``S`` motion subspaces (6 x nv_i, zero-width for the universe),
     ``v`` spatial velocities [m/s, rad/s], ``a`` spatial accelerations without gravity
-    [m/s^2, rad/s^2]; ``v``/``a`` are ``None`` when not requested.
+    [m/s^2, rad/s^2]; ``v``/``a`` are ``None`` when not requested. ``qdd`` is the joint-space
+    acceleration the state was built from (nv; ``None`` without ``a``), for the armature.
     """
 
     oMi: tuple[Placement, ...]  # noqa: N815 (Pinocchio's name)
     S: tuple[Matrix, ...]
     v: tuple[Matrix, ...] | None
     a: tuple[Matrix, ...] | None
+    qdd: Matrix | None = None
     # Frame placements already built from this state, reused so that SX expressions share
     # them instead of repeating the product for every Jacobian column.
     frame_placements: dict[int, Placement] = field(default_factory=dict, compare=False)
@@ -65,6 +67,7 @@ def forward_kinematics(
         tuple(S),
         None if vel is None else tuple(vel),
         None if acc is None else tuple(acc),
+        None if acc is None else a,
     )
 
 

@@ -39,6 +39,25 @@ def test_exported_files_let_pinocchio_verify_every_cut_joint(
         assert {"name", "type", "joints", "independent", "actuated", "cut_joints"} <= set(sub)
     tree = pin.buildModelFromUrdf(str(tmp_path / "tree.urdf"), pin.JointModelFreeFlyer())
     assert sorted(tree.names[2:]) == sorted(closures["independent"])
+    # the armature, which URDF cannot carry, makes the loaded tree's inertia the model's
+    armature = np.zeros(tree.nv)
+    for name, value in closures["armature"]["joints"].items():
+        armature[tree.joints[tree.getJointId(name)].idx_v] = value
+    tree.armature = armature
+    exo = hybrid.exo.model
+    q_exo = pin.neutral(exo)
+    q_tree = pin.neutral(tree)
+    for name in closures["independent"]:  # the URDF parser orders sibling branches by name
+        q_exo[exo.joints[exo.getJointId(name)].idx_q] = 0.05
+        q_tree[tree.joints[tree.getJointId(name)].idx_q] = 0.05
+    order = np.concatenate(
+        [np.arange(6), [tree.joints[tree.getJointId(n)].idx_v for n in exo.names[2:]]]
+    )
+    tree_mass = pin.crba(tree, tree.createData(), q_tree)
+    tree_mass = np.triu(tree_mass) + np.triu(tree_mass, 1).T
+    exo_mass = pin.crba(exo, exo.createData(), q_exo)
+    exo_mass = np.triu(exo_mass) + np.triu(exo_mass, 1).T
+    assert np.allclose(tree_mass[np.ix_(order, order)], exo_mass, atol=1e-6)
     cuts = [
         (c["frame_a"], c["frame_b"]) for s in closures["submechanisms"] for c in s["cut_joints"]
     ]

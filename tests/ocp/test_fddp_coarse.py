@@ -94,8 +94,11 @@ def test_the_default_walk_is_solved_coarse_to_fine_in_fewer_knot_iterations() ->
 
 
 def test_a_coarse_chain_that_fails_leaves_the_reference_solve_its_own_budget() -> None:
-    # a 0.2 m step: its 4 x level needs about 175 iterations, more than its share of 200
-    walk = build_problem(exo(), replace(problem("walk").params, step_length_m=0.2))
+    # a budget of 46: the default walk's 4 x level needs about 28 iterations, more than its
+    # share of 23, and its reference solve about 35 (before the drives' armature a 0.2 m
+    # step's 4 x level took 175 of 200: docs/ocp.md, "The drives' inertia")
+    budget = 46
+    walk = build_problem(exo(), problem("walk").params)
     fractions: list[float] = []
     iterations: list[int] = []
 
@@ -103,10 +106,11 @@ def test_a_coarse_chain_that_fails_leaves_the_reference_solve_its_own_budget() -
         fractions.append(progress.fraction)
         iterations.append(progress.iteration)
 
-    solution = solve_fddp(walk, on_iteration=report)
+    solution = solve_fddp(walk, on_iteration=report, max_iterations=budget)
     guesses = [stage.guess for stage in solution.stages]
     assert guesses[0] == "coarse, 4 x the time step" and "reference" in guesses
-    assert solution.stages[0].iterations <= COARSE_LEVEL_SHARE * 200
+    assert solution.stages[0].iterations <= COARSE_LEVEL_SHARE * budget
+    assert not solution.stages[0].converged
     reference = next(s for s in solution.stages if s.guess == "reference")
     assert solution.converged and reference.converged and reference.iterations > 0
     # progress: iteration numbers count on, the fraction never falls and stays within 1

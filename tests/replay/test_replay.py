@@ -39,9 +39,14 @@ def _walk(**changes: object):
 @pytest.mark.parametrize("scale", [0.0, 0.5])
 def test_scaled_torques_fail_the_replay(scale: float) -> None:
     result = replay(exo(), _walk(tau=solved("walk").tau * scale))
-    assert not result.passed and result.com_error_max_m > COM_ERROR_LIMIT_M
+    assert not result.passed
     if scale == 0.0:
-        assert result.fell
+        assert result.fell and result.com_error_max_m > COM_ERROR_LIMIT_M
+    else:
+        # half the feed-forward: the PD drives, critically damped for the inertia with the
+        # drives' armature (docs/model.md), keep the CoM within about 15 mm, but the soles
+        # touch down off the plan's schedule
+        assert result.contact_mismatches > 0
 
 
 @pytest.mark.slow

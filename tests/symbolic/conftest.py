@@ -113,9 +113,18 @@ def _exoskeleton() -> pin.Model | None:
     return _bounded(build_model().model.copy())
 
 
+def _with_armature(model: pin.Model) -> pin.Model:
+    """``model`` with a random armature [kg or kg m^2] on every DoF past the base: our
+    dynamics must add it as Pinocchio's CRBA, RNEA and ABA do."""
+    armature = np.zeros(model.nv)
+    armature[6:] = np.random.default_rng(3).uniform(0.01, 0.5, model.nv - 6)
+    model.armature = armature
+    return model
+
+
 def _models() -> dict[str, pin.Model]:
     models = {
-        "humanoid": _bounded(pin.buildSampleModelHumanoid()),
+        "humanoid": _with_armature(_bounded(pin.buildSampleModelHumanoid())),
         "hand_fixed": build_hand_model(free_flyer=False),
         "hand_free_flyer": build_hand_model(free_flyer=True),
     }

@@ -1,9 +1,12 @@
-"""The 1.95 m / 110 kg stand at its least support: fddp restarts from the harness's statics.
+"""The 1.95 m / 110 kg stand at its least support: fddp's first stage converges.
 
-Box-FDDP from the reference-posture guess with Crocoddyl's quasi-static torques (which
-leave out the harness's force) stalls on this stand at the default duration and on the
-coarse one (dt 0.05 s); the second stage, from the torques that balance the harness too,
-converges within Table I (docs/wearer.md, "The heavy stand").
+Before the drives' armature (docs/model.md), Box-FDDP from the reference-posture guess with
+Crocoddyl's quasi-static torques (which leave out the harness's force) stalled on this stand
+and the second stage, from the torques that balance the harness too, converged. With the
+drives' inertia the first stage converges (8 iterations) within Table I; the restart stays as
+the safety net of a stall, which no wearer of the grid now reaches (docs/wearer.md, "The heavy
+stand"). At this duration the analysis asks a longer one (the final posture is 26 mrad off,
+limit 20): the last test plans it as the analysis asks.
 """
 
 from __future__ import annotations
@@ -29,16 +32,13 @@ def _heavy_stand():
     return with_support(coarse, least)
 
 
-def test_the_heavy_stand_restarts_and_converges_within_table_i() -> None:
+def test_the_heavy_stand_converges_within_table_i_from_the_first_stage() -> None:
     seen: list[Progress] = []
     trajectory = solve(_heavy_stand(), "fddp", on_iteration=seen.append)
-    first, second = trajectory.stats.extra["stages"]
-    assert first["guess"] == "reference" and not first["converged"]
-    assert second["guess"] == "reference with harness" and second["converged"]
+    assert "stages" not in trajectory.stats.extra  # one stage: no restart
     assert trajectory.stats.converged
-    assert trajectory.stats.iterations == first["iterations"] + second["iterations"]
-    # progress counts on through both stages, never backwards, within the budget; Crocoddyl
-    # reports the iteration at which it stops converged too, which it does not count
+    # progress counts on, never backwards, within the budget; Crocoddyl reports the
+    # iteration at which it stops converged too, which it does not count
     assert [p.iteration for p in seen] == list(range(1, trajectory.stats.iterations + 2))
     fractions = [p.fraction for p in seen]
     assert fractions == sorted(fractions) and fractions[-1] <= 1.0
@@ -53,15 +53,15 @@ def test_the_heavy_stand_restarts_and_converges_within_table_i() -> None:
     assert again.cost == pytest.approx(trajectory.stats.cost, rel=1e-6)
 
 
-def test_a_cancel_in_the_second_stage_stops_the_solve() -> None:
+def test_a_cancel_stops_the_heavy_stand() -> None:
     seen: list[int] = []
     with pytest.raises(JobCancelled) as caught:
         solve_fddp(
             _heavy_stand(),
             on_iteration=lambda p: seen.append(p.iteration),
-            should_cancel=lambda: len(seen) >= 20,
+            should_cancel=lambda: len(seen) >= 5,
         )
-    assert caught.value.iteration == 20 == seen[-1]
+    assert caught.value.iteration == 5 == seen[-1]
 
 
 @pytest.mark.parametrize("backend", ["fddp", "casadi"])
