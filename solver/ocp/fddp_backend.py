@@ -44,9 +44,12 @@ COARSE_LEVEL_SHARE = 0.5
 # solve past 50 costs more than it saves; one that fails falls back to the cold chain with
 # the budgets it has without a library
 NEIGHBOUR_SHARE = 0.25
-# Box-FDDP's initial regularisation from a neighbour (None: Crocoddyl's 1e-9); 0.1 took 41
-# iterations from the five neighbours of docs/ocp.md against 47 at 1e-9 and 43 at 1e-2
-NEIGHBOUR_START_REG: float | None = 0.1
+# Box-FDDP's initial regularisation from a start near the solution, a library's neighbour
+# or the refined coarse solution of the fine level (None: Crocoddyl's 1e-9): 0.1 took 41
+# iterations from the five neighbours of docs/ocp.md against 47 at 1e-9 and 43 at 1e-2, and
+# since the drives' armature the default walk's fine level 10 instead of 15 (docs/ocp.md,
+# "The drives' inertia")
+NEAR_START_REG: float | None = 0.1
 
 logger = logging.getLogger(__name__)
 
@@ -183,7 +186,7 @@ def _solve_from_neighbour(
     budget = max(1, int(NEIGHBOUR_SHARE * max_iterations))
     callback.done = callback.calls
     stage = solve_stage(
-        shooting, callback, start, budget, "solved neighbour", init_reg=NEIGHBOUR_START_REG
+        shooting, callback, start, budget, "solved neighbour", init_reg=NEAR_START_REG
     )
     stage.solve_time_s += setup_s
     stage.solve_cpu_s += setup_cpu_s
@@ -254,7 +257,9 @@ def _solve_coarse_to_fine(
     start = refine(problem, *start, previous)
     setup_s, setup_cpu_s = time.perf_counter() - begin, time.process_time() - begin_cpu
     callback.done = callback.calls
-    stage = solve_stage(shooting, callback, start, remaining, "coarse-to-fine")
+    stage = solve_stage(
+        shooting, callback, start, remaining, "coarse-to-fine", init_reg=NEAR_START_REG
+    )
     stage.solve_time_s += setup_s
     stage.solve_cpu_s += setup_cpu_s
     stages_run.append(stage)
