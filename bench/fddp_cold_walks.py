@@ -16,11 +16,10 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import statistics
-from typing import Any
+from functools import partial
 
-from fddp_warm_start import run
+from fddp_warm_start import interleaved, median_range, print_loads, row_head, run
 
 from solver.jobs import parse_wearer
 from solver.model import build_model
@@ -51,17 +50,14 @@ def main() -> None:
             person = parse_wearer({"height_m": wearer[0], "body_mass_kg": wearer[1]})
         exo = build_model(person)
         problems[name] = build_problem(exo, parse_params("walk", values))
-    results: dict[str, list[dict[str, Any]]] = {name: [] for name in problems}
-    for _ in range(args.rounds):  # interleaved: each walk once per round
-        for name, problem in problems.items():
-            result = run(problem, None)
-            result["load"] = os.getloadavg()[0]
-            results[name].append(result)
+    results = interleaved(  # each walk once per round
+        args.rounds, {name: partial(run, problem, None) for name, problem in problems.items()}
+    )
     if args.json:
         print(json.dumps(results, indent=1))
         return
     print(
-        f"{'walk':16s} {'iterations':>12s} {'knot-it':>8s} {'wall s (range)':>20s} "
+        f"{'walk':16s} {'iterations':>14s} {'knot-it':>8s} {'wall s (range)':>20s} "
         f"{'CPU s (range)':>20s} {'cost':>12s} valid  aim {AIM_S:g} s (default walk)"
     )
     for name, runs in results.items():
@@ -72,15 +68,10 @@ def main() -> None:
         if name == "default":
             aim = "met" if median <= AIM_S else f"not met, {median / AIM_S:.1f}x"
         print(
-            f"{name:16s} {'+'.join(map(str, runs[0]['iterations'])):>12s} "
-            f"{runs[0]['knot_iterations']:8d} "
-            + f"{median:6.2f} ({min(wall):.2f}-{max(wall):.2f})".rjust(20)
-            + " "
-            + f"{statistics.median(cpu):6.2f} ({min(cpu):.2f}-{max(cpu):.2f})".rjust(20)
-            + f" {runs[0]['cost']:12.4f} {all(r['valid'] for r in runs)!s:5s}  {aim}"
+            f"{row_head(name, runs, 16)} {median_range(wall)} {median_range(cpu)}"
+            f" {runs[0]['cost']:12.4f} {all(r['valid'] for r in runs)!s:5s}  {aim}"
         )
-    loads = [r["load"] for runs in results.values() for r in runs]
-    print(f"load average during the runs: {min(loads):.1f}-{max(loads):.1f}")
+    print_loads(results)
 
 
 if __name__ == "__main__":

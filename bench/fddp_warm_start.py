@@ -23,6 +23,8 @@ import argparse
 import json
 import os
 import statistics
+from collections.abc import Callable
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -62,6 +64,36 @@ def solved_neighbour(exo, spec: str, directory: Path | None) -> SolvedMotion:
     return solved
 
 
+def median_range(values: list[float]) -> str:
+    """``median (min-max)`` of a figure over rounds [s], 20 characters wide."""
+    return f"{statistics.median(values):6.2f} ({min(values):.2f}-{max(values):.2f})".rjust(20)
+
+
+def interleaved(
+    rounds: int, solves: dict[str, Callable[[], dict[str, Any]]]
+) -> dict[str, list[dict[str, Any]]]:
+    """Each solve once per round, in order, ``rounds`` times; each result with the load."""
+    results: dict[str, list[dict[str, Any]]] = {name: [] for name in solves}
+    for _ in range(rounds):
+        for name, solve in solves.items():
+            result = solve()
+            result["load"] = os.getloadavg()[0]
+            results[name].append(result)
+    return results
+
+
+def row_head(name: str, runs: list[dict[str, Any]], width: int) -> str:
+    """A table row's name, iterations per stage and knot-iterations."""
+    iterations = "+".join(map(str, runs[0]["iterations"]))
+    return f"{name:{width}s} {iterations:>14s} {runs[0]['knot_iterations']:8d}"
+
+
+def print_loads(results: dict[str, list[dict[str, Any]]]) -> None:
+    """The load average's range over every run."""
+    loads = [r["load"] for runs in results.values() for r in runs]
+    print(f"load average during the runs: {min(loads):.1f}-{max(loads):.1f}")
+
+
 def run(problem: Problem, library: SolutionLibrary | None) -> dict[str, Any]:
     """One solve of ``problem`` (from ``library`` if given) and its validation."""
     trajectory = fddp_trajectory(problem, library=library)
@@ -96,13 +128,11 @@ def main() -> None:
         if "step_length_m=0.1" not in args.neighbours:
             args.neighbours.insert(0, "step_length_m=0.1")
     neighbours = {spec: solved_neighbour(exo, spec, args.library) for spec in args.neighbours}
-    results: dict[str, list[dict[str, Any]]] = {"cold": [], **{spec: [] for spec in neighbours}}
-    for _ in range(args.rounds):  # interleaved: cold, then each neighbour, each round
-        for name in results:
-            library = None if name == "cold" else SolutionLibrary([neighbours[name]])
-            result = run(problem, library)
-            result["load"] = os.getloadavg()[0]
-            results[name].append(result)
+    libraries = {"cold": None, **{spec: SolutionLibrary([n]) for spec, n in neighbours.items()}}
+    results = interleaved(  # cold, then each neighbour, each round
+        args.rounds,
+        {name: partial(run, problem, library) for name, library in libraries.items()},
+    )
     cold_cost = results["cold"][0]["cost"]
     if args.json:
         print(json.dumps(results, indent=1))
@@ -118,15 +148,10 @@ def main() -> None:
         median = statistics.median(cpu)
         met = "met" if median <= AIM_S else f"not met, {median / AIM_S:.1f}x"
         print(
-            f"{name:20s} {'+'.join(map(str, runs[0]['iterations'])):>14s} "
-            f"{runs[0]['knot_iterations']:8d} "
-            f"{median:6.2f} ({min(cpu):.2f}-{max(cpu):.2f})".rjust(20)
-            + " "
-            + f"{statistics.median(wall):6.2f} ({min(wall):.2f}-{max(wall):.2f})".rjust(20)
-            + f" {relative:12.1e} {all(r['valid'] for r in runs)!s:5s}  {met}"
+            f"{row_head(name, runs, 20)} {median_range(cpu)} {median_range(wall)}"
+            f" {relative:12.1e} {all(r['valid'] for r in runs)!s:5s}  {met}"
         )
-    loads = [r["load"] for runs in results.values() for r in runs]
-    print(f"load average during the runs: {min(loads):.1f}-{max(loads):.1f}")
+    print_loads(results)
 
 
 if __name__ == "__main__":
