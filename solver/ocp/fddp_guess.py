@@ -9,9 +9,10 @@ g the generalised gravity), the least-norm (u, f), clipped to the torque limits.
 Crocoddyl's ``ShootingProblem.quasiStatic`` solves that system without tau_h: it takes the
 generalised force of the actuation model at u = 0 (our ``HarnessActuation``'s tau_h) as
 zero. With a 1.95 m / 110 kg wearer's stand it asks 1.24 x the 57 Nm spine-pitch limit at
-the sitting start whatever the support; clipped, the guess leaves velocity gaps of 1.40 and
-Box-FDDP stalls. ``harness_statics=True`` (:func:`quasi_static_controls`) adds the harness's
-share. The first solve keeps Crocoddyl's torques, which every grid row but that stand
+the sitting start whatever the support; clipped, the guess leaves velocity gaps of 1.40, and
+before the drives' armature (docs/model.md) Box-FDDP stalled there (since, it converges in
+8 iterations: docs/wearer.md, "The heavy stand"). ``harness_statics=True``
+(:func:`quasi_static_controls`) adds the harness's share. The first solve keeps Crocoddyl's torques, which every grid row but that stand
 solved from (with the harness's statics the 1.95 m / 110 kg sit converges to a lower-cost
 plan with the spine pitch at 100 % of its limit, which the replay cannot track:
 docs/wearer.md, "The heavy stand"); :func:`solver.ocp.fddp_backend.solve_fddp` restarts
