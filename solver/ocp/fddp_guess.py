@@ -12,14 +12,14 @@ zero. With a 1.95 m / 110 kg wearer's stand it asks 1.24 x the 57 Nm spine-pitch
 the sitting start whatever the support; clipped, the guess leaves velocity gaps of 1.40, and
 before the drives' armature (docs/model.md) Box-FDDP stalled there (since, it converges in
 8 iterations: docs/wearer.md, "The heavy stand"). ``harness_statics=True``
-(:func:`quasi_static_controls`) adds the harness's share. The first solve keeps Crocoddyl's torques, which every grid row but that stand
-solved from (with the harness's statics the 1.95 m / 110 kg sit converges to a lower-cost
-plan with the spine pitch at 100 % of its limit, which the replay cannot track:
-docs/wearer.md, "The heavy stand"); :func:`solver.ocp.fddp_backend.solve_fddp` restarts
-from the guess with the harness when that solve does not converge. The coarse first level
-of a walk with support starts from the harness's statics (its solution is only a guess for
-the finer levels, and from Crocoddyl's torques it stalls: docs/ocp.md, "Walks with
-body-weight support").
+(:func:`quasi_static_controls`) adds the harness's share. The first solve keeps Crocoddyl's
+torques, which every grid row but that stand solved from (with the harness's statics the
+1.95 m / 110 kg sit converges to a lower-cost plan with the spine pitch at 100 % of its
+limit, which the replay cannot track: docs/wearer.md, "The heavy stand");
+:func:`solver.ocp.fddp_backend.solve_fddp` restarts from the guess with the harness when
+that solve does not converge. The coarse first level of a walk with support starts from the
+harness's statics (its solution is only a guess for the finer levels, and from Crocoddyl's
+torques it stalls: docs/ocp.md, "Walks with body-weight support").
 """
 
 from __future__ import annotations
