@@ -4,8 +4,9 @@
    conventions (RBDA Table 5.1; pinocchio.rnea): forward, the placement liMi = placement *
    joint motion, v_i = liMi^-1 v_parent + S_i qd_i, a_i = liMi^-1 a_parent + S_i qdd_i +
    v_i x S_i qd_i from a_0 = -gravity, f_i = I_i a_i + v_i x* (I_i v_i) - fext_i; backward,
-   tau_i = S_i^T f_i + armature_i qdd_i and f_parent += liMi f_i. Joint types: Pinocchio's free flyer (xyz +
-   quaternion xyzw, v and a in the base frame), revolute and prismatic about any axis. The
+   tau_i = S_i^T f_i + armature_i qdd_i and f_parent += liMi f_i. Joint types: Pinocchio's
+   free flyer (xyz + quaternion xyzw, v and a in the base frame), revolute and prismatic
+   about any axis. The
    placements, axes, inertias and frames come from the hy_state buffer, filled from the
    Pinocchio model (realtime_cycle.CompiledCycle); wrenches act on frames (LOCAL), as in
    frame.placement.act(wrench) on the frame's parent joint. N, Nm, m, rad, SI throughout. */

@@ -26,8 +26,8 @@ the hip and ankle modules) and its change with the configuration.
 
 Why it matters beyond realism: without it the hip yaw (0.014 kg m^2 of link inertia
 against 176 Nm) makes the contact dynamics stiff, and Box-FDDP's rollouts diverge at full
-step; with it the cold walk takes about 40 % fewer knot-iterations (docs/ocp.md, "The drives'
-inertia").
+step; with it (and the fine level's regularisation) the cold default walk takes 4,232
+knot-iterations instead of 7,682 (docs/ocp.md, "The drives' inertia").
 """
 
 from __future__ import annotations

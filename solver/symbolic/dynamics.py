@@ -51,7 +51,7 @@ def inverse_dynamics(
         for k in range(joint.nv):
             dof = joint.idx_v + k
             tau[dof] = ca.dot(S[:, k], f)
-            if tree.armature[dof] != 0.0 and state.qdd is not None:
+            if tree.armature[dof] != 0.0:
                 tau[dof] = tau[dof] + float(tree.armature[dof]) * state.qdd[dof]
         forces[joint.parent] = forces[joint.parent] + f
     return ca.vertcat(*tau)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -41,6 +43,9 @@ def test_every_model_carries_the_armature_and_its_identity_changes_with_it() -> 
     assert np.diag(mass - pin.crba(bare, bare.createData(), q))[6:] == pytest.approx(
         np.array(JOINT_ARMATURE)
     )
+    # URDF cannot carry the armature, so the identity hashes it beside the URDF
+    assert replace(exo, model=bare).identity != exo.identity
+    assert replace(exo, model=exo.model.copy()).identity == exo.identity
     # the hybrid model lumps the same armature at the same independent joints
     hybrid = shared_hybrid_model(exo)
     for name, armature in zip(independent_joint_names(), JOINT_ARMATURE, strict=True):

@@ -13,12 +13,15 @@ from solved import exo, problem, solved
 from solver.ocp import build_problem, solve
 from solver.ocp.fddp_backend import COARSE_LEVEL_SHARE, solve_fddp
 from solver.ocp.fddp_coarse import coarse_factors, coarse_problem, refine
+from solver.ocp.fddp_guess import reference_start
+from solver.ocp.fddp_models import CONTACT_GAINS, build_shooting_problem
+from solver.ocp.fddp_run import ProgressCallback, solve_stage
 from solver.ocp.problem import _swing_reference
 from solver.ocp.stages import stages
 
-# The default walk from the reference-posture guess alone (docs/ocp.md): 51 iterations of
-# its 184 knots.
-REFERENCE_KNOT_ITERATIONS = 51 * 184
+# The default walk from the reference-posture guess alone (docs/ocp.md): 35 iterations of
+# its 184 knots since the drives' armature (51 before).
+REFERENCE_KNOT_ITERATIONS = 35 * 184
 
 
 def test_the_coarse_walk_samples_the_fine_one_every_factor_knots() -> None:
@@ -120,12 +123,20 @@ def test_a_coarse_chain_that_fails_leaves_the_reference_solve_its_own_budget() -
 
 def test_a_supported_walk_is_solved_coarse_to_fine_from_the_harness_statics() -> None:
     """With body-weight support the 4 x level starts from the torques that balance the
-    harness's force too: from Crocoddyl's (which leave it out) this one-step walk at 0.4
-    stalled there for its 100 iterations and fell back to 50 fine ones (150 iterations,
-    3.3 s against 80 and 1.2 s); docs/ocp.md, "Walks with body-weight support"."""
+    harness's force too: before the drives' armature, from Crocoddyl's (which leave it out)
+    this one-step walk at 0.4 stalled there for its 100 iterations and fell back to 50 fine
+    ones; since, that level takes 15 iterations from Crocoddyl's and 12 from the harness's
+    statics (docs/ocp.md, "Walks with body-weight support")."""
     params = replace(problem("walk").params, steps=1, body_weight_support=0.4)
-    trajectory = solve(build_problem(exo(), params), "fddp")
+    walk = build_problem(exo(), params)
+    trajectory = solve(walk, "fddp")
     runs = trajectory.stats.extra["stages"]
+    # the same 4 x level from Crocoddyl's torques takes more: the chain started elsewhere
+    coarse = coarse_problem(walk, 4)
+    shooting, coarse_stages = build_shooting_problem(coarse, CONTACT_GAINS / np.array([16, 4]))
+    start = reference_start(coarse, shooting, coarse_stages, harness_statics=False)
+    crocoddyl_start = solve_stage(shooting, ProgressCallback(None, None, 100), start, 100, "-")
+    assert runs[0]["iterations"] < crocoddyl_start.iterations
     assert [run["guess"] for run in runs] == [
         "coarse, 4 x the time step",
         "coarse, 2 x the time step",
