@@ -50,6 +50,14 @@ NEIGHBOUR_SHARE = 0.25
 # since the drives' armature the default walk's fine level 10 instead of 15 (docs/ocp.md,
 # "The drives' inertia")
 NEAR_START_REG: float | None = 0.1
+# A coarse level stops once Box-FDDP expects less than this decrease of its cost (the fine
+# solve: STOP_THRESHOLD, 1e-3). A coarse solution is only the next level's start, and its
+# last iterations move the cost by less than the refinement does (the default walk's 4 x level
+# spent iterations 10-28 on 608 -> 582, then the 2 x level opened at 734): 0.1 takes seven
+# walks (four without a wearer, three with one and support) from 27,452 to 25,360
+# knot-iterations (-7.6 %), each fine cost within 4e-4 of before (docs/ocp.md, "The coarse
+# levels' stop")
+COARSE_STOP_THRESHOLD = 0.1
 
 logger = logging.getLogger(__name__)
 
@@ -242,7 +250,12 @@ def _solve_coarse_to_fine(
         setup_s, setup_cpu_s = time.perf_counter() - begin, time.process_time() - begin_cpu
         callback.done = callback.calls
         stage = solve_stage(
-            coarse_shooting, callback, start, remaining, f"coarse, {factor} x the time step"
+            coarse_shooting,
+            callback,
+            start,
+            remaining,
+            f"coarse, {factor} x the time step",
+            stop_threshold=COARSE_STOP_THRESHOLD,
         )
         stage.solve_time_s += setup_s
         stage.solve_cpu_s += setup_cpu_s

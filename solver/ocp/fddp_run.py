@@ -116,14 +116,16 @@ def solve_stage(
     guess: str,
     feasible: bool = False,
     init_reg: float | None = None,
+    stop_threshold: float = STOP_THRESHOLD,
 ) -> FddpStage:
     """Box-FDDP from ``start`` for at most ``max_iterations``; JobCancelled if asked to.
 
     feasible: ``start`` is the rollout of its controls (Crocoddyl's ``is_feasible``);
-    init_reg: Box-FDDP's initial regularisation (None: Crocoddyl's default, 1e-9).
+    init_reg: Box-FDDP's initial regularisation (None: Crocoddyl's default, 1e-9);
+    stop_threshold: the expected cost decrease it stops below (Crocoddyl's ``th_stop``).
     """
     solver = crocoddyl.SolverBoxFDDP(shooting)
-    solver.th_stop = STOP_THRESHOLD
+    solver.th_stop = stop_threshold
     solver.setCallbacks([callback])
     xs, us = start
     begin, begin_cpu = time.perf_counter(), time.process_time()
