@@ -30,6 +30,7 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from solver.errors import Infeasible, JobCancelled, SolverFailed
+from solver.native.heap import heap_kept
 from solver.ocp.assemble import assemble_trajectory
 from solver.ocp.casadi_actuators import EXACT_TOLERANCE, MAX_ROUNDS, exact_excess
 from solver.ocp.casadi_cache import FunctionCache
@@ -636,7 +637,7 @@ def _solve_around(
     )
     check_cancel(should_cancel)
     start, cpu = time.perf_counter(), time.process_time()
-    with _one_blas_thread():
+    with _one_blas_thread(), heap_kept():  # MUMPS's factor storage (solver.native.heap)
         result = solver(x0=x0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
     elapsed, elapsed_cpu = time.perf_counter() - start, time.process_time() - cpu
     stats = solver.stats()

@@ -17,6 +17,7 @@ import numpy as np
 from numpy.typing import NDArray
 from threadpoolctl import threadpool_limits
 
+from solver.native.heap import heap_kept
 from solver.ocp.assemble import assemble_trajectory, check_finite
 from solver.ocp.fddp_coarse import coarse_factors, coarse_problem, refine
 from solver.ocp.fddp_guess import Guess, checked_guess, reference_start
@@ -108,7 +109,7 @@ def solve_fddp(
     whatever ``shooting.nthreads`` says: on a loaded host that made one walk 89 s instead of
     10 s (docs/ocp.md, "Benchmark"), so the OpenMP runtime is held to ``threads`` here.
     """
-    with threadpool_limits(limits=threads, user_api="openmp"):
+    with threadpool_limits(limits=threads, user_api="openmp"), heap_kept():
         shooting, problem_stages = build_shooting_problem(problem)
         shooting.nthreads = threads
         callback = ProgressCallback(on_iteration, should_cancel, max_iterations)
