@@ -11,11 +11,11 @@ import pytest
 from solved import exo, problem, solved
 
 from solver.ocp import build_problem, solve
-from solver.ocp.fddp_backend import COARSE_LEVEL_SHARE, solve_fddp
+from solver.ocp.fddp_backend import COARSE_LEVEL_SHARE, COARSE_STOP_THRESHOLD, solve_fddp
 from solver.ocp.fddp_coarse import coarse_factors, coarse_problem, refine
 from solver.ocp.fddp_guess import reference_start
 from solver.ocp.fddp_models import CONTACT_GAINS, build_shooting_problem
-from solver.ocp.fddp_run import ProgressCallback, solve_stage
+from solver.ocp.fddp_run import STOP_THRESHOLD, ProgressCallback, solve_stage
 from solver.ocp.problem import _swing_reference
 from solver.ocp.stages import stages
 
@@ -97,7 +97,7 @@ def test_the_default_walk_is_solved_coarse_to_fine_in_fewer_knot_iterations() ->
 
 
 def test_a_coarse_chain_that_fails_leaves_the_reference_solve_its_own_budget() -> None:
-    # a budget of 46: the default walk's 4 x level needs about 28 iterations, more than its
+    # a budget of 46: the default walk's 4 x level needs about 27 iterations, more than its
     # share of 23, and its reference solve about 35 (before the drives' armature a 0.2 m
     # step's 4 x level took 175 of 200: docs/ocp.md, "The drives' inertia")
     budget = 46
@@ -115,6 +115,9 @@ def test_a_coarse_chain_that_fails_leaves_the_reference_solve_its_own_budget() -
     assert solution.stages[0].iterations <= COARSE_LEVEL_SHARE * budget
     assert not solution.stages[0].converged
     reference = next(s for s in solution.stages if s.guess == "reference")
+    # a coarse level stops at its own threshold, the solve that is returned at the fine one
+    assert solution.stages[0].solver.th_stop == COARSE_STOP_THRESHOLD > STOP_THRESHOLD
+    assert reference.solver.th_stop == STOP_THRESHOLD
     assert solution.converged and reference.converged and reference.iterations > 0
     # progress: iteration numbers count on, the fraction never falls and stays within 1
     assert iterations == sorted(iterations) and len(set(iterations)) == len(iterations)
@@ -126,17 +129,26 @@ def test_a_supported_walk_is_solved_coarse_to_fine_from_the_harness_statics() ->
     harness's force too: before the drives' armature, from Crocoddyl's (which leave it out)
     this one-step walk at 0.4 stalled there for its 100 iterations and fell back to 50 fine
     ones; since, that level takes 15 iterations from Crocoddyl's and 12 from the harness's
-    statics (docs/ocp.md, "Walks with body-weight support")."""
+    statics to the fine stop threshold, 12 and 11 to the coarse one (docs/ocp.md, "Walks
+    with body-weight support")."""
     params = replace(problem("walk").params, steps=1, body_weight_support=0.4)
     walk = build_problem(exo(), params)
     trajectory = solve(walk, "fddp")
     runs = trajectory.stats.extra["stages"]
-    # the same 4 x level from Crocoddyl's torques takes more: the chain started elsewhere
     coarse = coarse_problem(walk, 4)
-    shooting, coarse_stages = build_shooting_problem(coarse, CONTACT_GAINS / np.array([16, 4]))
-    start = reference_start(coarse, shooting, coarse_stages, harness_statics=False)
-    crocoddyl_start = solve_stage(shooting, ProgressCallback(None, None, 100), start, 100, "-")
-    assert runs[0]["iterations"] < crocoddyl_start.iterations
+
+    def level(harness_statics: bool, stop_threshold: float) -> int:
+        gains = CONTACT_GAINS / np.array([16, 4])
+        shooting, coarse_stages = build_shooting_problem(coarse, gains)
+        start = reference_start(coarse, shooting, coarse_stages, harness_statics)
+        callback = ProgressCallback(None, None, 100)
+        run = solve_stage(shooting, callback, start, 100, "-", stop_threshold=stop_threshold)
+        return run.iterations
+
+    # the chain's 4 x level is the one from the harness's statics
+    assert runs[0]["iterations"] == level(True, COARSE_STOP_THRESHOLD)
+    # and that start takes fewer iterations than Crocoddyl's, solved as far
+    assert level(True, STOP_THRESHOLD) < level(False, STOP_THRESHOLD)
     assert [run["guess"] for run in runs] == [
         "coarse, 4 x the time step",
         "coarse, 2 x the time step",
