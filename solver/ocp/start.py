@@ -7,6 +7,14 @@ double-support phase). The base is placed on the right sole, as for the named po
 the left sole must then lie on the floor too, within :data:`FLOOR_TOLERANCE_M` and
 :data:`LEVEL_TOLERANCE_RAD`, or the pose is not a double stance and no motion of this
 project starts from it (docs/ocp.md, "Start").
+
+The robot standing on both soles stands flat on both: what the measured joints put off the
+floor (a few mm, a few mrad of tilt) is their tracking and measurement error. The motion
+starts from the configuration closest to the measured joints with both soles flat on the
+floor where they stand and the CoM where it is (:func:`flat_double_stance`). Planned
+from the raw pose instead, one sole's contact was held in the air or tilted: random 3 mrad
+joint errors on the standing posture put a sole up to 1.7 mm below the floor during the
+walk and the MuJoCo replay fell in 4 of 4 walks (docs/ocp.md, "Start").
 """
 
 from __future__ import annotations
@@ -18,12 +26,15 @@ from numpy.typing import NDArray
 from solver.errors import Infeasible
 from solver.model import SOLE_FRAMES, ExoModel, placed_on_floor, posture
 from solver.ocp.params import MEASURED, Params
+from solver.ocp.targets import PostureTarget, solve_posture
 
 # A sole 5 mm off the floor or tilted by 2 degrees is not standing on it: the measured
 # pose after a completed motion differs from its plan by the tracking error (a few mm at
 # the knee stroke, docs/supervisor.md), well inside these.
 FLOOR_TOLERANCE_M = 0.005
 LEVEL_TOLERANCE_RAD = 0.035
+# Soles this close to flat on the floor are taken as they are (a named posture measured)
+FLAT_TOLERANCE = 1e-9  # m and rad
 
 
 def start_configuration(exo: ExoModel, params: Params) -> NDArray[np.float64]:
@@ -48,7 +59,29 @@ def start_configuration(exo: ExoModel, params: Params) -> NDArray[np.float64]:
             f"and {np.degrees(LEVEL_TOLERANCE_RAD):.0f} deg); a motion starts only from a "
             "double stance",
         )
-    # The lower sole on the floor, the other at most FLOOR_TOLERANCE_M above it (its contact
-    # is held where it is): no sole starts below the floor.
-    q[2] -= min(height_m, 0.0)
-    return q
+    return flat_double_stance(exo, q)
+
+
+def _on_floor(placement: pin.SE3) -> pin.SE3:
+    """A sole placement moved onto the floor: z = 0, level, its x, y and heading kept."""
+    heading = float(np.arctan2(placement.rotation[1, 0], placement.rotation[0, 0]))
+    translation = np.array([placement.translation[0], placement.translation[1], 0.0])
+    return pin.SE3(pin.utils.rpyToMatrix(0.0, 0.0, heading), translation)
+
+
+def flat_double_stance(exo: ExoModel, q: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The configuration closest to ``q`` (the posture IK of :mod:`solver.ocp.targets`)
+    with both soles flat on z = 0 at their x, y and heading in ``q`` and the CoM where ``q``
+    puts it; ``q`` itself if its soles are flat already (within FLAT_TOLERANCE).
+
+    Raises Infeasible if that configuration leaves a Table II range or a Table I stroke.
+    """
+    placements = {name: exo.frame_placement(q, name) for name in SOLE_FRAMES}
+    flat = {name: _on_floor(p) for name, p in placements.items()}
+    if all(
+        np.abs(pin.log6(flat[name].actInv(p)).vector).max() <= FLAT_TOLERANCE
+        for name, p in placements.items()
+    ):
+        return q
+    target = PostureTarget(flat, exo.com_m(q), q)
+    return solve_posture(exo, target, "the measured pose on both soles")
