@@ -20,7 +20,9 @@ exactly the parsing and the feasibility analysis that ``run_motion`` starts with
 
 Pinocchio, Crocoddyl, CasADi and matplotlib are imported when a motion is first checked or
 run, not when this module is: the API process and the worker import the result and error
-types of this door at start-up, and those libraries cost about 1.5 s to import.
+types of this door at start-up, and those libraries cost about 1.5 s to import. A worker
+calls ``warm_up()`` (a runner module's optional hook) once before it polls, so its first job
+does not pay for the imports and the default model's hybrid build either.
 """
 
 from __future__ import annotations
@@ -227,3 +229,23 @@ def run_motion(
         trajectory.validation or {},
         downsample(trajectory),
     )
+
+
+def warm_up() -> None:
+    """What a worker's first job would otherwise build, built before it polls: the solver's
+    imports (Pinocchio, Crocoddyl, CasADi, MuJoCo, matplotlib) and the default model's hybrid
+    model (its symbolic build and compiled cycle), which every problem's actuator check and
+    every validation use. A wearer's model is built at its first job, as before.
+
+    A fresh process's first walk took 9.4-9.6 s without it and 3.8-5.4 s after it, its first
+    sit 6.0 and 0.5 s (docs/service.md, "Job queue"); called by
+    :class:`server.queue.worker.Worker` when this module is its runner.
+    """
+    from solver.hybrid import shared_hybrid_model, shared_kinematic_model
+    from solver.model import build_model
+    from solver.ocp import solve  # noqa: F401  (Crocoddyl, CasADi, the validation's MuJoCo)
+    from solver.trajectory.plots import downsample  # noqa: F401  (matplotlib)
+
+    exo = build_model(None)
+    shared_kinematic_model(exo)
+    shared_hybrid_model(exo)

@@ -2,7 +2,8 @@
 
 The runner is pluggable (``Settings.job_runner``, default ``solver.jobs:run_motion``) but
 its contract is the solver's one door, :mod:`solver.jobs`: it returns a ``MotionResult``
-and raises ``JobCancelled`` when told to cancel.
+and raises ``JobCancelled`` when told to cancel. Its module may define ``warm_up()``, which
+a worker calls once before it polls (:func:`resolve_warm_up`).
 """
 
 from __future__ import annotations
@@ -43,6 +44,17 @@ def resolve_runner(import_path: str) -> JobRunner:
     if not callable(runner):
         raise RunnerNotFound(f"{import_path!r} is not a callable")
     return runner
+
+
+def resolve_warm_up(import_path: str) -> Callable[[], None] | None:
+    """The runner module's ``warm_up`` (no arguments), or None if it has none."""
+    module_name, _, _ = import_path.partition(":")
+    try:
+        module = importlib.import_module(module_name)
+    except ImportError as error:
+        raise RunnerNotFound(f"cannot import job runner module {module_name!r}: {error}") from error
+    warm_up = getattr(module, "warm_up", None)
+    return warm_up if callable(warm_up) else None
 
 
 class MalformedResult(ValueError):

@@ -31,6 +31,7 @@ from server.queue.runner import (
     is_cancellation,
     read_result,
     resolve_runner,
+    resolve_warm_up,
 )
 from server.settings import Settings
 from server.storage.series import pack_series
@@ -137,6 +138,8 @@ class Worker:
         self.settings = settings
         self.worker_id = worker_id or default_worker_id()
         self.runner = runner or resolve_runner(settings.job_runner)
+        # the configured runner's module hook, not a given runner's (tests pass their own)
+        self.warm_up = resolve_warm_up(settings.job_runner) if runner is None else None
         self._stopping = threading.Event()
 
     def stop(self) -> None:
@@ -144,7 +147,12 @@ class Worker:
         self._stopping.set()
 
     def run(self, *, max_jobs: int | None = None) -> int:
-        """Process jobs until stopped (or ``max_jobs`` were run); return how many were run."""
+        """Process jobs until stopped (or ``max_jobs`` were run); return how many were run.
+
+        First the runner's warm-up, if it has one: a job queued meanwhile waits for it, as it
+        would have waited inside its own first run; one that fails is logged and the jobs
+        build what they need themselves."""
+        self._warm_up()
         done = 0
         backoff_s = self.settings.worker_poll_s
         while not self._stopping.is_set() and (max_jobs is None or done < max_jobs):
@@ -161,6 +169,17 @@ class Worker:
             else:
                 self._stopping.wait(self.settings.worker_poll_s)
         return done
+
+    def _warm_up(self) -> None:
+        if self.warm_up is None or self._stopping.is_set():
+            return
+        start = time.perf_counter()
+        try:
+            self.warm_up()
+        except Exception:  # the first job then builds it, and reports what fails
+            log.exception("warm-up of %s failed", self.settings.job_runner)
+            return
+        log.info("warmed up %s in %.1f s", self.settings.job_runner, time.perf_counter() - start)
 
     def run_one(self) -> bool:
         """Claim and run one job; False when the queue had none."""

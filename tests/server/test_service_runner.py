@@ -1,13 +1,20 @@
-"""Reading the runner's results (the solver's ``MotionResult``) and errors; resolving it."""
+"""Reading the runner's results (the solver's ``MotionResult``) and errors; resolving it and
+its warm-up."""
 
 from __future__ import annotations
 
 import hashlib
+import logging
 
 import numpy as np
 import pytest
+import warm_runner
 from pydantic import ValidationError
 
+import solver.jobs as solver_jobs
+from server.db.engine import make_engine
+from server.db.migrate import upgrade
+from server.db.sessions import Database
 from server.errors import RunnerNotFound
 from server.queue.runner import (
     MalformedResult,
@@ -15,7 +22,9 @@ from server.queue.runner import (
     is_cancellation,
     read_result,
     resolve_runner,
+    resolve_warm_up,
 )
+from server.queue.worker import Worker
 from server.settings import Settings
 from solver.jobs import InvalidParameters, JobCancelled, MotionResult
 
@@ -104,3 +113,45 @@ def test_the_runner_setting_must_be_an_import_path() -> None:
     with pytest.raises(ValidationError, match="module:function"):
         Settings(job_runner="solver.jobs.run_motion")
     assert Settings().job_runner == "solver.jobs:run_motion"
+
+
+def test_a_runner_module_may_have_a_warm_up() -> None:
+    assert resolve_warm_up("warm_runner:run_motion") is warm_runner.warm_up
+    assert resolve_warm_up("service_runner:run_motion") is None  # it has none
+    assert resolve_warm_up("solver.jobs:run_motion") is solver_jobs.warm_up
+    with pytest.raises(RunnerNotFound, match="cannot import"):
+        resolve_warm_up("no_such_module_xyz:run")
+
+
+def test_the_worker_warms_its_configured_runner_up_once_before_it_polls(tmp_path, caplog) -> None:
+    settings = Settings(job_runner="warm_runner:run_motion", data_dir=tmp_path)
+    db = Database(make_engine(settings))
+    upgrade(db.engine)
+    warm_runner.CALLS.clear()
+    worker = Worker(db, settings)
+    assert worker.run(max_jobs=0) == 0 and warm_runner.CALLS == ["warm_up"]
+    # a runner handed over directly is not the configured one's: no warm-up
+    assert Worker(db, settings, runner=warm_runner.run_motion).warm_up is None
+    # a failing warm-up is logged, and the worker goes on to poll
+    warm_runner.FAIL = True
+    try:
+        with caplog.at_level(logging.ERROR, logger="server.queue.worker"):
+            assert Worker(db, settings).run(max_jobs=0) == 0
+    finally:
+        warm_runner.FAIL = False
+    assert "warm-up of warm_runner:run_motion failed" in caplog.text
+    assert warm_runner.CALLS == ["warm_up", "warm_up"]
+    # a worker told to stop before it starts does not warm up
+    stopped = Worker(db, settings)
+    stopped.stop()
+    stopped.run()
+    assert warm_runner.CALLS == ["warm_up", "warm_up"]
+    db.dispose()
+
+
+def test_the_solver_warm_up_builds_the_default_models_hybrid_model() -> None:
+    from solver.hybrid import build
+    from solver.model import build_model
+
+    solver_jobs.warm_up()
+    assert build_model(None).identity in build._SHARED
