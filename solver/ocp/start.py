@@ -12,9 +12,9 @@ The robot standing on both soles stands flat on both: what the measured joints p
 floor (a few mm, a few mrad of tilt) is their tracking and measurement error. The motion
 starts from the configuration closest to the measured joints with both soles flat on the
 floor where they stand and the CoM where it is (:func:`flat_double_stance`). Planned
-from the raw pose instead, one sole's contact was held in the air or tilted: random 3 mrad
-joint errors on the standing posture put a sole up to 1.7 mm below the floor during the
-walk and the MuJoCo replay fell in 4 of 4 walks (docs/ocp.md, "Start").
+from the raw pose instead, one sole's contact was held in the air or tilted: with errors of
+3 mrad on the rotary joints and 0.3 mm on the prismatic ones of the standing posture, 2 of 8
+walks broke the MuJoCo replay's contact schedule (docs/ocp.md, "Start").
 """
 
 from __future__ import annotations
