@@ -13,10 +13,11 @@ faults and 0.35 s of system time, until the dynamic threshold has risen (docs/oc
 :func:`heap_kept` lifts both thresholds for the solve (1 GiB: freed memory is kept and
 reused) and afterwards sets them to the values glibc's own adjustment ends at (32 MiB,
 64 MiB) and returns what is free to the kernel (``malloc_trim``), so the process does not
-keep its high-water mark. Setting a threshold switches glibc's dynamic adjustment off for
-the process, which the values afterwards stand in for. Nested and concurrent uses share one
-count: the first in lifts, the last out restores. Nothing happens where the C library is
-not glibc (no ``mallopt``).
+keep its high-water mark; afterwards, as under glibc's own adjustment, up to 64 MiB free at
+the heap's top is kept for the next allocation. Setting a threshold switches glibc's
+dynamic adjustment off for the process, which the values afterwards stand in for. Nested
+and concurrent uses share one count: the first in lifts, the last out restores. Nothing
+happens where the C library is not glibc (no ``mallopt``).
 """
 
 from __future__ import annotations

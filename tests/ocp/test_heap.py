@@ -3,9 +3,9 @@ nesting, memory given back afterwards, and both backends' solves inside it."""
 
 from __future__ import annotations
 
-import ctypes
-import resource
-from pathlib import Path
+import json
+import subprocess
+import sys
 
 import pytest
 from solved import problem, solved
@@ -17,52 +17,70 @@ from solver.ocp.fddp_backend import solve_fddp
 
 pytestmark = pytest.mark.skipif(heap._LIBC is None, reason="the C library is not glibc")
 
-# above glibc's largest dynamic mmap threshold (32 MiB): outside the context every such
-# block is a fresh mapping, each of whose pages faults when first written
-BLOCK_BYTES = 48 << 20
-PAGES = BLOCK_BYTES // 4096
-ROUNDS = 4
+# What the heap does with a freed block depends on the process's history (a free top of
+# the heap below the trim threshold serves the next block without a fresh mapping), so the
+# fault counts are measured in a fresh interpreter, where that history is known: glibc's
+# defaults and a small heap.
+SCENARIO = """
+import ctypes, json, resource
+from pathlib import Path
+from solver.native import heap
+from solver.native.heap import heap_kept
 
+BLOCK = 48 << 20  # above glibc's largest dynamic mmap threshold (32 MiB)
+libc = heap._LIBC
+libc.malloc.restype = ctypes.c_void_p
+libc.malloc.argtypes = (ctypes.c_size_t,)
+libc.free.argtypes = (ctypes.c_void_p,)
 
-def _faults_of_blocks() -> int:
-    """Minor page faults of ROUNDS malloc / write / free cycles of one BLOCK_BYTES block."""
-    libc = heap._LIBC
-    libc.malloc.restype = ctypes.c_void_p
-    libc.malloc.argtypes = (ctypes.c_size_t,)
-    libc.free.argtypes = (ctypes.c_void_p,)
+def faults():  # minor faults of 4 malloc / write / free rounds of one block
     before = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
-    for _ in range(ROUNDS):
-        block = libc.malloc(BLOCK_BYTES)
+    for _ in range(4):
+        block = libc.malloc(BLOCK)
         assert block
-        ctypes.memset(block, 1, BLOCK_BYTES)
+        ctypes.memset(block, 1, BLOCK)
         libc.free(block)
     return resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before
 
-
-def _resident_bytes() -> int:
+def resident():
     return int(Path("/proc/self/statm").read_text().split()[1]) * 4096
 
-
-def test_a_freed_block_is_reused_inside_and_mapped_afresh_outside() -> None:
-    outside = _faults_of_blocks()
+out = {"outside": faults()}
+with heap_kept():
     with heap_kept():
-        inside = _faults_of_blocks()
-    assert outside >= ROUNDS * PAGES * 0.9  # every round faults every page
-    assert inside <= 1.5 * PAGES  # the first round only
+        pass
+    out["depth_after_inner"] = heap._depth
+    out["inside"] = faults()  # still kept after the inner one ended
+    out["held"] = resident()
+out["depth_after_outer"] = heap._depth
+out["given_back"] = out["held"] - resident()
+out["after"] = faults()
+print(json.dumps(out))
+"""
+BLOCK_BYTES = 48 << 20
+PAGES = BLOCK_BYTES // 4096
 
 
-def test_nested_uses_keep_the_heap_until_the_last_one_ends_and_it_is_given_back() -> None:
-    with heap_kept():
-        with heap_kept():
-            pass
-        assert heap._depth == 1
-        inner_done = _faults_of_blocks()  # still kept after the inner one ended
-        held = _resident_bytes()
-    assert heap._depth == 0
-    assert inner_done <= 1.5 * PAGES
-    # the freed block was in the heap; on the way out malloc_trim gave it back
-    assert _resident_bytes() <= held - 0.8 * BLOCK_BYTES
-    assert _faults_of_blocks() >= ROUNDS * PAGES * 0.9  # and the thresholds are back
+@pytest.fixture(scope="module")
+def scenario() -> dict[str, int]:
+    done = subprocess.run(
+        [sys.executable, "-c", SCENARIO], capture_output=True, text=True, check=True, timeout=60
+    )
+    return json.loads(done.stdout)
+
+
+def test_a_freed_block_is_reused_inside_and_mapped_afresh_outside(scenario) -> None:
+    assert scenario["outside"] >= 4 * PAGES * 0.9  # every round faults every page
+    assert scenario["inside"] <= 1.5 * PAGES  # the first round only
+
+
+def test_nested_uses_keep_the_heap_until_the_last_one_ends_and_it_is_given_back(
+    scenario,
+) -> None:
+    assert scenario["depth_after_inner"] == 1 and scenario["depth_after_outer"] == 0
+    # the freed block stayed in the heap; on the way out malloc_trim gave it back
+    assert scenario["given_back"] >= 0.8 * BLOCK_BYTES
+    assert scenario["after"] >= 4 * PAGES * 0.9  # and the thresholds are back
 
 
 def test_a_failing_body_restores_the_count() -> None:
