@@ -12,6 +12,7 @@ import hashlib
 import importlib
 from collections.abc import Callable
 from dataclasses import replace
+from types import ModuleType
 from typing import Any, Protocol
 
 from server.errors import RunnerNotFound
@@ -33,14 +34,18 @@ class JobRunner(Protocol):
     ) -> MotionResult: ...
 
 
-def resolve_runner(import_path: str) -> JobRunner:
-    """Import ``module:function``; raise :class:`RunnerNotFound` with the cause."""
-    module_name, _, attribute = import_path.partition(":")
+def _runner_module(import_path: str) -> ModuleType:
+    """The module of ``module:function``; RunnerNotFound with the cause."""
+    module_name = import_path.partition(":")[0]
     try:
-        module = importlib.import_module(module_name)
+        return importlib.import_module(module_name)
     except ImportError as error:
         raise RunnerNotFound(f"cannot import job runner module {module_name!r}: {error}") from error
-    runner = getattr(module, attribute, None)
+
+
+def resolve_runner(import_path: str) -> JobRunner:
+    """Import ``module:function``; raise :class:`RunnerNotFound` with the cause."""
+    runner = getattr(_runner_module(import_path), import_path.partition(":")[2], None)
     if not callable(runner):
         raise RunnerNotFound(f"{import_path!r} is not a callable")
     return runner
@@ -48,12 +53,7 @@ def resolve_runner(import_path: str) -> JobRunner:
 
 def resolve_warm_up(import_path: str) -> Callable[[], None] | None:
     """The runner module's ``warm_up`` (no arguments), or None if it has none."""
-    module_name, _, _ = import_path.partition(":")
-    try:
-        module = importlib.import_module(module_name)
-    except ImportError as error:
-        raise RunnerNotFound(f"cannot import job runner module {module_name!r}: {error}") from error
-    warm_up = getattr(module, "warm_up", None)
+    warm_up = getattr(_runner_module(import_path), "warm_up", None)
     return warm_up if callable(warm_up) else None
 
 

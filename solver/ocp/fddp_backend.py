@@ -241,8 +241,9 @@ def _solve_coarse_to_fine(
             # with support, Crocoddyl's torques leave the harness's force unbalanced: before
             # the drives' armature the 4 x level of the 1.60 m / 50 kg walk at 0.3 stalled
             # there and the chain fell back to 114 fine iterations; with it that level still
-            # takes 46 iterations instead of 14 for a 1.95 m / 110 kg one-step walk at 0.6
-            # (docs/ocp.md, "Walks with body-weight support")
+            # takes 46 iterations instead of 14 for a 1.95 m / 110 kg one-step walk at 0.6,
+            # each solved to the fine stop threshold (docs/ocp.md, "Walks with body-weight
+            # support")
             start = reference_start(
                 coarse, coarse_shooting, coarse_stages, harness_statics=support > 0.0
             )
