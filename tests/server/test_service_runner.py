@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import hashlib
 import logging
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -150,8 +152,20 @@ def test_the_worker_warms_its_configured_runner_up_once_before_it_polls(tmp_path
 
 
 def test_the_solver_warm_up_builds_the_default_models_hybrid_model() -> None:
-    from solver.hybrid import build
-    from solver.model import build_model
-
-    solver_jobs.warm_up()
-    assert build_model(None).identity in build._SHARED
+    """In a fresh interpreter (this one may have built it already): after the warm-up the
+    solver's libraries are imported and the default model's hybrid model is built."""
+    script = """
+import sys
+from solver.jobs import warm_up
+from solver.hybrid import build
+from solver.model import build_model
+before = build_model(None).identity in build._SHARED
+warm_up()
+after = build_model(None).identity in build._SHARED
+libraries = all(name in sys.modules for name in ("crocoddyl", "casadi", "mujoco", "matplotlib"))
+print(before, after, libraries)
+"""
+    done = subprocess.run(
+        [sys.executable, "-c", script], capture_output=True, text=True, check=True, timeout=300
+    )
+    assert done.stdout.split() == ["False", "True", "True"], done.stdout + done.stderr
