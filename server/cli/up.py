@@ -1,6 +1,11 @@
 """``exo up``: migrate, then run the API server, one worker and the hardware supervisor
-(each supervised: restarted with backoff) until Ctrl-C or SIGTERM; the 3D preview process
-(``console.preview``) starts with the first preview, supervised too."""
+(each supervised: restarted with backoff) until Ctrl-C, SIGTERM or SIGHUP; the 3D preview
+process (``console.preview``) starts with the first preview, supervised too.
+
+The children run in process groups of their own (:mod:`server.cli.worker_supervisor`), so
+the signal reaches this process only; it stops them at once, the hardware supervisor's
+controlled stop first (beside the worker's and the preview's), while the API closes its
+connections, and waits for them before it exits."""
 
 from __future__ import annotations
 
@@ -10,6 +15,7 @@ import secrets
 import signal
 import socket
 import sys
+import threading
 from pathlib import Path
 from types import FrameType
 
@@ -90,8 +96,21 @@ def _prioritise() -> None:
         )
 
 
+def _stop_children(
+    robot: WorkerSupervisor, worker: WorkerSupervisor, preview: PreviewSupervisor
+) -> None:
+    """Stop the hardware supervisor (its controlled stop), the worker (it hands its job back)
+    and the preview side by side; return when all three have exited."""
+    others = [threading.Thread(target=stop, daemon=True) for stop in (worker.stop, preview.stop)]
+    for thread in others:
+        thread.start()
+    robot.stop()
+    for thread in others:
+        thread.join()
+
+
 def run(args: argparse.Namespace) -> int:
-    """Run until SIGINT or SIGTERM, then stop the worker and exit 0."""
+    """Run until SIGINT, SIGTERM or SIGHUP, then stop the children and exit 0."""
     # Imported here, not at the top: every `exo` command imports this module to build
     # its parser, and the web stack costs about a second of start-up.
     import uvicorn
@@ -116,13 +135,22 @@ def run(args: argparse.Namespace) -> int:
     app.state.start_preview = preview.ensure_started
     app.state.preview_liveness = preview.liveness
     server = uvicorn.Server(uvicorn.Config(app, log_level="info"))
+    stopping = threading.Thread(
+        target=_stop_children, args=(robot, supervisor, preview), name="stop", daemon=True
+    )
 
-    def on_signal(_signum: int, _frame: FrameType | None) -> None:
-        server.should_exit = True
+    uvicorn_exit = server.handle_exit
 
-    # uvicorn re-raises the signal it caught once it stopped; these handlers absorb it.
-    signal.signal(signal.SIGTERM, on_signal)
-    signal.signal(signal.SIGINT, on_signal)
+    def on_signal(signum: int, frame: FrameType | None) -> None:
+        uvicorn_exit(signum, frame)  # the server closes (a second Ctrl-C: at once)
+        if stopping.ident is None:  # the first signal
+            stopping.start()
+
+    # uvicorn handles SIGINT and SIGTERM with ``server.handle_exit`` while it runs and
+    # re-raises the signal it caught once it stopped; these handlers absorb that.
+    server.handle_exit = on_signal
+    for signum in (signal.SIGTERM, signal.SIGINT, signal.SIGHUP):
+        signal.signal(signum, on_signal)
     supervisor.start()
     robot.start()
     try:
@@ -131,8 +159,9 @@ def run(args: argparse.Namespace) -> int:
         )
         server.run(sockets=[sock])
     finally:
-        preview.stop()
-        robot.stop()
-        supervisor.stop()
+        if stopping.ident is None:  # the server stopped without a signal
+            _stop_children(robot, supervisor, preview)
+        else:
+            stopping.join()
         sock.close()
     return 0

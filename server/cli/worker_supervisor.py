@@ -1,4 +1,10 @@
-"""The worker process of ``exo up``: started, watched and restarted with backoff."""
+"""The worker process of ``exo up``: started, watched and restarted with backoff.
+
+Each supervised process runs in its own process group: a terminal's Ctrl-C (SIGINT to the
+foreground group) reaches ``exo up`` alone, which then stops its children in its order (the
+hardware supervisor first) with SIGTERM, instead of every process, and the pools they run,
+each handling the interrupt on its own, printing tracebacks and a restart notice on the way.
+"""
 
 from __future__ import annotations
 
@@ -62,8 +68,11 @@ class WorkerSupervisor:
     def start(self) -> None:
         """Start the worker and its watcher thread."""
         with self._lock:
-            self._process = subprocess.Popen(self._command)
+            self._process = self._spawn()
         self._thread.start()
+
+    def _spawn(self) -> subprocess.Popen[bytes]:
+        return subprocess.Popen(self._command, process_group=0)  # module docstring
 
     def liveness(self) -> WorkerLiveness:
         """Whether the worker process runs now, and how often it was restarted."""
@@ -95,7 +104,7 @@ class WorkerSupervisor:
             with self._lock:
                 if self._stopping.is_set():
                     return
-                self._process = subprocess.Popen(self._command)
+                self._process = self._spawn()
                 self._restarts += 1
             backoff_s = min(2 * backoff_s, RESTART_BACKOFF_MAX_S)
 

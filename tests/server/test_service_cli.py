@@ -65,11 +65,14 @@ def _alive(pid: int) -> bool:
     return Path(f"/proc/{pid}/stat").read_text().split()[2] != "Z"
 
 
+STDERR_FILE = "up.stderr"
+
+
 def _start_up(data_dir: Path, **extra_env: str) -> tuple[subprocess.Popen[str], str, str | None]:
     process = subprocess.Popen(
         [sys.executable, "-m", "server.cli", "up", "--port", "0", "--data-dir", str(data_dir)],
         stdout=subprocess.PIPE,
-        stderr=subprocess.DEVNULL,
+        stderr=(data_dir / STDERR_FILE).open("w"),  # the children's too
         text=True,
         env=_env(data_dir, **extra_env),
         start_new_session=True,
@@ -88,7 +91,11 @@ def _start_up(data_dir: Path, **extra_env: str) -> tuple[subprocess.Popen[str], 
     return process, url.group(1), password.group(1) if password else None
 
 
-@pytest.mark.parametrize("stop_signal", [signal.SIGTERM, signal.SIGINT], ids=["sigterm", "ctrl-c"])
+@pytest.mark.parametrize(
+    "stop_signal",
+    [signal.SIGTERM, signal.SIGINT, signal.SIGHUP],
+    ids=["sigterm", "ctrl-c", "terminal-closed"],
+)
 def test_up_migrates_serves_runs_a_worker_and_stops_cleanly(
     tmp_path: Path, stop_signal: signal.Signals
 ) -> None:
@@ -127,12 +134,17 @@ def test_up_migrates_serves_runs_a_worker_and_stops_cleanly(
             time.sleep(0.1)
         worker = _child(process.pid, "server.cli.worker")
         supervisor = _child(process.pid, "server.cli.supervisor")
-        if stop_signal == signal.SIGINT:
-            os.killpg(process.pid, signal.SIGINT)  # a terminal's Ctrl-C: the whole group
+        if stop_signal != signal.SIGTERM:  # a terminal's Ctrl-C or hangup: the whole group
+            os.killpg(process.pid, stop_signal)
         else:
             process.send_signal(signal.SIGTERM)
         assert process.wait(20) == 0
         assert not _alive(worker) and not _alive(supervisor)
+        # every child stopped by exo up, none by the signal itself: no traceback of an
+        # interrupted process (the supervisor's builder pool), no restart announced
+        stderr = (tmp_path / STDERR_FILE).read_text()
+        assert "Traceback" not in stderr and "restarting" not in stderr, stderr
+        assert "Finished server process" in stderr
     finally:
         if process.poll() is None:
             process.kill()
