@@ -22,14 +22,13 @@ The generalised force of a vertical world force f at a point x(q) of a link is J
 
 from __future__ import annotations
 
-import threading
-from collections import OrderedDict
 from dataclasses import dataclass, replace
 
 import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
+from solver.memo import Memo
 from solver.model.postures import posture
 from solver.model.robot import ExoModel
 
@@ -171,19 +170,17 @@ def _index(starts, sizes, joints: list[int]) -> slice | NDArray[np.int64]:
 # exo.identity -> the attachments carrying the whole weight; a few models per process (one
 # per wearer a worker or the API has planned for), each kept until MEMO_SIZE newer ones
 MEMO_SIZE = 32
-_WHOLE_WEIGHT: OrderedDict[str, tuple[Attachment, ...]] = OrderedDict()
-_MEMO_LOCK = threading.Lock()
+_WHOLE_WEIGHT: Memo[str, tuple[Attachment, ...]] = Memo(MEMO_SIZE)
 
 
 def _whole_weight(exo: ExoModel) -> tuple[Attachment, ...]:
     """The attachments for a support of the whole weight (s = 1): pelvic belt and trunk
     vest above the CoMs of what they hold in ``standing``. Memoised per model: the posture
     and the subtree CoMs cost about 2.5 ms, and the feasibility analysis asks 80 times."""
-    with _MEMO_LOCK:  # the API checks motions in its threads
-        known = _WHOLE_WEIGHT.get(exo.identity)
-        if known is not None:
-            _WHOLE_WEIGHT.move_to_end(exo.identity)
-            return known
+    return _WHOLE_WEIGHT.get(exo.identity, lambda: _whole_weight_of(exo))
+
+
+def _whole_weight_of(exo: ExoModel) -> tuple[Attachment, ...]:
     model, data = exo.model, exo.model.createData()
     q = posture(exo, "standing")
     pin.centerOfMass(model, data, q, True)  # with the CoM of every subtree
@@ -192,15 +189,10 @@ def _whole_weight(exo: ExoModel) -> tuple[Attachment, ...]:
     total, upper = float(data.mass[0]), float(data.mass[trunk_joint])
     upper_com, com = np.array(data.com[trunk_joint]), np.array(data.com[0])
     rest_com = (total * com - upper * upper_com) / (total - upper)
-    attachments = (
+    return (
         _attachment(exo, data, PELVIS_LINK, rest_com, GRAVITY_M_S2 * (total - upper)),
         _attachment(exo, data, TRUNK_LINK, upper_com, GRAVITY_M_S2 * upper),
     )
-    with _MEMO_LOCK:
-        _WHOLE_WEIGHT[exo.identity] = attachments
-        while len(_WHOLE_WEIGHT) > MEMO_SIZE:
-            _WHOLE_WEIGHT.popitem(last=False)
-    return attachments
 
 
 def _attachment(

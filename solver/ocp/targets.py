@@ -18,6 +18,7 @@ from numpy.typing import NDArray
 from scipy.optimize import OptimizeResult, least_squares
 
 from solver.errors import Infeasible
+from solver.memo import Memo
 from solver.model import ExoModel, joint_range
 from solver.ocp.actuator_reach import check_actuator_reach
 
@@ -123,7 +124,52 @@ def solve_posture(exo: ExoModel, target: PostureTarget, what: str) -> NDArray[np
     hybrid model finds out of its stroke at the posture.
 
     ``what`` describes the requested motion for the error message (e.g. "CoM drop 0.30 m").
+
+    The problem does not change when the soles, the CoM and the nominal posture move along
+    the floor together (the base is free, the ranges are the joints'), so it is solved with
+    the nominal base over the origin and the answer moved back; answers are memoised per
+    model and target in that frame (``_POSTURES``): a walk's third and fourth steps repeat
+    its first two a stride on, and a job's problem the postures of its parameter check.
     """
+    shift = np.array([target.nominal[0], target.nominal[1], 0.0])
+    local = _moved(target, -shift)
+    q = _POSTURES.get((exo.identity, _target_key(local)), lambda: _solve(exo, local, what))
+    q = q.copy()
+    q[:2] += shift[:2]
+    return q
+
+
+# (model identity, target key) -> posture at the origin; a walk asks 13 (7 distinct), the
+# feasibility analysis and the solve of one job the same ones again
+POSTURE_MEMO_SIZE = 256
+_POSTURES: Memo[tuple[str, bytes], NDArray[np.float64]] = Memo(POSTURE_MEMO_SIZE)
+# A target's key holds its numbers rounded to this many decimals [m, rad]: the same target
+# reached by other sums (a sole two steps on against one step twice) meets the same key.
+KEY_DECIMALS = 12
+
+
+def _moved(target: PostureTarget, offset_m: NDArray[np.float64]) -> PostureTarget:
+    """``target`` with its soles, CoM and nominal base moved by ``offset_m`` (world, [m])."""
+    nominal = target.nominal.copy()
+    nominal[:3] += offset_m
+    soles = {
+        name: pin.SE3(placement.rotation, placement.translation + offset_m)
+        for name, placement in target.soles.items()
+    }
+    return PostureTarget(soles, target.com_m + offset_m, nominal, target.joint_weights)
+
+
+def _target_key(target: PostureTarget) -> bytes:
+    parts = [np.asarray(p.homogeneous) for p in target.soles.values()]
+    parts += [target.com_m, target.nominal]
+    weights = sorted((target.joint_weights or {}).items())
+    names = ",".join([*target.soles, *(name for name, _ in weights)])
+    parts.append(np.array([value for _, value in weights], dtype=np.float64))
+    numbers = np.round(np.concatenate([np.ravel(p) for p in parts]), KEY_DECIMALS) + 0.0
+    return names.encode() + b"|" + numbers.tobytes()
+
+
+def _solve(exo: ExoModel, target: PostureTarget, what: str) -> NDArray[np.float64]:
     residual = PostureResidual(exo, target)
     lower, upper = _bounds(exo, residual.seed)
     start = np.clip(np.zeros(exo.model.nv), lower, upper)

@@ -76,3 +76,40 @@ def test_the_posture_jacobian_matches_central_differences(seed: int) -> None:
     analytic = residual.jacobian(dq)
     assert analytic.shape == numeric.shape == (6 + 6 + 3 + model.model.nv, model.model.nv)
     np.testing.assert_allclose(analytic, numeric, rtol=1e-5, atol=1e-4 * np.abs(numeric).max())
+
+
+def test_a_posture_moved_along_the_floor_is_the_same_posture_moved() -> None:
+    """solve_posture solves with the nominal base over the origin and memoises the answer:
+    the answer at the target moved by (0.37, -0.21) m is the first one moved (the memo's
+    hit, no IK solve), and both match the IK solved directly where the target lies."""
+    import pinocchio as pin
+
+    from solver.ocp import targets
+    from solver.ocp.problem import WALK_JOINT_WEIGHTS
+
+    model = exo()
+    nominal = posture(model, "standing")
+    data = model.model.createData()
+    pin.framesForwardKinematics(model.model, data, nominal)
+    soles = {name: data.oMf[model.frame_id(name)] for name in ("left_sole", "right_sole")}
+    soles["left_sole"] = pin.SE3(soles["left_sole"].rotation, soles["left_sole"].translation)
+    soles["left_sole"].translation += np.array([0.08, 0.0, 0.0])  # half a step on
+    com = model.com_m(nominal) + np.array([0.03, 0.04, 0.0])
+    target = targets.PostureTarget(soles, com, nominal, WALK_JOINT_WEIGHTS)
+    offset = np.array([0.37, -0.21, 0.0])
+    moved = targets._moved(target, offset)
+
+    targets._POSTURES.clear()
+    first = targets.solve_posture(model, target, "a test posture")
+    assert len(targets._POSTURES) == 1
+    second = targets.solve_posture(model, moved, "a test posture, moved")
+    assert len(targets._POSTURES) == 1  # the same key: no second IK
+    np.testing.assert_allclose(second[:3], first[:3] + offset, atol=1e-12)
+    np.testing.assert_array_equal(second[3:], first[3:])
+    second[5] += 1.0  # a caller's change does not reach the memo
+    np.testing.assert_array_equal(targets.solve_posture(model, target, "again"), first)
+
+    for where in (target, moved):
+        direct = targets._solve(model, where, "solved where it lies")
+        memoised = targets.solve_posture(model, where, "memo")
+        np.testing.assert_allclose(pin.difference(model.model, direct, memoised), 0.0, atol=1e-8)

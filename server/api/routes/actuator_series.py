@@ -5,8 +5,6 @@ Out of the OpenAPI schema for the reason given in ``server/api/routes/motion_typ
 
 from __future__ import annotations
 
-import threading
-from collections import OrderedDict
 from typing import Any
 
 from fastapi import APIRouter
@@ -19,29 +17,20 @@ from server.api.schemas.console import ActuatorSeriesPublic
 from server.errors import Conflict
 from server.models import Patient
 from solver.errors import SolverError
+from solver.memo import Memo
 from solver.model.errors import ModelError
 
 router = APIRouter(prefix="/trajectories", tags=["trajectories"], responses=ERROR_RESPONSES)
 
 
 _CACHE_SIZE = 16
-_cache: OrderedDict[tuple[str, float, float], Any] = OrderedDict()
-_cache_lock = threading.Lock()
+_cache: Memo[tuple[str, float, float], Any] = Memo(_CACHE_SIZE)
 
 
 def _cached(content_hash: str, file: bytes, wearer: dict[str, float]) -> Any:
     """The series of a file, kept for the last ``_CACHE_SIZE`` (hash, wearer) pairs."""
     key = (content_hash, wearer["height_m"], wearer["body_mass_kg"])
-    with _cache_lock:
-        if key in _cache:
-            _cache.move_to_end(key)
-            return _cache[key]
-    computed = actuator_series(file, wearer)
-    with _cache_lock:
-        _cache[key] = computed
-        while len(_cache) > _CACHE_SIZE:
-            _cache.popitem(last=False)
-    return computed
+    return _cache.get(key, lambda: actuator_series(file, wearer))
 
 
 @router.get("/{trajectory_id}/actuator-series", include_in_schema=False)
