@@ -22,12 +22,14 @@ class PreviewSupervisor:
         self._supervisor = WorkerSupervisor(settings, module="console.preview", label="3D preview")
         self._lock = threading.Lock()
         self._started = False
+        self._stopped = False  # exo up stops its children while the API still serves
         spool.forget_address(settings.data_dir)  # a predecessor's, if it was killed
 
     def ensure_started(self) -> None:
-        """Start the preview process and its watcher unless they run already."""
+        """Start the preview process and its watcher unless they run already or the
+        service is stopping (then the preview stays unavailable)."""
         with self._lock:
-            if not self._started:
+            if not self._started and not self._stopped:
                 self._supervisor.start()
                 self._started = True
 
@@ -37,7 +39,8 @@ class PreviewSupervisor:
             return self._supervisor.liveness() if self._started else None
 
     def stop(self) -> None:
-        """Stop the preview process if it was started."""
+        """Stop the preview process if it was started; none starts after this."""
         with self._lock:
+            self._stopped = True
             if self._started:
                 self._supervisor.stop()

@@ -1,0 +1,18 @@
+"""server.cli.preview_supervisor: the preview starts on demand, and never once stopping."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from server.cli.preview_supervisor import PreviewSupervisor
+from server.settings import Settings
+
+
+def test_no_preview_starts_once_the_service_stops(tmp_path: Path) -> None:
+    """exo up stops its children at the signal while the API still answers requests; a
+    preview asked for then must not start a process nobody would stop."""
+    preview = PreviewSupervisor(Settings(data_dir=tmp_path))
+    assert preview.liveness() is None
+    preview.stop()
+    preview.ensure_started()
+    assert preview.liveness() is None  # no process, no watcher
