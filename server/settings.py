@@ -37,6 +37,12 @@ class Settings(BaseSettings):
         DEFAULT_PARAMS_CHECKER,
         description="`module:function(kind, params)` checking motion params at POST /motions.",
     )
+    api_warm_up: bool = Field(
+        True,
+        description="At start the API runs the params checker module's warm_up() in a "
+        "background thread (the solver's: its imports and models, about 3.6 s of CPU), so the "
+        "first POST /motions of a patient does not build them.",
+    )
     worker_poll_s: float = Field(0.5, gt=0, description="Idle wait between queue polls.")
     progress_interval_s: float = Field(0.25, gt=0, description="Min. period of progress writes.")
     sse_poll_s: float = Field(0.2, gt=0, description="Period of the progress stream's reads.")

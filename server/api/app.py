@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import logging
 import os
+import threading
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
 from pathlib import Path
@@ -37,6 +38,7 @@ from server.audit.chain import anchored
 from server.db.engine import make_engine
 from server.db.sessions import Database
 from server.motion_params import resolve_params_checker
+from server.queue.runner import resolve_warm_up, run_warm_up
 from server.security.login_guard import LoginGuard
 from server.settings import Settings
 from server.supervisor.channel import ChannelClient, socket_path
@@ -76,6 +78,29 @@ def hold_cpu_latency(settings: Settings) -> int | None:
     return fd
 
 
+def start_warm_up(settings: Settings) -> threading.Thread | None:
+    """The params checker module's ``warm_up()`` in a background thread, as a worker warms
+    its runner up before it polls, or None (``api_warm_up`` off, or no such hook).
+
+    The solver's builds the default model's hybrid model, whose kinematic part every
+    wearer's feasibility analysis uses: without it the first ``POST /motions`` of a walk
+    with a patient took 1.6-1.8 s instead of 0.2 s (docs/service.md, "Job queue"). It holds
+    the GIL for much of its ~3.6 s, so requests of the API's first seconds wait longer; no
+    motion runs then (the therapist has still to log in, plan and approve one).
+    """
+    warm_up = resolve_warm_up(settings.params_checker) if settings.api_warm_up else None
+    if warm_up is None:
+        return None
+    thread = threading.Thread(
+        target=run_warm_up,
+        args=(warm_up, settings.params_checker, logger),
+        name="api-warm-up",
+        daemon=True,  # a shutdown does not wait for it
+    )
+    thread.start()
+    return thread
+
+
 def create_app(settings: Settings, database: Database | None = None) -> FastAPI:
     """Build the API for ``settings``; the database must already be migrated."""
     db = database or anchored(Database(make_engine(settings)), head_path(settings.data_dir))
@@ -84,6 +109,7 @@ def create_app(settings: Settings, database: Database | None = None) -> FastAPI:
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         latency_fd = hold_cpu_latency(settings)
         app.state.cpu_latency_held = latency_fd is not None
+        app.state.warm_up = start_warm_up(settings)
         try:
             yield
         finally:
@@ -100,6 +126,7 @@ def create_app(settings: Settings, database: Database | None = None) -> FastAPI:
     )
     app.state.settings = settings
     app.state.cpu_latency_held = False  # True while the lifespan holds the request
+    app.state.warm_up = None  # the lifespan's warm-up thread (start_warm_up)
     app.state.database = db
     app.state.params_checker = resolve_params_checker(settings.params_checker)
     app.state.login_guard = LoginGuard(settings)

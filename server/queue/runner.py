@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import hashlib
 import importlib
+import logging
+import time
 from collections.abc import Callable
 from dataclasses import replace
 from types import ModuleType
@@ -52,9 +54,23 @@ def resolve_runner(import_path: str) -> JobRunner:
 
 
 def resolve_warm_up(import_path: str) -> Callable[[], None] | None:
-    """The runner module's ``warm_up`` (no arguments), or None if it has none."""
+    """The ``warm_up`` (no arguments) of the module of ``module:function`` (a job runner's
+    or a parameter checker's), or None if it has none."""
     warm_up = getattr(_runner_module(import_path), "warm_up", None)
     return warm_up if callable(warm_up) else None
+
+
+def run_warm_up(warm_up: Callable[[], None], import_path: str, log: logging.Logger) -> None:
+    """Call ``warm_up`` (``import_path``'s, for the log) and log how long it took; a failure
+    is logged, not raised: what it would have built is built by the first use instead,
+    which reports what fails."""
+    start = time.perf_counter()
+    try:
+        warm_up()
+    except Exception:
+        log.exception("warm-up of %s failed", import_path)
+        return
+    log.info("warmed up %s in %.1f s", import_path, time.perf_counter() - start)
 
 
 class MalformedResult(ValueError):

@@ -32,6 +32,7 @@ from server.queue.runner import (
     read_result,
     resolve_runner,
     resolve_warm_up,
+    run_warm_up,
 )
 from server.settings import Settings
 from server.storage.series import pack_series
@@ -173,13 +174,7 @@ class Worker:
     def _warm_up(self) -> None:
         if self.warm_up is None or self._stopping.is_set():
             return
-        start = time.perf_counter()
-        try:
-            self.warm_up()
-        except Exception:  # the first job then builds it, and reports what fails
-            log.exception("warm-up of %s failed", self.settings.job_runner)
-            return
-        log.info("warmed up %s in %.1f s", self.settings.job_runner, time.perf_counter() - start)
+        run_warm_up(self.warm_up, self.settings.job_runner, log)
 
     def run_one(self) -> bool:
         """Claim and run one job; False when the queue had none."""

@@ -28,7 +28,8 @@ def _open_fds_on(pid: int, path: Path) -> list[str]:
 
 
 def _app(tmp_path: Path, device: str | None) -> tuple[object, Database]:
-    settings = Settings(data_dir=tmp_path, cpu_latency_device=device)
+    # no warm-up thread of the solver in this process (tests/server/test_service_warm_up.py)
+    settings = Settings(data_dir=tmp_path, cpu_latency_device=device, api_warm_up=False)
     db = Database(make_engine(settings))
     upgrade(db.engine)
     return create_app(settings, db), db
