@@ -66,8 +66,11 @@ class WorkerSupervisor:
         self._thread = threading.Thread(target=self._watch, name=f"{label}-supervisor", daemon=True)
 
     def start(self) -> None:
-        """Start the worker and its watcher thread."""
+        """Start the worker and its watcher thread; nothing once :meth:`stop` was called (a
+        signal may stop ``exo up`` before it started its children)."""
         with self._lock:
+            if self._stopping.is_set():
+                return
             self._process = self._spawn()
         self._thread.start()
 

@@ -1,4 +1,4 @@
-"""server.cli.preview_supervisor: the preview starts on demand, and never once stopping."""
+"""server.cli: the supervised children of exo up start nothing once stopped."""
 
 from __future__ import annotations
 
@@ -16,3 +16,14 @@ def test_no_preview_starts_once_the_service_stops(tmp_path: Path) -> None:
     preview.stop()
     preview.ensure_started()
     assert preview.liveness() is None  # no process, no watcher
+
+
+def test_a_supervisor_stopped_before_it_started_starts_nothing(tmp_path: Path) -> None:
+    """A signal can reach exo up between its handlers and its children's start."""
+    from server.cli.worker_supervisor import WorkerSupervisor
+
+    worker = WorkerSupervisor(Settings(data_dir=tmp_path))
+    worker.stop()
+    worker.start()
+    liveness = worker.liveness()
+    assert liveness.alive is False and liveness.restarts == 0
