@@ -87,8 +87,9 @@ class MotionResult:
     content_hash: sha256 hex of those bytes; summary: converged, iterations, solve_time_s,
     cost, paper_cost, backend, validation_passed (False when a hard-limit or target check
     failed: the job finished but the motion must not be played) and for fddp the start of
-    the solve ("solved neighbour" from the solution store, else the cold solve's first
-    stage, e.g. "coarse, 4 x the time step"); validation: {"passed",
+    the solve ("solved neighbour" or "another wearer's solve" from the solution store,
+    else the cold solve's first stage, e.g. "coarse, 4 x the time step"); validation:
+    {"passed",
     "checks": {NAME: {"value", "limit", "passed"}}, "unavailable"}; series: "t" [s] and
     knee/hip/ankle positions [m, rad], downsampled for plots.
     """

@@ -45,6 +45,16 @@ COARSE_LEVEL_SHARE = 0.5
 # solve past 50 costs more than it saves; one that fails falls back to the cold chain with
 # the budgets it has without a library
 NEIGHBOUR_SHARE = 0.25
+# the same from another wearer's solve (SolvedMotion.related), whose torques fit less well:
+# eight near wearers took 10-19 iterations from it (docs/ocp.md, "A stored walk of another
+# wearer as the start"), so 20 bound what a poor one costs before the cold chain
+RELATED_SHARE = 0.1
+# Box-FDDP's initial regularisation from another wearer's solve: its torques are the far
+# part of the start, and 0.1 (NEAR_START_REG) let one of three near wearers run out of its
+# budget where 1e-3 took 11-13 iterations on all three (docs/ocp.md)
+RELATED_START_REG = 1e-3
+NEIGHBOUR = "solved neighbour"
+RELATED = "another wearer's solve"
 # Box-FDDP's initial regularisation from a start near the solution, a library's neighbour
 # or the refined coarse solution of the fine level (None: Crocoddyl's 1e-9): 0.1 took 41
 # iterations from the five neighbours of docs/ocp.md against 47 at 1e-9 and 43 at 1e-2, and
@@ -178,10 +188,14 @@ def _solve_from_neighbour(
     max_iterations: int,
 ) -> FddpStage | None:
     """Box-FDDP from the library's nearest solution moved onto this problem's soles
-    (:mod:`solver.ocp.fddp_transfer`), at most ``NEIGHBOUR_SHARE`` of the budget; None if the
-    library holds no compatible solution or it cannot be moved (logged). The stage's times
-    include the move."""
-    solved = library.nearest(problem)
+    (:mod:`solver.ocp.fddp_transfer`), at most ``NEIGHBOUR_SHARE`` of the budget; without a
+    compatible one, from the nearest related one (another wearer's) at most
+    ``RELATED_SHARE``; None if the library holds neither or it cannot be moved (logged). The
+    stage's times include the move."""
+    solved, guess, share, reg = library.nearest(problem), NEIGHBOUR, NEIGHBOUR_SHARE, NEAR_START_REG
+    if solved is None:
+        solved, guess, share = library.nearest_related(problem), RELATED, RELATED_SHARE
+        reg = RELATED_START_REG
     if solved is None:
         return None
     begin, begin_cpu = time.perf_counter(), time.process_time()
@@ -192,11 +206,9 @@ def _solve_from_neighbour(
         logger.warning("warm start from a solved neighbour skipped: %s", error)
         return None
     setup_s, setup_cpu_s = time.perf_counter() - begin, time.process_time() - begin_cpu
-    budget = max(1, int(NEIGHBOUR_SHARE * max_iterations))
+    budget = max(1, int(share * max_iterations))
     callback.done = callback.calls
-    stage = solve_stage(
-        shooting, callback, start, budget, "solved neighbour", init_reg=NEAR_START_REG
-    )
+    stage = solve_stage(shooting, callback, start, budget, guess, init_reg=reg)
     stage.solve_time_s += setup_s
     stage.solve_cpu_s += setup_cpu_s
     return stage
@@ -318,13 +330,13 @@ def fddp_trajectory(
 
 
 def start_of(solution: FddpSolution) -> str:
-    """Where the solve that gave the solution started: "solved neighbour" for a warm start,
-    else the cold chain's first stage (a neighbour that did not converge is not the start
-    of the result)."""
-    neighbour = "solved neighbour"
-    if solution.stages[-1].guess == neighbour:
-        return neighbour
-    return next(stage.guess for stage in solution.stages if stage.guess != neighbour)
+    """Where the solve that gave the solution started: "solved neighbour" or "another
+    wearer's solve" for a warm start, else the cold chain's first stage (a neighbour that
+    did not converge is not the start of the result)."""
+    warm = (NEIGHBOUR, RELATED)
+    if solution.stages[-1].guess in warm:
+        return solution.stages[-1].guess
+    return next(stage.guess for stage in solution.stages if stage.guess not in warm)
 
 
 def _stages_extra(solution: FddpSolution) -> dict[str, list[dict]]:

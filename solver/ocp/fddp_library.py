@@ -8,10 +8,17 @@ those differ). A :class:`SolutionLibrary` is an in-memory list of them, saved to
 from a directory of ``.npz`` files; ``nearest(problem)`` returns the compatible entry (same
 motion, model and schedule, a start nearby) whose parameters and start differ least. Who
 fills it is the caller's business: the solver never adds to a library by itself.
+
+A solve of the same motion for another wearer of the same exoskeleton geometry is
+``related`` when the two wearers are near (``RELATED_HEIGHT_M``, ``RELATED_WEIGHT_SHARE``):
+its states fit the new problem's knots (every wearer stands in the same joint configuration)
+and its torques, scaled by the ratio of the weights the joints carry, start the new solve
+(``nearest_related``; docs/ocp.md, "A stored walk of another wearer as the start").
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
 from collections.abc import Iterable
 from dataclasses import asdict, dataclass
@@ -36,6 +43,15 @@ START_NEIGHBOURHOOD = 0.02
 # Parameters that say where the motion starts: x0 says it too, and is what the distance weighs.
 START_PARAMS = ("start", "start_joints_rad")
 FILE_VERSION = 1
+# Another wearer's solve is related within this difference of stature [m] and of the weight
+# the joints carry (body and robot, less the harness's support) as a share of the larger:
+# eight wearers up to 0.07 m and 9 % from a stored 1.75 m / 70 kg walk at 0.38 support took
+# 8-18 iterations from it (1,472-3,312 knot-iterations; cold 3,588-5,842 for six of them), a
+# 1.85 m / 85 kg one (0.10 m, 14 %) 19 % fewer than cold, the robot's walk without a wearer
+# (47 % lighter) 36 % more (docs/ocp.md, "A stored walk of another wearer as the start")
+RELATED_HEIGHT_M = 0.1
+RELATED_WEIGHT_SHARE = 0.15
+GRAVITY_M_S2 = 9.81
 
 Schedule = tuple[tuple[int, tuple[str, ...]], ...]
 
@@ -66,6 +82,25 @@ def swing_targets_of(problem: Problem) -> NDArray[np.float64]:
     return targets
 
 
+def carried_weight_n(problem: Problem) -> float:
+    """The weight [N] the joints carry in ``problem``: the model's (robot and wearer), less
+    the harness's share (``body_weight_support``)."""
+    mass_kg = float(sum(inertia.mass for inertia in problem.exo.model.inertias))
+    return mass_kg * GRAVITY_M_S2 * (1.0 - float(problem.params.body_weight_support))
+
+
+def geometry_of(problem: Problem) -> str:
+    """sha256 of the exoskeleton's dimensions: what two models must share for a solve of one
+    to fit the other's joints and soles (a wearer changes the inertias only)."""
+    return hashlib.sha256(repr(problem.exo.description.dimensions).encode()).hexdigest()
+
+
+def wearer_height_of(problem: Problem) -> float | None:
+    """The wearer's stature [m], None without a wearer."""
+    wearer = problem.exo.wearer
+    return None if wearer is None else float(wearer.height_m)
+
+
 def plain_params(problem: Problem) -> dict[str, Any]:
     """The problem's parameters as JSON values (tuples as lists), as a stored record has
     them after a round trip through its file."""
@@ -90,6 +125,10 @@ class SolvedMotion:
     us: NDArray[np.float64]
     cost: float
     swing_targets_m: NDArray[np.float64]
+    # for a related problem (module docstring); None in a record written before they were
+    carried_weight_n: float | None = None
+    geometry: str | None = None
+    wearer_height_m: float | None = None
 
     @classmethod
     def of(
@@ -113,6 +152,9 @@ class SolvedMotion:
             torques,
             float(cost),
             swing_targets_of(problem),
+            carried_weight_n(problem),
+            geometry_of(problem),
+            wearer_height_of(problem),
         )
 
     @classmethod
@@ -136,6 +178,42 @@ class SolvedMotion:
             and self.swing_targets_m.shape == (n + 1, len(BOTH_FEET), 3)
             and self.start_offset(problem) <= START_NEIGHBOURHOOD
         )
+
+    def related(self, problem: Problem) -> bool:
+        """Whether this solution, of another wearer, can seed ``problem``: the same motion,
+        geometry and schedule, a start within ``START_NEIGHBOURHOOD``, arrays of the
+        problem's sizes, and wearers within ``RELATED_HEIGHT_M`` and
+        ``RELATED_WEIGHT_SHARE`` (a record without a wearer, or without these fields, is
+        related to none)."""
+        nv, n = problem.exo.model.nv, problem.knots
+        height = wearer_height_of(problem)
+        if None in (self.carried_weight_n, self.wearer_height_m, height):
+            return False
+        weight = carried_weight_n(problem)
+        return (
+            self.kind == problem.kind
+            and self.model_identity != problem.exo.identity
+            and self.geometry == geometry_of(problem)
+            and self.schedule == schedule_of(problem)
+            and self.xs.shape == (n + 1, problem.x0.shape[0])
+            and self.us.shape == (n, nv - 6)
+            and self.swing_targets_m.shape == (n + 1, len(BOTH_FEET), 3)
+            and self.start_offset(problem) <= START_NEIGHBOURHOOD
+            and abs(self.wearer_height_m - height) <= RELATED_HEIGHT_M
+            and abs(self.carried_weight_n - weight) / max(self.carried_weight_n, weight)
+            <= RELATED_WEIGHT_SHARE
+        )
+
+    def wearer_distance(self, problem: Problem) -> float:
+        """How far apart the wearers are [-]: the stature difference over
+        ``RELATED_HEIGHT_M`` plus the carried weights' over ``RELATED_WEIGHT_SHARE`` of the
+        larger; inf where a record lacks them."""
+        height = wearer_height_of(problem)
+        if None in (self.carried_weight_n, self.wearer_height_m, height):
+            return float("inf")
+        weight = carried_weight_n(problem)
+        share = abs(self.carried_weight_n - weight) / max(self.carried_weight_n, weight)
+        return abs(self.wearer_height_m - height) / RELATED_HEIGHT_M + share / RELATED_WEIGHT_SHARE
 
     def start_offset(self, problem: Problem) -> float:
         """Largest |x0 - x0'| between this solve's start state and ``problem``'s [m, rad,
@@ -175,6 +253,9 @@ class SolvedMotion:
             "schedule": [[knots, list(contacts)] for knots, contacts in self.schedule],
             "params": self.params,
             "cost": self.cost,
+            "carried_weight_n": self.carried_weight_n,
+            "geometry": self.geometry,
+            "wearer_height_m": self.wearer_height_m,
         }
         np.savez(
             file,
@@ -221,9 +302,16 @@ class SolvedMotion:
                 arrays["us"],
                 float(meta["cost"]),
                 swing,
+                _optional_float(meta.get("carried_weight_n")),
+                None if meta.get("geometry") is None else str(meta["geometry"]),
+                _optional_float(meta.get("wearer_height_m")),
             )
         except (KeyError, TypeError, ValueError) as error:
             raise InvalidLibraryFile(path, f"bad field: {error!r}") from error
+
+
+def _optional_float(value: Any) -> float | None:
+    return None if value is None else float(value)
 
 
 class SolutionLibrary:
@@ -247,6 +335,19 @@ class SolutionLibrary:
             (solution.distance(problem), i)
             for i, solution in enumerate(self.solutions)
             if solution.compatible(problem)
+        ]
+        candidates = [(d, i) for d, i in candidates if d < float("inf")]
+        if not candidates:
+            return None
+        return self.solutions[min(candidates)[1]]
+
+    def nearest_related(self, problem: Problem) -> SolvedMotion | None:
+        """The related solution (another wearer's, :meth:`SolvedMotion.related`) with the
+        least wearer distance plus parameter distance (ties: the first added), or None."""
+        candidates = [
+            (solution.wearer_distance(problem) + solution.distance(problem), i)
+            for i, solution in enumerate(self.solutions)
+            if solution.related(problem)
         ]
         candidates = [(d, i) for d, i in candidates if d < float("inf")]
         if not candidates:

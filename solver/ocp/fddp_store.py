@@ -76,7 +76,8 @@ class SolutionStore:
 
     def library_for(self, problem: Problem) -> SolutionLibrary:
         """The stored solutions of ``problem``'s motion kind that can seed it (compatible:
-        same model, schedule and start); unreadable files skipped and logged."""
+        same model, schedule and start; or related: another wearer near this one's);
+        unreadable files skipped and logged."""
         library = SolutionLibrary()
         for path in self._files(problem.kind):
             try:
@@ -84,7 +85,7 @@ class SolutionStore:
             except InvalidLibraryFile as error:
                 log.warning("solution store: skipped %s", error)
                 continue
-            if solution.compatible(problem):
+            if solution.compatible(problem) or solution.related(problem):
                 library.add(solution)
         return library
 

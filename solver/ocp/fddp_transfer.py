@@ -16,6 +16,9 @@ state onto the new problem's contacts, knot by knot:
   the contacts do not move (the velocity half of the Baumgarte error);
 - u: the old joint torques, unchanged.
 
+A related solution (another wearer's, ``SolvedMotion.related``) is moved the same way, its
+torques scaled by the ratio of the weights the joints carry in the two problems.
+
 The first state is the new problem's start x0; a stored solve that started elsewhere (a
 walk from the robot's measured pose, a few mrad off the stored one's standing start) leaves
 a gap in the first interval, which Box-FDDP closes. Only a compatible solution (the same
@@ -30,7 +33,7 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from solver.errors import SolverError
-from solver.ocp.fddp_library import SolvedMotion, swing_targets_of
+from solver.ocp.fddp_library import SolvedMotion, carried_weight_n, swing_targets_of
 from solver.ocp.problem import Problem
 from solver.ocp.schedule import BOTH_FEET
 from solver.ocp.stages import Stage, sole_placements, stages
@@ -54,9 +57,14 @@ def transfer(
     problem: Problem, solved: SolvedMotion
 ) -> tuple[list[NDArray[np.float64]], list[NDArray[np.float64]]]:
     """The stored solution moved onto ``problem``'s contacts (module docstring): N + 1
-    states and N joint torques [N, Nm]; TransferFailed if it is not compatible or a knot's
-    soles cannot be placed."""
-    if not solved.compatible(problem):
+    states and N joint torques [N, Nm]; TransferFailed if it is neither compatible nor
+    related or a knot's soles cannot be placed."""
+    if solved.compatible(problem):
+        torque_scale = 1.0
+    elif solved.related(problem):
+        assert solved.carried_weight_n is not None  # related() checked it
+        torque_scale = carried_weight_n(problem) / solved.carried_weight_n
+    else:
         raise TransferFailed(0, "not the same motion, model and schedule with a start nearby")
     model = problem.exo.model
     data = model.createData()
@@ -71,7 +79,7 @@ def transfer(
         q = _place(problem, data, q, stage, _swing_goals(problem, data, q, stage, shift[k]), k)
         v = _contact_null_velocity(problem, data, q, v, stage)
         moved.append(np.concatenate([q, v]))
-    return moved, [np.array(u, dtype=np.float64) for u in solved.us]
+    return moved, [torque_scale * np.array(u, dtype=np.float64) for u in solved.us]
 
 
 def _swing_goals(
