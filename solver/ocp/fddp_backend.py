@@ -108,9 +108,10 @@ def solve_fddp(
     library: solved motions to start from (:mod:`solver.ocp.fddp_library`); without a
     ``guess``, the nearest compatible one (same motion, model, schedule and start) is moved
     onto this problem's soles (:mod:`solver.ocp.fddp_transfer`) and solved from, at most
-    ``NEIGHBOUR_SHARE`` of ``max_iterations``; if that does not converge (or the library
-    holds none, or it cannot be moved: logged), the solve goes on as without a library, with
-    its budgets (progress rebased as above).
+    ``NEIGHBOUR_SHARE`` of ``max_iterations``; without a compatible one, the nearest related
+    one (another wearer's, its torques scaled) at most ``RELATED_SHARE``; if that does not
+    converge (or the library holds none, or it cannot be moved: logged), the solve goes on
+    as without a library, with its budgets (progress rebased as above).
 
     threads: OpenMP threads of the solve, Crocoddyl's per-knot calc and Eigen's matrix
     products alike; 1 by default, since our machines are shared 2-core hosts on which a
