@@ -111,13 +111,15 @@ class _Run:
 
     def _apply_harness(self) -> None:
         """Each harness force (world z) at its point, as MuJoCo's applied wrench about the
-        body's CoM."""
+        body's CoM: force (0, 0, F) [N], torque arm x force = (arm_y F, -arm_x F, 0) [Nm]
+        (written out: ``np.cross`` of two 3-vectors costs about 24 us, twice a step, and the
+        supported walk's replay took 1.16-1.35 s of CPU with it, 0.43-0.45 s without)."""
         data = self.data
         for body, attachment in self.harness_bodies:
             point = data.xpos[body] + data.xmat[body].reshape(3, 3) @ attachment.point_m
-            force = np.array([0.0, 0.0, attachment.force_n])
-            data.xfrc_applied[body, :3] = force
-            data.xfrc_applied[body, 3:] = np.cross(point - data.xipos[body], force)
+            arm = point - data.xipos[body]
+            force_n = attachment.force_n
+            data.xfrc_applied[body] = (0.0, 0.0, force_n, arm[1] * force_n, -arm[0] * force_n, 0.0)
 
     def advance(self, q_from: NDArray, q_to: NDArray, v_ref: NDArray, tau: NDArray, steps: int):
         """Integrate ``steps`` time steps tracking the joint segment q_from -> q_to."""

@@ -91,3 +91,36 @@ def test_contact_switches_are_excused_but_single_flips_are_judged() -> None:
     assert judged[4:8, 1].all() and not judged[8:10, 1].any()  # the swing's last 0.1 s
     assert judged[14, 0]  # a single-interval flip of sole 0 is judged
     assert not judged[13, 0]  # the interval before it is the end of a contact
+
+
+def test_the_harness_wrench_is_the_vertical_force_and_its_moment_about_the_com() -> None:
+    """simulate._Run._apply_harness writes the cross product out for a vertical force: it
+    must equal force (0, 0, F) and (point - CoM) x force, with np.cross as the reference, on
+    a configuration off the plan's (a tilted, shifted base)."""
+    import mujoco
+
+    from solver.replay.gains import default_gains
+    from solver.replay.scene import build_scene
+    from solver.replay.simulate import _Run
+
+    model = exo()
+    sit = solved("sit")
+    supported = dataclasses.replace(sit, params={**sit.params, "body_weight_support": 0.3})
+    gains = default_gains(model, sit.q[0], 1.0)
+    scene = build_scene(model, gains, 0.7)
+    run = _Run(model, supported, scene, gains)
+    assert len(run.harness_bodies) == 2
+    data = run.data
+    data.qpos[:3] += (0.03, -0.02, 0.01)
+    data.qpos[3:7] = (0.98, 0.1, -0.12, 0.08)  # w, x, y, z: normalised by mj_forward's use
+    data.qpos[3:7] /= np.linalg.norm(data.qpos[3:7])
+    mujoco.mj_forward(scene.model, data)
+    run._apply_harness()
+    for body, attachment in run.harness_bodies:
+        point = data.xpos[body] + data.xmat[body].reshape(3, 3) @ attachment.point_m
+        force = np.array([0.0, 0.0, attachment.force_n])
+        np.testing.assert_array_equal(data.xfrc_applied[body, :3], force)
+        np.testing.assert_allclose(
+            data.xfrc_applied[body, 3:], np.cross(point - data.xipos[body], force), atol=1e-12
+        )
+        assert abs(data.xfrc_applied[body, 3]) > 0.1  # a moment, not a trivial zero
