@@ -18,10 +18,9 @@ Keep the solution store off (``RECUPERA_FDDP_LIBRARY_DIR=``).
 from __future__ import annotations
 
 import argparse
-import statistics
 from functools import partial
 
-from fddp_warm_start import interleaved, median_range, print_loads, row_head, run
+from fddp_warm_start import interleaved, print_table, run
 
 from solver.jobs import parse_wearer
 from solver.model import build_model
@@ -30,7 +29,6 @@ from solver.ocp.fddp_backend import fddp_trajectory
 from solver.ocp.fddp_library import SolutionLibrary, SolvedMotion
 from solver.ocp.problem import Problem
 
-AIM_S = 1.0  # issue 15: a walk planned in a second
 WEARERS = ("1.70/65", "1.72/68", "1.78/73", "1.80/80", "1.75/80", "1.75/60", "1.68/62", "1.82/75")
 
 
@@ -58,22 +56,9 @@ def main() -> None:
         solves[f"{spec} related"] = partial(run, problem, library)
     results = interleaved(args.rounds, solves)
     print(f"stored: {args.stored[0]:g} m / {args.stored[1]:g} kg at {args.support:g} support")
-    print(
-        f"{'walk, start':20s} {'iterations':>14s} {'knot-it':>8s} {'CPU s (range)':>20s} "
-        f"{'wall s (range)':>20s} {'cost vs cold':>12s} valid  aim {AIM_S:g} s (CPU)"
+    print_table(
+        results, "walk, start", lambda name: results[name.replace("related", "cold")][0]["cost"]
     )
-    for name, runs in results.items():
-        cold_cost = results[name.replace("related", "cold")][0]["cost"]
-        cpu = [r["solve_cpu_s"] for r in runs]
-        wall = [r["solve_time_s"] for r in runs]
-        relative = max(abs(r["cost"] - cold_cost) / cold_cost for r in runs)
-        median = statistics.median(cpu)
-        met = "met" if median <= AIM_S else f"not met, {median / AIM_S:.1f}x"
-        print(
-            f"{row_head(name, runs, 20)} {median_range(cpu)} {median_range(wall)}"
-            f" {relative:12.1e} {all(r['valid'] for r in runs)!s:5s}  {met}"
-        )
-    print_loads(results)
 
 
 if __name__ == "__main__":

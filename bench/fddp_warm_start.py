@@ -133,18 +133,27 @@ def main() -> None:
         args.rounds,
         {name: partial(run, problem, library) for name, library in libraries.items()},
     )
-    cold_cost = results["cold"][0]["cost"]
     if args.json:
         print(json.dumps(results, indent=1))
         return
+    print_table(results, "from", lambda _name: results["cold"][0]["cost"])
+
+
+def print_table(
+    results: dict[str, list[dict[str, Any]]], first: str, cold_cost: Callable[[str], float]
+) -> None:
+    """One row per solve: iterations, knot-iterations, CPU and wall time [s] (median and
+    range), the largest relative cost difference to ``cold_cost(name)``, whether every run
+    was valid, and the aim; then the load's range. ``first``: the first column's title."""
     print(
-        f"{'from':20s} {'iterations':>14s} {'knot-it':>8s} {'CPU s (range)':>20s} "
+        f"{first:20s} {'iterations':>14s} {'knot-it':>8s} {'CPU s (range)':>20s} "
         f"{'wall s (range)':>20s} {'cost vs cold':>12s} valid  aim {AIM_S:g} s (CPU)"
     )
     for name, runs in results.items():
         cpu = [r["solve_cpu_s"] for r in runs]
         wall = [r["solve_time_s"] for r in runs]
-        relative = max(abs(r["cost"] - cold_cost) / cold_cost for r in runs)
+        cold = cold_cost(name)
+        relative = max(abs(r["cost"] - cold) / cold for r in runs)
         median = statistics.median(cpu)
         met = "met" if median <= AIM_S else f"not met, {median / AIM_S:.1f}x"
         print(

@@ -331,28 +331,29 @@ class SolutionLibrary:
     def nearest(self, problem: Problem) -> SolvedMotion | None:
         """The compatible solution with the least :meth:`SolvedMotion.distance` (ties: the
         first added), or None."""
-        candidates = [
-            (solution.distance(problem), i)
-            for i, solution in enumerate(self.solutions)
+        return self._least(
+            (solution.distance(problem), solution)
+            for solution in self.solutions
             if solution.compatible(problem)
-        ]
-        candidates = [(d, i) for d, i in candidates if d < float("inf")]
-        if not candidates:
-            return None
-        return self.solutions[min(candidates)[1]]
+        )
 
     def nearest_related(self, problem: Problem) -> SolvedMotion | None:
         """The related solution (another wearer's, :meth:`SolvedMotion.related`) with the
         least wearer distance plus parameter distance (ties: the first added), or None."""
-        candidates = [
-            (solution.wearer_distance(problem) + solution.distance(problem), i)
-            for i, solution in enumerate(self.solutions)
+        return self._least(
+            (solution.wearer_distance(problem) + solution.distance(problem), solution)
+            for solution in self.solutions
             if solution.related(problem)
-        ]
-        candidates = [(d, i) for d, i in candidates if d < float("inf")]
-        if not candidates:
-            return None
-        return self.solutions[min(candidates)[1]]
+        )
+
+    @staticmethod
+    def _least(scored: Iterable[tuple[float, SolvedMotion]]) -> SolvedMotion | None:
+        """The solution of the least finite score (the first of equal ones), or None."""
+        best: tuple[float, SolvedMotion] | None = None
+        for score, solution in scored:
+            if score < float("inf") and (best is None or score < best[0]):
+                best = (score, solution)
+        return None if best is None else best[1]
 
     def save(self, directory: Path) -> None:
         """Write every solution as ``directory/solution-<i>.npz`` (the directory is made)."""
