@@ -46,7 +46,7 @@ COARSE_LEVEL_SHARE = 0.5
 # the budgets it has without a library
 NEIGHBOUR_SHARE = 0.25
 # the same from another wearer's solve (SolvedMotion.related), whose torques fit less well:
-# eight near wearers took 10-19 iterations from it (docs/ocp.md, "A stored walk of another
+# eight near wearers took 8-18 iterations from it (docs/ocp.md, "A stored walk of another
 # wearer as the start"), so 20 bound what a poor one costs before the cold chain
 RELATED_SHARE = 0.1
 # Box-FDDP's initial regularisation from another wearer's solve: its torques are the far

@@ -29,6 +29,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from solver.errors import SolverError
+from solver.model.harness import GRAVITY_M_S2
 from solver.ocp.problem import Problem
 from solver.ocp.schedule import BOTH_FEET
 from solver.ocp.stages import stages
@@ -51,7 +52,6 @@ FILE_VERSION = 1
 # (47 % lighter) 36 % more (docs/ocp.md, "A stored walk of another wearer as the start")
 RELATED_HEIGHT_M = 0.1
 RELATED_WEIGHT_SHARE = 0.15
-GRAVITY_M_S2 = 9.81
 
 Schedule = tuple[tuple[int, tuple[str, ...]], ...]
 
@@ -167,10 +167,37 @@ class SolvedMotion:
         """Whether this solution can seed ``problem``: the same motion and model (wearer),
         the same schedule, a start state within ``START_NEIGHBOURHOOD`` and arrays of the
         problem's sizes (a record read from a file is checked here, not trusted)."""
+        return self.model_identity == problem.exo.identity and self._fits(problem)
+
+    def related(self, problem: Problem) -> bool:
+        """Whether this solution, of another wearer, can seed ``problem``: another model of
+        the same geometry, what :meth:`compatible` checks besides the model, and wearers
+        within ``RELATED_HEIGHT_M`` and ``RELATED_WEIGHT_SHARE`` (a record without a
+        wearer, or without these fields, is related to none)."""
+        gap = self._wearer_gap(problem)
+        return (
+            gap is not None
+            and gap[0] <= RELATED_HEIGHT_M
+            and gap[1] <= RELATED_WEIGHT_SHARE
+            and self.model_identity != problem.exo.identity
+            and self.geometry == geometry_of(problem)
+            and self._fits(problem)
+        )
+
+    def wearer_distance(self, problem: Problem) -> float:
+        """How far apart the wearers are [-]: the stature difference over
+        ``RELATED_HEIGHT_M`` plus the carried weights' over ``RELATED_WEIGHT_SHARE`` of the
+        larger; inf where a record lacks them."""
+        gap = self._wearer_gap(problem)
+        if gap is None:
+            return float("inf")
+        return gap[0] / RELATED_HEIGHT_M + gap[1] / RELATED_WEIGHT_SHARE
+
+    def _fits(self, problem: Problem) -> bool:
+        """The same motion and schedule, arrays of the problem's sizes, a start nearby."""
         nv, n = problem.exo.model.nv, problem.knots
         return (
             self.kind == problem.kind
-            and self.model_identity == problem.exo.identity
             and self.schedule == schedule_of(problem)
             and self.x0.shape == problem.x0.shape
             and self.xs.shape == (n + 1, problem.x0.shape[0])
@@ -179,41 +206,15 @@ class SolvedMotion:
             and self.start_offset(problem) <= START_NEIGHBOURHOOD
         )
 
-    def related(self, problem: Problem) -> bool:
-        """Whether this solution, of another wearer, can seed ``problem``: the same motion,
-        geometry and schedule, a start within ``START_NEIGHBOURHOOD``, arrays of the
-        problem's sizes, and wearers within ``RELATED_HEIGHT_M`` and
-        ``RELATED_WEIGHT_SHARE`` (a record without a wearer, or without these fields, is
-        related to none)."""
-        nv, n = problem.exo.model.nv, problem.knots
-        height = wearer_height_of(problem)
-        if None in (self.carried_weight_n, self.wearer_height_m, height):
-            return False
+    def _wearer_gap(self, problem: Problem) -> tuple[float, float] | None:
+        """(stature difference [m], carried weights' difference as a share of the larger),
+        None where this record or the problem has no wearer (or the record no fields)."""
+        height, stored_weight = wearer_height_of(problem), self.carried_weight_n
+        if height is None or stored_weight is None or self.wearer_height_m is None:
+            return None
         weight = carried_weight_n(problem)
-        return (
-            self.kind == problem.kind
-            and self.model_identity != problem.exo.identity
-            and self.geometry == geometry_of(problem)
-            and self.schedule == schedule_of(problem)
-            and self.xs.shape == (n + 1, problem.x0.shape[0])
-            and self.us.shape == (n, nv - 6)
-            and self.swing_targets_m.shape == (n + 1, len(BOTH_FEET), 3)
-            and self.start_offset(problem) <= START_NEIGHBOURHOOD
-            and abs(self.wearer_height_m - height) <= RELATED_HEIGHT_M
-            and abs(self.carried_weight_n - weight) / max(self.carried_weight_n, weight)
-            <= RELATED_WEIGHT_SHARE
-        )
-
-    def wearer_distance(self, problem: Problem) -> float:
-        """How far apart the wearers are [-]: the stature difference over
-        ``RELATED_HEIGHT_M`` plus the carried weights' over ``RELATED_WEIGHT_SHARE`` of the
-        larger; inf where a record lacks them."""
-        height = wearer_height_of(problem)
-        if None in (self.carried_weight_n, self.wearer_height_m, height):
-            return float("inf")
-        weight = carried_weight_n(problem)
-        share = abs(self.carried_weight_n - weight) / max(self.carried_weight_n, weight)
-        return abs(self.wearer_height_m - height) / RELATED_HEIGHT_M + share / RELATED_WEIGHT_SHARE
+        share = abs(stored_weight - weight) / max(stored_weight, weight)
+        return abs(self.wearer_height_m - height), share
 
     def start_offset(self, problem: Problem) -> float:
         """Largest |x0 - x0'| between this solve's start state and ``problem``'s [m, rad,
