@@ -32,6 +32,11 @@ class Memo(Generic[Key, Value]):
         with self._lock:
             return len(self._values)
 
+    def __contains__(self, key: object) -> bool:
+        """Whether ``key``'s value is kept (its place in the order is left as it is)."""
+        with self._lock:
+            return key in self._values
+
     def get(self, key: Key, compute: Callable[[], Value]) -> Value:
         """The value kept for ``key``, else ``compute()``, kept (an exception is not)."""
         with self._lock:

@@ -25,10 +25,12 @@ __all__ = [
     "SOURCE_NAME",
     "CompiledFunction",
     "compile_library",
+    "compile_source",
     "generate_source",
     "library_key",
     "load",
     "load_or_rebuild",
+    "load_or_rebuild_source",
     "verified",
 ]
 
@@ -98,11 +100,17 @@ def compile_library(functions: list[ca.Function], build_dir: Path, extra_source:
 
     ``extra_source`` is C appended to the generated code (in the same translation unit, so
     that it calls the generated functions directly); it is part of the cache key
-    (`library_key`). Cached, verified and written atomically by
-    ``native.library.compile_library``.
+    (`library_key`).
     """
+    return compile_source(generate_source(functions) + extra_source, build_dir)
+
+
+def compile_source(source: str, build_dir: Path) -> Path:
+    """Path of the library compiled from ``source`` (`generate_source`'s text and what is
+    appended to it), compiled if missing. Cached, verified and written atomically by
+    ``native.library.compile_library``, keyed by `library_key`."""
     return library.compile_library(
-        generate_source(functions) + extra_source,
+        source,
         build_dir,
         "libhybrid",
         extra_key=(ca.__version__,),
@@ -129,8 +137,15 @@ def load_or_rebuild(
     the rebuilt library cannot be loaded either.
     """
     called = functions if called is None else called
+    return load_or_rebuild_source(generate_source(functions) + extra_source, build_dir, called)
+
+
+def load_or_rebuild_source(
+    source: str, build_dir: Path, called: list[ca.Function]
+) -> tuple[Path, dict[str, CompiledFunction]]:
+    """`load_or_rebuild` of an already generated ``source`` (`compile_source`'s)."""
     return library.load_or_rebuild(
-        lambda: compile_library(functions, build_dir, extra_source),
+        lambda: compile_source(source, build_dir),
         lambda path: load(path, called),
         error=CompilationError,
     )

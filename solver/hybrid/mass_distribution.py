@@ -21,10 +21,11 @@ from solver.hybrid.spanning_tree import SpanningTree, to_pinocchio, to_urdf, vec
 from solver.model.limits import LEG_SIDES
 
 
-def _moments(model: pin.Model, q: np.ndarray) -> tuple[pin.Data, np.ndarray]:
-    data = model.createData()
+def _moments(model: pin.Model, data: pin.Data, q: np.ndarray) -> np.ndarray:
+    """First moments [kg m] of every joint's subtree at ``q``; ``data`` fits ``model``'s
+    joints (a data of another model with the same joints does: only its buffers are used)."""
     pin.centerOfMass(model, data, q, True)
-    return data, np.array([data.mass[j] * data.com[j] for j in range(model.njoints)])
+    return np.array([data.mass[j] * data.com[j] for j in range(model.njoints)])
 
 
 def _shifted(tree: SpanningTree, body_name: str, moment: np.ndarray) -> SpanningTree:
@@ -42,8 +43,9 @@ def match_tree_abstraction(hybrid: HybridModel) -> SpanningTree:
     exo_model = hybrid.exo.model
     q_tree = pin.neutral(exo_model)
     q_hybrid = np.concatenate([[0, 0, 0, 0, 0, 0, 1.0], hybrid.resolve(np.zeros(20)).q])
-    _, tree_moments = _moments(exo_model, q_tree)
-    _, hybrid_moments = _moments(hybrid.model, q_hybrid)
+    tree_moments = _moments(exo_model, exo_model.createData(), q_tree)
+    # the hybrid model's own data (a 128-DOF data costs 10-60 ms to allocate on this host)
+    hybrid_moments = _moments(hybrid.model, hybrid.data, q_hybrid)
     tree = hybrid.tree
     for side in LEG_SIDES:
         joint = f"{side}_hip_yaw"
@@ -53,5 +55,5 @@ def match_tree_abstraction(hybrid: HybridModel) -> SpanningTree:
         )
         tree = _shifted(tree, f"{side}_thigh", delta)
     # after the knee correction only the spine legs remain: correct them on the pelvis
-    _, hybrid_moments = _moments(to_pinocchio(to_urdf(tree)), q_hybrid)
+    hybrid_moments = _moments(to_pinocchio(to_urdf(tree)), hybrid.data, q_hybrid)
     return _shifted(tree, "pelvis", tree_moments[1] - hybrid_moments[1])
