@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import logging
 from pathlib import Path
 
 from pydantic import ValidationError
@@ -14,6 +15,14 @@ from server.db.migrate import upgrade
 from server.db.sessions import Database
 from server.settings import Settings
 from solver.cli.errors import CommandError
+
+
+def log_as(process: str) -> None:
+    """INFO lines stamped and named ``process`` (a child of ``exo up``: its lines share the
+    terminal); Alembic's two lines per revision check ("Context impl SQLiteImpl.", "Will
+    assume non-transactional DDL.") are left out, its warnings kept."""
+    logging.basicConfig(level=logging.INFO, format=f"%(asctime)s {process} %(message)s")
+    logging.getLogger("alembic").setLevel(logging.WARNING)
 
 
 def add_data_dir(parser: argparse.ArgumentParser) -> None:

@@ -18,7 +18,7 @@ from types import FrameType
 
 from hardware.errors import HardwareError
 from hardware.supervisor.settings import RobotConfiguration
-from server.cli.options import add_data_dir, load_settings, migrated_database
+from server.cli.options import add_data_dir, load_settings, log_as, migrated_database
 from server.supervisor.channel import ChannelError, socket_path
 from solver.cli.errors import CommandError
 
@@ -46,7 +46,7 @@ def run(args: argparse.Namespace) -> int:
     """Serve until SIGTERM/SIGINT; the loop stops the robot into a held posture on the way out."""
     from server.supervisor.process import SupervisorProcess
 
-    logging.basicConfig(level=logging.INFO, format="%(asctime)s supervisor %(message)s")
+    log_as("supervisor")
     # canopen logs each SDO transfer (INFO); its warnings are news (the bring-up raises none:
     # hardware/canbus/bring_up.py, docs/can-protocol.md)
     logging.getLogger("canopen").setLevel(logging.WARNING)

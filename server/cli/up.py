@@ -22,7 +22,7 @@ from types import FrameType
 from sqlalchemy import func, select
 
 from server.accounts import create_user
-from server.cli.options import add_data_dir, load_settings, migrated_database
+from server.cli.options import add_data_dir, load_settings, log_as, migrated_database
 from server.cli.preview_supervisor import PreviewSupervisor
 from server.cli.worker_supervisor import WorkerSupervisor
 from server.db.sessions import Database
@@ -117,6 +117,7 @@ def run(args: argparse.Namespace) -> int:
 
     from server.api.app import create_app
 
+    log_as("service")  # the API's own lines (its warm-up, the latency request) beside uvicorn's
     _prioritise()
     settings = load_settings(args)
     db = migrated_database(settings)

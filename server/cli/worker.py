@@ -9,7 +9,7 @@ import signal
 import sys
 from types import FrameType
 
-from server.cli.options import add_data_dir, load_settings, migrated_database
+from server.cli.options import add_data_dir, load_settings, log_as, migrated_database
 from server.errors import RunnerNotFound
 from server.queue.worker import Worker
 from solver.cli.errors import CommandError
@@ -36,7 +36,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Work the queue until SIGTERM/SIGINT; a running job is handed back on the way out."""
-    logging.basicConfig(level=logging.INFO, format="%(asctime)s worker %(message)s")
+    log_as("worker")
     os.setpriority(os.PRIO_PROCESS, 0, max(WORKER_NICE, os.getpriority(os.PRIO_PROCESS, 0)))
     settings = load_settings(args)
     db = migrated_database(settings)

@@ -19,7 +19,6 @@ from collections.abc import Sequence
 import numpy as np
 
 MIN_CONTACT_FORCE_N = 1.0
-GRAVITY_M_S2 = 9.81
 
 
 def _ramp_distance_s(

@@ -15,9 +15,10 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
+from solver.model.harness import GRAVITY_M_S2
 from solver.ocp.costs import Term
 from solver.ocp.force_distribution import reference_wrenches
-from solver.ocp.load_transfer import GRAVITY_M_S2, normal_force_bounds
+from solver.ocp.load_transfer import normal_force_bounds
 from solver.ocp.problem import Phase, Problem
 from solver.ocp.profiles import smooth_step
 from solver.ocp.smoothness import acceleration_weights

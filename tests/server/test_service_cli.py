@@ -185,6 +185,11 @@ def test_up_holds_the_cpu_latency_request_while_it_serves(tmp_path: Path) -> Non
     finally:
         process.send_signal(signal.SIGTERM)
         assert process.wait(20) == 0
+    # the API process's own INFO line shows, stamped as the service's; Alembic's revision
+    # check of each child ("Context impl SQLiteImpl.") does not
+    stderr = (tmp_path / STDERR_FILE).read_text()
+    assert re.search(rf" service holding a 0 us CPU latency request on {device}\n", stderr), stderr
+    assert "Context impl" not in stderr and "non-transactional DDL" not in stderr, stderr
 
 
 def test_user_add_reads_the_password_from_stdin(tmp_path: Path) -> None:

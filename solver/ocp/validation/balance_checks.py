@@ -16,8 +16,9 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from solver.model import ExoModel
+from solver.model.harness import GRAVITY_M_S2
 from solver.ocp.force_distribution import reference_wrenches
-from solver.ocp.load_transfer import GRAVITY_M_S2, MIN_CONTACT_FORCE_N, normal_force_bounds
+from solver.ocp.load_transfer import MIN_CONTACT_FORCE_N, normal_force_bounds
 from solver.ocp.params import parse_params
 from solver.trajectory.trajectory import Trajectory
 
