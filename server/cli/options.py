@@ -18,10 +18,12 @@ from solver.cli.errors import CommandError
 
 
 def log_as(process: str) -> None:
-    """INFO lines stamped and named ``process`` (a child of ``exo up``: its lines share the
-    terminal); Alembic's two lines per revision check ("Context impl SQLiteImpl.", "Will
-    assume non-transactional DDL.") are left out, its warnings kept."""
-    logging.basicConfig(level=logging.INFO, format=f"%(asctime)s {process} %(message)s")
+    """INFO and above, stamped with the time, ``process`` and the level (the children of
+    ``exo up`` share its terminal); Alembic's two lines per revision check ("Context impl
+    SQLiteImpl.", "Will assume non-transactional DDL.") are left out, its warnings kept."""
+    logging.basicConfig(
+        level=logging.INFO, format=f"%(asctime)s {process} %(levelname)s %(message)s"
+    )
     logging.getLogger("alembic").setLevel(logging.WARNING)
 
 

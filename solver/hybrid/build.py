@@ -43,8 +43,8 @@ _SHARED: Memo[str, HybridModel] = Memo(64)
 # (the API checks motions in its thread pool: solver.feasibility): a HybridModel keeps its
 # warm start and last Jacobian in its buffers. Re-entrant, so nested analyses may take it.
 SHARED_MODEL_LOCK = threading.RLock()
-# wearer model identity -> the shared model of its bare geometry (a reference, not a build)
-_KINEMATIC: Memo[str, HybridModel] = Memo(256)
+# wearer model identity -> the bare model of its geometry (whose build _SHARED keeps)
+_BARE: Memo[str, ExoModel] = Memo(256)
 # kinematic_key -> the functions and the library's whole C source generated from it
 _GENERATED: Memo[str, tuple[HybridFunctions, str]] = Memo(8)
 CYCLE_CONSTANTS = {
@@ -74,15 +74,19 @@ def _generate(exo: ExoModel, tree: SpanningTree) -> tuple[HybridFunctions, str]:
 
 def kinematic_key(exo: ExoModel, tree: SpanningTree) -> str:
     """sha256 of what the generated functions and C depend on: the joints, frames, cuts and
-    roles of every submechanism, the bodies' names and the spine's origin; not the bodies'
-    masses, CoMs or inertias, which the cycle reads at run time (tested: two wearers'
-    sources are equal)."""
+    roles of every submechanism, the bodies' names and the spine's origin, the cycle's
+    constants (`CYCLE_CONSTANTS`, as they are now) and the driver's C (read now); not the
+    bodies' masses, CoMs or inertias, which the cycle reads at run time (tested: two wearers'
+    sources are equal). The generator's Python is not in it: a process keeps what its code
+    generated."""
     structure = (
         tree.root,
         tuple(body.name for body in tree.bodies),
         tree.submechanisms,
         tree.frames,
         exo.description.dimensions.spine_origin_m,
+        tuple(sorted(CYCLE_CONSTANTS.items())),
+        driver_source(),
     )
     return hashlib.sha256(repr(structure).encode()).hexdigest()
 
@@ -117,11 +121,8 @@ def shared_kinematic_model(exo: ExoModel) -> HybridModel:
 
     Looked up by ``exo``'s identity (building the bare model to find it costs milliseconds,
     its URDF text included, and the feasibility analysis asks about 80 times per motion)."""
-    with SHARED_MODEL_LOCK:
-        return _KINEMATIC.get(
-            exo.identity,
-            lambda: shared_hybrid_model(build_model(dimensions=exo.description.dimensions)),
-        )
+    bare = _BARE.get(exo.identity, lambda: build_model(dimensions=exo.description.dimensions))
+    return shared_hybrid_model(bare)  # through _SHARED: the one build of that identity
 
 
 def shared_hybrid_model(exo: ExoModel) -> HybridModel:

@@ -44,7 +44,7 @@ def match_tree_abstraction(hybrid: HybridModel) -> SpanningTree:
     q_tree = pin.neutral(exo_model)
     q_hybrid = np.concatenate([[0, 0, 0, 0, 0, 0, 1.0], hybrid.resolve(np.zeros(20)).q])
     tree_moments = _moments(exo_model, exo_model.createData(), q_tree)
-    # the hybrid model's own data (a 128-DOF data costs 10-60 ms to allocate on this host)
+    # the hybrid model's own data: a fresh 128-DOF one took 7-63 ms to allocate on our host
     hybrid_moments = _moments(hybrid.model, hybrid.data, q_hybrid)
     tree = hybrid.tree
     for side in LEG_SIDES:

@@ -83,3 +83,14 @@ def test_a_wearers_build_from_the_kept_generation_is_a_fresh_build(
         ]
         np.testing.assert_array_equal(forces[0], forces[1])
         np.testing.assert_array_equal(kept.actuator_positions(y), fresh.actuator_positions(y))
+
+
+def test_the_key_covers_the_cycles_constants(
+    hybrid: HybridModel, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A constant compiled into the cycle (the K_u pivot ratio, say) is in the key: a build
+    with another value never gets the kept generation of the first."""
+    tree = assemble(hybrid.exo)
+    key = hybrid_build.kinematic_key(hybrid.exo, tree)
+    monkeypatch.setitem(hybrid_build.CYCLE_CONSTANTS, "HY_PIVOT_RATIO", 2.0)
+    assert hybrid_build.kinematic_key(hybrid.exo, tree) != key

@@ -188,7 +188,8 @@ def test_up_holds_the_cpu_latency_request_while_it_serves(tmp_path: Path) -> Non
     # the API process's own INFO line shows, stamped as the service's; Alembic's revision
     # check of each child ("Context impl SQLiteImpl.") does not
     stderr = (tmp_path / STDERR_FILE).read_text()
-    assert re.search(rf" service holding a 0 us CPU latency request on {device}\n", stderr), stderr
+    line = rf" service INFO holding a 0 us CPU latency request on {re.escape(str(device))}\n"
+    assert re.search(line, stderr), stderr
     assert "Context impl" not in stderr and "non-transactional DDL" not in stderr, stderr
 
 
