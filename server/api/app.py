@@ -9,7 +9,7 @@ from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
 from pathlib import Path
 
-from fastapi import APIRouter, FastAPI
+from fastapi import FastAPI
 from fastapi.responses import RedirectResponse
 from fastapi.staticfiles import StaticFiles
 
@@ -133,7 +133,6 @@ def create_app(settings: Settings, database: Database | None = None) -> FastAPI:
     app.state.supervisor = ChannelClient(socket_path(settings.data_dir))
     install_error_handlers(app)
     app.add_middleware(PayloadLimitMiddleware, limit_bytes=settings.payload_limit_bytes)
-    api = APIRouter(prefix=API_PREFIX)
     routers = (
         health,
         auth,
@@ -147,10 +146,9 @@ def create_app(settings: Settings, database: Database | None = None) -> FastAPI:
         supervisor,
     )
     for module in (*routers, audit):
-        api.include_router(module.router)
+        app.include_router(module.router, prefix=API_PREFIX)
     for module in (motion_types, actuator_series):  # the console's; not in OpenAPI yet
-        api.include_router(module.router)
-    app.include_router(api)
+        app.include_router(module.router, prefix=API_PREFIX)
     app.include_router(preview.router)  # before the /console mount, which would shadow it
 
     @app.get("/", include_in_schema=False)
