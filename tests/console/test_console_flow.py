@@ -34,9 +34,15 @@ def fresh(tmp_path_factory: pytest.TempPathFactory) -> Iterator[RunningService]:
     service.stop()
 
 
-def preview_frame(page: Page) -> Frame:
-    frame = page.frame(url=lambda url: "/console/preview/" in url)
+def preview_frame(page: Page, timeout_s: float = 60) -> Frame:
+    """The preview iframe's frame once it shows the preview's page: the first preview starts
+    the preview process, whose imports take seconds, so the iframe may still be loading when
+    the rest of the review page has drawn (it was hidden while the wearer's hybrid model took
+    the API 2.2-2.6 s to build for the actuator plots)."""
+    element = page.locator("#preview").element_handle(timeout=timeout_s * 1000)
+    frame = element.content_frame()
     assert frame is not None, "the review page has no preview iframe"
+    frame.wait_for_url(lambda url: "/console/preview/" in url, timeout=timeout_s * 1000)
     return frame
 
 
