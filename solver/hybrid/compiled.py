@@ -24,7 +24,6 @@ __all__ = [
     "CC_FLAGS",
     "SOURCE_NAME",
     "CompiledFunction",
-    "compile_library",
     "compile_source",
     "generate_source",
     "library_key",
@@ -95,16 +94,6 @@ def library_key(source: str, compiler: str, flags: tuple[str, ...] = CC_FLAGS) -
     return library.library_key(source, compiler, flags, (ca.__version__,))
 
 
-def compile_library(functions: list[ca.Function], build_dir: Path, extra_source: str = "") -> Path:
-    """Path of the compiled library for ``functions``, generating and compiling it if missing.
-
-    ``extra_source`` is C appended to the generated code (in the same translation unit, so
-    that it calls the generated functions directly); it is part of the cache key
-    (`library_key`).
-    """
-    return compile_source(generate_source(functions) + extra_source, build_dir)
-
-
 def compile_source(source: str, build_dir: Path) -> Path:
     """Path of the library compiled from ``source`` (`generate_source`'s text and what is
     appended to it), compiled if missing. Cached, verified and written atomically by
@@ -133,6 +122,8 @@ def load_or_rebuild(
 ) -> tuple[Path, dict[str, CompiledFunction]]:
     """Compile if needed and load; a library the loader rejects is deleted and rebuilt once.
 
+    ``extra_source`` is C appended to the generated code (in the same translation unit, so
+    that it calls the generated functions directly; part of the cache key, `library_key`).
     Returns callers for ``called`` (default: all ``functions``). Raises CompilationError if
     the rebuilt library cannot be loaded either.
     """
