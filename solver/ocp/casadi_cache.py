@@ -11,8 +11,9 @@ serialisation, evaluated by CasADi's SX virtual machine) and, when the cache is 
 compiled functions, its generated C compiled by gcc (``<hash>_<source hash>.so``, built,
 verified against a sha256 sidecar and written atomically by :mod:`solver.native.library`),
 loaded with ``casadi.external``. The compiled Jacobians and Hessians evaluate 3-4x faster
-than the virtual machine (docs/ocp.md, "Compiled stage functions"); at COMPILE_FLAGS
-(``-O0``) gcc takes about 20 s of CPU for a stage Hessian, ``-O1`` about 115 s.
+than the virtual machine at ``-O0`` and 6-7x at COMPILE_FLAGS (``-O1``), which gcc reaches
+in about twice ``-O0``'s time on CasADi's source cut into small functions
+(:mod:`solver.native.straight_line`; docs/ocp.md, "Compiled stage functions").
 """
 
 from __future__ import annotations
@@ -32,15 +33,17 @@ from types import ModuleType
 
 import casadi as ca
 
-from solver.native import library
+from solver.native import library, straight_line
 from solver.native.errors import CompilationError
 
 log = logging.getLogger(__name__)
 
-# -O0: the generated code is one straight-line function of up to 420k operations; gcc's
-# optimising passes are superlinear in it (stage Hessian: 20 s of CPU at -O0, 115 s at -O1,
-# -Og as slow as -O1) for 3.4x (-O0) or 4.7x (-O1) over the virtual machine.
-COMPILE_FLAGS = ("-O0", "-fPIC", "-shared")
+# -O1 on the source cut into functions of 100 statements (straight_line.split_source): CasADi
+# writes a stage Hessian as one straight-line function of 427k statements, on which gcc's
+# optimising passes are superlinear (-O1: 102 s and 1.35 GB; -O0: 21 s); cut, -O1 takes
+# 41-46 s and its code runs as fast as the whole function's at -O1, 1.9x -O0's (the walk's
+# Hessian 0.68 against 1.29 ms, its Jacobian 0.26 against 0.53 ms; docs/ocp.md).
+COMPILE_FLAGS = ("-O1", "-fPIC", "-shared")
 
 
 def source_digest(*modules: object) -> str:
@@ -207,9 +210,18 @@ class FunctionCache:
         return None
 
     def _compile(self, request: Request, source: str) -> Path:
+        """gcc on ``source`` cut into small functions (in the compiling thread: the cut is
+        plain text work, seconds for a Hessian, kept out of a solve's thread)."""
         assert self.directory is not None
+        split = straight_line.split_source(source)
+        log.info(
+            "%s: %d straight-line function(s) cut into %d pieces for gcc",
+            request.name,
+            len(split.functions),
+            split.pieces,
+        )
         return library.compile_library(
-            source,
+            split.source,
             self.directory,
             self._stem(self._library_key(request)),
             flags=COMPILE_FLAGS,
@@ -261,5 +273,5 @@ def _source(function: ca.Function) -> str:
     return generator.dump()
 
 
-# this module's source as imported (see casadi_stage.CODE_DIGEST)
-_SOURCE_DIGEST = source_digest(sys.modules[__name__])
+# this module's source and the cut's as imported (see casadi_stage.CODE_DIGEST)
+_SOURCE_DIGEST = source_digest(sys.modules[__name__], straight_line)
