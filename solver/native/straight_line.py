@@ -41,40 +41,9 @@ _NAME = re.compile(r"(?<![\w.])[A-Za-z_]\w*")
 # What an expression may name besides the locals: the inputs, CasADi's inline helpers
 # (casadi_sq, casadi_fmin, casadi_inf, ...) and C's math functions. Another generated
 # function (casadi_f1, ...) takes the work vectors, so a body that calls one is left whole.
-_MATH = frozenset(
-    [
-        "sqrt",
-        "sin",
-        "cos",
-        "tan",
-        "asin",
-        "acos",
-        "atan",
-        "atan2",
-        "sinh",
-        "cosh",
-        "tanh",
-        "asinh",
-        "acosh",
-        "atanh",
-        "exp",
-        "log",
-        "log10",
-        "log1p",
-        "expm1",
-        "pow",
-        "fabs",
-        "floor",
-        "ceil",
-        "fmod",
-        "fmin",
-        "fmax",
-        "erf",
-        "erfinv",
-        "copysign",
-        "hypot",
-        "cbrt",
-    ]
+_MATH = re.compile(
+    r"a?(sin|cos|tan)h?|atan2|sqrt|cbrt|exp|expm1|log|log10|log1p|pow|fabs|floor|ceil|fmod"
+    r"|fmin|fmax|erf|erfinv|copysign|hypot"
 )
 _GENERATED_CALL = re.compile(r"casadi_f\d+$")
 _DECLARED_PER_LINE = 12
@@ -145,7 +114,7 @@ def _parse(lines: list[str], start: int) -> tuple[list[str], list[str], int] | N
 def _plain(expression: str) -> bool:
     """True if ``expression`` names only locals, ``arg``, inline helpers and math."""
     for name in _NAME.findall(expression):
-        if _VARIABLE.fullmatch(name) or name == "arg" or name in _MATH:
+        if _VARIABLE.fullmatch(name) or name == "arg" or _MATH.fullmatch(name):
             continue
         if name.startswith("casadi_") and not _GENERATED_CALL.match(name):
             continue
