@@ -182,6 +182,13 @@ def test_up_holds_the_cpu_latency_request_while_it_serves(tmp_path: Path) -> Non
         assert device.read_bytes() == struct.pack("i", 0)  # 0 us
         held = [fd for fd in Path(f"/proc/{process.pid}/fd").iterdir() if fd.resolve() == device]
         assert len(held) == 1
+        # the worker and the supervisor log these once migrated: the Alembic check below
+        # then covers their revision checks too, not only the API's
+        started = (r" worker INFO \S+ polling ", r" supervisor INFO listening on ")
+        deadline = time.monotonic() + 30
+        while not all(re.search(p, (tmp_path / STDERR_FILE).read_text()) for p in started):
+            assert time.monotonic() < deadline, (tmp_path / STDERR_FILE).read_text()
+            time.sleep(0.05)
     finally:
         process.send_signal(signal.SIGTERM)
         assert process.wait(20) == 0
