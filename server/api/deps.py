@@ -63,9 +63,13 @@ async def get_database(request: Request) -> Database:
 
 SettingsDep = Annotated[Settings, Depends(get_settings)]
 DatabaseDep = Annotated[Database, Depends(get_database)]
+# The login's and the read session's own dependencies, run by every authenticated request,
+# read the two from the app's state themselves: FastAPI solves each dependency node at every
+# request (a cached one too), and these three nodes were 7 % of a GET's instructions
+# (callgrind, api_load's GET mix in process: 3.60 -> 3.34 M; the OpenAPI document unchanged).
 
 
-async def get_read_session(db: DatabaseDep) -> AsyncIterator[Session]:
+async def get_read_session(request: Request) -> AsyncIterator[Session]:
     """A session for reads (deferred transaction), closed after the request.
 
     Async, so that FastAPI opens and closes it on the event loop rather than in two
@@ -73,7 +77,7 @@ async def get_read_session(db: DatabaseDep) -> AsyncIterator[Session]:
     query, in the route's thread), closing ends the read transaction (a ROLLBACK, which
     never waits on a lock) and returns the connection to the pool.
     """
-    session = db.session("read")
+    session = request.app.state.database.session("read")
     try:
         yield session
     finally:
@@ -86,8 +90,6 @@ ReadSession = Annotated[Session, Depends(get_read_session)]
 async def get_auth_session(
     request: Request,
     response: Response,
-    db: DatabaseDep,
-    settings: SettingsDep,
     credentials: Annotated[HTTPAuthorizationCredentials | None, Depends(_bearer)],
     read: ReadSession,
 ) -> AsyncIterator[AuthSession]:
@@ -108,6 +110,8 @@ async def get_auth_session(
     in the route's own hop when the route is an ``@in_one_hop`` one, else in a hop of its
     own (also when a later check refuses the request before such a route ran).
     """
+    db: Database = request.app.state.database
+    settings: Settings = request.app.state.settings
     token = credentials.credentials if credentials else request.cookies.get(SESSION_COOKIE)
     if not token:
         raise NotAuthenticated("log in first: send 'Authorization: Bearer <access_token>'")
