@@ -34,8 +34,9 @@ _HEAD = re.compile(
     r"casadi_int\* iw, casadi_real\* w, int mem\) \{$"
 )
 _DECLARATION = re.compile(r"^  casadi_real (a\d+(?:, a\d+)*);$")
-_ASSIGN = re.compile(r"^  (a\d+)=(.*);$")
-_STORE = re.compile(r"^  if \(res\[(\d+)\]!=0\) res\[\1\]\[\d+\]=(.*);$")
+# one statement a line: an expression holds no ';' (two statements on a line are not admitted)
+_ASSIGN = re.compile(r"^  (a\d+)=([^;]*);$")
+_STORE = re.compile(r"^  if \(res\[(\d+)\]!=0\) res\[\1\]\[\d+\]=([^;]*);$")
 _VARIABLE = re.compile(r"\ba\d+\b")
 _NAME = re.compile(r"(?<![\w.])[A-Za-z_]\w*")
 # What an expression may name besides the locals: the inputs, CasADi's inline helpers

@@ -44,6 +44,11 @@ log = logging.getLogger(__name__)
 # 41-46 s and its code runs as fast as the whole function's at -O1, 1.9x -O0's (the walk's
 # Hessian 0.68 against 1.29 ms, its Jacobian 0.26 against 0.53 ms; docs/ocp.md).
 COMPILE_FLAGS = ("-O1", "-fPIC", "-shared")
+# A large source with nothing cut in it (CasADi writing its functions in a form the cut does
+# not admit) is compiled as before the cut: -O1 on a whole stage Hessian would take 102 s and
+# 1.35 GB per gcc. Up to WHOLE_MAX_CHARS (about 8,000 statements) -O1 takes seconds whole.
+UNCUT_FLAGS = ("-O0", "-fPIC", "-shared")
+WHOLE_MAX_CHARS = 200_000
 
 
 def source_digest(*modules: object) -> str:
@@ -210,24 +215,32 @@ class FunctionCache:
         return None
 
     def _compile(self, request: Request, source: str) -> Path:
-        """gcc on ``source`` cut into small functions (in the compiling thread: the cut is
-        plain text work, seconds for a Hessian, kept out of a solve's thread)."""
+        """gcc on ``source`` cut into small functions, at `compile_flags` (a warning if a large
+        source had nothing to cut). The cut runs in the compiling thread (2.3 s of Python
+        for a walk's Hessian, holding the GIL, which a solve spends in C)."""
         assert self.directory is not None
         split = straight_line.split_source(source)
-        log.info(
-            "%s: %d straight-line function(s) cut into %d pieces for gcc",
-            request.name,
-            len(split.functions),
-            split.pieces,
-        )
+        flags = compile_flags(split, len(source))
+        if split.functions:
+            log.info("%s: cut into %d pieces for gcc", request.name, split.pieces)
+        elif flags == UNCUT_FLAGS:
+            log.warning("%s: nothing could be cut, compiled at %s", request.name, flags[0])
         return library.compile_library(
             split.source,
             self.directory,
             self._stem(self._library_key(request)),
-            flags=COMPILE_FLAGS,
+            flags=flags,
             extra_key=(ca.__version__,),
             source_name=f"{request.name}.c",
         )
+
+
+def compile_flags(split: straight_line.Split, source_chars: int) -> tuple[str, ...]:
+    """gcc's flags for a generated source of ``source_chars`` characters as ``split`` cut
+    it: COMPILE_FLAGS if a function was cut or the source is small, else UNCUT_FLAGS."""
+    if split.functions or source_chars <= WHOLE_MAX_CHARS:
+        return COMPILE_FLAGS
+    return UNCUT_FLAGS
 
 
 _IN_FLIGHT: dict[str, Future[Path]] = {}  # library stem -> its background compile

@@ -12,7 +12,7 @@ import pytest
 
 from solver.native.library import compile_library
 from solver.native.straight_line import split_source
-from solver.ocp.casadi_cache import COMPILE_FLAGS
+from solver.ocp.casadi_cache import COMPILE_FLAGS, UNCUT_FLAGS, WHOLE_MAX_CHARS, compile_flags
 
 _HEAD = (
     "static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, "
@@ -125,3 +125,20 @@ def test_a_short_function_is_left_whole_and_a_piece_needs_a_statement() -> None:
     assert split_source(_PASSING, statements=6).source == _PASSING
     with pytest.raises(ValueError, match="at least one statement, got 0"):
         split_source(_PASSING, statements=0)
+
+
+def test_a_large_source_with_nothing_cut_is_compiled_as_before_the_cut() -> None:
+    """-O1 on a whole stage Hessian takes minutes: a source the cut cannot handle (here the
+    work vector in every statement) goes to gcc at -O0 once it is large, at -O1 while small."""
+    statement = "  a0002=w[0];\n"
+    repeats = WHOLE_MAX_CHARS // len(statement) + 1
+    large = _PASSING.replace("  a0000=3.;\n", statement * repeats)
+    assert len(large) > WHOLE_MAX_CHARS
+    split = split_source(large, statements=2)
+    assert split.functions == ()
+    assert compile_flags(split, len(large)) == UNCUT_FLAGS
+    small = split_source(_PASSING.replace("  a0000=3.;\n", statement), statements=2)
+    assert compile_flags(small, len(_PASSING)) == COMPILE_FLAGS
+    cut = split_source(_PASSING, statements=2)
+    assert cut.functions == ("casadi_f0",)
+    assert compile_flags(cut, 10 * WHOLE_MAX_CHARS) == COMPILE_FLAGS
