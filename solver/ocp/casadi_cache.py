@@ -164,7 +164,7 @@ class FunctionCache:
                 loaded[i] = function
                 if saved and self.background:
                     self._compile_later(requests[i], function)
-        sources = {i: _source(built[i]) for i in missing}
+        sources = {i: generated_source(built[i]) for i in missing}
         workers = max(1, min(len(missing), os.cpu_count() or 1))
         with ThreadPoolExecutor(max_workers=workers) as pool:
             compiled = pool.map(lambda i: self._compile(requests[i], sources[i]), missing)
@@ -185,7 +185,7 @@ class FunctionCache:
                 return
             # the C source is generated here, in the caller's thread: CasADi's functions are
             # not shared with another thread; only gcc runs in the background
-            source = _source(function)
+            source = generated_source(function)
             future = _background().submit(self._compile, request, source)
             future.add_done_callback(_report_failure)
             _IN_FLIGHT[stem] = future
@@ -279,7 +279,7 @@ def wait_for_background_compiles(timeout_s: float | None = None) -> None:
         future.result(timeout=timeout_s)
 
 
-def _source(function: ca.Function) -> str:
+def generated_source(function: ca.Function) -> str:
     """The C source CasADi generates for ``function`` (one file, no header)."""
     generator = ca.CodeGenerator(f"{function.name()}_source.c", {"with_header": False})
     generator.add(function)

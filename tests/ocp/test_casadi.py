@@ -15,7 +15,11 @@ from solver.errors import JobCancelled
 from solver.native.straight_line import split_source
 from solver.ocp import build_problem, parse_params
 from solver.ocp.casadi_backend import solve_casadi
-from solver.ocp.casadi_cache import FunctionCache, wait_for_background_compiles
+from solver.ocp.casadi_cache import (
+    FunctionCache,
+    generated_source,
+    wait_for_background_compiles,
+)
 from solver.ocp.casadi_stage import StageFunction, node_support_planes, support_planes
 from solver.ocp.casadi_terms import SymbolicModel
 from solver.ocp.casadi_violations import HARD_TOLERANCE
@@ -112,9 +116,7 @@ def test_compiled_stage_derivatives_equal_casadi_s_on_random_inputs(sit_cache: P
     assert [f.class_name() for f in compiled] == ["External"] * 3
     sx = [FunctionCache(None).get(r.key, r.build) for r in requests]  # built again, in SX
     for function in sx:  # what gcc compiled at -O1 was cut, not the whole function
-        generator = ca.CodeGenerator(f"{function.name()}.c", {"with_header": False})
-        generator.add(function)
-        assert split_source(generator.dump()).functions == ("casadi_f0",), function.name()
+        assert split_source(generated_source(function)).functions == ("casadi_f0",), function.name()
     neutral_x = np.concatenate([pin.neutral(sit.exo.model), np.zeros(sit.exo.model.nv)])
     k = 20
     p = stage.parameters(

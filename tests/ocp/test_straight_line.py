@@ -12,18 +12,18 @@ import pytest
 
 from solver.native.library import compile_library
 from solver.native.straight_line import split_source
-from solver.ocp.casadi_cache import COMPILE_FLAGS, UNCUT_FLAGS, WHOLE_MAX_CHARS, compile_flags
+from solver.ocp.casadi_cache import (
+    COMPILE_FLAGS,
+    UNCUT_FLAGS,
+    WHOLE_MAX_CHARS,
+    compile_flags,
+    generated_source,
+)
 
 _HEAD = (
     "static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, "
     "casadi_real* w, int mem) {"
 )
-
-
-def _generated(function: ca.Function) -> str:
-    generator = ca.CodeGenerator(f"{function.name()}.c", {"with_header": False})
-    generator.add(function)
-    return generator.dump()
 
 
 def _tangled() -> ca.Function:
@@ -43,7 +43,7 @@ def _tangled() -> ca.Function:
 
 def test_the_cut_function_computes_what_casadi_s_did(tmp_path: Path) -> None:
     function = _tangled()
-    source = _generated(function)
+    source = generated_source(function)
     statements = len(re.findall(r"^  (a\d+=|if \(res)", source, flags=re.M))
     split = split_source(source, statements=7)
     assert split.functions == ("casadi_f0",)
