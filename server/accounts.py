@@ -17,7 +17,7 @@ def create_user(
     password: str,
     role: Role,
     *,
-    actor: User | None,
+    actor: chain.Actor | None,
     must_change_password: bool = False,
 ) -> User:
     """Add an account with an Argon2id-hashed password and audit it (no secret logged)."""

@@ -14,7 +14,7 @@ from sqlalchemy.orm import Session
 
 from server.audit import chain
 from server.errors import Conflict
-from server.models import Approval, Trajectory, User
+from server.models import Approval, Trajectory
 
 
 def file_sha256(trajectory: Trajectory) -> str:
@@ -47,7 +47,9 @@ def require_approval(session: Session, trajectory: Trajectory, field: str) -> Ap
     return approval
 
 
-def approve(session: Session, trajectory: Trajectory, user: User, content_hash: str) -> Approval:
+def approve(
+    session: Session, trajectory: Trajectory, user: chain.Actor, content_hash: str
+) -> Approval:
     """Record ``user``'s approval of ``trajectory`` as reviewed at ``content_hash``, audited.
 
     Conflict if the validation failed, the hash is not the file's current one, or the

@@ -9,9 +9,9 @@ where the assignment exists).
 
 from __future__ import annotations
 
-from typing import TypeVar
+from typing import Protocol, TypeVar
 
-from sqlalchemy import ColumnElement, Exists, Select, bindparam, exists, select
+from sqlalchemy import ColumnElement, Connection, Exists, Row, Select, bindparam, exists, select
 from sqlalchemy.orm import Session, joinedload
 
 from server.errors import NotFound
@@ -22,11 +22,20 @@ from server.models import (
     Role,
     TherapySession,
     Trajectory,
-    User,
     patient_therapists,
 )
 
 T = TypeVar("T")
+
+
+class Reacher(Protocol):
+    """Who asks: a request's caller (``server.api.login.Caller``) or an account (``User``)."""
+
+    @property
+    def id(self) -> int: ...
+
+    @property
+    def role(self) -> Role: ...
 
 
 def assigned(user_id: ColumnElement[int] | int, patient_id: ColumnElement[int] | int) -> Exists:
@@ -37,19 +46,20 @@ def assigned(user_id: ColumnElement[int] | int, patient_id: ColumnElement[int] |
     )
 
 
-def is_assigned(session: Session, user: User, patient_id: int) -> bool:
+def is_assigned(session: Session, user: Reacher, patient_id: int) -> bool:
     """Whether ``user`` is one of the therapists of patient ``patient_id``."""
     return bool(session.scalar(select(assigned(user.id, patient_id))))
 
 
-def assigned_patient_ids(user: User) -> Select[tuple[int]]:
-    """Subquery of the ids of the patients assigned to ``user``."""
-    return select(patient_therapists.c.patient_id).where(patient_therapists.c.user_id == user.id)
+def assigned_patient_ids(user_id: ColumnElement[int] | int) -> Select[tuple[int]]:
+    """Subquery of the ids of the patients assigned to the user ``user_id`` (a bound
+    parameter of a statement built once, or a value)."""
+    return select(patient_therapists.c.patient_id).where(patient_therapists.c.user_id == user_id)
 
 
 def _reached(
     session: Session,
-    user: User,
+    user: Reacher,
     query: Select[tuple[T]],
     patient_id: ColumnElement[int],
     object_id: int,
@@ -82,7 +92,13 @@ _THERAPISTS_JOB = (
 )
 
 
-def _therapists(session: Session, query: Select[tuple[T]], user: User, object_id: int) -> T | None:
+# GET /patients/{id}: the patient with its therapists, one statement
+_THERAPISTS_PATIENT_WITH_THERAPISTS = _THERAPISTS_PATIENT.options(joinedload(Patient.therapists))
+
+
+def _therapists(
+    session: Session, query: Select[tuple[T]], user: Reacher, object_id: int
+) -> T | None:
     """The object of the prebuilt ``query`` with id ``object_id`` if its patient is assigned
     to ``user``, a therapist."""
     params = {"object_id": object_id, "user_id": user.id}
@@ -90,12 +106,13 @@ def _therapists(session: Session, query: Select[tuple[T]], user: User, object_id
 
 
 def patient_for(
-    session: Session, user: User, patient_id: int, *, with_therapists: bool = False
+    session: Session, user: Reacher, patient_id: int, *, with_therapists: bool = False
 ) -> Patient:
     """Patient ``patient_id`` if assigned to ``user`` (with ``with_therapists``: its
     therapists loaded in the same statement)."""
-    if user.role == Role.THERAPIST and not with_therapists:
-        patient = _therapists(session, _THERAPISTS_PATIENT, user, patient_id)
+    if user.role == Role.THERAPIST:
+        query = _THERAPISTS_PATIENT_WITH_THERAPISTS if with_therapists else _THERAPISTS_PATIENT
+        patient = _therapists(session, query, user, patient_id)
     else:
         query = select(Patient).where(Patient.id == patient_id)
         if with_therapists:
@@ -106,7 +123,7 @@ def patient_for(
     return patient
 
 
-def motion_for(session: Session, user: User, motion_id: int) -> MotionRequest:
+def motion_for(session: Session, user: Reacher, motion_id: int) -> MotionRequest:
     """Motion request ``motion_id`` if its patient is assigned to ``user``."""
     query = select(MotionRequest).where(MotionRequest.id == motion_id)
     motion = _reached(session, user, query, MotionRequest.patient_id, motion_id, engineers=False)
@@ -115,7 +132,7 @@ def motion_for(session: Session, user: User, motion_id: int) -> MotionRequest:
     return motion
 
 
-def job_for(session: Session, user: User, job_id: int) -> Job:
+def job_for(session: Session, user: Reacher, job_id: int) -> Job:
     """Job ``job_id`` if ``user`` reaches its patient (engineers reach all)."""
     if user.role == Role.THERAPIST:  # the patient is the motion request's
         job = _therapists(session, _THERAPISTS_JOB, user, job_id)
@@ -127,8 +144,32 @@ def job_for(session: Session, user: User, job_id: int) -> Job:
     return job
 
 
+_JOBS, _MOTIONS = Job.__table__, MotionRequest.__table__
+# A job's row as GET /jobs/{id} answers it, the console's most frequent poll: its columns
+# and its trajectory's id (the model's column property), as Core rows (no ORM instance).
+_JOB_ROW = select(
+    *_JOBS.c, Job.__mapper__.column_attrs["trajectory_id"].expression.element.label("trajectory_id")
+).where(_JOBS.c.id == bindparam("object_id"))
+_THERAPISTS_JOB_ROW = _JOB_ROW.join_from(
+    _JOBS, _MOTIONS, _JOBS.c.motion_request_id == _MOTIONS.c.id
+).where(assigned(bindparam("user_id"), _MOTIONS.c.patient_id))
+
+
+def job_row_for(connection: Connection, user: Reacher, job_id: int) -> Row:
+    """:func:`job_for`'s job as a Core row of its columns and ``trajectory_id``."""
+    params = {"object_id": job_id, "user_id": user.id}
+    row = None
+    if user.role == Role.THERAPIST:
+        row = connection.execute(_THERAPISTS_JOB_ROW, params).first()
+    elif user.role == Role.ENGINEER:
+        row = connection.execute(_JOB_ROW, params).first()
+    if row is None:
+        raise NotFound("job", job_id)
+    return row
+
+
 def trajectory_for(
-    session: Session, user: User, trajectory_id: int, *, engineers: bool = True
+    session: Session, user: Reacher, trajectory_id: int, *, engineers: bool = True
 ) -> Trajectory:
     """Trajectory ``trajectory_id`` if ``user`` reaches its patient."""
     query = select(Trajectory).where(Trajectory.id == trajectory_id)
@@ -141,7 +182,7 @@ def trajectory_for(
 
 
 def therapy_session_for(
-    session: Session, user: User, session_id: int, *, engineers: bool = False
+    session: Session, user: Reacher, session_id: int, *, engineers: bool = False
 ) -> TherapySession:
     """Therapy session ``session_id`` if its patient is assigned to ``user`` (or, with
     ``engineers``, the user is an engineer: the pseudonymous technical exports)."""

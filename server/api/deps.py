@@ -13,15 +13,15 @@ from fastapi import Depends, Request, Response
 from fastapi.concurrency import run_in_threadpool
 from fastapi.dependencies.models import Dependant
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
-from sqlalchemy import bindparam, select
 from sqlalchemy.orm import Session
 
 from server.api.cookies import SESSION_COOKIE, set_session_cookies
+from server.api.login import Caller, Login, find_login, login_refusal
 from server.api.one_hop import DEFERRED_RENEWAL, runs_in_one_hop
 from server.db.sessions import Database
 from server.db.types import utc_now
 from server.errors import Forbidden, NotAuthenticated
-from server.models import AuthSession, Role, User
+from server.models import AuthSession, Role
 from server.security.tokens import token_digest
 from server.settings import Settings
 
@@ -38,9 +38,6 @@ _PASSWORD_CHANGE_PATHS = frozenset(
 _STOP_PATH = re.compile(rf"^{API_PREFIX}/sessions/\d+/(stop|estop)$")
 
 _bearer = HTTPBearer(auto_error=False, description="The `access_token` of a login.")
-# The login lookup of every request, built once (building a select costs more than
-# binding a value: about 0.1 ms a request on the project's 2-core host).
-_LOGIN_BY_DIGEST = select(AuthSession).where(AuthSession.token_sha256 == bindparam("digest"))
 
 
 # Dependencies that do no I/O are async: FastAPI runs sync ones in the thread pool, one
@@ -92,7 +89,7 @@ async def get_auth_session(
     response: Response,
     credentials: Annotated[HTTPAuthorizationCredentials | None, Depends(_bearer)],
     read: ReadSession,
-) -> AsyncIterator[AuthSession]:
+) -> AsyncIterator[Login]:
     """The caller's live login session, from the bearer token or the console's cookie.
 
     Cookie-carried sessions must echo the CSRF token in ``X-CSRF-Token`` on unsafe methods
@@ -100,13 +97,14 @@ async def get_auth_session(
     than a twentieth of the inactivity timeout is refreshed, except by a stop (the fastest
     path: it waits on no database write; the next request renews).
 
-    The lookup is one indexed read (the session and its user), run on the event loop: a read
-    never waits on SQLite's write lock (WAL), and a thread-pool hop costs more than the
-    query. It runs in the request's read session (``ReadSession``, the same object for the
-    whole request), so a route that reads there reads in the same transaction, one BEGIN
-    for both; for any other route that session is closed right after the lookup, so a
-    write's hop or a stream holds no connection or WAL snapshot from it. The rare renewal is a
-    write, so it runs in the thread pool, where waiting on the lock blocks no other request:
+    The lookup is one indexed Core read of the session and its user into frozen values
+    (:mod:`server.api.login`), run on the event loop: a read never waits on SQLite's write
+    lock (WAL), and a thread-pool hop costs more than the query. It runs in the request's
+    read session (``ReadSession``, the same object for the whole request), so a route that
+    reads there reads in the same transaction, one BEGIN for both; for any other route that
+    session is closed right after the lookup, so a write's hop or a stream holds no
+    connection or WAL snapshot from it. The rare renewal is a write, so it runs in the
+    thread pool, where waiting on the lock blocks no other request:
     in the route's own hop when the route is an ``@in_one_hop`` one, else in a hop of its
     own (also when a later check refuses the request before such a route ran).
     """
@@ -116,16 +114,14 @@ async def get_auth_session(
     if not token:
         raise NotAuthenticated("log in first: send 'Authorization: Bearer <access_token>'")
     try:
-        auth = read.scalars(_LOGIN_BY_DIGEST, {"digest": token_digest(token)}).first()
+        auth = find_login(read.connection(), token_digest(token))
     finally:
         if not _route_reads(request):
             read.close()
     now = utc_now()
-    timeout = timedelta(seconds=settings.session_inactivity_timeout_s)
-    if auth is None or auth.revoked_at is not None or not auth.user.active:
-        raise NotAuthenticated("session is unknown or revoked")
-    if now - auth.last_seen_at > timeout:
-        raise NotAuthenticated("session expired after inactivity")
+    if (refusal := login_refusal(auth, now, settings.session_inactivity_timeout_s)) is not None:
+        raise NotAuthenticated(refusal)
+    assert auth is not None  # login_refusal refuses a missing login
     sent_csrf = request.headers.get(CSRF_HEADER, "").encode()
     stopping = _STOP_PATH.match(request.url.path) is not None
     if (
@@ -141,7 +137,8 @@ async def get_auth_session(
         and not stopping
     ):
         raise Forbidden("change the one-time password first: POST /api/v1/auth/password")
-    if now - auth.last_seen_at > timeout / 20 and not stopping:  # a stop waits on no write
+    renew_after = timedelta(seconds=settings.session_inactivity_timeout_s / 20)
+    if now - auth.last_seen_at > renew_after and not stopping:  # a stop waits on no write
         renewal = functools.partial(_renew, db, auth.id, now)
         if runs_in_one_hop(request):
             request.scope[DEFERRED_RENEWAL] = renewal
@@ -193,22 +190,22 @@ def _renew(db: Database, auth_id: int, now: datetime) -> None:
         session.get(AuthSession, auth_id).last_seen_at = now
 
 
-AuthSessionDep = Annotated[AuthSession, Depends(get_auth_session)]
+AuthSessionDep = Annotated[Login, Depends(get_auth_session)]
 
 
-async def get_current_user(auth: AuthSessionDep) -> User:
+async def get_current_user(auth: AuthSessionDep) -> Caller:
     """The authenticated user."""
     return auth.user
 
 
-CurrentUser = Annotated[User, Depends(get_current_user)]
+CurrentUser = Annotated[Caller, Depends(get_current_user)]
 
 
-def require_role(*roles: Role) -> Callable[[User], Awaitable[User]]:
+def require_role(*roles: Role) -> Callable[[Caller], Awaitable[Caller]]:
     """A dependency admitting only users with one of ``roles`` (403 otherwise)."""
     allowed = ", ".join(role.value for role in roles)
 
-    async def check(user: CurrentUser) -> User:
+    async def check(user: CurrentUser) -> Caller:
         if user.role not in roles:
             raise Forbidden(f"needs role {allowed}; you are {user.role.value}")
         return user
@@ -216,6 +213,6 @@ def require_role(*roles: Role) -> Callable[[User], Awaitable[User]]:
     return check
 
 
-Therapist = Annotated[User, Depends(require_role(Role.THERAPIST))]
-Admin = Annotated[User, Depends(require_role(Role.ADMIN))]
-TherapistOrEngineer = Annotated[User, Depends(require_role(Role.THERAPIST, Role.ENGINEER))]
+Therapist = Annotated[Caller, Depends(require_role(Role.THERAPIST))]
+Admin = Annotated[Caller, Depends(require_role(Role.ADMIN))]
+TherapistOrEngineer = Annotated[Caller, Depends(require_role(Role.THERAPIST, Role.ENGINEER))]

@@ -12,7 +12,7 @@ import hashlib
 import json
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 from sqlalchemy import select, text
 from sqlalchemy.orm import Session
@@ -20,7 +20,7 @@ from sqlalchemy.orm import Session
 from server.audit.anchor import ChainHead, advance_head
 from server.db.sessions import Database
 from server.db.types import utc_now
-from server.models import AuditEntry, User
+from server.models import AuditEntry
 
 GENESIS = "0" * 64
 # Any constant works: it names the lock that serialises appends on PostgreSQL.
@@ -64,11 +64,22 @@ def entry_hash(prev_hash: str, entry: AuditEntry) -> str:
     return hashlib.sha256(prev_hash.encode() + _entry_body(entry)).hexdigest()
 
 
+class Actor(Protocol):
+    """Who an entry names: an account (``User``) or a request's caller
+    (``server.api.login.Caller``)."""
+
+    @property
+    def id(self) -> int: ...
+
+    @property
+    def username(self) -> str: ...
+
+
 def append(
     session: Session,
     action: str,
     *,
-    actor: User | None,
+    actor: Actor | None,
     target: str = "",
     details: dict[str, Any] | None = None,
 ) -> AuditEntry:

@@ -94,7 +94,9 @@ async def me(user: CurrentUser) -> UserPublic:
 @in_one_hop
 def change_password(body: PasswordChange, auth: AuthSessionDep, db: DatabaseDep) -> None:
     """Replace the caller's password; every other session of the caller is revoked."""
-    if not verify_password(auth.user.password_hash, body.current_password):
+    with db.session("read") as session:  # the hash is read here only, never with the login
+        password_hash = session.scalar(select(User.password_hash).where(User.id == auth.user.id))
+    if not verify_password(password_hash, body.current_password):
         raise Forbidden("current password is wrong", field="current_password")
     with db.transaction("durable") as session:
         user = session.get(User, auth.user.id)

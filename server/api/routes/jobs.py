@@ -46,7 +46,7 @@ def list_jobs(
     query = select(Job)
     if user.role == Role.THERAPIST:
         query = query.join(MotionRequest).where(
-            MotionRequest.patient_id.in_(access.assigned_patient_ids(user))
+            MotionRequest.patient_id.in_(access.assigned_patient_ids(user.id))
         )
     if state is not None:
         query = query.where(Job.state == state)
@@ -56,7 +56,7 @@ def list_jobs(
 @router.get("/{job_id}")
 async def get_job(job_id: PathId, user: TherapistOrEngineer, session: ReadSession) -> JobPublic:
     """A job's state, progress, error and trajectory id."""
-    return job_public(access.job_for(session, user, job_id))
+    return JobPublic.model_validate(access.job_row_for(session.connection(), user, job_id))
 
 
 def _visible_job_id(job_id: PathId, user: TherapistOrEngineer, db: DatabaseDep) -> int:

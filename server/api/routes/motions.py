@@ -11,6 +11,7 @@ from sqlalchemy.orm import Session, contains_eager
 
 from server.api import access
 from server.api.deps import DatabaseDep, ReadSession, SettingsDep, Therapist
+from server.api.login import Caller
 from server.api.one_hop import in_one_hop, reads_then_one_hop, route_hop
 from server.api.routes.jobs import job_public
 from server.api.schemas.common import ERROR_RESPONSES, MAX_ID, ErrorPublic, PathId
@@ -19,7 +20,7 @@ from server.api.schemas.motions import MotionCreate, MotionPublic
 from server.db.sessions import Database
 from server.db.types import utc_now
 from server.errors import NotFound, SupervisorUnavailable, TooManyJobs
-from server.models import Job, JobState, MotionRequest, User
+from server.models import Job, JobState, MotionRequest
 from server.motion_params import invalid_field
 from server.motion_start import StartRefused, wants_measured_start, with_measured_start
 from server.queue import claims
@@ -56,7 +57,7 @@ def _invalid(field: str, reason: str) -> RequestValidationError:
     )
 
 
-def _start_params(request: Request, user: User, params: dict[str, Any]) -> dict[str, Any]:
+def _start_params(request: Request, user: Caller, params: dict[str, Any]) -> dict[str, Any]:
     """``params``, with the robot's measured joints when the motion starts from them."""
     if not wants_measured_start(params):
         return params
@@ -104,7 +105,7 @@ _INSERT_MOTION = insert(MotionRequest.__table__)
 _INSERT_JOB = insert(Job.__table__)
 
 
-def _check_write(session: Session, user: User, patient_id: int, limit: int) -> None:
+def _check_write(session: Session, user: Caller, patient_id: int, limit: int) -> None:
     """In the write transaction: 404 unless the patient ``patient_id`` is still assigned to
     ``user``; :class:`TooManyJobs` beyond ``limit`` queued or running jobs of ``user``
     (OWASP API4). One statement for both."""
@@ -126,7 +127,7 @@ def _queue_motion(
     db: Database,
     settings: Settings,
     request: Request,
-    user: User,
+    user: Caller,
     body: MotionCreate,
     wearer: dict[str, float],
 ) -> MotionPublic:
@@ -210,7 +211,7 @@ def list_motions(
         select(Job)
         .join(Job.motion_request)
         .options(contains_eager(Job.motion_request))
-        .where(MotionRequest.patient_id.in_(access.assigned_patient_ids(user)))
+        .where(MotionRequest.patient_id.in_(access.assigned_patient_ids(user.id)))
     )
     if patient_id is not None:
         query = query.where(MotionRequest.patient_id == patient_id)

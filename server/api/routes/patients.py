@@ -5,7 +5,7 @@ from __future__ import annotations
 from typing import Any
 
 from fastapi import APIRouter
-from sqlalchemy import select
+from sqlalchemy import bindparam, select
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import joinedload
 
@@ -35,16 +35,20 @@ def to_public(patient: Patient) -> PatientPublic:
     )
 
 
+# Built once, as the console polls it (docs/service.md, "Stop 21"): the caller's patients
+# with their therapists, one statement.
+_CALLERS_PATIENTS = (
+    select(Patient)
+    .where(Patient.id.in_(access.assigned_patient_ids(bindparam("user_id"))))
+    .options(joinedload(Patient.therapists))
+    .order_by(Patient.id)
+)
+
+
 @router.get("")
 async def list_patients(user: Therapist, session: ReadSession) -> list[PatientPublic]:
     """The caller's patients."""
-    query = (
-        select(Patient)
-        .where(Patient.id.in_(access.assigned_patient_ids(user)))
-        .options(joinedload(Patient.therapists))  # one statement
-        .order_by(Patient.id)
-    )
-    return [to_public(p) for p in session.scalars(query).unique()]
+    return [to_public(p) for p in session.scalars(_CALLERS_PATIENTS, {"user_id": user.id}).unique()]
 
 
 @router.post("", status_code=201)

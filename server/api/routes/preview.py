@@ -21,7 +21,6 @@ import asyncio
 import contextlib
 import html
 from dataclasses import dataclass
-from datetime import timedelta
 
 import anyio
 import httpx
@@ -36,10 +35,11 @@ from console.preview import spool
 from console.preview.errors import PreviewUnavailable
 from server.api import access
 from server.api.cookies import SESSION_COOKIE
+from server.api.login import ENDED, EXPIRED, Login, find_login, login_refusal
 from server.db.sessions import Database
 from server.db.types import utc_now
 from server.errors import NotFound
-from server.models import AuthSession, Job, MotionRequest, Patient, Role
+from server.models import Job, MotionRequest, Patient, Role
 from server.security.tokens import token_digest
 from server.settings import Settings
 
@@ -71,22 +71,21 @@ class PreviewSubject:
     title: str
 
 
-def live_auth(db: Database, settings: Settings, token: str | None) -> AuthSession:
+def live_auth(db: Database, settings: Settings, token: str | None) -> Login:
     """The live login of a session cookie, by the rules of ``deps.get_auth_session``."""
     if not token:
         raise PreviewRefused(401, "You are not logged in. Log in to the console again.")
     with db.session("read") as session:
-        auth = session.scalars(
-            select(AuthSession).where(AuthSession.token_sha256 == token_digest(token))
-        ).first()
-        if auth is None or auth.revoked_at is not None or not auth.user.active:
-            raise PreviewRefused(401, "Your login has ended. Log in to the console again.")
-        timeout = timedelta(seconds=settings.session_inactivity_timeout_s)
-        if utc_now() - auth.last_seen_at > timeout:
-            raise PreviewRefused(401, "Your login expired after inactivity. Log in again.")
-        if auth.user.must_change_password:
-            raise PreviewRefused(403, "Choose your own password first.")
-        return auth
+        auth = find_login(session.connection(), token_digest(token))
+    refusal = login_refusal(auth, utc_now(), settings.session_inactivity_timeout_s)
+    if refusal == ENDED:
+        raise PreviewRefused(401, "Your login has ended. Log in to the console again.")
+    if refusal == EXPIRED:
+        raise PreviewRefused(401, "Your login expired after inactivity. Log in again.")
+    assert auth is not None  # login_refusal refuses a missing login
+    if auth.user.must_change_password:
+        raise PreviewRefused(403, "Choose your own password first.")
+    return auth
 
 
 def _subject(

@@ -17,10 +17,10 @@ from fastapi.responses import StreamingResponse
 
 from server.api import access
 from server.api.deps import DatabaseDep, SettingsDep, Therapist, TherapistOrEngineer
+from server.api.login import Caller
 from server.api.schemas.common import ERROR_RESPONSES, PathId
 from server.audit import chain
 from server.db.sessions import Database
-from server.models import User
 from server.reports.can_log import open_can_log, stream_file
 from server.reports.csv_export import stream_csv
 from server.reports.mcap_export import stream_mcap
@@ -36,7 +36,7 @@ def _binary(media_type: str, description: str) -> dict[int | str, dict[str, Any]
     return {200: {"content": {media_type: {"schema": schema}}, "description": description}}
 
 
-def _audit(db: Database, user: User, action: str, target: str, file_format: str) -> None:
+def _audit(db: Database, user: Caller, action: str, target: str, file_format: str) -> None:
     with db.transaction("durable") as session:
         chain.append(session, action, actor=user, target=target, details={"format": file_format})
 
@@ -86,7 +86,7 @@ def progress_report(patient_id: PathId, user: Therapist, db: DatabaseDep) -> Res
     )
 
 
-def _ended_session(db: Database, user: User, session_id: int) -> None:
+def _ended_session(db: Database, user: Caller, session_id: int) -> None:
     with db.session("read") as session:
         require_ran(access.therapy_session_for(session, user, session_id, engineers=True))
 
@@ -125,7 +125,7 @@ def export_mcap(session_id: PathId, user: TherapistOrEngineer, db: DatabaseDep) 
     )
 
 
-def _can_log(session_id: int, user: User, db: Database, settings: SettingsDep) -> Response:
+def _can_log(session_id: int, user: Caller, db: Database, settings: SettingsDep) -> Response:
     with db.session("read") as session:
         access.therapy_session_for(session, user, session_id, engineers=True)
     path, size = open_can_log(settings.data_dir, session_id)

@@ -31,7 +31,7 @@ def list_sessions(
 ) -> list[SessionPublic]:
     """The caller's patients' sessions, newest first."""
     query = select(TherapySession).where(
-        TherapySession.patient_id.in_(access.assigned_patient_ids(user))
+        TherapySession.patient_id.in_(access.assigned_patient_ids(user.id))
     )
     if patient_id is not None:
         query = query.where(TherapySession.patient_id == patient_id)

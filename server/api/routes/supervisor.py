@@ -19,6 +19,7 @@ from fastapi.sse import EventSourceResponse, ServerSentEvent
 
 from server.api import access
 from server.api.deps import AuthSessionDep, CurrentUser, ReadSession, Therapist, TherapistOrEngineer
+from server.api.login import Caller
 from server.api.one_hop import in_one_hop
 from server.api.schemas.common import ERROR_RESPONSES, PathId
 from server.api.schemas.supervisor import (
@@ -30,7 +31,6 @@ from server.api.schemas.supervisor import (
     SupervisorPublic,
 )
 from server.errors import SupervisorRefused, SupervisorUnavailable
-from server.models import User
 from server.supervisor import channel
 
 router = APIRouter(tags=["supervisor"], responses=ERROR_RESPONSES)
@@ -47,7 +47,7 @@ async def get_channel(request: Request) -> channel.ChannelClient:
 Channel = Annotated[channel.ChannelClient, Depends(get_channel)]
 
 
-def _call(client: channel.ChannelClient, command: str, user: User, **args: Any) -> Any:
+def _call(client: channel.ChannelClient, command: str, user: Caller, **args: Any) -> Any:
     try:
         return client.call(command, actor=user.username, actor_id=user.id, **args)
     except channel.CommandRefused as refused:
@@ -56,7 +56,7 @@ def _call(client: channel.ChannelClient, command: str, user: User, **args: Any) 
         raise SupervisorUnavailable(str(error)) from error
 
 
-async def _stop(client: channel.ChannelClient, command: str, user: User) -> StopPublic:
+async def _stop(client: channel.ChannelClient, command: str, user: Caller) -> StopPublic:
     """The stop's path: on the event loop, no thread hop after the login check."""
     try:
         result = await client.call_async(
