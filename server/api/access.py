@@ -22,6 +22,7 @@ from server.models import (
     Role,
     TherapySession,
     Trajectory,
+    User,
     patient_therapists,
 )
 
@@ -93,7 +94,9 @@ _THERAPISTS_JOB = (
 
 
 # GET /patients/{id}: the patient with its therapists, one statement
-_THERAPISTS_PATIENT_WITH_THERAPISTS = _THERAPISTS_PATIENT.options(joinedload(Patient.therapists))
+_THERAPISTS_PATIENT_WITH_THERAPISTS = _THERAPISTS_PATIENT.options(
+    joinedload(Patient.therapists).load_only(User.id)  # their ids: never the password hashes
+)
 
 
 def _therapists(
@@ -116,7 +119,7 @@ def patient_for(
     else:
         query = select(Patient).where(Patient.id == patient_id)
         if with_therapists:
-            query = query.options(joinedload(Patient.therapists))
+            query = query.options(joinedload(Patient.therapists).load_only(User.id))
         patient = _reached(session, user, query, Patient.id, patient_id, engineers=False)
     if patient is None:
         raise NotFound("patient", patient_id)

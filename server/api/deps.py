@@ -190,10 +190,10 @@ def _renew(db: Database, auth_id: int, now: datetime) -> None:
         session.get(AuthSession, auth_id).last_seen_at = now
 
 
-AuthSessionDep = Annotated[Login, Depends(get_auth_session)]
+LoginDep = Annotated[Login, Depends(get_auth_session)]
 
 
-async def get_current_user(auth: AuthSessionDep) -> Caller:
+async def get_current_user(auth: LoginDep) -> Caller:
     """The authenticated user."""
     return auth.user
 

@@ -11,7 +11,7 @@ transaction (``session.get(User, caller.id)``), as it did with the detached ORM 
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from datetime import datetime, timedelta
 
 from sqlalchemy import Connection, bindparam, select
@@ -57,7 +57,7 @@ class Login:
     """A login session as its lookup read it: times are UTC."""
 
     id: int
-    csrf_token: str
+    csrf_token: str = field(repr=False)  # a secret: never in a log line or a traceback
     last_seen_at: datetime
     revoked_at: datetime | None
     user: Caller

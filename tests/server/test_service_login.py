@@ -156,6 +156,7 @@ def test_the_login_lookup_reads_what_the_orm_reads(db: Database) -> None:
     with pytest.raises(FrozenInstanceError):
         login.user.role = Role.ADMIN  # type: ignore[misc]  # a value: a route cannot edit it
     assert not hasattr(login.user, "password_hash")
+    assert login.csrf_token not in repr(login)  # a secret stays out of logs and tracebacks
 
 
 def test_a_revoked_login_a_deactivated_user_and_an_idle_login_are_refused(db: Database) -> None:

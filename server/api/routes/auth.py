@@ -9,9 +9,9 @@ from sqlalchemy import select
 
 from server.api.cookies import clear_session_cookies, set_session_cookies
 from server.api.deps import (
-    AuthSessionDep,
     CurrentUser,
     DatabaseDep,
+    LoginDep,
     SettingsDep,
 )
 from server.api.one_hop import in_one_hop
@@ -76,7 +76,7 @@ def login(
 
 @router.post("/logout", status_code=204)
 @in_one_hop
-def logout(auth: AuthSessionDep, response: Response, db: DatabaseDep) -> None:
+def logout(auth: LoginDep, response: Response, db: DatabaseDep) -> None:
     """Revoke the caller's session."""
     with db.transaction("durable") as session:
         session.get(AuthSession, auth.id).revoked_at = utc_now()
@@ -92,7 +92,7 @@ async def me(user: CurrentUser) -> UserPublic:
 
 @router.post("/password", status_code=204)
 @in_one_hop
-def change_password(body: PasswordChange, auth: AuthSessionDep, db: DatabaseDep) -> None:
+def change_password(body: PasswordChange, auth: LoginDep, db: DatabaseDep) -> None:
     """Replace the caller's password; every other session of the caller is revoked."""
     with db.session("read") as session:  # the hash is read here only, never with the login
         password_hash = session.scalar(select(User.password_hash).where(User.id == auth.user.id))

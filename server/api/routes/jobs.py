@@ -13,8 +13,8 @@ from sqlalchemy import select
 
 from server.api import access
 from server.api.deps import (
-    AuthSessionDep,
     DatabaseDep,
+    LoginDep,
     ReadSession,
     SettingsDep,
     TherapistOrEngineer,
@@ -98,7 +98,7 @@ _JSON_ERRORS = {
 
 @router.get("/{job_id}/events", response_class=EventSourceResponse, responses=_JSON_ERRORS)
 async def job_events(
-    visible_id: VisibleJobId, auth: AuthSessionDep, db: DatabaseDep, settings: SettingsDep
+    visible_id: VisibleJobId, auth: LoginDep, db: DatabaseDep, settings: SettingsDep
 ) -> AsyncIterator[ServerSentEvent]:
     """Server-sent events: ``state`` on each state change, ``progress`` on each new
     iteration report; the stream ends after a terminal state, when the login ends

@@ -40,7 +40,7 @@ def to_public(patient: Patient) -> PatientPublic:
 _CALLERS_PATIENTS = (
     select(Patient)
     .where(Patient.id.in_(access.assigned_patient_ids(bindparam("user_id"))))
-    .options(joinedload(Patient.therapists))
+    .options(joinedload(Patient.therapists).load_only(User.id))  # ids, never password hashes
     .order_by(Patient.id)
 )
 

@@ -35,7 +35,7 @@ from console.preview import spool
 from console.preview.errors import PreviewUnavailable
 from server.api import access
 from server.api.cookies import SESSION_COOKIE
-from server.api.login import ENDED, EXPIRED, Login, find_login, login_refusal
+from server.api.login import EXPIRED, Login, find_login, login_refusal
 from server.db.sessions import Database
 from server.db.types import utc_now
 from server.errors import NotFound
@@ -78,11 +78,10 @@ def live_auth(db: Database, settings: Settings, token: str | None) -> Login:
     with db.session("read") as session:
         auth = find_login(session.connection(), token_digest(token))
     refusal = login_refusal(auth, utc_now(), settings.session_inactivity_timeout_s)
-    if refusal == ENDED:
-        raise PreviewRefused(401, "Your login has ended. Log in to the console again.")
     if refusal == EXPIRED:
         raise PreviewRefused(401, "Your login expired after inactivity. Log in again.")
-    assert auth is not None  # login_refusal refuses a missing login
+    if refusal is not None or auth is None:  # ENDED, or any reason added later
+        raise PreviewRefused(401, "Your login has ended. Log in to the console again.")
     if auth.user.must_change_password:
         raise PreviewRefused(403, "Choose your own password first.")
     return auth

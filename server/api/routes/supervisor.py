@@ -18,7 +18,7 @@ from fastapi import APIRouter, Depends, Request
 from fastapi.sse import EventSourceResponse, ServerSentEvent
 
 from server.api import access
-from server.api.deps import AuthSessionDep, CurrentUser, ReadSession, Therapist, TherapistOrEngineer
+from server.api.deps import CurrentUser, LoginDep, ReadSession, Therapist, TherapistOrEngineer
 from server.api.login import Caller
 from server.api.one_hop import in_one_hop
 from server.api.schemas.common import ERROR_RESPONSES, PathId
@@ -164,7 +164,7 @@ _JSON_ERRORS = {
     responses=_JSON_ERRORS,
 )
 async def telemetry(
-    session_id: OwnSession, auth: AuthSessionDep, client: Channel, request: Request
+    session_id: OwnSession, auth: LoginDep, client: Channel, request: Request
 ) -> AsyncIterator[ServerSentEvent]:
     """Server-sent ``telemetry`` events at 20 Hz: state, reference and measured actuator
     positions [m, rad]; the stream ends when the supervisor goes away or after
