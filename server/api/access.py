@@ -93,10 +93,10 @@ _THERAPISTS_JOB = (
 )
 
 
+# A patient's therapists loaded with it in its statement: their ids, never password hashes
+THERAPIST_IDS = joinedload(Patient.therapists).load_only(User.id)
 # GET /patients/{id}: the patient with its therapists, one statement
-_THERAPISTS_PATIENT_WITH_THERAPISTS = _THERAPISTS_PATIENT.options(
-    joinedload(Patient.therapists).load_only(User.id)  # their ids: never the password hashes
-)
+_THERAPISTS_PATIENT_WITH_THERAPISTS = _THERAPISTS_PATIENT.options(THERAPIST_IDS)
 
 
 def _therapists(
@@ -119,7 +119,7 @@ def patient_for(
     else:
         query = select(Patient).where(Patient.id == patient_id)
         if with_therapists:
-            query = query.options(joinedload(Patient.therapists).load_only(User.id))
+            query = query.options(THERAPIST_IDS)
         patient = _reached(session, user, query, Patient.id, patient_id, engineers=False)
     if patient is None:
         raise NotFound("patient", patient_id)

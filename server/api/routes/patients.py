@@ -7,7 +7,6 @@ from typing import Any
 from fastapi import APIRouter
 from sqlalchemy import bindparam, select
 from sqlalchemy.exc import IntegrityError
-from sqlalchemy.orm import joinedload
 
 from server.api import access
 from server.api.deps import Admin, DatabaseDep, ReadSession, SettingsDep, Therapist
@@ -40,7 +39,7 @@ def to_public(patient: Patient) -> PatientPublic:
 _CALLERS_PATIENTS = (
     select(Patient)
     .where(Patient.id.in_(access.assigned_patient_ids(bindparam("user_id"))))
-    .options(joinedload(Patient.therapists).load_only(User.id))  # ids, never password hashes
+    .options(access.THERAPIST_IDS)
     .order_by(Patient.id)
 )
 
