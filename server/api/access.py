@@ -4,7 +4,8 @@ Therapists reach the objects of the patients assigned to them; engineers reach j
 trajectories of everyone (pseudonymous data, for diagnosing solves). Anything out of
 reach answers 404, exactly like an unknown id, so ids of others' patients leak nothing.
 A therapist's object and its assignment are read in one statement (the object's row only
-where the assignment exists).
+where the assignment exists); the console's polls read rows (Core), and a write that needs
+a patient or a job as an ORM object loads it by id after that same check.
 """
 
 from __future__ import annotations
@@ -12,7 +13,7 @@ from __future__ import annotations
 from typing import Protocol, TypeVar
 
 from sqlalchemy import ColumnElement, Connection, Exists, Row, Select, bindparam, exists, select
-from sqlalchemy.orm import Session, joinedload
+from sqlalchemy.orm import Session
 
 from server.errors import NotFound
 from server.models import (
@@ -22,7 +23,6 @@ from server.models import (
     Role,
     TherapySession,
     Trajectory,
-    User,
     patient_therapists,
 )
 
@@ -78,52 +78,52 @@ def _reached(
     return None
 
 
-# A therapist's patient and job, the console's most frequent reads (and the patient check of
-# POST /motions), as statements built once: building one costs more than running it.
-_THERAPISTS_PATIENT = select(Patient).where(
-    Patient.id == bindparam("object_id"), assigned(bindparam("user_id"), Patient.id)
-)
-_THERAPISTS_JOB = (
-    select(Job)
-    .join(Job.motion_request)
-    .where(
-        Job.id == bindparam("object_id"),
-        assigned(bindparam("user_id"), MotionRequest.patient_id),
+_PATIENTS = Patient.__table__
+_THERAPIST = patient_therapists.alias("therapist")
+# A patient as its therapists see it, as Core rows (no ORM instances; the console polls
+# these): its public columns and one of its therapists' ids per row, by patient and
+# therapist. A therapist's patient always has a row (the therapist's own assignment).
+_PATIENT_ROWS = (
+    select(
+        _PATIENTS.c.id,
+        _PATIENTS.c.code,
+        _PATIENTS.c.height_m,
+        _PATIENTS.c.body_mass_kg,
+        _PATIENTS.c.created_at,
+        _THERAPIST.c.user_id.label("therapist_id"),
     )
+    .join_from(_PATIENTS, _THERAPIST, _THERAPIST.c.patient_id == _PATIENTS.c.id)
+    .order_by(_PATIENTS.c.id, _THERAPIST.c.user_id)
+)
+_THERAPISTS_PATIENT_ROWS = _PATIENT_ROWS.where(
+    _PATIENTS.c.id == bindparam("object_id"), assigned(bindparam("user_id"), _PATIENTS.c.id)
+)
+_CALLERS_PATIENT_ROWS = _PATIENT_ROWS.where(
+    _PATIENTS.c.id.in_(assigned_patient_ids(bindparam("user_id")))
 )
 
 
-# A patient's therapists loaded with it in its statement: their ids, never password hashes
-THERAPIST_IDS = joinedload(Patient.therapists).load_only(User.id)
-# GET /patients/{id}: the patient with its therapists, one statement
-_THERAPISTS_PATIENT_WITH_THERAPISTS = _THERAPISTS_PATIENT.options(THERAPIST_IDS)
-
-
-def _therapists(
-    session: Session, query: Select[tuple[T]], user: Reacher, object_id: int
-) -> T | None:
-    """The object of the prebuilt ``query`` with id ``object_id`` if its patient is assigned
-    to ``user``, a therapist."""
-    params = {"object_id": object_id, "user_id": user.id}
-    return session.scalars(query, params).unique().one_or_none()
-
-
-def patient_for(
-    session: Session, user: Reacher, patient_id: int, *, with_therapists: bool = False
-) -> Patient:
-    """Patient ``patient_id`` if assigned to ``user`` (with ``with_therapists``: its
-    therapists loaded in the same statement)."""
+def patient_rows_for(connection: Connection, user: Reacher, patient_id: int) -> list[Row]:
+    """Patient ``patient_id`` if assigned to ``user`` as ``_PATIENT_ROWS`` rows (one per
+    therapist)."""
+    rows: list[Row] = []
     if user.role == Role.THERAPIST:
-        query = _THERAPISTS_PATIENT_WITH_THERAPISTS if with_therapists else _THERAPISTS_PATIENT
-        patient = _therapists(session, query, user, patient_id)
-    else:
-        query = select(Patient).where(Patient.id == patient_id)
-        if with_therapists:
-            query = query.options(THERAPIST_IDS)
-        patient = _reached(session, user, query, Patient.id, patient_id, engineers=False)
-    if patient is None:
+        params = {"object_id": patient_id, "user_id": user.id}
+        rows = list(connection.execute(_THERAPISTS_PATIENT_ROWS, params))
+    if not rows:
         raise NotFound("patient", patient_id)
-    return patient
+    return rows
+
+
+def patient_for(session: Session, user: Reacher, patient_id: int) -> Patient:
+    """:func:`patient_rows_for`'s patient as an ORM object (for a write or an export)."""
+    patient_rows_for(session.connection(), user, patient_id)
+    return session.get(Patient, patient_id)
+
+
+def assigned_patient_rows(connection: Connection, user: Reacher) -> list[Row]:
+    """The patients assigned to ``user`` as ``_PATIENT_ROWS`` rows, by patient id."""
+    return list(connection.execute(_CALLERS_PATIENT_ROWS, {"user_id": user.id}))
 
 
 def motion_for(session: Session, user: Reacher, motion_id: int) -> MotionRequest:
@@ -133,18 +133,6 @@ def motion_for(session: Session, user: Reacher, motion_id: int) -> MotionRequest
     if motion is None:
         raise NotFound("motion request", motion_id)
     return motion
-
-
-def job_for(session: Session, user: Reacher, job_id: int) -> Job:
-    """Job ``job_id`` if ``user`` reaches its patient (engineers reach all)."""
-    if user.role == Role.THERAPIST:  # the patient is the motion request's
-        job = _therapists(session, _THERAPISTS_JOB, user, job_id)
-    else:
-        query = select(Job).where(Job.id == job_id)
-        job = _reached(session, user, query, MotionRequest.patient_id, job_id, engineers=True)
-    if job is None:
-        raise NotFound("job", job_id)
-    return job
 
 
 _JOBS, _MOTIONS = Job.__table__, MotionRequest.__table__
@@ -159,7 +147,8 @@ _THERAPISTS_JOB_ROW = _JOB_ROW.join_from(
 
 
 def job_row_for(connection: Connection, user: Reacher, job_id: int) -> Row:
-    """:func:`job_for`'s job as a Core row of its columns and ``trajectory_id``."""
+    """Job ``job_id`` if ``user`` reaches its patient (engineers reach all), as a Core row
+    of its columns and ``trajectory_id``."""
     params = {"object_id": job_id, "user_id": user.id}
     row = None
     if user.role == Role.THERAPIST:
@@ -169,6 +158,11 @@ def job_row_for(connection: Connection, user: Reacher, job_id: int) -> Row:
     if row is None:
         raise NotFound("job", job_id)
     return row
+
+
+def job_for(session: Session, user: Reacher, job_id: int) -> Job:
+    """:func:`job_row_for`'s job as an ORM object (for a write)."""
+    return session.get(Job, job_row_for(session.connection(), user, job_id).id)
 
 
 def trajectory_for(

@@ -79,6 +79,14 @@ async def get_read_session(request: Request) -> AsyncIterator[Session]:
         yield session
     finally:
         session.close()
+        # A login renewal that get_auth_session deferred to a route's hop is still here if
+        # the route never ran (a role check or the body refused the request): the request's
+        # reads are over, so it holds no read session during its write. Here rather than in
+        # get_auth_session, which is then no generator (each costs FastAPI a context manager
+        # and a cancel scope a request): FastAPI closes this session after every dependency
+        # that took it, the login's among them.
+        if (left := request.scope.pop(DEFERRED_RENEWAL, None)) is not None:
+            await run_in_threadpool(left)
 
 
 ReadSession = Annotated[Session, Depends(get_read_session)]
@@ -89,7 +97,7 @@ async def get_auth_session(
     response: Response,
     credentials: Annotated[HTTPAuthorizationCredentials | None, Depends(_bearer)],
     read: ReadSession,
-) -> AsyncIterator[Login]:
+) -> Login:
     """The caller's live login session, from the bearer token or the console's cookie.
 
     Cookie-carried sessions must echo the CSRF token in ``X-CSRF-Token`` on unsafe methods
@@ -106,7 +114,8 @@ async def get_auth_session(
     connection or WAL snapshot from it. The rare renewal is a write, so it runs in the
     thread pool, where waiting on the lock blocks no other request:
     in the route's own hop when the route is an ``@in_one_hop`` one, else in a hop of its
-    own (also when a later check refuses the request before such a route ran).
+    own (also when a later check refuses the request before such a route ran: then when
+    the read session closes, :func:`get_read_session`).
     """
     db: Database = request.app.state.database
     settings: Settings = request.app.state.settings
@@ -146,14 +155,7 @@ async def get_auth_session(
             await run_in_threadpool(renewal)
     if credentials is None:
         set_session_cookies(request, response, settings, token, auth.csrf_token)
-    try:
-        yield auth
-    finally:
-        # Still here if the route never ran (a role check or the body refused the request):
-        # the request's reads are over, so its read session holds nothing during the write
-        if (left := request.scope.pop(DEFERRED_RENEWAL, None)) is not None:
-            read.close()
-            await run_in_threadpool(left)
+    return auth
 
 
 # Attribute of an APIRoute: whether it (or a dependency other than the login's) takes the
@@ -205,10 +207,10 @@ def require_role(*roles: Role) -> Callable[[Caller], Awaitable[Caller]]:
     """A dependency admitting only users with one of ``roles`` (403 otherwise)."""
     allowed = ", ".join(role.value for role in roles)
 
-    async def check(user: CurrentUser) -> Caller:
-        if user.role not in roles:
-            raise Forbidden(f"needs role {allowed}; you are {user.role.value}")
-        return user
+    async def check(auth: LoginDep) -> Caller:  # not through CurrentUser: a node less
+        if auth.user.role not in roles:
+            raise Forbidden(f"needs role {allowed}; you are {auth.user.role.value}")
+        return auth.user
 
     return check
 

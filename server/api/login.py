@@ -14,7 +14,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from datetime import datetime, timedelta
 
-from sqlalchemy import Connection, bindparam, select
+from sqlalchemy import Connection, Row, bindparam, select
 
 from server.models import AuthSession, Role, User
 
@@ -22,22 +22,20 @@ _SESSIONS = AuthSession.__table__
 _USERS = User.__table__
 # Built once: building a select costs more than binding a value (about 0.1 ms a request on
 # the project's 2-core host). The column order is the fields' order of Login and Caller.
-_LOGIN_BY_DIGEST = (
-    select(
-        _SESSIONS.c.id,
-        _SESSIONS.c.csrf_token,
-        _SESSIONS.c.last_seen_at,
-        _SESSIONS.c.revoked_at,
-        _USERS.c.id,
-        _USERS.c.username,
-        _USERS.c.role,
-        _USERS.c.active,
-        _USERS.c.must_change_password,
-        _USERS.c.created_at,
-    )
-    .select_from(_SESSIONS.join(_USERS, _SESSIONS.c.user_id == _USERS.c.id))
-    .where(_SESSIONS.c.token_sha256 == bindparam("digest"))
-)
+_LOGIN = select(
+    _SESSIONS.c.id,
+    _SESSIONS.c.csrf_token,
+    _SESSIONS.c.last_seen_at,
+    _SESSIONS.c.revoked_at,
+    _USERS.c.id,
+    _USERS.c.username,
+    _USERS.c.role,
+    _USERS.c.active,
+    _USERS.c.must_change_password,
+    _USERS.c.created_at,
+).select_from(_SESSIONS.join(_USERS, _SESSIONS.c.user_id == _USERS.c.id))
+_LOGIN_BY_DIGEST = _LOGIN.where(_SESSIONS.c.token_sha256 == bindparam("digest"))
+_LOGIN_BY_ID = _LOGIN.where(_SESSIONS.c.id == bindparam("login_id"))
 
 
 @dataclass(frozen=True, slots=True)
@@ -65,7 +63,16 @@ class Login:
 
 def find_login(connection: Connection, digest: str) -> Login | None:
     """The login whose token has the SHA-256 hex ``digest`` (revoked or not), or None."""
-    row = connection.execute(_LOGIN_BY_DIGEST, {"digest": digest}).first()
+    return _login(connection.execute(_LOGIN_BY_DIGEST, {"digest": digest}).first())
+
+
+def login_by_id(connection: Connection, login_id: int) -> Login | None:
+    """The login ``login_id`` as it is now (revoked or not), or None: what a request that
+    outlives its lookup (an event stream) reads again."""
+    return _login(connection.execute(_LOGIN_BY_ID, {"login_id": login_id}).first())
+
+
+def _login(row: Row | None) -> Login | None:
     if row is None:
         return None
     return Login(row[0], row[1], row[2], row[3], Caller(*row[4:]))
@@ -79,8 +86,14 @@ def login_refusal(login: Login | None, now: datetime, inactivity_timeout_s: floa
     """Why ``login`` cannot authenticate a request at ``now`` (UTC): :data:`ENDED` if it is
     unknown, revoked or its user deactivated, :data:`EXPIRED` if it was idle for longer than
     ``inactivity_timeout_s`` [s]; None if it is live."""
-    if login is None or login.revoked_at is not None or not login.user.active:
+    if login_ended(login):
         return ENDED
     if now - login.last_seen_at > timedelta(seconds=inactivity_timeout_s):
         return EXPIRED
     return None
+
+
+def login_ended(login: Login | None) -> bool:
+    """Whether ``login`` is unknown, revoked or its user deactivated: ended for good,
+    whatever its activity."""
+    return login is None or login.revoked_at is not None or not login.user.active

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from datetime import datetime
 
-from sqlalchemy import Column, Float, ForeignKey, String, Table
+from sqlalchemy import Column, Float, ForeignKey, Row, String, Table
 from sqlalchemy.orm import Mapped, mapped_column, relationship
 
 from server.db.base import Base
@@ -36,4 +36,10 @@ class Patient(Base):
     @property
     def wearer(self) -> dict[str, float]:
         """The solver's ``wearer`` argument: height [m] and body mass [kg]."""
-        return {"height_m": self.height_m, "body_mass_kg": self.body_mass_kg}
+        return wearer_of(self)
+
+
+def wearer_of(patient: Patient | Row) -> dict[str, float]:
+    """The solver's ``wearer`` argument of a patient, or of a row of its ``height_m`` [m]
+    and ``body_mass_kg`` [kg]."""
+    return {"height_m": patient.height_m, "body_mass_kg": patient.body_mass_kg}

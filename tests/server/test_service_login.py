@@ -1,6 +1,7 @@
 """The Core reads of the API's hot paths against the ORM reads they replace, on real
-databases: the login lookup (:mod:`server.api.login`) and a job's row
-(:func:`server.api.access.job_row_for`)."""
+databases: the login lookup (:mod:`server.api.login`), a job's row
+(:func:`server.api.access.job_row_for`) and a patient's rows
+(:func:`server.api.access.patient_rows_for`, :func:`~server.api.access.assigned_patient_rows`)."""
 
 from __future__ import annotations
 
@@ -11,12 +12,13 @@ from pathlib import Path
 
 import pytest
 from service_harness import postgres_database, require_postgres
-from sqlalchemy import update
+from sqlalchemy import select, update
 
 from server.accounts import create_user
 from server.api import access
 from server.api.login import ENDED, EXPIRED, Login, find_login, login_refusal
 from server.api.routes.jobs import job_public
+from server.api.routes.patients import rows_public, to_public
 from server.api.schemas.jobs import JobPublic
 from server.db.engine import make_engine
 from server.db.migrate import upgrade
@@ -212,3 +214,36 @@ def test_a_job_s_core_row_answers_as_its_orm_object(db: Database) -> None:
             if job_id != 10_000:
                 with pytest.raises(NotFound):
                     access.job_for(session, caller, job_id)
+
+
+def test_a_patient_s_core_rows_answer_as_its_orm_object(db: Database) -> None:
+    ther, other, eng, admin = (_login(db, name).user for name in ("ther", "other", "eng", "admin"))
+    with db.transaction() as session:  # a second patient of "ther", shared with "other"
+        shared = Patient(code="P-2", height_m=1.6, body_mass_kg=55.0)
+        shared.therapists.extend(session.get(User, caller.id) for caller in (other, ther))
+        session.add(shared)
+        session.add(Patient(code="P-3", height_m=1.8, body_mass_kg=90.0))  # nobody's
+    with db.session("read") as session:
+        orm = {p.code: p for p in session.scalars(select(Patient).order_by(Patient.id))}
+        expected = {code: to_public(patient) for code, patient in orm.items()}
+        assert expected["P-2"].therapist_ids == sorted([ther.id, other.id])
+        connection = session.connection()
+        assert rows_public(access.assigned_patient_rows(connection, ther)) == [
+            expected["P-1"],
+            expected["P-2"],
+        ]
+        assert rows_public(access.assigned_patient_rows(connection, other)) == [expected["P-2"]]
+        assert rows_public(access.assigned_patient_rows(connection, eng)) == []
+        for code in ("P-1", "P-2"):
+            rows = access.patient_rows_for(connection, ther, orm[code].id)
+            assert rows_public(rows) == [expected[code]]
+        assert expected["P-1"].created_at.tzinfo is not None  # UTC-aware, as the ORM's
+        # out of reach answers like an unknown id: another therapist's, nobody's, an
+        # engineer or an admin, no such patient
+        for caller, code in ((other, "P-1"), (ther, "P-3"), (eng, "P-1"), (admin, "P-1")):
+            with pytest.raises(NotFound):
+                access.patient_rows_for(connection, caller, orm[code].id)
+            with pytest.raises(NotFound):
+                access.patient_for(session, caller, orm[code].id)
+        with pytest.raises(NotFound):
+            access.patient_rows_for(connection, ther, 10_000)

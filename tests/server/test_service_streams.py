@@ -89,18 +89,27 @@ def _new_queued_job(service: Service, client: httpx.Client, code: str) -> tuple[
     return patient_id, submit(client, patient_id, {"tag": code})
 
 
-@pytest.mark.parametrize("how", ["logout", "revocation"])
-def test_a_stream_ends_when_its_login_ends(service: Service, how: str) -> None:
+@pytest.mark.parametrize("how", ["logout", "revocation", "unassignment"])
+def test_a_stream_ends_when_its_login_ends_or_its_job_leaves_reach(
+    service: Service, how: str
+) -> None:
     client = service.login("ther_b")
-    _, job_id = _new_queued_job(service, client, f"S-{how[:3].upper()}")
+    patient_id, job_id = _new_queued_job(service, client, f"S-{how[:3].upper()}")
     first, ended = _follow_until_end(client, job_id)
     assert first.wait(10)
+    time.sleep(0.5)  # a few polls of the live stream
+    assert not ended.is_set(), "the stream ended by itself"
     if how == "logout":
         assert client.post("/auth/logout").status_code == 204
     else:
         with service.login("admin") as admin:
-            [user] = [u for u in admin.get("/users").json() if u["username"] == "ther_b"]
-            admin.post(f"/users/{user['id']}/revoke-sessions").raise_for_status()
+            users = {u["username"]: u["id"] for u in admin.get("/users").json()}
+            if how == "revocation":
+                admin.post(f"/users/{users['ther_b']}/revoke-sessions").raise_for_status()
+            else:  # the patient moves to another therapist: its job is out of ther_b's reach
+                admin.put(
+                    f"/patients/{patient_id}/therapists", json={"user_ids": [users["ther_a"]]}
+                ).raise_for_status()
     assert ended.wait(5), f"the stream outlived the {how}"
 
 

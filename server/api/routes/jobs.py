@@ -19,12 +19,13 @@ from server.api.deps import (
     SettingsDep,
     TherapistOrEngineer,
 )
+from server.api.login import login_by_id, login_ended
 from server.api.one_hop import in_one_hop
 from server.api.schemas.common import ERROR_RESPONSES, PathId
 from server.api.schemas.jobs import JobPublic
 from server.db.sessions import Database
 from server.errors import NotFound
-from server.models import AuthSession, Job, JobState, MotionRequest, Role
+from server.models import Job, JobState, MotionRequest, Role
 from server.queue import claims
 
 router = APIRouter(prefix="/jobs", tags=["jobs"], responses=ERROR_RESPONSES)
@@ -59,31 +60,35 @@ async def get_job(job_id: PathId, user: TherapistOrEngineer, session: ReadSessio
     return JobPublic.model_validate(access.job_row_for(session.connection(), user, job_id))
 
 
-def _visible_job_id(job_id: PathId, user: TherapistOrEngineer, db: DatabaseDep) -> int:
+async def _visible_job_id(job_id: PathId, user: TherapistOrEngineer, db: DatabaseDep) -> int:
     """Authorise the stream before it starts (404/403 cannot be sent mid-stream).
 
     Its own short session: a request-scoped one would hold a pooled connection and, on
     SQLite, a read snapshot (which stops WAL checkpoints) for the stream's whole life.
     """
     with db.session("read") as session:
-        return access.job_for(session, user, job_id).id
+        return access.job_row_for(session.connection(), user, job_id).id
 
 
 VisibleJobId = Annotated[int, Depends(_visible_job_id)]
 
 
-def _read_job(db: Database, job_id: int, auth_id: int) -> tuple[JobPublic, int] | None:
+def _read_job(db: Database, job_id: int, login_id: int) -> tuple[JobPublic, int] | None:
     """The job and its progress sequence number, or None once the stream must end: the
-    login was revoked (logout, admin, deactivation) or the job is gone or out of reach."""
+    login ended (logout, revocation, the user deactivated) or the job is gone or out of
+    reach (the user's role or assignments changed). Not its inactivity: the stream is the
+    client's activity. Two indexed reads in a short session of their own."""
     with db.session("read") as session:
-        auth = session.get(AuthSession, auth_id)
-        if auth is None or auth.revoked_at is not None or not auth.user.active:
+        connection = session.connection()
+        login = login_by_id(connection, login_id)
+        if login_ended(login):
             return None
+        assert login is not None  # login_ended ends a missing login
         try:
-            job = access.job_for(session, auth.user, job_id)
+            row = access.job_row_for(connection, login.user, job_id)
         except NotFound:
             return None
-        return job_public(job), job.progress_seq
+        return JobPublic.model_validate(row), row.progress_seq
 
 
 # Errors come as JSON before the stream starts; say so, or the route's
@@ -111,7 +116,7 @@ async def job_events(
     deadline = time.monotonic() + settings.sse_max_s
     last_seq, last_state = -1, None
     while True:
-        current = await anyio.to_thread.run_sync(_read_job, db, visible_id, auth.id)
+        current = _read_job(db, visible_id, auth.id)  # reads, on the loop (server/api/deps.py)
         if current is None:
             return
         job, seq = current

@@ -21,6 +21,7 @@ from server.db.sessions import Database
 from server.db.types import utc_now
 from server.errors import NotFound, SupervisorUnavailable, TooManyJobs
 from server.models import Job, JobState, MotionRequest
+from server.models.patient import wearer_of
 from server.motion_params import invalid_field
 from server.motion_start import StartRefused, wants_measured_start, with_measured_start
 from server.queue import claims
@@ -193,7 +194,7 @@ async def create_motion(
     the write hold no read; the rest runs in one pool thread.
     """
     try:
-        wearer = access.patient_for(read, user, body.patient_id).wearer
+        wearer = wearer_of(access.patient_rows_for(read.connection(), user, body.patient_id)[0])
     finally:
         read.close()
     return await route_hop(request, _queue_motion, db, settings, request, user, body, wearer)

@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterable
+from itertools import groupby
+from operator import attrgetter
 from typing import Any
 
 from fastapi import APIRouter
-from sqlalchemy import bindparam, select
+from sqlalchemy import Row, select
 from sqlalchemy.exc import IntegrityError
 
 from server.api import access
@@ -34,20 +37,26 @@ def to_public(patient: Patient) -> PatientPublic:
     )
 
 
-# Built once, as the console polls it (docs/service.md, "Stop 21"): the caller's patients
-# with their therapists, one statement.
-_CALLERS_PATIENTS = (
-    select(Patient)
-    .where(Patient.id.in_(access.assigned_patient_ids(bindparam("user_id"))))
-    .options(access.THERAPIST_IDS)
-    .order_by(Patient.id)
-)
+def rows_public(rows: Iterable[Row]) -> list[PatientPublic]:
+    """The public views of patients read as :func:`server.api.access.patient_rows_for`
+    rows: one row per therapist, by patient and therapist."""
+    return [
+        PatientPublic(
+            id=first.id,
+            code=first.code,
+            height_m=first.height_m,
+            body_mass_kg=first.body_mass_kg,
+            created_at=first.created_at,
+            therapist_ids=[first.therapist_id, *(row.therapist_id for row in rest)],
+        )
+        for _, (first, *rest) in groupby(rows, key=attrgetter("id"))
+    ]
 
 
 @router.get("")
 async def list_patients(user: Therapist, session: ReadSession) -> list[PatientPublic]:
     """The caller's patients."""
-    return [to_public(p) for p in session.scalars(_CALLERS_PATIENTS, {"user_id": user.id}).unique()]
+    return rows_public(access.assigned_patient_rows(session.connection(), user))
 
 
 @router.post("", status_code=201)
@@ -69,7 +78,8 @@ def create_patient(body: PatientCreate, user: Therapist, db: DatabaseDep) -> Pat
 @router.get("/{patient_id}")
 async def get_patient(patient_id: PathId, user: Therapist, session: ReadSession) -> PatientPublic:
     """One of the caller's patients."""
-    return to_public(access.patient_for(session, user, patient_id, with_therapists=True))
+    (patient,) = rows_public(access.patient_rows_for(session.connection(), user, patient_id))
+    return patient
 
 
 @router.put("/{patient_id}/therapists")
