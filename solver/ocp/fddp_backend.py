@@ -73,6 +73,18 @@ COARSE_STOP_THRESHOLD = 0.1
 logger = logging.getLogger(__name__)
 
 
+def set_knot_threads(shooting: crocoddyl.ShootingProblem, threads: int) -> None:
+    """Run ``shooting``'s per-knot calc and calcDiff on ``threads`` threads.
+
+    A problem with a model written in Python (the harness's actuation) runs on one thread
+    from its construction (Crocoddyl cannot call Python from its OpenMP threads), and
+    Crocoddyl's setter prints a warning on stderr whatever it is given; such a problem
+    keeps its one thread unset when one is asked for.
+    """
+    if shooting.nthreads != threads:
+        shooting.nthreads = threads
+
+
 def solve_fddp(
     problem: Problem,
     on_iteration: Callable[[Progress], None] | None = None,
@@ -122,7 +134,7 @@ def solve_fddp(
     """
     with threadpool_limits(limits=threads, user_api="openmp"), heap_kept():
         shooting, problem_stages = build_shooting_problem(problem)
-        shooting.nthreads = threads
+        set_knot_threads(shooting, threads)
         callback = ProgressCallback(on_iteration, should_cancel, max_iterations)
         stages_run: list[FddpStage] = []
         if guess is not None:
@@ -249,7 +261,7 @@ def _solve_coarse_to_fine(
         coarse = coarse_problem(problem, factor)
         gains = CONTACT_GAINS / np.array([factor**2, factor])
         coarse_shooting, coarse_stages = build_shooting_problem(coarse, gains)
-        coarse_shooting.nthreads = threads
+        set_knot_threads(coarse_shooting, threads)
         if start is None:
             # with support, Crocoddyl's torques leave the harness's force unbalanced: before
             # the drives' armature the 4 x level of the 1.60 m / 50 kg walk at 0.3 stalled

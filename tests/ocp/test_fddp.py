@@ -9,8 +9,9 @@ from threadpoolctl import threadpool_info, threadpool_limits
 
 from solver.errors import JobCancelled, UnknownBackend
 from solver.model import posture
-from solver.ocp import solve
-from solver.ocp.fddp_backend import solve_fddp
+from solver.ocp import build_problem, parse_params, solve
+from solver.ocp.fddp_backend import set_knot_threads, solve_fddp
+from solver.ocp.fddp_models import HarnessActuation, build_shooting_problem
 from solver.ocp.paper_cost import paper_cost, regularisation_cost
 
 pytestmark = pytest.mark.slow
@@ -97,3 +98,20 @@ def test_the_solve_holds_openmp_to_its_thread_count_and_restores_it() -> None:
 def test_unknown_backend() -> None:
     with pytest.raises(UnknownBackend, match="known backends: fddp, casadi"):
         solve(problem("sit"), "ipopt")
+
+
+def test_knot_threads_are_set_without_crocoddyl_s_warning(capfd: pytest.CaptureFixture) -> None:
+    """A problem with the harness's Python actuation runs on one thread, and Crocoddyl warns
+    on stderr at any setting of its threads: one thread asked for is left unset there, and
+    still set on a problem Crocoddyl would run on more."""
+    supported = build_problem(exo(), parse_params("sit", {"body_weight_support": 0.3}))
+    shooting, _ = build_shooting_problem(supported)
+    assert isinstance(shooting.runningModels[0].differential.actuation, HarnessActuation)
+    capfd.readouterr()
+    set_knot_threads(shooting, 1)
+    assert shooting.nthreads == 1
+    assert "Warning" not in capfd.readouterr().err
+    default, _ = build_shooting_problem(problem("sit"))
+    set_knot_threads(default, 1)
+    assert default.nthreads == 1
+    assert "Warning" not in capfd.readouterr().err
