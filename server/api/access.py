@@ -116,9 +116,11 @@ def patient_rows_for(connection: Connection, user: Reacher, patient_id: int) -> 
 
 
 def patient_for(session: Session, user: Reacher, patient_id: int) -> Patient:
-    """:func:`patient_rows_for`'s patient as an ORM object (for a write or an export)."""
+    """:func:`patient_rows_for`'s patient as an ORM object (for a write or an export): the
+    check, then the object by id (NotFound too if it went in between, which PostgreSQL's
+    READ COMMITTED allows)."""
     patient_rows_for(session.connection(), user, patient_id)
-    return session.get(Patient, patient_id)
+    return _still_there(session.get(Patient, patient_id), "patient", patient_id)
 
 
 def assigned_patient_rows(connection: Connection, user: Reacher) -> list[Row]:
@@ -161,8 +163,15 @@ def job_row_for(connection: Connection, user: Reacher, job_id: int) -> Row:
 
 
 def job_for(session: Session, user: Reacher, job_id: int) -> Job:
-    """:func:`job_row_for`'s job as an ORM object (for a write)."""
-    return session.get(Job, job_row_for(session.connection(), user, job_id).id)
+    """:func:`job_row_for`'s job as an ORM object (for a write), as :func:`patient_for`."""
+    job_row_for(session.connection(), user, job_id)
+    return _still_there(session.get(Job, job_id), "job", job_id)
+
+
+def _still_there(found: T | None, kind: str, object_id: int) -> T:
+    if found is None:
+        raise NotFound(kind, object_id)
+    return found
 
 
 def trajectory_for(

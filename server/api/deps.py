@@ -203,7 +203,7 @@ async def get_current_user(auth: LoginDep) -> Caller:
 CurrentUser = Annotated[Caller, Depends(get_current_user)]
 
 
-def require_role(*roles: Role) -> Callable[[Caller], Awaitable[Caller]]:
+def require_role(*roles: Role) -> Callable[[Login], Awaitable[Caller]]:
     """A dependency admitting only users with one of ``roles`` (403 otherwise)."""
     allowed = ", ".join(role.value for role in roles)
 

@@ -104,7 +104,8 @@ def reads_then_one_hop(route: Callable[P, Awaitable[T]]) -> Callable[P, Awaitabl
     """Mark ``route`` (an async route) as one that reads on the loop first and then hands
     its blocking rest to ONE hop, :func:`route_hop`: a login renewal due on its request
     is deferred to that hop, as for an :func:`in_one_hop` route (and run in a hop of its
-    own, :func:`server.api.deps.get_auth_session`, when the route refuses before it).
+    own when the request's read session closes, :func:`server.api.deps.get_read_session`,
+    when the route refuses before it).
 
     For a write whose checks read: the reads share the login lookup's transaction on the
     loop, where a read costs no hop and no thread waiting for the GIL after every

@@ -76,10 +76,12 @@ logger = logging.getLogger(__name__)
 def set_knot_threads(shooting: crocoddyl.ShootingProblem, threads: int) -> None:
     """Run ``shooting``'s per-knot calc and calcDiff on ``threads`` threads.
 
-    A problem with a model written in Python (the harness's actuation) runs on one thread
-    from its construction (Crocoddyl cannot call Python from its OpenMP threads), and
-    Crocoddyl's setter prints a warning on stderr whatever it is given; such a problem
-    keeps its one thread unset when one is asked for.
+    Crocoddyl cannot call Python from its OpenMP threads: once a model written in Python
+    (the harness's actuation) has made its data, multithreading is off for the whole
+    process. Every problem built after that starts at one thread (before, at Crocoddyl's
+    build default, 2 here), and the setter then prints a warning on stderr whatever it is
+    given (and keeps one thread). So the count is set only where it differs: one thread
+    asked for is set silently in every order, more than one then warns and stays at one.
     """
     if shooting.nthreads != threads:
         shooting.nthreads = threads

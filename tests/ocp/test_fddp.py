@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+import ast
+import subprocess
+import sys
+
 import numpy as np
 import pytest
 from solved import exo, problem, solved
@@ -9,9 +13,8 @@ from threadpoolctl import threadpool_info, threadpool_limits
 
 from solver.errors import JobCancelled, UnknownBackend
 from solver.model import posture
-from solver.ocp import build_problem, parse_params, solve
-from solver.ocp.fddp_backend import set_knot_threads, solve_fddp
-from solver.ocp.fddp_models import HarnessActuation, build_shooting_problem
+from solver.ocp import solve
+from solver.ocp.fddp_backend import solve_fddp
 from solver.ocp.paper_cost import paper_cost, regularisation_cost
 
 pytestmark = pytest.mark.slow
@@ -100,18 +103,38 @@ def test_unknown_backend() -> None:
         solve(problem("sit"), "ipopt")
 
 
-def test_knot_threads_are_set_without_crocoddyl_s_warning(capfd: pytest.CaptureFixture) -> None:
-    """A problem with the harness's Python actuation runs on one thread, and Crocoddyl warns
-    on stderr at any setting of its threads: one thread asked for is left unset there, and
-    still set on a problem Crocoddyl would run on more."""
-    supported = build_problem(exo(), parse_params("sit", {"body_weight_support": 0.3}))
-    shooting, _ = build_shooting_problem(supported)
-    assert isinstance(shooting.runningModels[0].differential.actuation, HarnessActuation)
-    capfd.readouterr()
+_KNOT_THREADS = """
+import crocoddyl  # noqa: F401
+from solver.model import build_model
+from solver.ocp import build_problem, parse_params
+from solver.ocp.fddp_backend import set_knot_threads
+from solver.ocp.fddp_models import HarnessActuation, build_shooting_problem
+
+exo = build_model()
+counts = []
+for support in (0.0, 0.3, 0.0):  # default, supported, default again
+    problem = build_problem(exo, parse_params("sit", {"body_weight_support": support}))
+    shooting, _ = build_shooting_problem(problem)
+    python_model = isinstance(shooting.runningModels[0].differential.actuation, HarnessActuation)
+    assert python_model == (support > 0.0)
+    before = shooting.nthreads
     set_knot_threads(shooting, 1)
-    assert shooting.nthreads == 1
-    assert "Warning" not in capfd.readouterr().err
-    default, _ = build_shooting_problem(problem("sit"))
-    set_knot_threads(default, 1)
-    assert default.nthreads == 1
-    assert "Warning" not in capfd.readouterr().err
+    counts.append((before, shooting.nthreads))
+print("COUNTS", counts)
+"""
+
+
+def test_knot_threads_are_set_without_crocoddyl_s_warning() -> None:
+    """Once a Python model (the harness's actuation) has made its data, Crocoddyl runs
+    every problem of the process on one thread and warns on stderr at any setting: one
+    thread is set silently in every order, and still set where Crocoddyl would run more.
+    In a fresh process, since that state is process-wide."""
+    run = subprocess.run(
+        [sys.executable, "-c", _KNOT_THREADS], capture_output=True, text=True, timeout=120
+    )
+    assert run.returncode == 0, run.stderr
+    counts = ast.literal_eval(run.stdout.split("COUNTS", 1)[1].strip())
+    (default_before, default_after), supported, (later_before, later_after) = counts
+    assert default_before > 1 and default_after == 1  # held to one where it would run more
+    assert supported == (1, 1) and (later_before, later_after) == (1, 1)
+    assert "Warning" not in run.stderr, run.stderr

@@ -77,7 +77,7 @@ def _read_job(db: Database, job_id: int, login_id: int) -> tuple[JobPublic, int]
     """The job and its progress sequence number, or None once the stream must end: the
     login ended (logout, revocation, the user deactivated) or the job is gone or out of
     reach (the user's role or assignments changed). Not its inactivity: the stream is the
-    client's activity. Two indexed reads in a short session of their own."""
+    client's activity. Two indexed Core reads in a short session of their own."""
     with db.session("read") as session:
         connection = session.connection()
         login = login_by_id(connection, login_id)
@@ -116,7 +116,9 @@ async def job_events(
     deadline = time.monotonic() + settings.sse_max_s
     last_seq, last_state = -1, None
     while True:
-        current = _read_job(db, visible_id, auth.id)  # reads, on the loop (server/api/deps.py)
+        # in a thread: unlike a request's reads, every open stream polls, and on PostgreSQL a
+        # read waits on the network and on any ACCESS EXCLUSIVE lock (a migration)
+        current = await anyio.to_thread.run_sync(_read_job, db, visible_id, auth.id)
         if current is None:
             return
         job, seq = current
