@@ -27,30 +27,27 @@ router = APIRouter(prefix="/patients", tags=["patients"], responses=ERROR_RESPON
 
 def to_public(patient: Patient) -> PatientPublic:
     """The public view of ``patient``."""
-    return PatientPublic(
-        id=patient.id,
-        code=patient.code,
-        height_m=patient.height_m,
-        body_mass_kg=patient.body_mass_kg,
-        created_at=patient.created_at,
-        therapist_ids=sorted(t.id for t in patient.therapists),
-    )
+    return _public(patient, sorted(t.id for t in patient.therapists))
 
 
 def rows_public(rows: Iterable[Row]) -> list[PatientPublic]:
     """The public views of patients read as :func:`server.api.access.patient_rows_for`
     rows: one row per therapist, by patient and therapist."""
     return [
-        PatientPublic(
-            id=first.id,
-            code=first.code,
-            height_m=first.height_m,
-            body_mass_kg=first.body_mass_kg,
-            created_at=first.created_at,
-            therapist_ids=[first.therapist_id, *(row.therapist_id for row in rest)],
-        )
+        _public(first, [first.therapist_id, *(row.therapist_id for row in rest)])
         for _, (first, *rest) in groupby(rows, key=attrgetter("id"))
     ]
+
+
+def _public(patient: Patient | Row, therapist_ids: list[int]) -> PatientPublic:
+    return PatientPublic(
+        id=patient.id,
+        code=patient.code,
+        height_m=patient.height_m,
+        body_mass_kg=patient.body_mass_kg,
+        created_at=patient.created_at,
+        therapist_ids=therapist_ids,
+    )
 
 
 @router.get("")
