@@ -112,6 +112,14 @@ class PayloadTooLarge(ServiceError):
         self.limit_bytes = limit_bytes
 
 
+class DatabaseBusy(ServiceError):
+    """Another transaction held a lock longer than a request may wait for it (SQLite's busy
+    timeout, PostgreSQL's lock_timeout): nothing was changed; retry."""
+
+    status_code = 503
+    code = "database_busy"
+
+
 class SupervisorUnavailable(ServiceError):
     """The hardware supervisor process does not answer (not running, or busy too long)."""
 

@@ -7,9 +7,11 @@ from http import HTTPStatus
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
+from sqlalchemy.exc import OperationalError
 from starlette.exceptions import HTTPException
 
-from server.errors import NotAuthenticated, ServiceError, TooManyAttempts
+from server.db.engine import gave_up_on_a_lock
+from server.errors import DatabaseBusy, NotAuthenticated, ServiceError, TooManyAttempts
 
 
 async def _service_error(_request: Request, error: Exception) -> JSONResponse:
@@ -48,8 +50,22 @@ async def _validation_error(_request: Request, error: Exception) -> JSONResponse
     return JSONResponse({"detail": detail}, status_code=422)
 
 
+async def _database_error(request: Request, error: Exception) -> JSONResponse:
+    """503 ``database_busy`` (with ``Retry-After``) when the database gave up on a lock;
+    any other operational error stays a 500."""
+    assert isinstance(error, OperationalError)
+    if not gave_up_on_a_lock(error):
+        raise error
+    busy = DatabaseBusy("the database is busy: another transaction held a lock too long; retry")
+    answer = await _service_error(request, busy)
+    answer.headers["Retry-After"] = "1"
+    return answer
+
+
 def install_error_handlers(app: FastAPI) -> None:
-    """Answer every ``ServiceError`` and HTTP error with its status and an ``ErrorPublic``."""
+    """Answer every ``ServiceError`` and HTTP error with its status and an ``ErrorPublic``,
+    and a database that gave up on a lock with 503."""
     app.add_exception_handler(ServiceError, _service_error)
+    app.add_exception_handler(OperationalError, _database_error)
     app.add_exception_handler(HTTPException, _http_error)
     app.add_exception_handler(RequestValidationError, _validation_error)

@@ -10,11 +10,13 @@ so a commit survives power loss, not only a process crash).
 
 from __future__ import annotations
 
+import sqlite3
 from pathlib import Path
 from typing import Any, Literal
 
 from sqlalchemy import Engine, create_engine, event
 from sqlalchemy.engine import make_url
+from sqlalchemy.exc import OperationalError
 
 from server.settings import Settings
 
@@ -32,7 +34,30 @@ def make_engine(settings: Settings) -> Engine:
     url = make_url(settings.resolved_database_url)
     if url.get_backend_name() == "sqlite":
         return _make_sqlite_engine(settings, url.database)
-    return create_engine(url, pool_pre_ping=True, pool_size=POOL_SIZE, max_overflow=POOL_OVERFLOW)
+    return create_engine(
+        url,
+        pool_pre_ping=True,
+        pool_size=POOL_SIZE,
+        max_overflow=POOL_OVERFLOW,
+        connect_args={
+            "connect_timeout": settings.postgres_connect_timeout_s,
+            "options": f"-c lock_timeout={settings.postgres_lock_timeout_ms:d}",
+        },
+    )
+
+
+# PostgreSQL's SQLSTATE of a statement that gave up waiting for a lock (lock_timeout)
+_LOCK_NOT_AVAILABLE = "55P03"
+
+
+def gave_up_on_a_lock(error: OperationalError) -> bool:
+    """Whether ``error`` is the database giving up on a lock held too long by another
+    transaction: SQLite's busy timeout ("database is locked") or PostgreSQL's
+    ``lock_timeout``, as opposed to a lost connection or a broken database."""
+    original = error.orig
+    if isinstance(original, sqlite3.OperationalError):
+        return "database is locked" in str(original)
+    return getattr(original, "sqlstate", None) == _LOCK_NOT_AVAILABLE
 
 
 def _make_sqlite_engine(settings: Settings, database: str | None) -> Engine:

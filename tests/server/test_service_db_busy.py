@@ -1,0 +1,141 @@
+"""A database lock held too long by another transaction answers 503 ``database_busy``
+within the configured wait, on SQLite (``busy_timeout``, a writer) and PostgreSQL
+(``lock_timeout``, a read on the event loop behind an ACCESS EXCLUSIVE lock), and the next
+request after the lock is released succeeds."""
+
+from __future__ import annotations
+
+import sqlite3
+import time
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import httpx
+import psycopg
+import pytest
+from fresh_loop import run_in_fresh_loop
+from service_harness import TEST_PARAMS_CHECKER, password_of, postgres_database, require_postgres
+from sqlalchemy.exc import OperationalError
+
+from server.accounts import create_user
+from server.api.app import create_app
+from server.db.engine import gave_up_on_a_lock, make_engine
+from server.db.migrate import upgrade
+from server.db.sessions import Database
+from server.models import Role
+from server.settings import Settings
+
+WAIT_MS = 300  # the lock wait allowed in these tests
+PATIENT = {"height_m": 1.7, "body_mass_kg": 70.0}
+
+
+def _app(tmp_path: Path, url: str | None) -> Any:
+    settings = Settings(
+        data_dir=tmp_path,
+        database_url=url,
+        params_checker=TEST_PARAMS_CHECKER,
+        sqlite_busy_timeout_ms=WAIT_MS,
+        postgres_lock_timeout_ms=WAIT_MS,
+        login_burst=100_000,
+        login_rate_per_s=100_000,
+    )
+    setup = Database(make_engine(settings))
+    upgrade(setup.engine)
+    with setup.transaction("durable") as session:
+        create_user(session, "ther_a", password_of("ther_a"), Role.THERAPIST, actor=None)
+    setup.dispose()
+    return create_app(settings)
+
+
+async def _token(client: httpx.AsyncClient) -> str:
+    answer = await client.post(
+        "/auth/login", json={"username": "ther_a", "password": password_of("ther_a")}
+    )
+    answer.raise_for_status()
+    return answer.json()["access_token"]
+
+
+def _client(app: Any) -> httpx.AsyncClient:
+    return httpx.AsyncClient(
+        transport=httpx.ASGITransport(app=app, client=("127.0.0.1", 50000)),
+        base_url="http://127.0.0.1:8000/api/v1",
+    )
+
+
+async def _timed(client: httpx.AsyncClient, method: str, path: str, **kwargs: Any) -> Any:
+    started = time.monotonic()
+    answer = await client.request(method, path, **kwargs)
+    return answer, time.monotonic() - started
+
+
+def _assert_busy(answer: httpx.Response, took_s: float) -> None:
+    assert answer.status_code == 503, answer.text
+    assert answer.json()["code"] == "database_busy"
+    assert answer.headers["Retry-After"] == "1"
+    assert WAIT_MS / 1000 * 0.9 <= took_s < WAIT_MS / 1000 + 2.0, took_s
+
+
+@pytest.fixture
+def sqlite_app(tmp_path: Path) -> Iterator[Any]:
+    app = _app(tmp_path, None)
+    yield app
+    app.state.database.dispose()
+
+
+def test_a_write_behind_another_process_s_sqlite_lock_answers_503(
+    sqlite_app: Any, tmp_path: Path
+) -> None:
+    async def scenario() -> None:
+        async with _client(sqlite_app) as client:
+            client.headers["Authorization"] = f"Bearer {await _token(client)}"
+            holder = sqlite3.connect(tmp_path / "exo.sqlite", isolation_level=None)
+            try:
+                holder.execute("BEGIN IMMEDIATE")  # another process's writer, say a worker
+                answer, took_s = await _timed(
+                    client, "POST", "/patients", json={"code": "BUSY-1", **PATIENT}
+                )
+                _assert_busy(answer, took_s)
+                reading, _ = await _timed(client, "GET", "/patients")  # WAL: reads never wait
+                assert reading.status_code == 200 and reading.json() == []  # nothing written
+            finally:
+                holder.execute("ROLLBACK")
+                holder.close()
+            created = await client.post("/patients", json={"code": "BUSY-1", **PATIENT})
+            assert created.status_code == 201, created.text
+
+    run_in_fresh_loop(scenario(), timeout_s=60)
+
+
+@pytest.mark.postgres
+def test_a_read_behind_an_access_exclusive_lock_answers_503_on_postgres(tmp_path: Path) -> None:
+    require_postgres()
+    with postgres_database() as url:
+        app = _app(tmp_path, url)
+        dsn = url.replace("postgresql+psycopg://", "postgresql://")
+
+        async def scenario() -> None:
+            async with _client(app) as client:
+                client.headers["Authorization"] = f"Bearer {await _token(client)}"
+                assert (await client.get("/auth/me")).status_code == 200
+                with psycopg.connect(dsn) as holder:  # a migration's ALTER, say
+                    holder.execute("LOCK TABLE auth_sessions IN ACCESS EXCLUSIVE MODE")
+                    answer, took_s = await _timed(client, "GET", "/auth/me")
+                    _assert_busy(answer, took_s)
+                    holder.rollback()
+                answer = await client.get("/auth/me")
+                assert answer.status_code == 200, answer.text
+
+        try:
+            run_in_fresh_loop(scenario(), timeout_s=60)
+        finally:
+            app.state.database.dispose()
+
+
+def test_only_a_lock_given_up_on_is_busy() -> None:
+    def wrapped(original: Exception) -> OperationalError:
+        return OperationalError("SELECT 1", {}, original)
+
+    assert gave_up_on_a_lock(wrapped(sqlite3.OperationalError("database is locked")))
+    assert not gave_up_on_a_lock(wrapped(sqlite3.OperationalError("no such table: users")))
+    assert not gave_up_on_a_lock(wrapped(psycopg.OperationalError("connection refused")))
