@@ -114,7 +114,8 @@ class PayloadTooLarge(ServiceError):
 
 class DatabaseBusy(ServiceError):
     """Another transaction held a lock longer than a request may wait for it (SQLite's busy
-    timeout, PostgreSQL's lock_timeout): nothing was changed; retry."""
+    timeout, PostgreSQL's lock_timeout of a read): the transaction that met it changed
+    nothing; retry."""
 
     status_code = 503
     code = "database_busy"

@@ -48,17 +48,21 @@ class Settings(BaseSettings):
     sse_poll_s: float = Field(0.2, gt=0, description="Period of the progress stream's reads.")
     sse_max_s: float = Field(600.0, gt=0, description="Longest stream before the client resumes.")
     sqlite_busy_timeout_ms: int = Field(10_000, ge=0)
-    postgres_lock_timeout_ms: int = Field(
-        5_000,
+    postgres_read_lock_timeout_ms: int = Field(
+        1_000,
         ge=0,
-        description="PostgreSQL: the longest a statement waits for a lock (lock_timeout; 0: "
-        "no limit). The reads on the event loop (every request's login lookup, the polled "
-        "GETs) then hold the loop at most this long behind a migration's ACCESS EXCLUSIVE "
-        "lock, and a migration gives up instead of queueing every reader behind it. A "
-        "request that meets it answers 503 database_busy.",
+        description="PostgreSQL: the longest a read transaction's statement waits for a lock "
+        "(lock_timeout, set for read transactions only; 0: no limit). A read never waits on "
+        "a writer (MVCC), only behind an ACCESS EXCLUSIVE lock (a migration): the reads on "
+        "the event loop (every request's login lookup, the polled GETs) then hold the loop "
+        "at most this long, and the request answers 503 database_busy. Writes wait as "
+        "before.",
     )
     postgres_connect_timeout_s: int = Field(
-        5, ge=1, description="PostgreSQL: the longest a new connection may take [s]."
+        5,
+        ge=2,
+        description="PostgreSQL: the longest a new connection may take [s] (psycopg's floor "
+        "is 2); a connect_timeout in the database URL wins.",
     )
     login_max_failures: int = Field(5, ge=1, description="Failed logins per name and window.")
     login_window_s: float = Field(60.0, gt=0)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import logging
 from http import HTTPStatus
 
 from fastapi import FastAPI, Request
@@ -12,6 +13,8 @@ from starlette.exceptions import HTTPException
 
 from server.db.engine import gave_up_on_a_lock
 from server.errors import DatabaseBusy, NotAuthenticated, ServiceError, TooManyAttempts
+
+logger = logging.getLogger(__name__)
 
 
 async def _service_error(_request: Request, error: Exception) -> JSONResponse:
@@ -56,7 +59,10 @@ async def _database_error(request: Request, error: Exception) -> JSONResponse:
     assert isinstance(error, OperationalError)
     if not gave_up_on_a_lock(error):
         raise error
-    busy = DatabaseBusy("the database is busy: another transaction held a lock too long; retry")
+    logger.warning(
+        "database busy on %s %s: %s", request.method, request.url.path, error.orig
+    )  # the driver's message, never the statement's parameters
+    busy = DatabaseBusy("the database is busy: another transaction holds a lock; retry")
     answer = await _service_error(request, busy)
     answer.headers["Retry-After"] = "1"
     return answer

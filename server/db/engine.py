@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Any, Literal
 
 from sqlalchemy import Engine, create_engine, event
-from sqlalchemy.engine import make_url
+from sqlalchemy.engine import URL, make_url
 from sqlalchemy.exc import OperationalError
 
 from server.settings import Settings
@@ -34,16 +34,36 @@ def make_engine(settings: Settings) -> Engine:
     url = make_url(settings.resolved_database_url)
     if url.get_backend_name() == "sqlite":
         return _make_sqlite_engine(settings, url.database)
-    return create_engine(
+    return _make_postgres_engine(settings, url)
+
+
+def _make_postgres_engine(settings: Settings, url: URL) -> Engine:
+    """PostgreSQL: a connect timeout unless the URL sets one, and read transactions that
+    wait at most ``postgres_read_lock_timeout_ms`` for a lock (``SET LOCAL``: it ends with
+    the transaction, so writes, migrations and the supervisor's audited records wait on
+    their locks as before)."""
+    connect_args = {}
+    if "connect_timeout" not in url.query:
+        connect_args["connect_timeout"] = settings.postgres_connect_timeout_s
+    engine = create_engine(
         url,
         pool_pre_ping=True,
         pool_size=POOL_SIZE,
         max_overflow=POOL_OVERFLOW,
-        connect_args={
-            "connect_timeout": settings.postgres_connect_timeout_s,
-            "options": f"-c lock_timeout={settings.postgres_lock_timeout_ms:d}",
-        },
+        connect_args=connect_args,
     )
+    timeout_ms = settings.postgres_read_lock_timeout_ms
+    if timeout_ms > 0:
+        bound = f"SET LOCAL lock_timeout = '{timeout_ms:d}ms'"
+
+        @event.listens_for(engine, "begin")
+        def _on_begin(connection: Any) -> None:
+            # only the Database's read sessions: a plain engine connection (migrations)
+            # carries no transaction kind
+            if connection.get_execution_options().get(TX_OPTION) == "read":
+                connection.exec_driver_sql(bound)
+
+    return engine
 
 
 # PostgreSQL's SQLSTATE of a statement that gave up waiting for a lock (lock_timeout)
@@ -51,12 +71,13 @@ _LOCK_NOT_AVAILABLE = "55P03"
 
 
 def gave_up_on_a_lock(error: OperationalError) -> bool:
-    """Whether ``error`` is the database giving up on a lock held too long by another
-    transaction: SQLite's busy timeout ("database is locked") or PostgreSQL's
-    ``lock_timeout``, as opposed to a lost connection or a broken database."""
+    """Whether ``error`` is the database giving up on a lock that another transaction
+    holds: SQLite's busy result (its busy timeout ran out, or a write found its read
+    snapshot stale) or PostgreSQL's ``lock_timeout``; not a lost connection, a broken
+    database or a table locked by the same connection (SQLITE_LOCKED)."""
     original = error.orig
-    if isinstance(original, sqlite3.OperationalError):
-        return "database is locked" in str(original)
+    if isinstance(original, sqlite3.Error):
+        return (getattr(original, "sqlite_errorcode", 0) & 0xFF) == sqlite3.SQLITE_BUSY
     return getattr(original, "sqlstate", None) == _LOCK_NOT_AVAILABLE
 
 

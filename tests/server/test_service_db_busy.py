@@ -1,13 +1,14 @@
 """A database lock held too long by another transaction answers 503 ``database_busy``
-within the configured wait, on SQLite (``busy_timeout``, a writer) and PostgreSQL
-(``lock_timeout``, a read on the event loop behind an ACCESS EXCLUSIVE lock), and the next
-request after the lock is released succeeds."""
+within the configured wait, on SQLite (``busy_timeout``, a writer) and PostgreSQL (the read
+transactions' ``lock_timeout``: a read on the event loop behind an ACCESS EXCLUSIVE lock),
+and the next request after the lock is released succeeds; PostgreSQL's writes keep waiting
+as before, and the database URL's own connect timeout wins."""
 
 from __future__ import annotations
 
 import sqlite3
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -15,7 +16,9 @@ import httpx
 import psycopg
 import pytest
 from fresh_loop import run_in_fresh_loop
+from psycopg.errors import LockNotAvailable
 from service_harness import TEST_PARAMS_CHECKER, password_of, postgres_database, require_postgres
+from sqlalchemy import event, text
 from sqlalchemy.exc import OperationalError
 
 from server.accounts import create_user
@@ -36,7 +39,7 @@ def _app(tmp_path: Path, url: str | None) -> Any:
         database_url=url,
         params_checker=TEST_PARAMS_CHECKER,
         sqlite_busy_timeout_ms=WAIT_MS,
-        postgres_lock_timeout_ms=WAIT_MS,
+        postgres_read_lock_timeout_ms=WAIT_MS,
         login_burst=100_000,
         login_rate_per_s=100_000,
     )
@@ -126,16 +129,59 @@ def test_a_read_behind_an_access_exclusive_lock_answers_503_on_postgres(tmp_path
                 answer = await client.get("/auth/me")
                 assert answer.status_code == 200, answer.text
 
+        db: Database = app.state.database
         try:
+            with db.session("read") as session:  # checked first: without it the test hangs
+                assert session.execute(text("SHOW lock_timeout")).scalar() == f"{WAIT_MS}ms"
+            with db.transaction("write") as session:  # writes wait on their locks as before
+                assert session.execute(text("SHOW lock_timeout")).scalar() == "0"
             run_in_fresh_loop(scenario(), timeout_s=60)
         finally:
-            app.state.database.dispose()
+            db.dispose()
 
 
-def test_only_a_lock_given_up_on_is_busy() -> None:
-    def wrapped(original: Exception) -> OperationalError:
-        return OperationalError("SELECT 1", {}, original)
+@pytest.mark.postgres
+def test_the_urls_connect_timeout_wins_and_settings_fill_it_in(tmp_path: Path) -> None:
+    require_postgres()
+    with postgres_database() as url:
+        for query, expected in (("", 7), ("?connect_timeout=30", "30")):
+            engine = make_engine(
+                Settings(data_dir=tmp_path, database_url=url + query, postgres_connect_timeout_s=7)
+            )
+            seen: dict[str, Any] = {}
 
-    assert gave_up_on_a_lock(wrapped(sqlite3.OperationalError("database is locked")))
-    assert not gave_up_on_a_lock(wrapped(sqlite3.OperationalError("no such table: users")))
-    assert not gave_up_on_a_lock(wrapped(psycopg.OperationalError("connection refused")))
+            def _capture(
+                _dialect: Any, _record: Any, _args: Any, params: dict, seen: dict = seen
+            ) -> None:
+                seen.update(params)
+
+            event.listen(engine, "do_connect", _capture)
+
+            with engine.connect() as connection:
+                connection.execute(text("SELECT 1"))
+            engine.dispose()
+            assert seen["connect_timeout"] == expected
+
+
+def _raised(statement: Callable[[], object]) -> OperationalError:
+    try:
+        statement()
+    except (sqlite3.Error, psycopg.Error) as error:
+        return OperationalError("the statement", {}, error)
+    raise AssertionError("the statement did not fail")
+
+
+def test_only_a_lock_given_up_on_is_busy(tmp_path: Path) -> None:
+    holder = sqlite3.connect(tmp_path / "x.sqlite", isolation_level=None)
+    waiter = sqlite3.connect(tmp_path / "x.sqlite", isolation_level=None, timeout=0)
+    holder.execute("BEGIN IMMEDIATE")
+    assert gave_up_on_a_lock(_raised(lambda: waiter.execute("BEGIN IMMEDIATE")))
+    holder.execute("ROLLBACK")
+    assert not gave_up_on_a_lock(_raised(lambda: waiter.execute("SELECT * FROM nothing")))
+    assert not gave_up_on_a_lock(_raised(lambda: sqlite3.connect(tmp_path).execute("SELECT 1")))
+    holder.close()
+    waiter.close()
+    assert gave_up_on_a_lock(OperationalError("the statement", {}, LockNotAvailable()))
+    assert not gave_up_on_a_lock(
+        OperationalError("the statement", {}, psycopg.OperationalError("connection refused"))
+    )
