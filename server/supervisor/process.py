@@ -10,7 +10,6 @@ applies the approval rule of :mod:`server.approvals`.
 
 from __future__ import annotations
 
-import logging
 import queue
 import threading
 from pathlib import Path
@@ -31,7 +30,6 @@ from server.supervisor.channel import ChannelServer, CommandRefused, socket_path
 from solver.hybrid import SHARED_MODEL_LOCK, shared_hybrid_model
 from solver.model import build_model, posture
 
-log = logging.getLogger(__name__)
 RESTART_REASON = "the supervisor restarted while the session ran (killed or crashed)"
 SESSION_ENDS = {"complete", "standstill", "fault_stop"}
 
@@ -159,8 +157,9 @@ class SupervisorProcess:
                 self._record(event)
 
     def _write_batch(self, batch: SampleBatch) -> None:
-        try:
-            records.write_batch(
+        records.persist(
+            f"session {batch.session_id}: a log batch",
+            lambda: records.write_batch(
                 self.db,
                 batch.session_id,
                 batch.t_start_s,
@@ -168,9 +167,8 @@ class SupervisorProcess:
                 batch.channels,
                 batch.reference,
                 batch.measured,
-            )
-        except Exception:  # the recorder boundary: log it, keep recording the next ones
-            log.exception("session %d: a log batch could not be written", batch.session_id)
+            ),
+        )
 
     def _record(self, event: dict[str, Any]) -> None:
         kind, session_id = event["kind"], event.get("session_id")
@@ -190,8 +188,9 @@ class SupervisorProcess:
                 reason = f"{event['reason']} (stop category 0)"
         if kind in ("standstill", "fault_stop") and not self.supervisor_started(session_id):
             state = None  # a stop before start ends nothing: the session is still scheduled
-        try:
-            records.record_transition(
+        records.persist(
+            f"supervisor event {kind}",
+            lambda: records.record_transition(
                 self.db,
                 session_id,
                 f"supervisor.{kind}",
@@ -199,9 +198,8 @@ class SupervisorProcess:
                 details,
                 state=state,
                 end_reason=reason[:200] if reason else None,
-            )
-        except Exception:  # the recorder boundary: log it, keep recording the next ones
-            log.exception("supervisor event %s could not be recorded", kind)
+            ),
+        )
 
     def supervisor_started(self, session_id: int | None) -> bool:
         """Whether the loop has started the motion of ``session_id``."""

@@ -10,14 +10,17 @@ aborted with the reason when the next one starts.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import logging
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
 from sqlalchemy import select
+from sqlalchemy.exc import OperationalError
 
 from server import approvals
 from server.audit import chain
+from server.db.engine import gave_up_on_a_lock
 from server.db.sessions import Database
 from server.db.types import utc_now
 from server.errors import Conflict
@@ -29,6 +32,11 @@ from solver.jobs import parse_wearer
 from solver.model import ExoModel, build_model
 from solver.trajectory import Trajectory as Motion
 from solver.trajectory import from_bytes
+
+log = logging.getLogger(__name__)
+# Attempts of one record while the database is busy (another process holds its write lock
+# past the lock timeout): three, 30 s on SQLite's default busy_timeout, before it is lost
+RECORD_ATTEMPTS = 3
 
 
 @dataclass(frozen=True)
@@ -147,6 +155,28 @@ def write_batch(
             reference=reference,
             measured=measured,
         )
+
+
+def persist(what: str, write: Callable[[], None], attempts: int = RECORD_ATTEMPTS) -> bool:
+    """Run ``write`` (one record's transaction) and, while the database gives up on a lock
+    that another transaction holds, run it again, ``attempts`` times in all (each attempt
+    waits the database's own lock timeout: SQLite's ``busy_timeout``). A failed attempt
+    rolled back, so running it again writes the record once. Any other error, and the last
+    busy one, is logged as the record ``what`` lost: the recorder's boundary, where the next
+    records go on. Whether the record was written."""
+    for attempt in range(1, attempts + 1):
+        try:
+            write()
+            return True
+        except OperationalError as error:
+            if attempt < attempts and gave_up_on_a_lock(error):
+                log.warning("%s: the database is busy (attempt %d of %d)", what, attempt, attempts)
+                continue
+            log.exception("%s could not be written", what)
+        except Exception:
+            log.exception("%s could not be written", what)
+        return False
+    return False
 
 
 def abort_orphans(db: Database, reason: str) -> list[int]:
