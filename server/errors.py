@@ -121,6 +121,14 @@ class DatabaseBusy(ServiceError):
     code = "database_busy"
 
 
+class DatabaseUnavailable(ServiceError):
+    """The database is out of reach (the connection lost or refused, the server shutting
+    down, the file unusable): retry later."""
+
+    status_code = 503
+    code = "database_unavailable"
+
+
 class SupervisorUnavailable(ServiceError):
     """The hardware supervisor process does not answer (not running, or busy too long)."""
 

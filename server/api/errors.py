@@ -11,8 +11,14 @@ from fastapi.responses import JSONResponse
 from sqlalchemy.exc import OperationalError
 from starlette.exceptions import HTTPException
 
-from server.db.engine import gave_up_on_a_lock
-from server.errors import DatabaseBusy, NotAuthenticated, ServiceError, TooManyAttempts
+from server.db.engine import gave_up_on_a_lock, lost_the_database
+from server.errors import (
+    DatabaseBusy,
+    DatabaseUnavailable,
+    NotAuthenticated,
+    ServiceError,
+    TooManyAttempts,
+)
 
 logger = logging.getLogger(__name__)
 
@@ -53,24 +59,40 @@ async def _validation_error(_request: Request, error: Exception) -> JSONResponse
     return JSONResponse({"detail": detail}, status_code=422)
 
 
+# Retry-After [s] of each database refusal: a lock is usually free again within a second; a
+# server restarting takes a few
+BUSY_RETRY_AFTER_S = 1
+UNAVAILABLE_RETRY_AFTER_S = 5
+
+
 async def _database_error(request: Request, error: Exception) -> JSONResponse:
-    """503 ``database_busy`` (with ``Retry-After``) when the database gave up on a lock;
-    any other operational error stays a 500."""
+    """503 with ``Retry-After`` when the database gave up on a lock (``database_busy``: the
+    transaction changed nothing) or is out of reach (``database_unavailable``); any other
+    operational error stays a 500."""
     assert isinstance(error, OperationalError)
-    if not gave_up_on_a_lock(error):
+    refusal: ServiceError
+    if gave_up_on_a_lock(error):
+        refusal = DatabaseBusy("the database is busy: another transaction holds a lock; retry")
+        retry_after_s = BUSY_RETRY_AFTER_S
+    elif lost_the_database(error):
+        refusal = DatabaseUnavailable(
+            "the database does not answer; retry later (a change sent as the connection was"
+            " lost may have been applied: read before sending it again)"
+        )
+        retry_after_s = UNAVAILABLE_RETRY_AFTER_S
+    else:
         raise error
     logger.warning(
-        "database busy on %s %s: %s", request.method, request.url.path, error.orig
+        "%s on %s %s: %s", refusal.code, request.method, request.url.path, error.orig
     )  # the driver's message, never the statement's parameters
-    busy = DatabaseBusy("the database is busy: another transaction holds a lock; retry")
-    answer = await _service_error(request, busy)
-    answer.headers["Retry-After"] = "1"
+    answer = await _service_error(request, refusal)
+    answer.headers["Retry-After"] = str(retry_after_s)
     return answer
 
 
 def install_error_handlers(app: FastAPI) -> None:
     """Answer every ``ServiceError`` and HTTP error with its status and an ``ErrorPublic``,
-    and a database that gave up on a lock with 503."""
+    and a database that gave up on a lock or is out of reach with 503."""
     app.add_exception_handler(ServiceError, _service_error)
     app.add_exception_handler(OperationalError, _database_error)
     app.add_exception_handler(HTTPException, _http_error)

@@ -66,19 +66,51 @@ def _make_postgres_engine(settings: Settings, url: URL) -> Engine:
     return engine
 
 
-# PostgreSQL's SQLSTATE of a statement that gave up waiting for a lock (lock_timeout)
-_LOCK_NOT_AVAILABLE = "55P03"
+# PostgreSQL's SQLSTATEs of a transaction that another transaction's locks made fail, so it
+# changed nothing and may run again: a lock wait past lock_timeout, a deadlock (PostgreSQL
+# aborts one of its transactions), a serialization failure
+_LOCK_GIVE_UPS = frozenset({"55P03", "40P01", "40001"})
+# ... and of a server that cannot serve: shutting down, not started yet, the database missing
+# (and class 53, out of connections, memory or disk)
+_SERVER_GONE = frozenset({"57P01", "57P02", "57P03", "3D000"})
+# SQLite's primary result codes of a database file that cannot be used: not openable, an I/O
+# error, the disk full
+_SQLITE_BROKEN_FILE = frozenset(
+    {sqlite3.SQLITE_CANTOPEN, sqlite3.SQLITE_IOERR, sqlite3.SQLITE_FULL}
+)
 
 
 def gave_up_on_a_lock(error: OperationalError) -> bool:
     """Whether ``error`` is the database giving up on a lock that another transaction
-    holds: SQLite's busy result (its busy timeout ran out, or a write found its read
-    snapshot stale) or PostgreSQL's ``lock_timeout``; not a lost connection, a broken
-    database or a table locked by the same connection (SQLITE_LOCKED)."""
+    holds, so that the transaction changed nothing and may be run again: SQLite's busy
+    result (its busy timeout ran out, or a write found its read snapshot stale),
+    PostgreSQL's ``lock_timeout``, a deadlock or a serialization failure; not a lost
+    connection, a broken database or a table locked by the same connection (SQLITE_LOCKED)."""
     original = error.orig
     if isinstance(original, sqlite3.Error):
-        return (getattr(original, "sqlite_errorcode", 0) & 0xFF) == sqlite3.SQLITE_BUSY
-    return getattr(original, "sqlstate", None) == _LOCK_NOT_AVAILABLE
+        return _sqlite_code(original) == sqlite3.SQLITE_BUSY
+    return getattr(original, "sqlstate", None) in _LOCK_GIVE_UPS
+
+
+def lost_the_database(error: OperationalError) -> bool:
+    """Whether ``error`` is the database out of reach rather than a statement's fault: the
+    connection lost or refused, the server shutting down or the database missing
+    (PostgreSQL), the file unopenable, failing or full (SQLite). A write whose connection
+    was lost during its commit may have been applied."""
+    original = error.orig
+    if isinstance(original, sqlite3.Error):
+        return _sqlite_code(original) in _SQLITE_BROKEN_FILE
+    if error.connection_invalidated:
+        return True
+    if not hasattr(original, "sqlstate"):  # not psycopg's
+        return False
+    sqlstate = original.sqlstate
+    # psycopg gives no SQLSTATE to a connection it could not open (refused, timed out)
+    return sqlstate is None or sqlstate[:2] in ("08", "53") or sqlstate in _SERVER_GONE
+
+
+def _sqlite_code(error: sqlite3.Error) -> int:
+    return getattr(error, "sqlite_errorcode", 0) & 0xFF
 
 
 def _make_sqlite_engine(settings: Settings, database: str | None) -> Engine:

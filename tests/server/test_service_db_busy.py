@@ -7,6 +7,7 @@ as before, and the database URL's own connect timeout wins."""
 from __future__ import annotations
 
 import sqlite3
+import threading
 import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
@@ -23,7 +24,7 @@ from sqlalchemy.exc import OperationalError
 
 from server.accounts import create_user
 from server.api.app import create_app
-from server.db.engine import gave_up_on_a_lock, make_engine
+from server.db.engine import gave_up_on_a_lock, lost_the_database, make_engine
 from server.db.migrate import upgrade
 from server.db.sessions import Database
 from server.models import Role
@@ -171,17 +172,84 @@ def _raised(statement: Callable[[], object]) -> OperationalError:
     raise AssertionError("the statement did not fail")
 
 
-def test_only_a_lock_given_up_on_is_busy(tmp_path: Path) -> None:
+def test_only_a_lock_given_up_on_is_busy_and_only_a_file_out_of_reach_is_lost(
+    tmp_path: Path,
+) -> None:
     holder = sqlite3.connect(tmp_path / "x.sqlite", isolation_level=None)
     waiter = sqlite3.connect(tmp_path / "x.sqlite", isolation_level=None, timeout=0)
     holder.execute("BEGIN IMMEDIATE")
-    assert gave_up_on_a_lock(_raised(lambda: waiter.execute("BEGIN IMMEDIATE")))
+    busy = _raised(lambda: waiter.execute("BEGIN IMMEDIATE"))
+    assert gave_up_on_a_lock(busy) and not lost_the_database(busy)
     holder.execute("ROLLBACK")
-    assert not gave_up_on_a_lock(_raised(lambda: waiter.execute("SELECT * FROM nothing")))
-    assert not gave_up_on_a_lock(_raised(lambda: sqlite3.connect(tmp_path).execute("SELECT 1")))
+    missing_table = _raised(lambda: waiter.execute("SELECT * FROM nothing"))
+    assert not gave_up_on_a_lock(missing_table) and not lost_the_database(missing_table)
+    unopenable = _raised(lambda: sqlite3.connect(tmp_path).execute("SELECT 1"))  # a folder
+    assert not gave_up_on_a_lock(unopenable) and lost_the_database(unopenable)
     holder.close()
     waiter.close()
     assert gave_up_on_a_lock(OperationalError("the statement", {}, LockNotAvailable()))
-    assert not gave_up_on_a_lock(
-        OperationalError("the statement", {}, psycopg.OperationalError("connection refused"))
-    )
+    refused = OperationalError("the statement", {}, psycopg.OperationalError("refused"))
+    assert not gave_up_on_a_lock(refused) and lost_the_database(refused)
+
+
+def _deadlock(dsn: str) -> psycopg.Error:
+    """A real deadlock: two transactions each update the row the other holds."""
+    with psycopg.connect(dsn, autocommit=True) as setup:
+        setup.execute("CREATE TABLE pair (id int PRIMARY KEY, n int)")
+        setup.execute("INSERT INTO pair VALUES (1, 0), (2, 0)")
+    first, second = psycopg.connect(dsn), psycopg.connect(dsn)
+    failures: list[psycopg.Error] = []
+
+    def update(connection: psycopg.Connection, other_row: int) -> None:
+        try:
+            connection.execute("UPDATE pair SET n = n + 1 WHERE id = %s", (other_row,))
+        except psycopg.Error as error:
+            failures.append(error)
+        finally:
+            connection.rollback()
+
+    try:
+        first.execute("UPDATE pair SET n = 1 WHERE id = 1")
+        second.execute("UPDATE pair SET n = 1 WHERE id = 2")
+        crossing = threading.Thread(target=update, args=(first, 2))
+        crossing.start()
+        time.sleep(0.2)  # the first waits on row 2; the second now closes the cycle
+        update(second, 1)
+        crossing.join(10)
+    finally:
+        first.close()
+        second.close()
+    assert len(failures) == 1, failures  # PostgreSQL aborts one of the two
+    return failures[0]
+
+
+@pytest.mark.postgres
+def test_postgres_refusals_are_told_apart_on_real_errors(tmp_path: Path) -> None:
+    require_postgres()
+    with postgres_database() as url:
+        dsn = url.replace("postgresql+psycopg://", "postgresql://")
+        deadlock = OperationalError("the statement", {}, _deadlock(dsn))
+        assert deadlock.orig.sqlstate == "40P01"
+        assert gave_up_on_a_lock(deadlock) and not lost_the_database(deadlock)
+
+        engine = make_engine(Settings(data_dir=tmp_path, database_url=url))
+        try:
+            with engine.connect() as connection:
+                connection.execute(text("SET statement_timeout = 50"))
+                with pytest.raises(OperationalError) as cancelled:
+                    connection.execute(text("SELECT pg_sleep(1)"))
+        finally:
+            engine.dispose()
+        assert cancelled.value.orig.sqlstate == "57014"  # a statement's own timeout: neither
+        assert not gave_up_on_a_lock(cancelled.value) and not lost_the_database(cancelled.value)
+
+    for gone in (url, "postgresql+psycopg://postgres@127.0.0.1:1/exo"):  # dropped; no server
+        engine = make_engine(
+            Settings(data_dir=tmp_path, database_url=gone, postgres_connect_timeout_s=2)
+        )
+        try:
+            with pytest.raises(OperationalError) as unreachable:
+                engine.connect()
+        finally:
+            engine.dispose()
+        assert lost_the_database(unreachable.value) and not gave_up_on_a_lock(unreachable.value)

@@ -6,10 +6,12 @@ import sqlite3
 import threading
 import time
 from collections.abc import Iterator
+from pathlib import Path
 
 import httpx
+import psycopg
 import pytest
-from service_harness import Service
+from service_harness import PG_DSN, Service, postgres_database, prepare_service, require_postgres
 from service_queue import submit
 
 STREAMS = 16  # more than the connection pool holds (5 + 10 overflow)
@@ -122,3 +124,47 @@ def test_a_stream_ends_cleanly_when_its_patient_is_deleted(service: Service) -> 
     assert ended.wait(5), "the stream did not end after its job was deleted"
     time.sleep(0.5)  # an error in the stream is logged just after the body ends
     assert "Traceback" not in (service.data_dir / "server.log").read_text()
+
+
+@pytest.mark.postgres
+def test_a_stream_rides_out_a_lock_and_ends_cleanly_when_the_database_goes(
+    tmp_path: Path,
+) -> None:
+    """On PostgreSQL a poll behind a migration's ACCESS EXCLUSIVE lock meets the read bound:
+    the stream skips it and goes on; with the database gone the stream ends, and requests
+    answer 503 ``database_unavailable``."""
+    require_postgres()
+    with postgres_database() as url:
+        service = prepare_service(tmp_path, url, postgres_read_lock_timeout_ms="200")
+        service.start_server()
+        try:
+            client = service.login("ther_a")
+            _, job_id = _new_queued_job(service, client, "S-PGL")
+            first, ended = _follow_until_end(client, job_id)
+            assert first.wait(10)
+            dsn = url.replace("postgresql+psycopg://", "postgresql://")
+            with psycopg.connect(dsn) as holder:  # a migration's ALTER TABLE jobs, say
+                holder.execute("LOCK TABLE jobs IN ACCESS EXCLUSIVE MODE")
+                time.sleep(1.0)  # several polls meet the 0.2 s bound
+                holder.rollback()
+            time.sleep(0.3)
+            assert not ended.is_set(), "the stream ended at the lock"
+            log = (tmp_path / "server.log").read_text()
+            assert f"job {job_id}'s event stream skips a poll" in log
+
+            _, gone_job_id = _new_queued_job(service, client, "S-PGD")
+            first, ended = _follow_until_end(client, gone_job_id)
+            assert first.wait(10)
+            with psycopg.connect(PG_DSN, autocommit=True) as admin:
+                admin.execute(f'DROP DATABASE "{url.rsplit("/", 1)[1]}" WITH (FORCE)')
+            assert ended.wait(10), "the stream did not end cleanly without its database"
+            answer = httpx.get(f"{service.url}/api/v1/health", timeout=10)
+            assert answer.status_code == 503, answer.text
+            assert answer.json()["code"] == "database_unavailable"
+            assert answer.headers["Retry-After"] == "5"
+            time.sleep(0.5)  # an error in the stream is logged just after the body ends
+            log = (tmp_path / "server.log").read_text()
+            assert f"job {gone_job_id}'s event stream ends" in log
+            assert "Traceback" not in log
+        finally:
+            service.stop()

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import logging
 import time
 from collections.abc import AsyncIterator
 from typing import Annotated
@@ -10,6 +11,7 @@ import anyio
 from fastapi import APIRouter, Depends, Query
 from fastapi.sse import EventSourceResponse, ServerSentEvent
 from sqlalchemy import select
+from sqlalchemy.exc import OperationalError
 
 from server.api import access
 from server.api.deps import (
@@ -23,12 +25,14 @@ from server.api.login import login_by_id, login_ended
 from server.api.one_hop import in_one_hop
 from server.api.schemas.common import ERROR_RESPONSES, PathId
 from server.api.schemas.jobs import JobPublic
+from server.db.engine import gave_up_on_a_lock, lost_the_database
 from server.db.sessions import Database
 from server.errors import NotFound
 from server.models import Job, JobState, MotionRequest, Role
 from server.queue import claims
 
 router = APIRouter(prefix="/jobs", tags=["jobs"], responses=ERROR_RESPONSES)
+logger = logging.getLogger(__name__)
 
 
 def job_public(job: Job) -> JobPublic:
@@ -112,21 +116,39 @@ async def job_events(
 
     Each event's data is the job as ``GET /jobs/{id}`` returns it; its id is the job's
     progress sequence number.
+
+    A poll that meets a lock held too long (a migration's, on PostgreSQL) is skipped and
+    the next one tries again; a database out of reach ends the stream (the client's
+    reconnection then gets the 503 as JSON).
     """
     deadline = time.monotonic() + settings.sse_max_s
     last_seq, last_state = -1, None
     while True:
         # in a thread: unlike a request's reads, every open stream polls, and on PostgreSQL a
         # read waits on the network and on any ACCESS EXCLUSIVE lock (a migration)
-        current = await anyio.to_thread.run_sync(_read_job, db, visible_id, auth.id)
-        if current is None:
-            return
-        job, seq = current
-        if job.state != last_state or seq != last_seq:
-            event = "state" if job.state != last_state else "progress"
-            yield ServerSentEvent(event=event, data=job.model_dump(mode="json"), id=str(seq))
-            last_seq, last_state = seq, job.state
-        if job.state.terminal or time.monotonic() > deadline:
+        try:
+            current = await anyio.to_thread.run_sync(_read_job, db, visible_id, auth.id)
+        except OperationalError as error:
+            # the response has started: no status can be sent, and an exception would only
+            # tear the connection down with a traceback in the log
+            if lost_the_database(error):
+                logger.warning("job %d's event stream ends: %s", visible_id, error.orig)
+                return
+            if not gave_up_on_a_lock(error):
+                logger.exception("job %d's event stream fails", visible_id)
+                return
+            logger.warning("job %d's event stream skips a poll: %s", visible_id, error.orig)
+        else:
+            if current is None:
+                return
+            job, seq = current
+            if job.state != last_state or seq != last_seq:
+                event = "state" if job.state != last_state else "progress"
+                yield ServerSentEvent(event=event, data=job.model_dump(mode="json"), id=str(seq))
+                last_seq, last_state = seq, job.state
+            if job.state.terminal:
+                return
+        if time.monotonic() > deadline:
             return
         await anyio.sleep(settings.sse_poll_s)
 

@@ -69,6 +69,10 @@ ERROR_RESPONSES: dict[int | str, dict[str, object]] = {
         (404, "Unknown id, or an object of a patient not assigned to the caller"),
         (409, "The object's state does not allow this"),
         (413, "Request body larger than the payload limit"),
-        (503, "The database was busy (a lock held too long) or the supervisor did not answer"),
+        (
+            503,
+            "The database was busy (a lock held too long) or out of reach (both with"
+            " Retry-After), or the supervisor did not answer",
+        ),
     )
 }
