@@ -10,6 +10,7 @@ applies the approval rule of :mod:`server.approvals`.
 
 from __future__ import annotations
 
+import logging
 import queue
 import threading
 from pathlib import Path
@@ -31,7 +32,12 @@ from solver.hybrid import SHARED_MODEL_LOCK, shared_hybrid_model
 from solver.model import build_model, posture
 
 RESTART_REASON = "the supervisor restarted while the session ran (killed or crashed)"
+# The longest close() waits for the recorder to write what the loop left [s]: within the 15 s
+# that `exo up` gives the process after its SIGTERM (server/cli/worker_supervisor.py), after
+# the controlled stop's 3 s (server/cli/supervisor.py)
+RECORDER_DRAIN_S = 10.0
 SESSION_ENDS = {"complete", "standstill", "fault_stop"}
+log = logging.getLogger(__name__)
 
 
 def posture_actuators(name: str) -> np.ndarray:
@@ -206,10 +212,19 @@ class SupervisorProcess:
         engine = self.supervisor.engine
         return bool(engine is not None and engine.session_id == session_id and engine.started)
 
-    def close(self) -> None:
-        """Stop serving, end the loop and the buses, write what is left."""
+    def close(self, drain_s: float = RECORDER_DRAIN_S) -> None:
+        """Stop serving, end the loop and the buses, write what is left: the recorder has
+        ``drain_s`` [s]; what it could not write by then is logged as lost."""
         self.channel.close()
         self.supervisor.close()
         self._closing.set()
-        self._writer.join(5.0)
+        self._writer.join(drain_s)
+        if self._writer.is_alive():
+            log.error(
+                "the recorder did not finish within %.0f s: %d log batches and %d supervisor"
+                " events not written, besides the record it is writing",
+                drain_s,
+                self.supervisor.batches.qsize(),
+                self.supervisor.events.qsize(),
+            )
         self.builder.close()

@@ -11,6 +11,7 @@ aborted with the reason when the next one starts.
 from __future__ import annotations
 
 import logging
+import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -20,7 +21,7 @@ from sqlalchemy.exc import OperationalError
 
 from server import approvals
 from server.audit import chain
-from server.db.engine import gave_up_on_a_lock
+from server.db.engine import gave_up_on_a_lock, lost_the_database
 from server.db.sessions import Database
 from server.db.types import utc_now
 from server.errors import Conflict
@@ -35,8 +36,12 @@ from solver.trajectory import from_bytes
 
 log = logging.getLogger(__name__)
 # Attempts of one record while the database is busy (another process holds its write lock
-# past the lock timeout): three, 30 s on SQLite's default busy_timeout, before it is lost
+# past the lock timeout: three, 30 s on SQLite's default busy_timeout) or out of reach,
+# before it is lost
 RECORD_ATTEMPTS = 3
+# The pause before the second attempt when the database was out of reach [s]; the third waits
+# twice as long: 3 s in all, a PostgreSQL restart's time
+RECORD_RETRY_PAUSE_S = 1.0
 
 
 @dataclass(frozen=True)
@@ -157,20 +162,37 @@ def write_batch(
         )
 
 
-def persist(what: str, write: Callable[[], None], attempts: int = RECORD_ATTEMPTS) -> bool:
-    """Run ``write`` (one record's transaction) and, while the database gives up on a lock
-    that another transaction holds, run it again, ``attempts`` times in all (each attempt
-    waits the database's own lock timeout: SQLite's ``busy_timeout``). A failed attempt
-    rolled back, so running it again writes the record once. Any other error, and the last
-    busy one, is logged as the record ``what`` lost: the recorder's boundary, where the next
-    records go on. Whether the record was written."""
+def persist(
+    what: str,
+    write: Callable[[], None],
+    attempts: int = RECORD_ATTEMPTS,
+    pause_s: float = RECORD_RETRY_PAUSE_S,
+) -> bool:
+    """Run ``write`` (one record's transaction) and run it again while the database gives
+    up on a lock that another transaction holds (each attempt waits the database's own lock
+    timeout: SQLite's ``busy_timeout``) or is out of reach (a connection lost, a server
+    restarting: after ``pause_s`` [s] times the attempts so far), ``attempts`` times in all.
+    A failed attempt rolled back, so running it again writes the record once. Any other
+    error, and the last refused attempt, is logged as the record ``what`` lost: the
+    recorder's boundary, where the next records go on. Whether the record was written."""
     for attempt in range(1, attempts + 1):
         try:
             write()
             return True
         except OperationalError as error:
-            if attempt < attempts and gave_up_on_a_lock(error):
-                log.warning("%s: the database is busy (attempt %d of %d)", what, attempt, attempts)
+            busy, lost = gave_up_on_a_lock(error), lost_the_database(error)
+            if attempt < attempts and (busy or lost):
+                why = "busy" if busy else "out of reach"
+                log.warning(
+                    "%s: the database is %s (attempt %d of %d): %s",
+                    what,
+                    why,
+                    attempt,
+                    attempts,
+                    error.orig,
+                )
+                if lost:
+                    time.sleep(pause_s * attempt)
                 continue
             log.exception("%s could not be written", what)
         except Exception:

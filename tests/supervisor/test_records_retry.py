@@ -1,25 +1,35 @@
 """The supervisor's recorder keeps a record that meets a busy database: with another
 process's write lock held past SQLite's busy timeout, :func:`server.supervisor.records.persist`
-tries again and the audit entry lands once; a lock held past every attempt, or another
-error, is logged and the recorder goes on."""
+tries again and the audit entry lands once, as it does after a lost PostgreSQL connection; a
+lock held past every attempt, or another error, is logged and the recorder goes on; on
+shutdown the recorder's drain is bounded and what it leaves is logged."""
 
 from __future__ import annotations
 
 import logging
+import re
 import sqlite3
 import threading
+import time
 from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
+import psycopg
 import pytest
-from sqlalchemy import func, select
+from service_harness import postgres_database, require_postgres
+from sqlalchemy import event, func, select
 
+from hardware.supervisor.settings import RobotConfiguration
+from server.cli.supervisor import SHUTDOWN_STOP_S
+from server.cli.worker_supervisor import WORKER_STOP_TIMEOUT_S
 from server.db.engine import make_engine
 from server.db.migrate import upgrade
 from server.db.sessions import Database
 from server.models import AuditEntry
 from server.settings import Settings
 from server.supervisor import records
+from server.supervisor.process import RECORDER_DRAIN_S, SupervisorProcess
 
 BUSY_TIMEOUT_MS = 200
 
@@ -93,3 +103,58 @@ def test_a_lock_held_past_every_attempt_or_another_error_is_logged_and_lost(
         assert not records.persist("a broken record", broken)
     assert "a broken record could not be written" in caplog.text
     assert "busy" not in caplog.text  # tried once: only a busy database is tried again
+
+
+@pytest.mark.postgres
+def test_a_record_whose_connection_is_lost_lands_at_the_next_attempt(
+    tmp_path: Path, caplog: pytest.LogCaptureFixture
+) -> None:
+    """A PostgreSQL connection terminated under a record's transaction (a server restart,
+    a dropped link): the attempt fails, the next one runs on a new connection."""
+    require_postgres()
+    with postgres_database() as url:
+        database = Database(make_engine(Settings(data_dir=tmp_path, database_url=url)))
+        upgrade(database.engine)
+        dsn = url.replace("postgresql+psycopg://", "postgresql://")
+        terminated: list[int] = []
+
+        def terminate_the_first(connection: Any) -> None:
+            if not terminated:
+                pid = connection.exec_driver_sql("SELECT pg_backend_pid()").scalar()
+                with psycopg.connect(dsn, autocommit=True) as admin:
+                    admin.execute("SELECT pg_terminate_backend(%s)", (pid,))
+                terminated.append(pid)
+
+        event.listen(database.engine, "begin", terminate_the_first)
+        try:
+            with caplog.at_level(logging.WARNING, logger=records.__name__):
+                written = records.persist(
+                    "supervisor event lost link",
+                    lambda: _transition(database, "supervisor.t3"),
+                    pause_s=0.05,
+                )
+            assert written and terminated
+            assert _entries(database, "supervisor.t3") == 1
+            assert "the database is out of reach (attempt 1 of 3)" in caplog.text
+        finally:
+            database.dispose()
+
+
+def test_the_recorder_s_drain_fits_the_shutdown_and_says_what_it_leaves(
+    db: Database, tmp_path: Path, caplog: pytest.LogCaptureFixture
+) -> None:
+    assert SHUTDOWN_STOP_S + RECORDER_DRAIN_S < WORKER_STOP_TIMEOUT_S  # before exo up's SIGKILL
+    process = SupervisorProcess(db, tmp_path, RobotConfiguration.default())
+    holder = _hold_write_lock(tmp_path / "exo.sqlite", 1.2)
+    for n in range(3):  # lifecycle events the loop handed off, behind a held write lock
+        process.supervisor.events.put({"kind": f"test{n}", "session_id": None, "actor": "t"})
+    with caplog.at_level(logging.WARNING):
+        started = time.monotonic()
+        process.close(drain_s=0.3)
+        took_s = time.monotonic() - started
+    holder.join(10)
+    process._writer.join(10)  # it ends on its own; the database must outlive it
+    assert took_s < 5.0, took_s
+    lost = re.search(r"(\d+) log batches and (\d+) supervisor events not written", caplog.text)
+    assert lost is not None, caplog.text
+    assert lost[1] == "0" and 1 <= int(lost[2]) <= 3

@@ -8,6 +8,7 @@ import contextlib
 import json
 import signal
 import struct
+import threading
 import time
 import zlib
 from collections.abc import Iterator
@@ -20,7 +21,7 @@ import numpy as np
 import pytest
 from service_harness import Heartbeat, Service, prepare_service
 
-from server.api.routes.supervisor import ARM_TIMEOUT_S
+from server.api.routes.supervisor import ARM_TIMEOUT_S, TELEMETRY_RECHECK_S
 from server.settings import DEFAULT_JOB_RUNNER
 from solver.ocp import parse_params
 
@@ -200,6 +201,28 @@ def test_only_the_patients_therapist_arms(service: Service, sit: dict) -> None:
         assert other.post(f"/sessions/{session_id}/preflight").status_code == 404
     with service.login("engineer") as engineer:
         assert engineer.post(f"/sessions/{session_id}/arm").status_code == 403
+
+
+def test_telemetry_ends_when_its_login_ends(service: Service, sit: dict) -> None:
+    """A logged-out (or revoked, or deactivated) login stops receiving the patient's robot
+    within the stream's re-check period."""
+    with service.login("ther_a") as owner:
+        session_id = _session(owner, sit)
+    with service.login("ther_a") as watcher:
+        samples: list[str] = []
+        ended = threading.Event()
+
+        def follow() -> None:
+            with watcher.stream("GET", f"/sessions/{session_id}/telemetry", timeout=30) as s:
+                samples.extend(line for line in s.iter_lines() if line.startswith("data:"))
+            ended.set()
+
+        threading.Thread(target=follow, daemon=True).start()
+        time.sleep(2 * TELEMETRY_RECHECK_S)  # the live login passes its re-checks
+        assert not ended.is_set(), "the stream ended by itself"
+        assert watcher.post("/auth/logout").status_code == 204
+        assert ended.wait(TELEMETRY_RECHECK_S + 4), "the stream outlived the logout"
+    assert len(samples) >= 10
 
 
 def test_a_supervisor_killed_mid_motion_loses_at_most_a_batch(service: Service, sit: dict) -> None:

@@ -9,6 +9,7 @@ password change needed: see ``deps._STOP_PATH``).
 
 from __future__ import annotations
 
+import logging
 import time
 from collections.abc import AsyncIterator
 from typing import Annotated, Any
@@ -16,10 +17,18 @@ from typing import Annotated, Any
 import anyio
 from fastapi import APIRouter, Depends, Request
 from fastapi.sse import EventSourceResponse, ServerSentEvent
+from sqlalchemy.exc import OperationalError
 
 from server.api import access
-from server.api.deps import CurrentUser, LoginDep, ReadSession, Therapist, TherapistOrEngineer
-from server.api.login import Caller
+from server.api.deps import (
+    CurrentUser,
+    DatabaseDep,
+    LoginDep,
+    ReadSession,
+    Therapist,
+    TherapistOrEngineer,
+)
+from server.api.login import Caller, login_by_id, login_ended
 from server.api.one_hop import in_one_hop
 from server.api.schemas.common import ERROR_RESPONSES, PathId
 from server.api.schemas.supervisor import (
@@ -30,13 +39,18 @@ from server.api.schemas.supervisor import (
     StopPublic,
     SupervisorPublic,
 )
-from server.errors import SupervisorRefused, SupervisorUnavailable
+from server.db.sessions import Database
+from server.errors import NotFound, SupervisorRefused, SupervisorUnavailable
+from server.models import Role
 from server.supervisor import channel
 
 router = APIRouter(tags=["supervisor"], responses=ERROR_RESPONSES)
+logger = logging.getLogger(__name__)
 ARM_TIMEOUT_S = 120.0  # arming builds the set-point table: seconds for a long walk
 STOP_TIMEOUT_S = 2.0
 TELEMETRY_PERIOD_S = 0.05  # 20 Hz
+# How often an open telemetry stream reads its login and its session's reach again [s]
+TELEMETRY_RECHECK_S = 1.0
 
 
 async def get_channel(request: Request) -> channel.ChannelClient:
@@ -164,22 +178,49 @@ _JSON_ERRORS = {
     responses=_JSON_ERRORS,
 )
 async def telemetry(
-    session_id: OwnSession, auth: LoginDep, client: Channel, request: Request
+    session_id: OwnSession, auth: LoginDep, client: Channel, db: DatabaseDep, request: Request
 ) -> AsyncIterator[ServerSentEvent]:
     """Server-sent ``telemetry`` events at 20 Hz: state, reference and measured actuator
-    positions [m, rad]; the stream ends when the supervisor goes away or after
-    ``sse_max_s`` [s], when the client reconnects."""
-    del session_id, auth
+    positions [m, rad]; the stream ends when the supervisor goes away, when the login ends
+    (logout, revocation, deactivation) or the session's patient leaves the caller's reach
+    (read again every ``TELEMETRY_RECHECK_S``), or after ``sse_max_s`` [s], when the client
+    reconnects."""
     settings = request.app.state.settings
     deadline = time.monotonic() + settings.sse_max_s
+    recheck_at = time.monotonic() + TELEMETRY_RECHECK_S
     stream = client.subscribe(TELEMETRY_PERIOD_S)
     try:
         while time.monotonic() < deadline:
             sample = await anyio.to_thread.run_sync(next, stream, None)
             if sample is None:
                 return
+            if time.monotonic() >= recheck_at:
+                if not await anyio.to_thread.run_sync(_still_reached, db, session_id, auth.id):
+                    return
+                recheck_at = time.monotonic() + TELEMETRY_RECHECK_S
             yield ServerSentEvent(event="telemetry", data=sample)
     except channel.SupervisorUnavailable:
         return
     finally:
         stream.close()
+
+
+def _still_reached(db: Database, session_id: int, login_id: int) -> bool:
+    """Whether login ``login_id`` may still watch session ``session_id``: not ended, a
+    therapist's, the session's patient assigned to them. A database that cannot answer
+    keeps the stream (its samples come from the supervisor), the next check reads again."""
+    try:
+        with db.session("read") as session:
+            login = login_by_id(session.connection(), login_id)
+            if login_ended(login):
+                return False
+            assert login is not None  # login_ended ends a missing login
+            if login.user.role != Role.THERAPIST:
+                return False
+            access.therapy_session_for(session, login.user, session_id)
+            return True
+    except NotFound:
+        return False
+    except OperationalError as error:
+        logger.warning("session %d's telemetry keeps its stream unchecked: %s", session_id, error)
+        return True
