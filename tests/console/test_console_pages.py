@@ -5,11 +5,16 @@ admin's pages and the engineer's view. Screenshots go to build/screenshots/."""
 from __future__ import annotations
 
 import re
+import sqlite3
+import threading
+import time
 from pathlib import Path
 
 import pytest
 from console_world import World, log_in
 from playwright.sync_api import BrowserContext, Page, Request, expect
+
+from server.settings import Settings
 
 pytestmark = pytest.mark.browser
 
@@ -179,3 +184,47 @@ def test_a_revoked_login_is_said_not_silent(world: World, tablet: BrowserContext
     page.click("#nav >> text=Sessions")
     expect(page.get_by_text("Your login has ended")).to_be_visible()
     expect(page.get_by_role("heading", name="Log in")).to_be_visible()
+
+
+def test_a_busy_database_is_waited_out_not_shown(world: World, tablet: BrowserContext) -> None:
+    """Another process holds the SQLite write lock past the busy timeout: the registration
+    answers 503 ``database_busy``, the console sends it again after its Retry-After, and
+    the patient is registered with no error shown."""
+    page = tablet.new_page()
+    log_in(page, world.service.url, "ther_a")
+    page.goto(f"{world.service.url}/console/#/patients")
+    expect(page.get_by_role("heading", name="Your patients")).to_be_visible()
+    page.wait_for_load_state("networkidle")
+    page.fill("#f-code", "P-BUSY")
+    page.fill("#f-height_m", "1.70")
+    page.fill("#f-body_mass_kg", "70")
+    statuses: list[int] = []
+    page.on(
+        "response",
+        lambda r: (
+            statuses.append(r.status)
+            if r.request.method == "POST" and r.url.endswith("/api/v1/patients")
+            else None
+        ),
+    )
+    busy_s = Settings.model_fields["sqlite_busy_timeout_ms"].default / 1000
+    locked, held = threading.Event(), threading.Event()
+
+    def hold() -> None:  # another process's writer, past the API's busy timeout
+        holder = sqlite3.connect(world.service.data_dir / "exo.sqlite", isolation_level=None)
+        holder.execute("BEGIN IMMEDIATE")
+        locked.set()
+        time.sleep(busy_s + 0.5)
+        holder.execute("ROLLBACK")
+        holder.close()
+        held.set()
+
+    threading.Thread(target=hold, daemon=True).start()
+    assert locked.wait(10)
+    page.click("#new-patient button[type=submit]")
+    expect(page.get_by_role("heading", name="Patient P-BUSY")).to_be_visible(
+        timeout=busy_s * 1000 + 20_000
+    )
+    assert held.is_set()
+    assert statuses == [503, 201], statuses
+    assert_no_raw_error(page)

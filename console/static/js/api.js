@@ -67,6 +67,12 @@ async function toError(response) {
   }
   if (status === 404 && text) text = `${text} Either it does not exist, or it belongs to a patient who is not yours.`;
   if (status >= 500) text = "The service had a problem answering. Please try again; if it repeats, tell the engineer on duty.";
+  const retryAfter = response.headers.get("Retry-After");
+  if (status === 503 && body?.code === "database_busy") {
+    text = "The database is busy with other work. Please try again in a moment.";
+  } else if (status === 503 && body?.code === "database_unavailable") {
+    text = `The database cannot be reached right now. Try again in ${retryAfter || "a few"} s, and check first whether your last change was saved; if it repeats, tell the engineer on duty.`;
+  }
   const fields = body && body.field ? { [body.field]: text } : {};
   return new ApiError(status, text || GENERIC[status] || `The service answered with an error (${status}).`, fields, body?.code ?? null);
 }
@@ -82,6 +88,36 @@ export function setHandlers(handlers) {
 // connections to one host and queues the rest, so a stop must never wait behind a hung one.
 const inFlight = new Set();  // {abort()} of requests and event streams
 
+// A request the database refused as busy changed nothing: it is sent again after the answer's
+// Retry-After (at most BUSY_RETRY_MAX_S), BUSY_RETRIES times; a stop cancels the wait too.
+const BUSY_RETRIES = 2;
+const BUSY_RETRY_MAX_S = 5;
+
+function interrupted() {
+  const error = new ApiError(0, "The request was interrupted to send a stop first.", {}, "aborted");
+  error.aborted = true;
+  return error;
+}
+
+async function busyAnswer(response) {
+  if (response.status !== 503) return false;
+  try {
+    return (await response.clone().json()).code === "database_busy";
+  } catch {
+    return false;
+  }
+}
+
+function pause(seconds, controller) {
+  return new Promise((resolve, reject) => {
+    const timer = setTimeout(resolve, seconds * 1000);
+    controller.signal.addEventListener("abort", () => {
+      clearTimeout(timer);
+      reject(interrupted());
+    }, { once: true });
+  });
+}
+
 export async function api(method, path, body = undefined, { quiet401 = false, timeoutS = null } = {}) {
   const headers = { Accept: "application/json" };
   if (body !== undefined) headers["Content-Type"] = "application/json";
@@ -91,19 +127,21 @@ export async function api(method, path, body = undefined, { quiet401 = false, ti
   inFlight.add(controller);
   let response;
   try {
-    response = await fetch(API + path, {
-      method,
-      headers,
-      credentials: "same-origin",
-      body: body === undefined ? undefined : JSON.stringify(body),
-      signal: controller.signal,
-    });
-  } catch {
-    if (controller.signal.aborted && controller.signal.reason !== "timeout") {
-      const error = new ApiError(0, "The request was interrupted to send a stop first.", {}, "aborted");
-      error.aborted = true;
-      throw error;
+    for (let attempt = 0; ; attempt += 1) {
+      response = await fetch(API + path, {
+        method,
+        headers,
+        credentials: "same-origin",
+        body: body === undefined ? undefined : JSON.stringify(body),
+        signal: controller.signal,
+      });
+      if (attempt >= BUSY_RETRIES || !(await busyAnswer(response))) break;
+      const wait = Number(response.headers.get("Retry-After"));
+      await pause(Number.isFinite(wait) ? Math.min(Math.max(wait, 0), BUSY_RETRY_MAX_S) : 1, controller);
     }
+  } catch (error) {
+    if (error instanceof ApiError) throw error;
+    if (controller.signal.aborted && controller.signal.reason !== "timeout") throw interrupted();
     throw new ApiError(0, controller.signal.aborted
       ? "The service did not answer in time. Check the network connection and try again."
       : "The service cannot be reached. Check the network connection and try again.");
