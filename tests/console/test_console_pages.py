@@ -4,6 +4,7 @@ admin's pages and the engineer's view. Screenshots go to build/screenshots/."""
 
 from __future__ import annotations
 
+import json
 import re
 import sqlite3
 import threading
@@ -12,7 +13,7 @@ from pathlib import Path
 
 import pytest
 from console_world import World, log_in
-from playwright.sync_api import BrowserContext, Page, Request, expect
+from playwright.sync_api import BrowserContext, Page, Request, Response, expect
 
 from server.settings import Settings
 
@@ -186,10 +187,80 @@ def test_a_revoked_login_is_said_not_silent(world: World, tablet: BrowserContext
     expect(page.get_by_role("heading", name="Log in")).to_be_visible()
 
 
-def test_a_busy_database_is_waited_out_not_shown(world: World, tablet: BrowserContext) -> None:
-    """Another process holds the SQLite write lock past the busy timeout: the registration
-    answers 503 ``database_busy``, the console sends it again after its Retry-After, and
-    the patient is registered with no error shown."""
+BUSY_S = Settings.model_fields["sqlite_busy_timeout_ms"].default / 1000
+
+
+def _hold_write_lock(world: World, seconds: float) -> threading.Event:
+    """Another process's writer holds the SQLite write lock ``seconds`` from now; the event
+    is set once it let go."""
+    locked, held = threading.Event(), threading.Event()
+
+    def hold() -> None:
+        holder = sqlite3.connect(world.service.data_dir / "exo.sqlite", isolation_level=None)
+        holder.execute("BEGIN IMMEDIATE")
+        locked.set()
+        time.sleep(seconds)
+        holder.execute("ROLLBACK")
+        holder.close()
+        held.set()
+
+    threading.Thread(target=hold, daemon=True).start()
+    assert locked.wait(10)
+    return held
+
+
+def _patient_posts(page: Page) -> list[tuple[str, int]]:
+    """(code, status) of every answered ``POST /patients`` of ``page``, in order."""
+    answers: list[tuple[str, int]] = []
+
+    def seen(response: Response) -> None:
+        request = response.request
+        if request.method == "POST" and request.url.endswith("/api/v1/patients"):
+            answers.append((json.loads(request.post_data or "{}").get("code"), response.status))
+
+    page.on("response", seen)
+    return answers
+
+
+CALL_API = """async ([name, code]) => {
+  const api = await import("/console/js/api.js");  // the console's own module instance
+  try {
+    await api[name]("/patients", { code, height_m: 1.7, body_mass_kg: 70 });
+    return "registered";
+  } catch (failure) {
+    return failure.aborted ? "aborted" : failure.sentence;
+  }
+}"""
+
+STOP_AT_FIRST_BUSY_ANSWER = """async (code) => {
+  const api = await import("/console/js/api.js");
+  let stoppedAt = null;
+  new PerformanceObserver((entries, observer) => {  // the first answer arrived: a busy one
+    if (entries.getEntries().some((e) => e.name.endsWith("/api/v1/patients"))) {
+      observer.disconnect();
+      stoppedAt = performance.now();
+      api.sendStop(1).catch(() => {});
+    }
+  }).observe({ type: "resource" });
+  let outcome;
+  try {
+    await api.postAgainIfBusy("/patients", { code, height_m: 1.7, body_mass_kg: 70 });
+    outcome = "registered";
+  } catch (failure) {
+    outcome = failure.aborted ? "aborted" : failure.sentence;
+  }
+  return [outcome, stoppedAt === null ? null : performance.now() - stoppedAt];
+}"""
+
+
+def test_a_busy_database_is_waited_out_for_data_never_for_the_rest_and_a_stop_ends_the_wait(
+    world: World, tablet: BrowserContext
+) -> None:
+    """Another process holds the SQLite write lock past the busy timeout. A registration
+    answers 503 ``database_busy``, the console sends it again after its Retry-After and the
+    patient is registered with no error shown; a write not marked as repeatable (a robot
+    command's kind) is sent once and its sentence shown; a stop during the wait ends it and
+    nothing is sent after the stop."""
     page = tablet.new_page()
     log_in(page, world.service.url, "ther_a")
     page.goto(f"{world.service.url}/console/#/patients")
@@ -198,33 +269,27 @@ def test_a_busy_database_is_waited_out_not_shown(world: World, tablet: BrowserCo
     page.fill("#f-code", "P-BUSY")
     page.fill("#f-height_m", "1.70")
     page.fill("#f-body_mass_kg", "70")
-    statuses: list[int] = []
-    page.on(
-        "response",
-        lambda r: (
-            statuses.append(r.status)
-            if r.request.method == "POST" and r.url.endswith("/api/v1/patients")
-            else None
-        ),
-    )
-    busy_s = Settings.model_fields["sqlite_busy_timeout_ms"].default / 1000
-    locked, held = threading.Event(), threading.Event()
+    posts = _patient_posts(page)
 
-    def hold() -> None:  # another process's writer, past the API's busy timeout
-        holder = sqlite3.connect(world.service.data_dir / "exo.sqlite", isolation_level=None)
-        holder.execute("BEGIN IMMEDIATE")
-        locked.set()
-        time.sleep(busy_s + 0.5)
-        holder.execute("ROLLBACK")
-        holder.close()
-        held.set()
-
-    threading.Thread(target=hold, daemon=True).start()
-    assert locked.wait(10)
+    # one busy answer for the plain write, then one for the registration's first attempt
+    held = _hold_write_lock(world, 2 * BUSY_S + 0.5)
+    once = page.evaluate(CALL_API, ["post", "P-ONCE"])
+    assert "database is busy" in once, once
     page.click("#new-patient button[type=submit]")
     expect(page.get_by_role("heading", name="Patient P-BUSY")).to_be_visible(
-        timeout=busy_s * 1000 + 20_000
+        timeout=BUSY_S * 1000 + 20_000
     )
     assert held.is_set()
-    assert statuses == [503, 201], statuses
+    assert posts == [("P-ONCE", 503), ("P-BUSY", 503), ("P-BUSY", 201)], posts
     assert_no_raw_error(page)
+
+    posts.clear()
+    held = _hold_write_lock(world, BUSY_S + 2.5)
+    outcome, after_stop_ms = page.evaluate(STOP_AT_FIRST_BUSY_ANSWER, "P-STOPPED")
+    assert outcome == "aborted" and after_stop_ms is not None
+    assert after_stop_ms < 500, after_stop_ms  # the wait ends with the stop, not after it
+    held.wait(10)
+    time.sleep(1.5)  # the wait would have ended and the request gone out again by now
+    assert posts == [("P-STOPPED", 503)], posts
+    codes = [p["code"] for p in page.evaluate("fetch('/api/v1/patients').then(r => r.json())")]
+    assert "P-STOPPED" not in codes and "P-ONCE" not in codes and "P-BUSY" in codes

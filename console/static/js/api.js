@@ -88,8 +88,12 @@ export function setHandlers(handlers) {
 // connections to one host and queues the rest, so a stop must never wait behind a hung one.
 const inFlight = new Set();  // {abort()} of requests and event streams
 
-// A request the database refused as busy changed nothing: it is sent again after the answer's
-// Retry-After (at most BUSY_RETRY_MAX_S), BUSY_RETRIES times; a stop cancels the wait too.
+// A request the database refused as busy changed nothing: a read, or a write whose caller says
+// it may be sent again (retryBusy: registering a patient, planning, approving, scheduling),
+// is sent again after the answer's Retry-After (at most BUSY_RETRY_MAX_S), BUSY_RETRIES times.
+// Never a robot command or a login: a command must not reach the robot seconds after its
+// click (each busy answer can take the database's 10 s busy timeout), and a login's failed
+// attempt counts against the throttle. A stop cancels the wait, as every request in flight.
 const BUSY_RETRIES = 2;
 const BUSY_RETRY_MAX_S = 5;
 
@@ -97,6 +101,13 @@ function interrupted() {
   const error = new ApiError(0, "The request was interrupted to send a stop first.", {}, "aborted");
   error.aborted = true;
   return error;
+}
+
+function unanswered(controller) {
+  if (controller.signal.aborted && controller.signal.reason !== "timeout") return interrupted();
+  return new ApiError(0, controller.signal.aborted
+    ? "The service did not answer in time. Check the network connection and try again."
+    : "The service cannot be reached. Check the network connection and try again.");
 }
 
 async function busyAnswer(response) {
@@ -110,15 +121,22 @@ async function busyAnswer(response) {
 
 function pause(seconds, controller) {
   return new Promise((resolve, reject) => {
+    if (controller.signal.aborted) return reject(unanswered(controller));
     const timer = setTimeout(resolve, seconds * 1000);
     controller.signal.addEventListener("abort", () => {
       clearTimeout(timer);
-      reject(interrupted());
+      reject(unanswered(controller));
     }, { once: true });
   });
 }
 
-export async function api(method, path, body = undefined, { quiet401 = false, timeoutS = null } = {}) {
+function retryAfterS(response) {
+  const header = response.headers.get("Retry-After");
+  const seconds = header === null ? NaN : Number(header);
+  return Number.isFinite(seconds) ? Math.min(Math.max(seconds, 0), BUSY_RETRY_MAX_S) : 1;
+}
+
+export async function api(method, path, body = undefined, { quiet401 = false, timeoutS = null, retryBusy = SAFE.has(method) } = {}) {
   const headers = { Accept: "application/json" };
   if (body !== undefined) headers["Content-Type"] = "application/json";
   if (!SAFE.has(method)) headers["X-CSRF-Token"] = csrfToken();
@@ -135,16 +153,11 @@ export async function api(method, path, body = undefined, { quiet401 = false, ti
         body: body === undefined ? undefined : JSON.stringify(body),
         signal: controller.signal,
       });
-      if (attempt >= BUSY_RETRIES || !(await busyAnswer(response))) break;
-      const wait = Number(response.headers.get("Retry-After"));
-      await pause(Number.isFinite(wait) ? Math.min(Math.max(wait, 0), BUSY_RETRY_MAX_S) : 1, controller);
+      if (!retryBusy || attempt >= BUSY_RETRIES || !(await busyAnswer(response))) break;
+      await pause(retryAfterS(response), controller);
     }
   } catch (error) {
-    if (error instanceof ApiError) throw error;
-    if (controller.signal.aborted && controller.signal.reason !== "timeout") throw interrupted();
-    throw new ApiError(0, controller.signal.aborted
-      ? "The service did not answer in time. Check the network connection and try again."
-      : "The service cannot be reached. Check the network connection and try again.");
+    throw error instanceof ApiError ? error : unanswered(controller);
   } finally {
     clearTimeout(timer);
     inFlight.delete(controller);
@@ -186,7 +199,14 @@ export async function sendStop(sessionId, kind = "stop", timeoutS = 5) {
   } finally {
     clearTimeout(timer);
   }
-  if (!response.ok) throw await toError(response);
+  if (!response.ok) {
+    const error = await toError(response);
+    if (response.status === 503 && String(error.code).startsWith("database_")) {
+      // the login could not be checked: the stop did not reach the supervisor
+      error.sentence = error.message = "The stop was not confirmed: the service's database did not answer. Press STOP again. A motion also stops by itself within a second when this console's heartbeat cannot get through; if the robot still moves, use the robot's own emergency stop switch.";
+    }
+    throw error;
+  }
   onActivity();
   return response.json();
 }
@@ -213,6 +233,8 @@ export function telemetryEvents(sessionId, onSample, onEnd) {
 
 export const get = (path, opts) => api("GET", path, undefined, opts);
 export const post = (path, body, opts) => api("POST", path, body ?? {}, opts);
+// a write that changes nothing when the database refuses it as busy, so may be sent again
+export const postAgainIfBusy = (path, body) => api("POST", path, body ?? {}, { retryBusy: true });
 export const put = (path, body) => api("PUT", path, body);
 export const patch = (path, body) => api("PATCH", path, body);
 export const del = (path) => api("DELETE", path);

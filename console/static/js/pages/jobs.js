@@ -4,6 +4,7 @@ import { get, jobEvents, post } from "../api.js";
 import { h, mount, message, number, stateBadge, toast, when } from "../dom.js";
 
 const TERMINAL = ["succeeded", "failed", "cancelled"];
+const FOLLOW_RETRY_S = 5;
 
 export function failureSentence(error) {
   if (!error) return "The solver stopped without saying why.";
@@ -85,17 +86,26 @@ export async function jobPage(jobId, { ticket }) {
     outcome,
   );
   draw();
+  // The stream ends on a terminal state, after sse_max_s, or when the service cannot answer:
+  // then the page reads the job once and follows again, saying so while it cannot.
+  const lost = h("div", { id: "job-unreachable" });
+  outcome.before(lost);
   const follow = () => {
     if (!ticket() || TERMINAL.includes(job.state)) return;
     jobEvents(jobId, (next) => {
       job = next;
+      lost.replaceChildren();
       if (ticket()) draw();
     }, async () => {
       if (!ticket()) return;
       try {
         job = await get(`/jobs/${jobId}`);
+        lost.replaceChildren();
         draw();
-      } catch {
+      } catch (failure) {
+        if (failure.aborted || failure.status === 401 || failure.status === 404) return;
+        lost.replaceChildren(message(`The progress cannot be read right now: ${failure.sentence} The page tries again every ${FOLLOW_RETRY_S} s.`, "bad"));
+        setTimeout(follow, FOLLOW_RETRY_S * 1000);
         return;
       }
       if (!TERMINAL.includes(job.state)) setTimeout(follow, 1000);

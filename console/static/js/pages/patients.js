@@ -1,6 +1,6 @@
 // Patients: the therapist's list, registration, and one patient's history.
 
-import { get, post } from "../api.js";
+import { get, postAgainIfBusy } from "../api.js";
 import { h, mount, message, number, stateBadge, toast, when } from "../dom.js";
 import { field, formValues, showErrors } from "./forms.js";
 
@@ -29,7 +29,7 @@ export async function patientsPage() {
     if (!v.body_mass_kg) missing.body_mass_kg = "Enter the body mass in kilograms.";
     if (Object.keys(missing).length) return showErrors(form, missing);
     try {
-      const patient = await post("/patients", body);
+      const patient = await postAgainIfBusy("/patients", body);
       toast(`Patient ${patient.code} registered.`);
       location.hash = `#/patients/${patient.id}`;
     } catch (failure) {

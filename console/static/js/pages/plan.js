@@ -1,7 +1,7 @@
 // Plan a motion: one form per motion type, generated from GET /motion-types (the solver's
 // own parameter definitions: nothing about parameters is written down here).
 
-import { get, post } from "../api.js";
+import { get, postAgainIfBusy } from "../api.js";
 import { h, humanize, mount, number } from "../dom.js";
 import { showErrors } from "./forms.js";
 
@@ -97,7 +97,7 @@ export async function planPage(patientId) {
       }
       submit.disabled = true;
       try {
-        const motion = await post("/motions", { patient_id: patientId, type: current.name, params });
+        const motion = await postAgainIfBusy("/motions", { patient_id: patientId, type: current.name, params });
         location.hash = `#/jobs/${motion.job_id}`;
       } catch (failure) {
         const left = showErrors(form, failure.fields || {});

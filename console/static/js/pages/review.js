@@ -1,7 +1,7 @@
 // Review a trajectory: 3D preview, validation table, joint- and actuator-space plots, and
 // Approve, which sends the content hash this page displayed (what you saw is what you approve).
 
-import { get, post } from "../api.js";
+import { get, postAgainIfBusy } from "../api.js";
 import { h, humanize, mount, message, number, toast, when } from "../dom.js";
 import { currentUser } from "../session.js";
 import { linePlot } from "../plot.js";
@@ -83,7 +83,7 @@ function scheduleForm(trajectory) {
     const body = { trajectory_id: trajectory.id, notes: v.notes };
     if (v.scheduled_for) body.scheduled_for = new Date(v.scheduled_for).toISOString();
     try {
-      const created = await post("/sessions", body);
+      const created = await postAgainIfBusy("/sessions", body);
       toast(`Session #${created.id} scheduled.`);
       location.hash = `#/sessions/${created.id}`;
     } catch (failure) {
@@ -116,7 +116,7 @@ function approvalBox(trajectory, redraw) {
     button.disabled = true;
     error.textContent = "";
     try {
-      await post(`/trajectories/${trajectory.id}/approval`, { content_hash: shown });
+      await postAgainIfBusy(`/trajectories/${trajectory.id}/approval`, { content_hash: shown });
       toast("Trajectory approved.");
       redraw();
     } catch (failure) {
