@@ -69,10 +69,11 @@ def _make_postgres_engine(settings: Settings, url: URL) -> Engine:
 # PostgreSQL's SQLSTATEs of a transaction that another transaction's locks made fail, so it
 # changed nothing and may run again: a lock wait past lock_timeout, a deadlock (PostgreSQL
 # aborts one of its transactions), a serialization failure
-_LOCK_GIVE_UPS = frozenset({"55P03", "40P01", "40001"})
-# ... and of a server that cannot serve: shutting down, not started yet, the database missing
-# (and class 53, out of connections, memory or disk)
-_SERVER_GONE = frozenset({"57P01", "57P02", "57P03", "3D000"})
+DEADLOCK_DETECTED = "40P01"
+_LOCK_GIVE_UPS = frozenset({"55P03", DEADLOCK_DETECTED, "40001"})
+# ... and of a server that cannot serve: shutting down, not started yet, the database missing,
+# out of connections, the disk full (not 53200, out of memory, which a statement can cause)
+_SERVER_GONE = frozenset({"57P01", "57P02", "57P03", "3D000", "53100", "53300"})
 # SQLite's primary result codes of a database file that cannot be used: not openable, an I/O
 # error, the disk full
 _SQLITE_BROKEN_FILE = frozenset(
@@ -105,8 +106,20 @@ def lost_the_database(error: OperationalError) -> bool:
     if not hasattr(original, "sqlstate"):  # not psycopg's
         return False
     sqlstate = original.sqlstate
-    # psycopg gives no SQLSTATE to a connection it could not open (refused, timed out)
-    return sqlstate is None or sqlstate[:2] in ("08", "53") or sqlstate in _SERVER_GONE
+    # psycopg gives no SQLSTATE to a connection it could not open (refused, timed out, or
+    # its password refused: a configuration error, which the driver's message then says)
+    return sqlstate is None or sqlstate.startswith("08") or sqlstate in _SERVER_GONE
+
+
+def lost_at_commit(error: OperationalError) -> bool:
+    """Whether ``error`` (one that :func:`lost_the_database`) may have taken a commit with
+    it: PostgreSQL's connection lost outside any statement, which is where the COMMIT is
+    sent. SQLite's commit is local: an error means it did not happen."""
+    return (
+        not isinstance(error.orig, sqlite3.Error)
+        and error.connection_invalidated
+        and error.statement is None
+    )
 
 
 def _sqlite_code(error: sqlite3.Error) -> int:

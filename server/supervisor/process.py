@@ -13,6 +13,7 @@ from __future__ import annotations
 import logging
 import queue
 import threading
+import time
 from pathlib import Path
 from typing import Any
 
@@ -32,9 +33,9 @@ from solver.hybrid import SHARED_MODEL_LOCK, shared_hybrid_model
 from solver.model import build_model, posture
 
 RESTART_REASON = "the supervisor restarted while the session ran (killed or crashed)"
-# The longest close() waits for the recorder to write what the loop left [s]: within the 15 s
-# that `exo up` gives the process after its SIGTERM (server/cli/worker_supervisor.py), after
-# the controlled stop's 3 s (server/cli/supervisor.py)
+# The longest close() takes to end the loop and the buses and let the recorder write what the
+# loop left [s]: within the 15 s that `exo up` gives the process after its SIGTERM
+# (server/cli/worker_supervisor.py), after the controlled stop's 3 s (server/cli/supervisor.py)
 RECORDER_DRAIN_S = 10.0
 SESSION_ENDS = {"complete", "standstill", "fault_stop"}
 log = logging.getLogger(__name__)
@@ -63,6 +64,7 @@ class SupervisorProcess:
         self._actors: dict[str, int | None] = {}
         self._stop_reason: dict[int, str] = {}
         self._closing = threading.Event()
+        self._abandoned = threading.Event()  # set when close() gave up waiting for the writer
         self._writer = threading.Thread(target=self._write, name="recorder", daemon=True)
         self._writer.start()
         self.builder = SetpointBuilder()  # its process warms up while the channel serves
@@ -148,14 +150,18 @@ class SupervisorProcess:
     # -- the record ---------------------------------------------------------------------
     def _write(self) -> None:
         supervisor = self.supervisor
-        while not self._closing.is_set() or not supervisor.batches.empty():
+        while not self._abandoned.is_set() and (
+            not self._closing.is_set()
+            or not supervisor.batches.empty()
+            or not supervisor.events.empty()
+        ):
             try:
                 batch = supervisor.batches.get(timeout=0.05)
             except queue.Empty:
                 batch = None
             if batch is not None:
                 self._write_batch(batch)
-            while True:
+            while not self._abandoned.is_set():
                 try:
                     event = supervisor.events.get_nowait()
                 except queue.Empty:
@@ -213,15 +219,18 @@ class SupervisorProcess:
         return bool(engine is not None and engine.session_id == session_id and engine.started)
 
     def close(self, drain_s: float = RECORDER_DRAIN_S) -> None:
-        """Stop serving, end the loop and the buses, write what is left: the recorder has
-        ``drain_s`` [s]; what it could not write by then is logged as lost."""
+        """Stop serving, end the loop and the buses, write what is left, all within
+        ``drain_s`` [s] of the call; what the recorder has not written by then is logged
+        as lost, and it takes no further record."""
+        deadline = time.monotonic() + drain_s
         self.channel.close()
         self.supervisor.close()
         self._closing.set()
-        self._writer.join(drain_s)
+        self._writer.join(max(0.0, deadline - time.monotonic()))
         if self._writer.is_alive():
+            self._abandoned.set()
             log.error(
-                "the recorder did not finish within %.0f s: %d log batches and %d supervisor"
+                "the recorder did not finish within %.1f s: %d log batches and %d supervisor"
                 " events not written, besides the record it is writing",
                 drain_s,
                 self.supervisor.batches.qsize(),

@@ -21,7 +21,12 @@ from sqlalchemy.exc import OperationalError
 
 from server import approvals
 from server.audit import chain
-from server.db.engine import gave_up_on_a_lock, lost_the_database
+from server.db.engine import (
+    DEADLOCK_DETECTED,
+    gave_up_on_a_lock,
+    lost_at_commit,
+    lost_the_database,
+)
 from server.db.sessions import Database
 from server.db.types import utc_now
 from server.errors import Conflict
@@ -172,18 +177,24 @@ def persist(
     up on a lock that another transaction holds (each attempt waits the database's own lock
     timeout: SQLite's ``busy_timeout``) or is out of reach (a connection lost, a server
     restarting: after ``pause_s`` [s] times the attempts so far), ``attempts`` times in all.
-    A failed attempt rolled back, so running it again writes the record once. Any other
-    error, and the last refused attempt, is logged as the record ``what`` lost: the
-    recorder's boundary, where the next records go on. Whether the record was written."""
+    A failed attempt rolled back, so running it again writes the record once; a connection
+    lost as the commit went out may have committed it, so that one is not run again (it
+    would write the batch or the audit entry twice). Any other error, and the last refused
+    attempt, is logged as the record ``what`` lost (or, at the commit, perhaps written):
+    the recorder's boundary, where the next records go on. Whether the record was written
+    for certain."""
     for attempt in range(1, attempts + 1):
         try:
             write()
             return True
         except OperationalError as error:
-            busy, lost = gave_up_on_a_lock(error), lost_the_database(error)
+            busy = gave_up_on_a_lock(error)
+            lost = lost_the_database(error) and not lost_at_commit(error)
             if attempt < attempts and (busy or lost):
                 why = "busy" if busy else "out of reach"
-                log.warning(
+                deadlock = getattr(error.orig, "sqlstate", None) == DEADLOCK_DETECTED
+                log.log(
+                    logging.ERROR if deadlock else logging.WARNING,  # a lock-order bug
                     "%s: the database is %s (attempt %d of %d): %s",
                     what,
                     why,
@@ -194,7 +205,12 @@ def persist(
                 if lost:
                     time.sleep(pause_s * attempt)
                 continue
-            log.exception("%s could not be written", what)
+            if lost_at_commit(error):
+                log.error(
+                    "%s may not have been written: its connection was lost at the commit", what
+                )
+            else:
+                log.exception("%s could not be written", what)
         except Exception:
             log.exception("%s could not be written", what)
         return False

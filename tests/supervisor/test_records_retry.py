@@ -140,6 +140,42 @@ def test_a_record_whose_connection_is_lost_lands_at_the_next_attempt(
             database.dispose()
 
 
+@pytest.mark.postgres
+def test_a_connection_lost_at_the_commit_is_not_written_again(
+    tmp_path: Path, caplog: pytest.LogCaptureFixture
+) -> None:
+    """The commit may have landed before the connection went: another attempt could write
+    the record twice, so it is logged as perhaps written, and not tried again."""
+    require_postgres()
+    with postgres_database() as url:
+        database = Database(make_engine(Settings(data_dir=tmp_path, database_url=url)))
+        upgrade(database.engine)
+        dsn = url.replace("postgresql+psycopg://", "postgresql://")
+        commits: list[int] = []
+
+        def terminate_at_commit(connection: Any) -> None:
+            pid = connection.exec_driver_sql("SELECT pg_backend_pid()").scalar()
+            with psycopg.connect(dsn, autocommit=True) as admin:
+                admin.execute("SELECT pg_terminate_backend(%s)", (pid,))
+            commits.append(pid)
+
+        event.listen(database.engine, "commit", terminate_at_commit)
+        try:
+            with caplog.at_level(logging.WARNING, logger=records.__name__):
+                written = records.persist(
+                    "supervisor event at commit",
+                    lambda: _transition(database, "supervisor.t4"),
+                    pause_s=0.05,
+                )
+            event.remove(database.engine, "commit", terminate_at_commit)
+            assert not written and len(commits) == 1  # one attempt
+            assert "supervisor event at commit may not have been written" in caplog.text
+            assert "attempt 1 of 3" not in caplog.text
+            assert _entries(database, "supervisor.t4") == 0  # here it had not landed
+        finally:
+            database.dispose()
+
+
 def test_the_recorder_s_drain_fits_the_shutdown_and_says_what_it_leaves(
     db: Database, tmp_path: Path, caplog: pytest.LogCaptureFixture
 ) -> None:
@@ -158,3 +194,5 @@ def test_the_recorder_s_drain_fits_the_shutdown_and_says_what_it_leaves(
     lost = re.search(r"(\d+) log batches and (\d+) supervisor events not written", caplog.text)
     assert lost is not None, caplog.text
     assert lost[1] == "0" and 1 <= int(lost[2]) <= 3
+    # given up on, the recorder took no further record once the lock was free
+    assert process.supervisor.events.qsize() == int(lost[2])

@@ -7,6 +7,7 @@ from __future__ import annotations
 import contextlib
 import json
 import signal
+import sqlite3
 import struct
 import threading
 import time
@@ -205,7 +206,7 @@ def test_only_the_patients_therapist_arms(service: Service, sit: dict) -> None:
 
 def test_telemetry_ends_when_its_login_ends(service: Service, sit: dict) -> None:
     """A logged-out (or revoked, or deactivated) login stops receiving the patient's robot
-    within the stream's re-check period."""
+    within the stream's re-check period; the open stream holds no read snapshot."""
     with service.login("ther_a") as owner:
         session_id = _session(owner, sit)
     with service.login("ther_a") as watcher:
@@ -220,6 +221,19 @@ def test_telemetry_ends_when_its_login_ends(service: Service, sit: dict) -> None
         threading.Thread(target=follow, daemon=True).start()
         time.sleep(2 * TELEMETRY_RECHECK_S)  # the live login passes its re-checks
         assert not ended.is_set(), "the stream ended by itself"
+        owner = service.login("ther_a")  # a write while the stream runs, then a checkpoint
+        owner.post("/patients", json={"code": "SUP-TEL", **PATIENT}).raise_for_status()
+        con = sqlite3.connect(service.data_dir / "exo.sqlite")
+        try:
+            for _ in range(50):  # a re-check's own short read may overlap one attempt
+                busy, frames, done = con.execute("PRAGMA wal_checkpoint(PASSIVE)").fetchone()
+                if busy == 0 and frames == done:
+                    break
+                time.sleep(0.02)
+            assert (busy, frames) == (0, done), "the telemetry stream pins an old WAL snapshot"
+        finally:
+            con.close()
+            owner.close()
         assert watcher.post("/auth/logout").status_code == 204
         assert ended.wait(TELEMETRY_RECHECK_S + 4), "the stream outlived the logout"
     assert len(samples) >= 10

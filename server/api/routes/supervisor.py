@@ -9,6 +9,7 @@ password change needed: see ``deps._STOP_PATH``).
 
 from __future__ import annotations
 
+import asyncio
 import logging
 import time
 from collections.abc import AsyncIterator
@@ -172,43 +173,63 @@ _JSON_ERRORS = {
 }
 
 
+async def _watchable_session(session_id: PathId, user: Therapist, db: DatabaseDep) -> int:
+    """The session's id if its patient is the caller's, read in a short session of its own
+    (on the loop): the request's ``ReadSession`` would stay open, a pooled connection and on
+    SQLite a read snapshot that stops WAL checkpoints, for the stream's whole life."""
+    with db.session("read") as session:
+        return access.therapy_session_for(session, user, session_id).id
+
+
 @router.get(
     "/sessions/{session_id}/telemetry",
     response_class=EventSourceResponse,
     responses=_JSON_ERRORS,
 )
 async def telemetry(
-    session_id: OwnSession, auth: LoginDep, client: Channel, db: DatabaseDep, request: Request
+    session_id: Annotated[int, Depends(_watchable_session)],
+    auth: LoginDep,
+    client: Channel,
+    db: DatabaseDep,
+    request: Request,
 ) -> AsyncIterator[ServerSentEvent]:
     """Server-sent ``telemetry`` events at 20 Hz: state, reference and measured actuator
     positions [m, rad]; the stream ends when the supervisor goes away, when the login ends
     (logout, revocation, deactivation) or the session's patient leaves the caller's reach
-    (read again every ``TELEMETRY_RECHECK_S``), or after ``sse_max_s`` [s], when the client
-    reconnects."""
+    (read again every ``TELEMETRY_RECHECK_S`` in a pool thread beside the stream, which goes
+    on while a read waits), or after ``sse_max_s`` [s], when the client reconnects."""
     settings = request.app.state.settings
     deadline = time.monotonic() + settings.sse_max_s
     recheck_at = time.monotonic() + TELEMETRY_RECHECK_S
+    check: asyncio.Future[bool] | None = None
     stream = client.subscribe(TELEMETRY_PERIOD_S)
     try:
         while time.monotonic() < deadline:
             sample = await anyio.to_thread.run_sync(next, stream, None)
             if sample is None:
                 return
-            if time.monotonic() >= recheck_at:
-                if not await anyio.to_thread.run_sync(_still_reached, db, session_id, auth.id):
+            if check is not None and check.done():
+                if not check.result():
                     return
-                recheck_at = time.monotonic() + TELEMETRY_RECHECK_S
+                check, recheck_at = None, time.monotonic() + TELEMETRY_RECHECK_S
+            if check is None and time.monotonic() >= recheck_at:
+                check = asyncio.ensure_future(
+                    anyio.to_thread.run_sync(_still_reached, db, session_id, auth.id)
+                )
             yield ServerSentEvent(event="telemetry", data=sample)
     except channel.SupervisorUnavailable:
         return
     finally:
         stream.close()
+        if check is not None:
+            check.cancel()
 
 
 def _still_reached(db: Database, session_id: int, login_id: int) -> bool:
     """Whether login ``login_id`` may still watch session ``session_id``: not ended, a
     therapist's, the session's patient assigned to them. A database that cannot answer
-    keeps the stream (its samples come from the supervisor), the next check reads again."""
+    keeps the stream (its samples come from the supervisor, and a therapist watching a
+    motion must not lose sight of it over a database lock), the next check reads again."""
     try:
         with db.session("read") as session:
             login = login_by_id(session.connection(), login_id)
