@@ -6,6 +6,7 @@ import ctypes
 import os
 import signal
 import socket
+import sqlite3
 import subprocess
 import sys
 import threading
@@ -335,3 +336,18 @@ def prepare_service(data_dir: Path, database_url: str | None = None, **settings:
             create_user(session, username, password_of(username), role, actor=None)
     db.dispose()
     return service
+
+
+def assert_wal_checkpoints(database: Path, what: str) -> None:
+    """A passive checkpoint of the SQLite file ``database`` copies every WAL frame back:
+    no open read transaction pins an old snapshot (``what`` names the suspect)."""
+    con = sqlite3.connect(database)
+    try:
+        for _ in range(50):  # a poll's own short read may overlap one attempt
+            busy, frames, done = con.execute("PRAGMA wal_checkpoint(PASSIVE)").fetchone()
+            if busy == 0 and frames == done:
+                break
+            time.sleep(0.02)
+        assert (busy, frames) == (0, done), f"{what} pins an old WAL snapshot"
+    finally:
+        con.close()

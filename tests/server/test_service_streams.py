@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import sqlite3
 import threading
 import time
 from collections.abc import Iterator
@@ -11,7 +10,14 @@ from pathlib import Path
 import httpx
 import psycopg
 import pytest
-from service_harness import PG_DSN, Service, postgres_database, prepare_service, require_postgres
+from service_harness import (
+    PG_DSN,
+    Service,
+    assert_wal_checkpoints,
+    postgres_database,
+    prepare_service,
+    require_postgres,
+)
 from service_queue import submit
 
 STREAMS = 16  # more than the connection pool holds (5 + 10 overflow)
@@ -54,16 +60,7 @@ def test_open_streams_leave_the_connection_pool_and_the_wal_free(
     assert httpx.get(f"{service.url}/api/v1/health", timeout=10).status_code == 200
     assert time.monotonic() - started < 2.0, "health waited for a pooled connection"
     client.post("/patients", json={"code": "S-2", "height_m": 1.6, "body_mass_kg": 60})
-    con = sqlite3.connect(service.data_dir / "exo.sqlite")
-    try:
-        for _ in range(50):  # a poll's own short read may overlap one attempt
-            busy, frames, done = con.execute("PRAGMA wal_checkpoint(PASSIVE)").fetchone()
-            if busy == 0 and frames == done:
-                break
-            time.sleep(0.02)
-        assert (busy, frames) == (0, done), "an open stream pins an old WAL snapshot"
-    finally:
-        con.close()
+    assert_wal_checkpoints(service.data_dir / "exo.sqlite", "an open stream")
 
 
 def _follow_until_end(client: httpx.Client, job_id: int) -> tuple[threading.Event, threading.Event]:

@@ -105,75 +105,69 @@ def test_a_lock_held_past_every_attempt_or_another_error_is_logged_and_lost(
     assert "busy" not in caplog.text  # tried once: only a busy database is tried again
 
 
-@pytest.mark.postgres
-def test_a_record_whose_connection_is_lost_lands_at_the_next_attempt(
-    tmp_path: Path, caplog: pytest.LogCaptureFixture
-) -> None:
-    """A PostgreSQL connection terminated under a record's transaction (a server restart,
-    a dropped link): the attempt fails, the next one runs on a new connection."""
+@pytest.fixture
+def pg_db(tmp_path: Path) -> Iterator[tuple[Database, str]]:
+    """A migrated database on the real PostgreSQL and its psycopg DSN."""
     require_postgres()
     with postgres_database() as url:
         database = Database(make_engine(Settings(data_dir=tmp_path, database_url=url)))
         upgrade(database.engine)
-        dsn = url.replace("postgresql+psycopg://", "postgresql://")
-        terminated: list[int] = []
+        yield database, url.replace("postgresql+psycopg://", "postgresql://")
+        database.dispose()
 
-        def terminate_the_first(connection: Any) -> None:
-            if not terminated:
-                pid = connection.exec_driver_sql("SELECT pg_backend_pid()").scalar()
-                with psycopg.connect(dsn, autocommit=True) as admin:
-                    admin.execute("SELECT pg_terminate_backend(%s)", (pid,))
-                terminated.append(pid)
 
-        event.listen(database.engine, "begin", terminate_the_first)
-        try:
-            with caplog.at_level(logging.WARNING, logger=records.__name__):
-                written = records.persist(
-                    "supervisor event lost link",
-                    lambda: _transition(database, "supervisor.t3"),
-                    pause_s=0.05,
-                )
-            assert written and terminated
-            assert _entries(database, "supervisor.t3") == 1
-            assert "the database is out of reach (attempt 1 of 3)" in caplog.text
-        finally:
-            database.dispose()
+def _persist_losing_the_link(
+    pg_db: tuple[Database, str], at: str, action: str
+) -> tuple[bool, list[int]]:
+    """``records.persist`` of an audit entry ``action`` while the first transaction's server
+    process is terminated from another connection (a restart, a dropped link) at its
+    ``at`` event: ``begin`` (before its first statement) or ``commit``; whether it was
+    written, and the terminated pids."""
+    database, dsn = pg_db
+    terminated: list[int] = []
+
+    def terminate_the_first(connection: Any) -> None:
+        if not terminated:
+            pid = connection.exec_driver_sql("SELECT pg_backend_pid()").scalar()
+            with psycopg.connect(dsn, autocommit=True) as admin:
+                admin.execute("SELECT pg_terminate_backend(%s)", (pid,))
+            terminated.append(pid)
+
+    event.listen(database.engine, at, terminate_the_first)
+    try:
+        written = records.persist(
+            f"supervisor event {action}", lambda: _transition(database, action), pause_s=0.05
+        )
+    finally:
+        event.remove(database.engine, at, terminate_the_first)
+    return written, terminated
+
+
+@pytest.mark.postgres
+def test_a_record_whose_connection_is_lost_lands_at_the_next_attempt(
+    pg_db: tuple[Database, str], caplog: pytest.LogCaptureFixture
+) -> None:
+    """Terminated under a record's transaction, before the commit: the attempt fails and
+    the next one runs on a new connection."""
+    with caplog.at_level(logging.WARNING, logger=records.__name__):
+        written, terminated = _persist_losing_the_link(pg_db, "begin", "supervisor.t3")
+    assert written and len(terminated) == 1
+    assert _entries(pg_db[0], "supervisor.t3") == 1
+    assert "the database is out of reach (attempt 1 of 3)" in caplog.text
 
 
 @pytest.mark.postgres
 def test_a_connection_lost_at_the_commit_is_not_written_again(
-    tmp_path: Path, caplog: pytest.LogCaptureFixture
+    pg_db: tuple[Database, str], caplog: pytest.LogCaptureFixture
 ) -> None:
     """The commit may have landed before the connection went: another attempt could write
     the record twice, so it is logged as perhaps written, and not tried again."""
-    require_postgres()
-    with postgres_database() as url:
-        database = Database(make_engine(Settings(data_dir=tmp_path, database_url=url)))
-        upgrade(database.engine)
-        dsn = url.replace("postgresql+psycopg://", "postgresql://")
-        commits: list[int] = []
-
-        def terminate_at_commit(connection: Any) -> None:
-            pid = connection.exec_driver_sql("SELECT pg_backend_pid()").scalar()
-            with psycopg.connect(dsn, autocommit=True) as admin:
-                admin.execute("SELECT pg_terminate_backend(%s)", (pid,))
-            commits.append(pid)
-
-        event.listen(database.engine, "commit", terminate_at_commit)
-        try:
-            with caplog.at_level(logging.WARNING, logger=records.__name__):
-                written = records.persist(
-                    "supervisor event at commit",
-                    lambda: _transition(database, "supervisor.t4"),
-                    pause_s=0.05,
-                )
-            event.remove(database.engine, "commit", terminate_at_commit)
-            assert not written and len(commits) == 1  # one attempt
-            assert "supervisor event at commit may not have been written" in caplog.text
-            assert "attempt 1 of 3" not in caplog.text
-            assert _entries(database, "supervisor.t4") == 0  # here it had not landed
-        finally:
-            database.dispose()
+    with caplog.at_level(logging.WARNING, logger=records.__name__):
+        written, terminated = _persist_losing_the_link(pg_db, "commit", "supervisor.t4")
+    assert not written and len(terminated) == 1
+    assert "supervisor event supervisor.t4 may not have been written" in caplog.text
+    assert "attempt 1 of 3" not in caplog.text
+    assert _entries(pg_db[0], "supervisor.t4") == 0  # here it had not landed (one attempt)
 
 
 def test_the_recorder_s_drain_fits_the_shutdown_and_says_what_it_leaves(

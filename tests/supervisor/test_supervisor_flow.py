@@ -7,7 +7,6 @@ from __future__ import annotations
 import contextlib
 import json
 import signal
-import sqlite3
 import struct
 import threading
 import time
@@ -20,7 +19,7 @@ import can
 import httpx
 import numpy as np
 import pytest
-from service_harness import Heartbeat, Service, prepare_service
+from service_harness import Heartbeat, Service, assert_wal_checkpoints, prepare_service
 
 from server.api.routes.supervisor import ARM_TIMEOUT_S, TELEMETRY_RECHECK_S
 from server.settings import DEFAULT_JOB_RUNNER
@@ -223,17 +222,8 @@ def test_telemetry_ends_when_its_login_ends(service: Service, sit: dict) -> None
         assert not ended.is_set(), "the stream ended by itself"
         owner = service.login("ther_a")  # a write while the stream runs, then a checkpoint
         owner.post("/patients", json={"code": "SUP-TEL", **PATIENT}).raise_for_status()
-        con = sqlite3.connect(service.data_dir / "exo.sqlite")
-        try:
-            for _ in range(50):  # a re-check's own short read may overlap one attempt
-                busy, frames, done = con.execute("PRAGMA wal_checkpoint(PASSIVE)").fetchone()
-                if busy == 0 and frames == done:
-                    break
-                time.sleep(0.02)
-            assert (busy, frames) == (0, done), "the telemetry stream pins an old WAL snapshot"
-        finally:
-            con.close()
-            owner.close()
+        owner.close()
+        assert_wal_checkpoints(service.data_dir / "exo.sqlite", "the telemetry stream")
         assert watcher.post("/auth/logout").status_code == 204
         assert ended.wait(TELEMETRY_RECHECK_S + 4), "the stream outlived the logout"
     assert len(samples) >= 10
