@@ -102,6 +102,7 @@ class SetpointBuilder:
         self._pool.shutdown(wait=False, cancel_futures=True)
         self._pool = self._new_pool()
 
-    def close(self) -> None:
-        """End the builder process."""
-        self._pool.shutdown(wait=True, cancel_futures=True)
+    def close(self, wait: bool = True) -> None:
+        """End the builder process: at once with ``wait`` False (a build under way runs out
+        in the background; the builder ends with the supervisor process anyway)."""
+        self._pool.shutdown(wait=wait, cancel_futures=True)

@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import functools
 import hmac
+import logging
 import re
+import threading
 from collections.abc import AsyncIterator, Awaitable, Callable
 from datetime import datetime, timedelta
 from typing import Annotated
@@ -17,7 +19,7 @@ from sqlalchemy.orm import Session
 
 from server.api.cookies import SESSION_COOKIE, set_session_cookies
 from server.api.login import Caller, Login, find_login, login_refusal
-from server.api.one_hop import DEFERRED_RENEWAL, runs_in_one_hop
+from server.api.one_hop import DEFERRED_RENEWAL, after_the_route, runs_in_one_hop
 from server.db.sessions import Database
 from server.db.types import utc_now
 from server.errors import Forbidden, NotAuthenticated
@@ -36,6 +38,14 @@ _PASSWORD_CHANGE_PATHS = frozenset(
 # A stop is never refused to a logged-in user: neither a missing CSRF token (a forged request
 # can only stop the robot into a held posture) nor a pending password change blocks it.
 _STOP_PATH = re.compile(rf"^{API_PREFIX}/sessions/\d+/(stop|estop)$")
+# The robot's other commands: a due login renewal runs after the command has reached the
+# supervisor and gives up quietly when the database refuses it, since behind another
+# process's write lock it would hold the command up to the busy timeout (10 s); a stop
+# renews nothing (the next request does).
+_COMMAND_PATH = re.compile(
+    rf"^{API_PREFIX}/(sessions/\d+/(preflight|arm|start|heartbeat)|supervisor/(acknowledge|release))$"
+)
+logger = logging.getLogger(__name__)
 
 _bearer = HTTPBearer(auto_error=False, description="The `access_token` of a login.")
 
@@ -149,6 +159,8 @@ async def get_auth_session(
     renew_after = timedelta(seconds=settings.session_inactivity_timeout_s / 20)
     if now - auth.last_seen_at > renew_after and not stopping:  # a stop waits on no write
         renewal = functools.partial(_renew, db, auth.id, now)
+        if _COMMAND_PATH.match(request.url.path) is not None:
+            renewal = after_the_route(functools.partial(_renew_quietly, renewal, auth.id))
         if runs_in_one_hop(request):
             request.scope[DEFERRED_RENEWAL] = renewal
         else:
@@ -186,10 +198,34 @@ def _takes_read_session(dependant: Dependant) -> bool:
     )
 
 
+# Logins whose renewal is under way: another renewal of one of them is skipped, so that a
+# console's heartbeats (4 a second) behind a held write lock take no pool thread each
+_RENEWING: set[int] = set()
+_RENEWING_LOCK = threading.Lock()
+
+
 def _renew(db: Database, auth_id: int, now: datetime) -> None:
-    """Record activity on a login session (a write transaction)."""
-    with db.transaction("write") as session:
-        session.get(AuthSession, auth_id).last_seen_at = now
+    """Record activity on a login session (a write transaction), unless a renewal of it is
+    under way already."""
+    with _RENEWING_LOCK:
+        if auth_id in _RENEWING:
+            return
+        _RENEWING.add(auth_id)
+    try:
+        with db.transaction("write") as session:
+            session.get(AuthSession, auth_id).last_seen_at = now
+    finally:
+        with _RENEWING_LOCK:
+            _RENEWING.discard(auth_id)
+
+
+def _renew_quietly(renew: Callable[[], None], auth_id: int) -> None:
+    """``renew`` after a robot command: its failure is logged, never the command's answer
+    (the command has reached the supervisor; the next request renews)."""
+    try:
+        renew()
+    except Exception:
+        logger.warning("login %d: the renewal after a robot command failed", auth_id, exc_info=True)
 
 
 LoginDep = Annotated[Login, Depends(get_auth_session)]

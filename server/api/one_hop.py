@@ -36,6 +36,9 @@ T = TypeVar("T")
 
 # Request scope key of a login renewal deferred to the route's hop (a callable).
 DEFERRED_RENEWAL = "exo.deferred_renewal"
+# Attribute of a deferred renewal that runs after the route rather than before it
+# (:func:`after_the_route`).
+_AFTER_ROUTE = "exo_after_route"
 # The request, as the wrapper's own keyword parameter when the route declares none.
 _REQUEST_PARAM = "exo_one_hop_request"
 _MARK = "exo_in_one_hop"
@@ -130,13 +133,28 @@ def runs_in_one_hop(request: Request) -> bool:
     return getattr(request.scope.get("endpoint"), _MARK, False)
 
 
+def after_the_route(renewal: Callable[[], None]) -> Callable[[], None]:
+    """Mark ``renewal`` (one that never raises) to run after its route in the hop, whatever
+    the route's outcome: for a route whose work must not wait behind the renewal's write."""
+    marked = functools.partial(renewal)
+    setattr(marked, _AFTER_ROUTE, True)
+    return marked
+
+
 def _unit(
     renewal: Callable[[], None] | None,
     route: Callable[..., T],
     args: tuple[Any, ...],
     kwargs: dict[str, Any],
 ) -> T:
-    """In the pool thread: the deferred renewal (if any), then the route."""
-    if renewal is not None:
-        renewal()
+    """In the pool thread: the deferred renewal (if any), then the route; or the route, then
+    a renewal marked :func:`after_the_route`."""
+    if renewal is None:
+        return route(*args, **kwargs)
+    if getattr(renewal, _AFTER_ROUTE, False):
+        try:
+            return route(*args, **kwargs)
+        finally:
+            renewal()
+    renewal()
     return route(*args, **kwargs)

@@ -159,7 +159,7 @@ class SupervisorProcess:
                 batch = supervisor.batches.get(timeout=0.05)
             except queue.Empty:
                 batch = None
-            if batch is not None:
+            if batch is not None and not self._abandoned.is_set():
                 self._write_batch(batch)
             while not self._abandoned.is_set():
                 try:
@@ -236,4 +236,6 @@ class SupervisorProcess:
                 self.supervisor.batches.qsize(),
                 self.supervisor.events.qsize(),
             )
-        self.builder.close()
+        # a build under way (an arming: up to ARM_TIMEOUT_S) must not hold the shutdown past
+        # exo up's SIGKILL: the builder process ends with this one (PR_SET_PDEATHSIG)
+        self.builder.close(wait=False)

@@ -207,7 +207,9 @@ def persist(
                 continue
             if lost_at_commit(error):
                 log.error(
-                    "%s may not have been written: its connection was lost at the commit", what
+                    "%s may not have been written: its connection was lost at the commit: %s",
+                    what,
+                    error.orig,
                 )
             else:
                 log.exception("%s could not be written", what)

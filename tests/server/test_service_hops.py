@@ -14,7 +14,9 @@ import contextvars
 import importlib
 import inspect
 import pkgutil
+import sqlite3
 import threading
+import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from datetime import timedelta
@@ -274,6 +276,61 @@ def test_the_consoles_heartbeat_costs_one_hop(service: InProcess) -> None:
     hops, heartbeat = run_in_fresh_loop(scenario(), timeout_s=120)
     assert hops == 1
     assert heartbeat == {"expires_in_s": 1.0}
+
+
+class _TimedChannel:
+    """The supervisor's channel, answering heartbeats at once and noting when each came."""
+
+    def __init__(self) -> None:
+        self.calls: list[float] = []
+
+    def call(self, command: str, **_args: Any) -> dict[str, Any]:
+        assert command == "heartbeat"
+        self.calls.append(time.monotonic())
+        return {"expires_in_s": 1.0}
+
+
+def test_a_due_renewal_never_holds_up_a_robot_command(service: InProcess) -> None:
+    """Behind another process's write lock, a heartbeat whose login renewal is due reaches
+    the supervisor at once: the renewal runs after the command, and the heartbeats that
+    follow while it waits renew nothing (one write, not one pool thread each)."""
+    channel = _TimedChannel()
+    service.app.state.supervisor = channel
+    aged = timedelta(seconds=service.settings.session_inactivity_timeout_s / 10)
+    held_s = 1.0
+
+    async def scenario() -> tuple[list[float], list[int], list[int], str]:
+        ids = await _prepared(service)
+        async with _client(service.app, ids["token"]) as client:
+            body = {"trajectory_id": ids["trajectory"]["id"]}
+            await client.post(
+                f"/trajectories/{body['trajectory_id']}/approval",
+                json={"content_hash": ids["trajectory"]["content_hash"]},
+            )
+            therapy = (await client.post("/sessions", json=body)).json()
+            await asyncio.to_thread(_age_login, service.db, ids["token"], aged)
+            holder = sqlite3.connect(service.settings.data_dir / "exo.sqlite", timeout=10)
+            holder.isolation_level = None
+            holder.execute("BEGIN IMMEDIATE")  # another process's writer, say a worker
+            service.probe.reset()
+            started = time.monotonic()
+            path = f"/sessions/{therapy['id']}/heartbeat"
+            first = asyncio.ensure_future(client.post(path))
+            await asyncio.sleep(0.2)
+            others = [await client.post(path) for _ in range(3)]  # while the renewal waits
+            await asyncio.sleep(held_s - (time.monotonic() - started))
+            holder.execute("ROLLBACK")
+            holder.close()
+            answers = [await first, *others]
+        reached = [t - started for t in channel.calls]
+        return reached, [a.status_code for a in answers], service.probe.writer_threads, ids["token"]
+
+    reached, statuses, writers, token = run_in_fresh_loop(scenario(), timeout_s=120)
+    assert statuses == [200] * 4
+    assert len(reached) == 4 and reached[0] < 0.3, reached  # not after the held lock
+    assert all(t < held_s for t in reached), reached
+    assert len(writers) == 1  # the first heartbeat's renewal; the others skipped theirs
+    assert _last_seen_age_s(service.db, token) < aged.total_seconds() / 2  # it landed
 
 
 def test_a_due_renewal_runs_in_the_routes_own_hop(service: InProcess) -> None:

@@ -156,6 +156,7 @@ export async function api(method, path, body = undefined, { quiet401 = false, ti
       if (!retryBusy || attempt >= BUSY_RETRIES || !(await busyAnswer(response))) break;
       await pause(retryAfterS(response), controller);
     }
+    if (controller.signal.aborted) throw unanswered(controller);  // a stop while it was read
   } catch (error) {
     throw error instanceof ApiError ? error : unanswered(controller);
   } finally {

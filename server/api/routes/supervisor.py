@@ -18,7 +18,7 @@ from typing import Annotated, Any
 import anyio
 from fastapi import APIRouter, Depends, Request
 from fastapi.sse import EventSourceResponse, ServerSentEvent
-from sqlalchemy.exc import OperationalError
+from sqlalchemy.exc import SQLAlchemyError
 
 from server.api import access
 from server.api.deps import (
@@ -222,6 +222,8 @@ async def telemetry(
     finally:
         stream.close()
         if check is not None:
+            if check.done() and not check.cancelled():
+                check.exception()  # read, so asyncio does not log it as never retrieved
             check.cancel()
 
 
@@ -242,6 +244,6 @@ def _still_reached(db: Database, session_id: int, login_id: int) -> bool:
             return True
     except NotFound:
         return False
-    except OperationalError as error:
+    except SQLAlchemyError as error:  # a refusal, a pool timeout: the next check reads again
         logger.warning("session %d's telemetry keeps its stream unchecked: %s", session_id, error)
         return True
