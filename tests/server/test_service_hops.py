@@ -246,6 +246,17 @@ def test_every_write_route_costs_one_hop_off_the_loop(service: InProcess) -> Non
         assert hops == 1, path
 
 
+async def _scheduled_session(client: httpx.AsyncClient, trajectory: dict[str, Any]) -> dict:
+    """``trajectory`` approved and a session of it scheduled: the session."""
+    await client.post(
+        f"/trajectories/{trajectory['id']}/approval",
+        json={"content_hash": trajectory["content_hash"]},
+    )
+    answer = await client.post("/sessions", json={"trajectory_id": trajectory["id"]})
+    assert answer.status_code == 201, answer.text
+    return answer.json()
+
+
 class _FakeChannel:
     """The supervisor's channel, answering a heartbeat at once (no supervisor process)."""
 
@@ -262,12 +273,7 @@ def test_the_consoles_heartbeat_costs_one_hop(service: InProcess) -> None:
     async def scenario() -> tuple[int, dict[str, Any]]:
         ids = await _prepared(service)
         async with _client(service.app, ids["token"]) as client:
-            body = {"trajectory_id": ids["trajectory"]["id"]}
-            await client.post(
-                f"/trajectories/{body['trajectory_id']}/approval",
-                json={"content_hash": ids["trajectory"]["content_hash"]},
-            )
-            therapy = (await client.post("/sessions", json=body)).json()
+            therapy = await _scheduled_session(client, ids["trajectory"])
             service.probe.reset()
             answer = await client.post(f"/sessions/{therapy['id']}/heartbeat")
         assert answer.status_code == 200, answer.text
@@ -302,12 +308,7 @@ def test_a_due_renewal_never_holds_up_a_robot_command(service: InProcess) -> Non
     async def scenario() -> tuple[list[float], list[int], list[int], str]:
         ids = await _prepared(service)
         async with _client(service.app, ids["token"]) as client:
-            body = {"trajectory_id": ids["trajectory"]["id"]}
-            await client.post(
-                f"/trajectories/{body['trajectory_id']}/approval",
-                json={"content_hash": ids["trajectory"]["content_hash"]},
-            )
-            therapy = (await client.post("/sessions", json=body)).json()
+            therapy = await _scheduled_session(client, ids["trajectory"])
             await asyncio.to_thread(_age_login, service.db, ids["token"], aged)
             holder = sqlite3.connect(service.settings.data_dir / "exo.sqlite", timeout=10)
             holder.isolation_level = None
