@@ -9,10 +9,12 @@ from collections.abc import Iterator
 from dataclasses import FrozenInstanceError
 from datetime import timedelta
 from pathlib import Path
+from typing import Any
 
+import psycopg
 import pytest
 from service_harness import postgres_database, require_postgres
-from sqlalchemy import select, update
+from sqlalchemy import event, select, update
 
 from server.accounts import create_user
 from server.api import access
@@ -247,3 +249,42 @@ def test_a_patient_s_core_rows_answer_as_its_orm_object(db: Database) -> None:
                 access.patient_for(session, caller, orm[code].id)
         with pytest.raises(NotFound):
             access.patient_rows_for(connection, ther, 10_000)
+
+
+@pytest.mark.postgres
+def test_an_object_gone_between_its_check_and_its_load_is_not_found(tmp_path: Path) -> None:
+    """PostgreSQL's READ COMMITTED lets another transaction delete a patient after the
+    access check read it and before the write loads it: the write answers 404, not a 500
+    on ``None``. (SQLite's write transactions hold the write lock from their BEGIN.)"""
+    require_postgres()
+    with postgres_database() as url:
+        database = next(_seeded(url, tmp_path))
+        ther = _login(database, "ther").user
+        with database.transaction() as session:  # a patient nothing refers to but its therapist
+            lone = Patient(code="P-GONE", height_m=1.6, body_mass_kg=55.0)
+            lone.therapists.append(session.get(User, ther.id))
+            session.add(lone)
+            session.flush()
+            patient_id = lone.id
+        dsn = url.replace("postgresql+psycopg://", "postgresql://")
+        armed: list[bool] = []
+
+        def delete_after_the_check(*_args: Any) -> None:
+            if armed and armed.pop():  # once: right after the access check's statement
+                with psycopg.connect(dsn, autocommit=True) as other:
+                    other.execute(
+                        "DELETE FROM patient_therapists WHERE patient_id = %s", (patient_id,)
+                    )
+                    other.execute("DELETE FROM patients WHERE id = %s", (patient_id,))
+
+        event.listen(database.engine, "after_cursor_execute", delete_after_the_check)
+        try:
+            with database.transaction("write") as session:
+                access.patient_rows_for(session.connection(), ther, patient_id)  # reaches it
+                armed.append(True)
+                with pytest.raises(NotFound):
+                    access.patient_for(session, ther, patient_id)
+                assert not armed  # the deletion ran between the check and the load
+        finally:
+            event.remove(database.engine, "after_cursor_execute", delete_after_the_check)
+            database.dispose()
