@@ -11,7 +11,7 @@ from fastapi.responses import JSONResponse
 from sqlalchemy.exc import OperationalError
 from starlette.exceptions import HTTPException
 
-from server.db.engine import DEADLOCK_DETECTED, gave_up_on_a_lock, lost_the_database
+from server.db.engine import gave_up_on_a_lock, is_deadlock, lost_the_database
 from server.errors import (
     DatabaseBusy,
     DatabaseUnavailable,
@@ -82,11 +82,9 @@ async def _database_error(request: Request, error: Exception) -> JSONResponse:
         retry_after_s = UNAVAILABLE_RETRY_AFTER_S
     else:
         raise error
-    # the driver's message, never the statement's parameters; a deadlock is a lock-order bug
-    # to mend, not only a moment's contention
-    deadlock = getattr(error.orig, "sqlstate", None) == DEADLOCK_DETECTED
+    # the driver's message, never the statement's parameters
     logger.log(
-        logging.ERROR if deadlock else logging.WARNING,
+        logging.ERROR if is_deadlock(error) else logging.WARNING,
         "%s on %s %s: %s",
         refusal.code,
         request.method,

@@ -66,10 +66,12 @@ def find_login(connection: Connection, digest: str) -> Login | None:
     return _login(connection.execute(_LOGIN_BY_DIGEST, {"digest": digest}).first())
 
 
-def login_by_id(connection: Connection, login_id: int) -> Login | None:
-    """The login ``login_id`` as it is now (revoked or not), or None: what a request that
-    outlives its lookup (an event stream) reads again."""
-    return _login(connection.execute(_LOGIN_BY_ID, {"login_id": login_id}).first())
+def live_caller(connection: Connection, login_id: int) -> Caller | None:
+    """The user of login ``login_id`` as it is now, or None once the login ended (logout,
+    revocation, the user deactivated; :func:`login_ended`): what a request that outlives its
+    lookup (an event stream) reads again. Not its inactivity: the stream is its activity."""
+    login = _login(connection.execute(_LOGIN_BY_ID, {"login_id": login_id}).first())
+    return None if login is None or login_ended(login) else login.user
 
 
 def _login(row: Row | None) -> Login | None:

@@ -69,8 +69,8 @@ def _make_postgres_engine(settings: Settings, url: URL) -> Engine:
 # PostgreSQL's SQLSTATEs of a transaction that another transaction's locks made fail, so it
 # changed nothing and may run again: a lock wait past lock_timeout, a deadlock (PostgreSQL
 # aborts one of its transactions), a serialization failure
-DEADLOCK_DETECTED = "40P01"
-_LOCK_GIVE_UPS = frozenset({"55P03", DEADLOCK_DETECTED, "40001"})
+_DEADLOCK_DETECTED = "40P01"
+_LOCK_GIVE_UPS = frozenset({"55P03", _DEADLOCK_DETECTED, "40001"})
 # ... and of a server that cannot serve: shutting down, not started yet, the database missing,
 # out of connections, the disk full (not 53200, out of memory, which a statement can cause)
 _SERVER_GONE = frozenset({"57P01", "57P02", "57P03", "3D000", "53100", "53300"})
@@ -91,6 +91,12 @@ def gave_up_on_a_lock(error: OperationalError) -> bool:
     if isinstance(original, sqlite3.Error):
         return _sqlite_code(original) == sqlite3.SQLITE_BUSY
     return getattr(original, "sqlstate", None) in _LOCK_GIVE_UPS
+
+
+def is_deadlock(error: OperationalError) -> bool:
+    """Whether ``error`` is PostgreSQL's deadlock (one of :func:`gave_up_on_a_lock`'s): a
+    lock-order bug to mend, not only a moment's contention, so it is logged as an error."""
+    return getattr(error.orig, "sqlstate", None) == _DEADLOCK_DETECTED
 
 
 def lost_the_database(error: OperationalError) -> bool:

@@ -21,12 +21,7 @@ from sqlalchemy.exc import OperationalError
 
 from server import approvals
 from server.audit import chain
-from server.db.engine import (
-    DEADLOCK_DETECTED,
-    gave_up_on_a_lock,
-    lost_at_commit,
-    lost_the_database,
-)
+from server.db.engine import gave_up_on_a_lock, is_deadlock, lost_at_commit, lost_the_database
 from server.db.sessions import Database
 from server.db.types import utc_now
 from server.errors import Conflict
@@ -192,9 +187,8 @@ def persist(
             lost = lost_the_database(error) and not lost_at_commit(error)
             if attempt < attempts and (busy or lost):
                 why = "busy" if busy else "out of reach"
-                deadlock = getattr(error.orig, "sqlstate", None) == DEADLOCK_DETECTED
                 log.log(
-                    logging.ERROR if deadlock else logging.WARNING,  # a lock-order bug
+                    logging.ERROR if is_deadlock(error) else logging.WARNING,
                     "%s: the database is %s (attempt %d of %d): %s",
                     what,
                     why,

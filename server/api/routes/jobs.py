@@ -21,7 +21,7 @@ from server.api.deps import (
     SettingsDep,
     TherapistOrEngineer,
 )
-from server.api.login import login_by_id, login_ended
+from server.api.login import live_caller
 from server.api.one_hop import in_one_hop
 from server.api.schemas.common import ERROR_RESPONSES, PathId
 from server.api.schemas.jobs import JobPublic
@@ -84,12 +84,11 @@ def _read_job(db: Database, job_id: int, login_id: int) -> tuple[JobPublic, int]
     client's activity. Two indexed Core reads in a short session of their own."""
     with db.session("read") as session:
         connection = session.connection()
-        login = login_by_id(connection, login_id)
-        if login_ended(login):
+        caller = live_caller(connection, login_id)
+        if caller is None:
             return None
-        assert login is not None  # login_ended ends a missing login
         try:
-            row = access.job_row_for(connection, login.user, job_id)
+            row = access.job_row_for(connection, caller, job_id)
         except NotFound:
             return None
         return JobPublic.model_validate(row), row.progress_seq

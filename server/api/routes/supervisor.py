@@ -29,7 +29,7 @@ from server.api.deps import (
     Therapist,
     TherapistOrEngineer,
 )
-from server.api.login import Caller, login_by_id, login_ended
+from server.api.login import Caller, live_caller
 from server.api.one_hop import in_one_hop
 from server.api.schemas.common import ERROR_RESPONSES, PathId
 from server.api.schemas.supervisor import (
@@ -234,13 +234,10 @@ def _still_reached(db: Database, session_id: int, login_id: int) -> bool:
     motion must not lose sight of it over a database lock), the next check reads again."""
     try:
         with db.session("read") as session:
-            login = login_by_id(session.connection(), login_id)
-            if login_ended(login):
+            caller = live_caller(session.connection(), login_id)
+            if caller is None or caller.role != Role.THERAPIST:
                 return False
-            assert login is not None  # login_ended ends a missing login
-            if login.user.role != Role.THERAPIST:
-                return False
-            access.therapy_session_for(session, login.user, session_id)
+            access.therapy_session_for(session, caller, session_id)
             return True
     except NotFound:
         return False
