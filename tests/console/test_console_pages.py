@@ -254,7 +254,7 @@ STOP_AT_FIRST_BUSY_ANSWER = """async (code) => {
 
 
 def test_a_busy_database_is_waited_out_for_data_never_for_the_rest_and_a_stop_ends_the_wait(
-    world: World, tablet: BrowserContext
+    world: World, tablet: BrowserContext, screenshots: Path
 ) -> None:
     """Another process holds the SQLite write lock past the busy timeout. A registration
     answers 503 ``database_busy``, the console sends it again after its Retry-After and the
@@ -282,6 +282,7 @@ def test_a_busy_database_is_waited_out_for_data_never_for_the_rest_and_a_stop_en
     assert held.is_set()
     assert posts == [("P-ONCE", 503), ("P-BUSY", 503), ("P-BUSY", 201)], posts
     assert_no_raw_error(page)
+    page.screenshot(path=screenshots / "26-registered-behind-a-busy-database.png")
 
     posts.clear()
     held = _hold_write_lock(world, BUSY_S + 2.5)
