@@ -7,7 +7,8 @@ paper's cost (eq. (6), the same stage terms evaluated on each solution by
 validation. The casadi backend is warm-started from the fddp solution of the same problem (its
 time excludes that solve; its NLP build time, wall and CPU, is shown and drops to a few
 seconds once the stage functions are cached and compiled, at their second use; ``--cold``
-builds from an empty cache, as a first use).
+builds from an empty cache, as a first use; ``save s`` is the writing of what a build made
+into the cache, done after the solve as a worker does it once the job's result is stored).
 
     python bench/ocp_backends.py [--motions sit stand walk] [--backends fddp casadi] [--json]
         [--cache DIR | --cold] [--fddp-library DIR]
@@ -41,7 +42,7 @@ from solver.jobs import DEFAULT_CASADI_CACHE_DIR, parse_wearer
 from solver.model import build_model
 from solver.ocp import build_problem, parse_params
 from solver.ocp.casadi_backend import solve_casadi
-from solver.ocp.casadi_cache import wait_for_background_compiles
+from solver.ocp.casadi_cache import wait_for_background_compiles, write_pending
 from solver.ocp.fddp_library import SolutionLibrary
 from solver.ocp.solve import solve
 from solver.ocp.validation import validate
@@ -210,7 +211,11 @@ def main() -> None:
             rows.append(row(motion, fddp, aims))
         if "casadi" in args.backends:  # warm-started from the fddp solve above, as the worker
             casadi = solve_casadi(problem, warm=fddp, cache_dir=args.cache)
-            rows.append(row(motion, casadi.with_validation(validate(exo, casadi)), aims))
+            result = row(motion, casadi.with_validation(validate(exo, casadi)), aims)
+            # the functions it built, saved after the solve as a worker saves them once the
+            # job's result is stored (casadi_cache.write_pending): in no figure a user waits on
+            result["deferred_save_s"] = write_pending().time_s
+            rows.append(result)
     if args.cold:
         # a second use of a key compiles it in the background: let gcc finish writing into the
         # temporary folder before it goes (else the compile fails on a missing folder)
@@ -235,7 +240,8 @@ def main() -> None:
         return
     print(
         f"{'motion':6s} {'backend':7s} {'knots':>5s} {'conv':>5s} {'iter':>5s} {'knot-it':>7s} "
-        f"{'solve s':>8s} {'cpu s':>6s} {'build s':>8s} {'b cpu s':>7s} {'paper cost':>11s} "
+        f"{'solve s':>8s} {'cpu s':>6s} {'build s':>8s} {'b cpu s':>7s} {'save s':>6s} "
+        f"{'paper cost':>11s} "
         f"{'worst viol.':>12s} "
         f"{'(check)':24s} {'ms/knot/it':>10s} valid  aim s"
     )
@@ -245,6 +251,7 @@ def main() -> None:
             f"{r['iterations']:5d} {r['knot_iterations']:7d} "
             f"{r['solve_time_s']:8.2f} {cpu_s(r):>6s} "
             f"{r['build_time_s']:8.2f} {cpu_s(r, 'build_cpu_s'):>7s} "
+            f"{cpu_s(r, 'deferred_save_s'):>6s} "
             f"{r['paper_cost']:11.5g} {r['worst_violation']:12.3g} {r['worst_check']:24s} "
             f"{r['ms_per_knot_iteration']:10.3f} {r['validation_passed']!s:5s}  {aim(r)}"
         )

@@ -38,7 +38,7 @@ from server.audit.chain import anchored
 from server.db.engine import make_engine
 from server.db.sessions import Database
 from server.motion_params import resolve_params_checker
-from server.queue.runner import resolve_warm_up, run_warm_up
+from server.queue.runner import resolve_hook, run_warm_up
 from server.security.login_guard import LoginGuard
 from server.settings import Settings
 from server.supervisor.channel import ChannelClient, socket_path
@@ -88,7 +88,7 @@ def start_warm_up(settings: Settings) -> threading.Thread | None:
     the GIL for much of its ~3.6 s, so requests of the API's first seconds wait longer; no
     motion runs then (the therapist has still to log in, plan and approve one).
     """
-    warm_up = resolve_warm_up(settings.params_checker) if settings.api_warm_up else None
+    warm_up = resolve_hook(settings.params_checker, "warm_up") if settings.api_warm_up else None
     if warm_up is None:
         return None
     thread = threading.Thread(

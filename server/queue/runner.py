@@ -3,7 +3,8 @@
 The runner is pluggable (``Settings.job_runner``, default ``solver.jobs:run_motion``) but
 its contract is the solver's one door, :mod:`solver.jobs`: it returns a ``MotionResult``
 and raises ``JobCancelled`` when told to cancel. Its module may define ``warm_up()``, which
-a worker calls once before it polls (:func:`resolve_warm_up`).
+a worker calls once before it polls, and ``after_job()``, which it calls after each job's
+outcome is stored (:func:`resolve_hook`).
 """
 
 from __future__ import annotations
@@ -53,11 +54,11 @@ def resolve_runner(import_path: str) -> JobRunner:
     return runner
 
 
-def resolve_warm_up(import_path: str) -> Callable[[], None] | None:
-    """The ``warm_up`` (no arguments) of the module of ``module:function`` (a job runner's
-    or a parameter checker's), or None if it has none."""
-    warm_up = getattr(_runner_module(import_path), "warm_up", None)
-    return warm_up if callable(warm_up) else None
+def resolve_hook(import_path: str, name: str) -> Callable[[], None] | None:
+    """The function ``name`` (no arguments: ``warm_up``, ``after_job``) of the module of
+    ``module:function`` (a job runner's or a parameter checker's), or None if it has none."""
+    hook = getattr(_runner_module(import_path), name, None)
+    return hook if callable(hook) else None
 
 
 def run_warm_up(warm_up: Callable[[], None], import_path: str, log: logging.Logger) -> None:

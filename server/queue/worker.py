@@ -30,8 +30,8 @@ from server.queue.runner import (
     describe_error,
     is_cancellation,
     read_result,
+    resolve_hook,
     resolve_runner,
-    resolve_warm_up,
     run_warm_up,
 )
 from server.settings import Settings
@@ -139,8 +139,10 @@ class Worker:
         self.settings = settings
         self.worker_id = worker_id or default_worker_id()
         self.runner = runner or resolve_runner(settings.job_runner)
-        # the configured runner's module hook, not a given runner's (tests pass their own)
-        self.warm_up = resolve_warm_up(settings.job_runner) if runner is None else None
+        # the configured runner's module hooks, not a given runner's (tests pass their own)
+        configured = runner is None
+        self.warm_up = resolve_hook(settings.job_runner, "warm_up") if configured else None
+        self.after_job = resolve_hook(settings.job_runner, "after_job") if configured else None
         self._stopping = threading.Event()
 
     def stop(self) -> None:
@@ -192,7 +194,21 @@ class Worker:
             self._execute(claim)
         except LeaseLost:
             log.warning("job %d: lease lost; result discarded", claim.job_id)
+        finally:
+            self._after_job(claim)
         return True
+
+    def _after_job(self, claim: Claim) -> None:
+        """The runner's ``after_job`` hook, once the job's outcome is stored (or it ended
+        otherwise), in the thread that ran the job: what the job left to do that its result
+        did not wait on (the casadi functions it built, written to their cache). A failure
+        is logged, never raised: the job is over."""
+        if self.after_job is None:
+            return
+        try:
+            self.after_job()
+        except Exception:
+            log.exception("job %d: the runner's after-job hook failed", claim.job_id)
 
     def _execute(self, claim: Claim) -> None:
         with Heartbeat(self.db, self.settings, claim, self.worker_id) as beat:

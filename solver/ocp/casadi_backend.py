@@ -566,7 +566,9 @@ def solve_casadi(
     (:mod:`solver.ocp.casadi_cache`); None builds them every time. compiled: with a
     cache_dir, evaluate them as C compiled by gcc instead of CasADi's virtual machine (once
     per cache key, from its second use on, in the background: that solve and the first use
-    run on the virtual machine; about 30 s of gcc CPU per contact set).
+    run on the virtual machine; about 30 s of gcc CPU per contact set). The functions a
+    solve builds are written to cache_dir by :func:`solver.ocp.casadi_cache.write_pending`
+    (a worker's after each job, else at the interpreter's exit), not in the solve's time.
 
     Raises Infeasible naming the most violated constraint group if IPOPT proves the
     constrained problem locally infeasible; SolverFailed naming the constraint group if the
@@ -581,7 +583,8 @@ def solve_casadi(
     if warm is None:
         warm = fddp_warm_start(problem, on_iteration, should_cancel, fddp_library)
         fraction_start = WARM_START_SHARE
-    cache = FunctionCache(cache_dir, compiled=compiled, background=True)
+    # the functions it builds are written once the caller has its result (write_pending)
+    cache = FunctionCache(cache_dir, compiled=compiled, background=True, defer_writes=True)
     jerk = JerkRows.of(problem)  # the same constant rows in every round
     rounds = 0
     while True:

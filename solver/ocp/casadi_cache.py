@@ -14,10 +14,18 @@ loaded with ``casadi.external``. The compiled Jacobians and Hessians evaluate 3-
 than the virtual machine at ``-O0`` and 6-7x at COMPILE_FLAGS (``-O1``), which gcc reaches
 in about twice ``-O0``'s time on CasADi's source cut into small functions
 (:mod:`solver.native.straight_line`; docs/ocp.md, "Compiled stage functions").
+
+A cache made with ``defer_writes`` keeps the functions it builds in memory and writes them
+only when :func:`write_pending` is called (by a worker once its job's result is stored,
+:func:`solver.jobs.after_job`; at the interpreter's exit for anything left): serialising a
+walk's twelve functions (about 160 MB) took 1.5-2.9 s of a 6 s cold build, time a therapist
+waited for a motion that did not need the files. Until then the cache and every other cache
+of this process find them in memory, so the actuator rounds and a second solve reuse them.
 """
 
 from __future__ import annotations
 
+import atexit
 import hashlib
 import inspect
 import logging
@@ -25,6 +33,7 @@ import os
 import sys
 import tempfile
 import threading
+import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
@@ -91,6 +100,8 @@ class FunctionCache:
     their libraries in this process's background thread (:func:`compile_in_background`),
     so the solve never waits for gcc; a later use loads them once built. Ignored without a
     directory.
+    defer_writes: a built function is written to the directory by :func:`write_pending`, not
+    at once (see the module docstring); meanwhile it is found in memory.
     """
 
     def __init__(
@@ -99,8 +110,10 @@ class FunctionCache:
         compiled: bool = False,
         first_use: bool = False,
         background: bool = False,
+        defer_writes: bool = False,
     ):
         self.directory = directory
+        self.defer_writes = defer_writes
         self.compiled = compiled and directory is not None
         self.first_use = first_use
         self.background = background and not first_use
@@ -116,6 +129,10 @@ class FunctionCache:
         if self.directory is None:
             return build()
         path = self.directory / f"{self._stem(key)}.casadi"
+        with _PENDING_LOCK:
+            pending = _PENDING.get(path)
+        if pending is not None:
+            return pending
         if path.exists():
             try:
                 return ca.Function.load(str(path))
@@ -123,15 +140,11 @@ class FunctionCache:
                 path.unlink(missing_ok=True)
         function = build()
         self._built.add(key)
-        # a temp name of our own in the same directory: concurrent writers never share one,
-        # and the rename is atomic
-        handle, partial = tempfile.mkstemp(prefix=path.stem, suffix=".tmp", dir=self.directory)
-        os.close(handle)
-        try:
-            function.save(partial)
-            os.replace(partial, path)
-        finally:
-            Path(partial).unlink(missing_ok=True)
+        if self.defer_writes:
+            with _PENDING_LOCK:
+                _PENDING[path] = function
+        else:
+            _write(function, path)
         return function
 
     def many(self, requests: Sequence[Request]) -> list[ca.Function]:
@@ -192,9 +205,14 @@ class FunctionCache:
         log.info("compiling %s in the background for later solves", request.name)
 
     def _saved(self, key: str) -> bool:
-        """True if the function of ``key`` is saved (it was built by an earlier call)."""
+        """True if the function of ``key`` is saved, or waits in memory to be (it was built by
+        an earlier call)."""
         assert self.directory is not None
-        return (self.directory / f"{self._stem(key)}.casadi").exists()
+        path = self.directory / f"{self._stem(key)}.casadi"
+        with _PENDING_LOCK:
+            if path in _PENDING:
+                return True
+        return path.exists()
 
     def _library_key(self, request: Request) -> str:
         """What the compiled library of ``request`` depends on beyond its generated source:
@@ -241,6 +259,71 @@ def compile_flags(split: straight_line.Split, source_chars: int) -> tuple[str, .
     if split.functions or source_chars <= WHOLE_MAX_CHARS:
         return COMPILE_FLAGS
     return UNCUT_FLAGS
+
+
+def _write(function: ca.Function, path: Path) -> None:
+    """Save ``function`` as ``path``: under a temp name of our own in the same directory
+    (concurrent writers never share one), then renamed (atomic)."""
+    handle, partial = tempfile.mkstemp(prefix=path.stem, suffix=".tmp", dir=path.parent)
+    os.close(handle)
+    try:
+        function.save(partial)
+        os.replace(partial, path)
+    finally:
+        Path(partial).unlink(missing_ok=True)
+
+
+# path -> a function built by a cache with defer_writes, until write_pending saves it
+_PENDING: dict[Path, ca.Function] = {}
+_PENDING_LOCK = threading.Lock()
+
+
+@dataclass(frozen=True)
+class Written:
+    """What :func:`write_pending` did: files written, their size [B] and the time [s]."""
+
+    files: int
+    size_b: int
+    time_s: float
+
+
+def write_pending() -> Written:
+    """Write the functions that caches with ``defer_writes`` built to their files.
+
+    Call it from the thread that built them (CasADi's objects are not shared between
+    threads), once the result that waited on them is delivered. A function whose folder is
+    gone (a temporary cache removed) is dropped; one that cannot be written (disk full,
+    permissions) is logged and dropped: the cache only saves a later build, so nothing fails.
+    """
+    with _PENDING_LOCK:
+        pending = list(_PENDING.items())
+        _PENDING.clear()
+    begin, files, size_b = time.perf_counter(), 0, 0
+    for path, function in pending:
+        if not path.parent.is_dir():
+            continue
+        try:
+            _write(function, path)
+        except (OSError, RuntimeError) as error:  # RuntimeError: casadi's own write failure
+            log.warning("could not save %s to the cache: %s", path.name, error)
+            continue
+        files += 1
+        size_b += path.stat().st_size
+    written = Written(files, size_b, time.perf_counter() - begin)
+    if files:
+        log.info(
+            "saved %d cached functions (%.0f MB) in %.2f s", files, size_b / 1e6, written.time_s
+        )
+    return written
+
+
+def pending_writes() -> int:
+    """How many built functions wait for :func:`write_pending`."""
+    with _PENDING_LOCK:
+        return len(_PENDING)
+
+
+atexit.register(write_pending)
 
 
 _IN_FLIGHT: dict[str, Future[Path]] = {}  # library stem -> its background compile

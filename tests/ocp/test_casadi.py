@@ -18,7 +18,9 @@ from solver.ocp.casadi_backend import solve_casadi
 from solver.ocp.casadi_cache import (
     FunctionCache,
     generated_source,
+    pending_writes,
     wait_for_background_compiles,
+    write_pending,
 )
 from solver.ocp.casadi_stage import StageFunction, node_support_planes, support_planes
 from solver.ocp.casadi_terms import SymbolicModel
@@ -87,8 +89,14 @@ def sit_cache(tmp_path_factory) -> Path:
 
 
 def test_cached_stage_functions_give_the_same_solution(sit_cache: Path) -> None:
+    write_pending()  # what earlier tests' solves left, so that the counts below are this one's
     first = solve_casadi(problem("sit"), warm=solved("sit"), cache_dir=sit_cache)
     assert not list(sit_cache.glob("*.so"))  # a first use is not compiled
+    # nor written in the solve's time: what it built waits in memory for write_pending
+    assert not list(sit_cache.glob("*.casadi")) and pending_writes() == 4
+    written = write_pending()
+    assert written.files == 4 and pending_writes() == 0
+    assert written.size_b == sum(path.stat().st_size for path in sit_cache.glob("*.casadi"))
     second = solve_casadi(problem("sit"), warm=solved("sit"), cache_dir=sit_cache)
     # stage, its Jacobian, its cost gradient, its Hessian; the last three compiled in the
     # background from the second solve (their second use) on, and loaded by the third
@@ -160,6 +168,7 @@ def test_support_friction_cop_margin_and_load_reuse_the_stage_functions(tmp_path
     assert stages_of["none"].key != stages_of["first"].key  # no harness term at all
     assert np.all(stages_of["first"].constants() != stages_of["second"].constants())
     solve_casadi(first, warm=solved("sit"), cache_dir=tmp_path, compiled=False)
+    write_pending()  # as a worker does once the job's result is stored
     saved = sorted(tmp_path.glob("*.casadi"))
     assert len(saved) == 4  # stage, Jacobian, gradient, Hessian
     reused = solve_casadi(second, warm=solved("sit"), cache_dir=tmp_path, compiled=False)

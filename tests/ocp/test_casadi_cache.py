@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import hashlib
+import logging
 import subprocess
 import sys
 from types import SimpleNamespace
@@ -17,7 +18,9 @@ from solver.ocp.casadi_cache import (
     Request,
     compile_in_background,
     package_digest,
+    pending_writes,
     wait_for_background_compiles,
+    write_pending,
 )
 
 
@@ -35,6 +38,43 @@ def test_unreadable_cached_file_is_deleted_and_rebuilt(tmp_path) -> None:
     assert float(rebuilt(3.0)) == 6.0
     assert stored.read_bytes() != b"truncated"
     assert not list(tmp_path.glob("*.tmp"))  # the temp file of the write is gone
+
+
+def test_a_deferred_function_is_found_in_memory_until_it_is_written(tmp_path) -> None:
+    write_pending()  # what earlier tests left
+    builds = []
+
+    def build() -> ca.Function:
+        builds.append(1)
+        return _doubling()
+
+    first = FunctionCache(tmp_path, defer_writes=True).get("stage", build)
+    assert not list(tmp_path.glob("*")) and pending_writes() == 1
+    # another cache of this process (a second solve) finds it and counts it as saved
+    other = FunctionCache(tmp_path, defer_writes=True)
+    assert other.get("stage", build) is first and len(builds) == 1
+    assert other._saved("stage")
+    written = write_pending()
+    (stored,) = tmp_path.glob("*")
+    assert (written.files, written.size_b) == (1, stored.stat().st_size)
+    assert stored.suffix == ".casadi" and float(ca.Function.load(str(stored))(3.0)) == 6.0
+    assert pending_writes() == 0 and write_pending().files == 0
+    assert float(FunctionCache(tmp_path).get("stage", build)(4.0)) == 8.0 and len(builds) == 1
+
+
+def test_a_deferred_write_that_cannot_be_made_is_dropped_and_logged(tmp_path, caplog) -> None:
+    write_pending()
+    gone, blocked = tmp_path / "gone", tmp_path / "blocked"
+    FunctionCache(gone, defer_writes=True).get("stage", _doubling)
+    FunctionCache(blocked, defer_writes=True).get("stage", _doubling)
+    gone.rmdir()  # a temporary cache removed before the write
+    target = blocked / f"{FunctionCache(blocked)._stem('stage')}.casadi"
+    target.mkdir()  # what the rename would replace is a folder: the write fails
+    with caplog.at_level(logging.WARNING, logger="solver.ocp.casadi_cache"):
+        written = write_pending()
+    assert written.files == 0 and pending_writes() == 0
+    assert f"could not save {target.name} to the cache" in caplog.text
+    assert not gone.exists() and [p.name for p in blocked.iterdir()] == [target.name]
 
 
 def test_package_digest_changes_with_any_module_of_the_package(tmp_path) -> None:

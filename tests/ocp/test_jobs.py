@@ -4,10 +4,12 @@ from __future__ import annotations
 
 import hashlib
 
+import casadi as ca
 import pytest
 
 from solver.errors import Infeasible, InvalidParameters
-from solver.jobs import JobCancelled, MotionResult, run_motion
+from solver.jobs import JobCancelled, MotionResult, after_job, run_motion
+from solver.ocp.casadi_cache import pending_writes, write_pending
 from solver.trajectory import from_bytes
 
 
@@ -41,6 +43,33 @@ def test_sit_job_returns_file_hash_summary_validation_and_series() -> None:
     assert result.summary["iterations"] <= len(progress) <= result.summary["iterations"] + 1
     assert [p["iteration"] for p in progress] == list(range(1, len(progress) + 1))
     assert set(progress[0]) == {"iteration", "cost", "feasibility", "fraction"}
+
+
+@pytest.mark.slow
+def test_a_casadi_job_leaves_its_cache_files_to_the_after_job_hook(tmp_path) -> None:
+    """The stage functions a casadi job builds are not written in the job's time; the
+    worker's after-job hook writes them, whole."""
+    write_pending()  # what earlier tests left
+
+    def job() -> MotionResult:
+        return run_motion(
+            "sit",
+            {"backend": "casadi"},
+            wearer=None,
+            on_progress=lambda progress: None,
+            should_cancel=lambda: False,
+            casadi_cache_dir=tmp_path,
+            fddp_library_dir=None,
+        )
+
+    result = job()
+    assert result.validation["passed"] and not list(tmp_path.iterdir())
+    assert pending_writes() == 4  # the stage function, its Jacobian, gradient and Hessian
+    after_job()
+    saved = sorted(tmp_path.glob("*.casadi"))
+    assert len(saved) == 4 and pending_writes() == 0
+    # what a later job loads (a second job would compile them with gcc in the background)
+    assert sorted(ca.Function.load(str(path)).n_in() for path in saved) == [4, 4, 4, 6]
 
 
 @pytest.mark.slow

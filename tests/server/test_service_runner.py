@@ -7,11 +7,13 @@ import hashlib
 import logging
 import subprocess
 import sys
+import threading
 
 import numpy as np
 import pytest
 import warm_runner
 from pydantic import ValidationError
+from service_harness import Service
 
 import solver.jobs as solver_jobs
 from server.db.engine import make_engine
@@ -23,8 +25,8 @@ from server.queue.runner import (
     describe_error,
     is_cancellation,
     read_result,
+    resolve_hook,
     resolve_runner,
-    resolve_warm_up,
 )
 from server.queue.worker import Worker
 from server.settings import Settings
@@ -118,11 +120,11 @@ def test_the_runner_setting_must_be_an_import_path() -> None:
 
 
 def test_a_runner_module_may_have_a_warm_up() -> None:
-    assert resolve_warm_up("warm_runner:run_motion") is warm_runner.warm_up
-    assert resolve_warm_up("service_runner:run_motion") is None  # it has none
-    assert resolve_warm_up("solver.jobs:run_motion") is solver_jobs.warm_up
+    assert resolve_hook("warm_runner:run_motion", "warm_up") is warm_runner.warm_up
+    assert resolve_hook("service_runner:run_motion", "warm_up") is None  # it has none
+    assert resolve_hook("solver.jobs:run_motion", "warm_up") is solver_jobs.warm_up
     with pytest.raises(RunnerNotFound, match="cannot import"):
-        resolve_warm_up("no_such_module_xyz:run")
+        resolve_hook("no_such_module_xyz:run", "warm_up")
 
 
 def test_the_worker_warms_its_configured_runner_up_once_before_it_polls(tmp_path, caplog) -> None:
@@ -169,3 +171,43 @@ print(before, after, libraries)
         [sys.executable, "-c", script], capture_output=True, text=True, check=True, timeout=300
     )
     assert done.stdout.split() == ["False", "True", "True"], done.stdout + done.stderr
+
+
+def test_the_worker_runs_its_runners_after_job_hook_once_each_outcome_is_stored(
+    service: Service, caplog
+) -> None:
+    """After a success and after a failure, in the thread that ran the job, with the
+    outcome already readable through the API; a failing hook is logged and the job stays
+    succeeded; a runner handed over directly has no hook."""
+    settings = service.settings.model_copy(update={"job_runner": "warm_runner:run_motion"})
+    db = service.database()
+    with service.login("ther_a") as client:
+        body = {"code": "HOOK-1", "height_m": 1.7, "body_mass_kg": 70.0}
+        patient = client.post("/patients", json=body).raise_for_status().json()["id"]
+
+        def plan(**params: object) -> int:
+            motion = {"patient_id": patient, "type": "sit", "params": {"steps": 1, **params}}
+            return client.post("/motions", json=motion).raise_for_status().json()["job_id"]
+
+        jobs: list[int] = []
+        warm_runner.AFTER.clear()
+        warm_runner.SEEN = lambda: client.get(f"/jobs/{jobs[-1]}").json()["state"]
+        try:
+            worker = Worker(db, settings)
+            assert worker.after_job is warm_runner.after_job
+            jobs.append(plan())
+            assert worker.run_one()
+            jobs.append(plan(bad_field="steps"))  # the runner raises: the job fails
+            assert worker.run_one()
+            warm_runner.FAIL_AFTER = True
+            jobs.append(plan())
+            with caplog.at_level(logging.ERROR, logger="server.queue.worker"):
+                assert worker.run_one()
+        finally:
+            warm_runner.SEEN, warm_runner.FAIL_AFTER = None, False
+        me = threading.get_ident()
+        assert [(me, "succeeded"), (me, "failed"), (me, "succeeded")] == warm_runner.AFTER
+        assert f"job {jobs[-1]}: the runner's after-job hook failed" in caplog.text
+        assert client.get(f"/jobs/{jobs[-1]}").json()["state"] == "succeeded"
+    assert Worker(db, settings, runner=warm_runner.run_motion).after_job is None
+    db.dispose()
