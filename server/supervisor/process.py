@@ -180,6 +180,7 @@ class SupervisorProcess:
                 batch.reference,
                 batch.measured,
             ),
+            until=self._abandoned,
         )
 
     def _record(self, event: dict[str, Any]) -> None:
@@ -211,6 +212,7 @@ class SupervisorProcess:
                 state=state,
                 end_reason=reason[:200] if reason else None,
             ),
+            until=self._abandoned,
         )
 
     def supervisor_started(self, session_id: int | None) -> bool:

@@ -11,6 +11,7 @@ aborted with the reason when the next one starts.
 from __future__ import annotations
 
 import logging
+import threading
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -37,11 +38,15 @@ from solver.trajectory import from_bytes
 log = logging.getLogger(__name__)
 # Attempts of one record while the database is busy (another process holds its write lock
 # past the lock timeout: three, 30 s on SQLite's default busy_timeout) or out of reach,
-# before it is lost
+# before it is lost, where no ``until`` event bounds them instead (persist)
 RECORD_ATTEMPTS = 3
-# The pause before the second attempt when the database was out of reach [s]; the third waits
-# twice as long: 3 s in all, a PostgreSQL restart's time
+# The pause before the second attempt when the database was out of reach [s]; each next one
+# waits that much longer, up to RECORD_RETRY_PAUSE_MAX_S
 RECORD_RETRY_PAUSE_S = 1.0
+RECORD_RETRY_PAUSE_MAX_S = 5.0
+# Without a bound on the attempts (the recorder's), a refusal is logged at the first attempt
+# and then at every this many
+RECORD_LOG_EVERY = 10
 
 
 @dataclass(frozen=True)
@@ -167,38 +172,41 @@ def persist(
     write: Callable[[], None],
     attempts: int = RECORD_ATTEMPTS,
     pause_s: float = RECORD_RETRY_PAUSE_S,
+    until: threading.Event | None = None,
 ) -> bool:
     """Run ``write`` (one record's transaction) and run it again while the database gives
     up on a lock that another transaction holds (each attempt waits the database's own lock
     timeout: SQLite's ``busy_timeout``) or is out of reach (a connection lost, a server
-    restarting: after ``pause_s`` [s] times the attempts so far), ``attempts`` times in all.
+    restarting: after ``pause_s`` [s] times the attempts so far, at most
+    RECORD_RETRY_PAUSE_MAX_S), ``attempts`` times in all, or, given ``until``, for as long
+    as it takes until ``until`` is set (the recorder's: a record is never dropped because
+    the database was away for a while; the records behind it wait in their queue, in order).
     A failed attempt rolled back, so running it again writes the record once; a connection
     lost as the commit went out may have committed it, so that one is not run again (it
-    would write the batch or the audit entry twice). Any other error, and the last refused
-    attempt, is logged as the record ``what`` lost (or, at the commit, perhaps written):
-    the recorder's boundary, where the next records go on. Whether the record was written
-    for certain."""
-    for attempt in range(1, attempts + 1):
+    would write the batch or the audit entry twice). Any other error, the last refused
+    attempt and a record still refused when ``until`` is set are logged as the record
+    ``what`` lost (or, at the commit, perhaps written): the recorder's boundary, where the
+    next records go on. Whether the record was written for certain."""
+    began = time.monotonic()
+    attempt = 0
+    while True:
+        attempt += 1
         try:
             write()
-            return True
         except OperationalError as error:
             busy = gave_up_on_a_lock(error)
             lost = lost_the_database(error) and not lost_at_commit(error)
-            if attempt < attempts and (busy or lost):
-                why = "busy" if busy else "out of reach"
-                log.log(
-                    logging.ERROR if is_deadlock(error) else logging.WARNING,
-                    "%s: the database is %s (attempt %d of %d): %s",
-                    what,
-                    why,
-                    attempt,
-                    attempts,
-                    error.orig,
-                )
-                if lost:
-                    time.sleep(pause_s * attempt)
-                continue
+            again = until is not None or attempt < attempts
+            if again and (busy or lost):
+                _log_refusal(what, error, busy, attempt, attempts if until is None else None)
+                pause = min(pause_s * attempt, RECORD_RETRY_PAUSE_MAX_S) if lost else 0.0
+                if until is None:
+                    time.sleep(pause)
+                    continue
+                if not until.wait(pause):  # set: the recorder is stopping
+                    continue
+                log.error("%s not written: the recorder was stopped while %s", what, _WHY[busy])
+                return False
             if lost_at_commit(error):
                 log.error(
                     "%s may not have been written: its connection was lost at the commit: %s",
@@ -209,8 +217,38 @@ def persist(
                 log.exception("%s could not be written", what)
         except Exception:
             log.exception("%s could not be written", what)
+        else:
+            if attempt > 1:
+                log.warning(
+                    "%s written at attempt %d, %.1f s after the first",
+                    what,
+                    attempt,
+                    time.monotonic() - began,
+                )
+            return True
         return False
-    return False
+
+
+_WHY = {True: "the database was busy", False: "the database was out of reach"}
+
+
+def _log_refusal(
+    what: str, error: OperationalError, busy: bool, attempt: int, attempts: int | None
+) -> None:
+    """A refused attempt, as a warning (a deadlock, a lock-order bug, as an error); without
+    a bound (``attempts`` None), the first and every RECORD_LOG_EVERY-th only."""
+    if attempts is None and attempt != 1 and attempt % RECORD_LOG_EVERY:
+        return
+    of = f" of {attempts}" if attempts is not None else "; trying until it is written"
+    log.log(
+        logging.ERROR if is_deadlock(error) else logging.WARNING,
+        "%s: the database is %s (attempt %d%s): %s",
+        what,
+        "busy" if busy else "out of reach",
+        attempt,
+        of,
+        error.orig,
+    )
 
 
 def abort_orphans(db: Database, reason: str) -> list[int]:

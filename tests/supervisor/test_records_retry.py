@@ -170,6 +170,73 @@ def test_a_connection_lost_at_the_commit_is_not_written_again(
     assert _entries(pg_db[0], "supervisor.t4") == 0  # here it had not landed (one attempt)
 
 
+def _refuse_connections(dsn: str, refused: bool) -> None:
+    """The database refuses every new connection and ends the open ones, or takes them again."""
+    name = dsn.rsplit("/", 1)[1]
+    admin_dsn = dsn.rsplit("/", 1)[0] + "/postgres"
+    with psycopg.connect(admin_dsn, autocommit=True) as admin:
+        admin.execute(f'ALTER DATABASE "{name}" WITH ALLOW_CONNECTIONS {str(not refused).lower()}')
+        if refused:
+            admin.execute(
+                "SELECT pg_terminate_backend(pid) FROM pg_stat_activity "
+                "WHERE datname = %s AND pid <> pg_backend_pid()",
+                (name,),
+            )
+
+
+@pytest.mark.postgres
+def test_the_recorder_s_record_outlasts_a_database_away_longer_than_the_bounded_attempts(
+    pg_db: tuple[Database, str], caplog: pytest.LogCaptureFixture
+) -> None:
+    """With ``until`` (the recorder's), a database that refuses every connection for 4 s,
+    past the 3 s that RECORD_ATTEMPTS attempts wait, loses nothing: the record lands once
+    when it is back. Set while the database is away, ``until`` ends the attempts at once."""
+    database, dsn = pg_db
+    bounded_s = sum(records.RECORD_RETRY_PAUSE_S * n for n in range(1, records.RECORD_ATTEMPTS))
+    away_s = bounded_s + 1.0
+    _refuse_connections(dsn, refused=True)
+    back = threading.Timer(away_s, _refuse_connections, (dsn, False))
+    back.start()
+    stopping = threading.Event()
+    try:
+        started = time.monotonic()
+        with caplog.at_level(logging.WARNING, logger=records.__name__):
+            written = records.persist(
+                "supervisor event t5",
+                lambda: _transition(database, "supervisor.t5"),
+                until=stopping,
+            )
+        took_s = time.monotonic() - started
+    finally:
+        back.join(30)
+        _refuse_connections(dsn, refused=False)
+    assert written and took_s >= away_s, took_s
+    assert _entries(database, "supervisor.t5") == 1
+    assert "out of reach (attempt 1; trying until it is written)" in caplog.text
+    assert re.search(r"supervisor event t5 written at attempt \d+", caplog.text)
+
+    caplog.clear()
+    _refuse_connections(dsn, refused=True)
+    threading.Timer(0.5, stopping.set).start()
+    try:
+        started = time.monotonic()
+        with caplog.at_level(logging.WARNING, logger=records.__name__):
+            written = records.persist(
+                "supervisor event t6",
+                lambda: _transition(database, "supervisor.t6"),
+                until=stopping,
+            )
+        took_s = time.monotonic() - started
+    finally:
+        _refuse_connections(dsn, refused=False)
+    assert not written and took_s < 1.5, took_s
+    assert (
+        "supervisor event t6 not written: the recorder was stopped while the database was out"
+        in (caplog.text)
+    )
+    assert _entries(database, "supervisor.t6") == 0
+
+
 def test_the_recorder_s_drain_fits_the_shutdown_and_says_what_it_leaves(
     db: Database, tmp_path: Path, caplog: pytest.LogCaptureFixture
 ) -> None:

@@ -188,8 +188,10 @@ export async function sendStop(sessionId, kind = "stop", timeoutS = 5) {
     signal: controller.signal,
     priority: "high",
   });
-  for (const other of [...inFlight]) other.abort();
-  inFlight.clear();
+  // the session's telemetry stays: it is one connection, and the robot's state after the
+  // stop comes from the supervisor through it even when the service's database cannot
+  // answer (a stream opened now would be refused with the database)
+  for (const other of [...inFlight]) if (!other.keptOnStop) other.abort();
   let response;
   try {
     response = await sent;
@@ -218,6 +220,7 @@ export function telemetryEvents(sessionId, onSample, onEnd) {
   const source = new EventSource(`${API}/sessions/${sessionId}/telemetry`, { withCredentials: true });
   let ended = false;
   const handle = {
+    keptOnStop: true,  // see sendStop
     abort() {
       if (ended) return;
       ended = true;
