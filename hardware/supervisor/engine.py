@@ -154,6 +154,7 @@ class Engine:
                 "at_s": now_s,
                 "state": self.lifecycle.state.value,
                 "session_id": self.session_id,
+                "started": self.started,  # the motion had started (a stop before ends nothing)
                 **details,
             }
         )

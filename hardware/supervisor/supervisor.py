@@ -91,6 +91,9 @@ class Supervisor:
 
     # -- events -------------------------------------------------------------------------
     def _emit(self, event: dict[str, Any]) -> None:
+        # when it happened [s since the epoch]: its record may be written much later (the
+        # database out of reach), and the session's times are the event's, not the write's
+        event.setdefault("wall_s", time.time())
         self.recent.append(event)
         self.events.put(event)
 

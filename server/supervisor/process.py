@@ -14,6 +14,7 @@ import logging
 import queue
 import threading
 import time
+from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
@@ -186,7 +187,10 @@ class SupervisorProcess:
     def _record(self, event: dict[str, Any]) -> None:
         kind, session_id = event["kind"], event.get("session_id")
         actor_id = self._actors.get(str(event.get("actor")))
-        details = {k: v for k, v in event.items() if k not in ("kind", "session_id")}
+        details = {k: v for k, v in event.items() if k not in ("kind", "session_id", "wall_s")}
+        occurred_at = datetime.fromtimestamp(event["wall_s"], UTC) if "wall_s" in event else None
+        if occurred_at is not None:
+            details["occurred_at"] = occurred_at.isoformat()
         state, reason = None, None
         if kind == "start":
             state = SessionState.RUNNING
@@ -199,7 +203,10 @@ class SupervisorProcess:
             reason = self._stop_reason.pop(session_id, None) or str(event.get("reason"))
             if kind == "fault_stop":
                 reason = f"{event['reason']} (stop category 0)"
-        if kind in ("standstill", "fault_stop") and not self.supervisor_started(session_id):
+        # whether the motion had started when the stop came (carried by the event: by the
+        # time a delayed record is written, the loop may run another session)
+        started = event.get("started", self.supervisor_started(session_id))
+        if kind in ("standstill", "fault_stop") and not started:
             state = None  # a stop before start ends nothing: the session is still scheduled
         records.persist(
             f"supervisor event {kind}",
@@ -211,6 +218,7 @@ class SupervisorProcess:
                 details,
                 state=state,
                 end_reason=reason[:200] if reason else None,
+                occurred_at=occurred_at,
             ),
             until=self._abandoned,
         )

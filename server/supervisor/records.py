@@ -15,6 +15,7 @@ import threading
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from datetime import datetime
 from typing import Any
 
 from sqlalchemy import select
@@ -44,9 +45,12 @@ RECORD_ATTEMPTS = 3
 # waits that much longer, up to RECORD_RETRY_PAUSE_MAX_S
 RECORD_RETRY_PAUSE_S = 1.0
 RECORD_RETRY_PAUSE_MAX_S = 5.0
-# Without a bound on the attempts (the recorder's), a refusal is logged at the first attempt
-# and then at every this many
-RECORD_LOG_EVERY = 10
+# Without a bound on the attempts (the recorder's): the shortest pause between two [s], a
+# refusal logged at the first attempt and then at most once every RECORD_LOG_EVERY_S [s],
+# as an error once the record has waited RECORD_ESCALATE_S [s]
+RECORD_RETRY_PAUSE_MIN_S = 0.2
+RECORD_LOG_EVERY_S = 30.0
+RECORD_ESCALATE_S = 60.0
 
 
 @dataclass(frozen=True)
@@ -128,8 +132,10 @@ def record_transition(
     *,
     state: SessionState | None = None,
     end_reason: str | None = None,
+    occurred_at: datetime | None = None,
 ) -> None:
-    """Audit ``action`` (``supervisor.arm``, ``supervisor.fault`` ...) and move the session."""
+    """Audit ``action`` (``supervisor.arm``, ``supervisor.fault`` ...) and move the session;
+    its start or end time is ``occurred_at`` (when the supervisor saw it; now if None)."""
     with db.transaction("durable") as session:
         actor = session.get(User, actor_id) if actor_id is not None else None
         if session_id is not None and state is not None:
@@ -137,9 +143,9 @@ def record_transition(
             if therapy is not None:
                 therapy.state = state
                 if state is SessionState.RUNNING:
-                    therapy.started_at = utc_now()
+                    therapy.started_at = occurred_at or utc_now()
                 if state in (SessionState.COMPLETED, SessionState.ABORTED):
-                    therapy.ended_at = utc_now()
+                    therapy.ended_at = occurred_at or utc_now()
                     therapy.end_reason = end_reason
         target = f"session:{session_id}" if session_id is not None else "supervisor"
         chain.append(session, action, actor=actor, target=target, details=details)
@@ -180,7 +186,9 @@ def persist(
     restarting: after ``pause_s`` [s] times the attempts so far, at most
     RECORD_RETRY_PAUSE_MAX_S), ``attempts`` times in all, or, given ``until``, for as long
     as it takes until ``until`` is set (the recorder's: a record is never dropped because
-    the database was away for a while; the records behind it wait in their queue, in order).
+    the database was away for a while; the records behind it wait in their queue, in order;
+    at least RECORD_RETRY_PAUSE_MIN_S between attempts, the refusals logged at most every
+    RECORD_LOG_EVERY_S).
     A failed attempt rolled back, so running it again writes the record once; a connection
     lost as the commit went out may have committed it, so that one is not run again (it
     would write the batch or the audit entry twice). Any other error, the last refused
@@ -188,7 +196,7 @@ def persist(
     ``what`` lost (or, at the commit, perhaps written): the recorder's boundary, where the
     next records go on. Whether the record was written for certain."""
     began = time.monotonic()
-    attempt = 0
+    attempt, logged_s = 0, 0.0
     while True:
         attempt += 1
         try:
@@ -198,11 +206,16 @@ def persist(
             lost = lost_the_database(error) and not lost_at_commit(error)
             again = until is not None or attempt < attempts
             if again and (busy or lost):
-                _log_refusal(what, error, busy, attempt, attempts if until is None else None)
+                waited_s = time.monotonic() - began
+                if until is None or attempt == 1 or waited_s - logged_s >= RECORD_LOG_EVERY_S:
+                    logged_s = waited_s
+                    _log_refusal(what, error, busy, attempt, waited_s, until is None, attempts)
                 pause = min(pause_s * attempt, RECORD_RETRY_PAUSE_MAX_S) if lost else 0.0
                 if until is None:
                     time.sleep(pause)
                     continue
+                # a refusal that comes back at once (a serialisation failure) is not a spin
+                pause = max(pause, RECORD_RETRY_PAUSE_MIN_S)
                 if not until.wait(pause):  # set: the recorder is stopping
                     continue
                 log.error("%s not written: the recorder was stopped while %s", what, _WHY[busy])
@@ -233,15 +246,20 @@ _WHY = {True: "the database was busy", False: "the database was out of reach"}
 
 
 def _log_refusal(
-    what: str, error: OperationalError, busy: bool, attempt: int, attempts: int | None
+    what: str,
+    error: OperationalError,
+    busy: bool,
+    attempt: int,
+    waited_s: float,
+    bounded: bool,
+    attempts: int,
 ) -> None:
-    """A refused attempt, as a warning (a deadlock, a lock-order bug, as an error); without
-    a bound (``attempts`` None), the first and every RECORD_LOG_EVERY-th only."""
-    if attempts is None and attempt != 1 and attempt % RECORD_LOG_EVERY:
-        return
-    of = f" of {attempts}" if attempts is not None else "; trying until it is written"
+    """A refused attempt, as a warning; as an error for a deadlock (a lock-order bug) or a
+    record held back RECORD_ESCALATE_S or longer (a database that does not come back)."""
+    late = waited_s >= RECORD_ESCALATE_S
+    of = f" of {attempts}" if bounded else f", {waited_s:.0f} s; trying until it is written"
     log.log(
-        logging.ERROR if is_deadlock(error) else logging.WARNING,
+        logging.ERROR if is_deadlock(error) or late else logging.WARNING,
         "%s: the database is %s (attempt %d%s): %s",
         what,
         "busy" if busy else "out of reach",

@@ -33,7 +33,7 @@ from solver.errors import Infeasible, JobCancelled, SolverFailed
 from solver.native.heap import heap_kept
 from solver.ocp.assemble import assemble_trajectory
 from solver.ocp.casadi_actuators import EXACT_TOLERANCE, MAX_ROUNDS, exact_excess
-from solver.ocp.casadi_cache import FunctionCache
+from solver.ocp.casadi_cache import FunctionCache, write_pending
 from solver.ocp.casadi_jerk import JerkRows
 from solver.ocp.casadi_stage import StageFunction, node_support_planes
 from solver.ocp.casadi_terms import SymbolicModel, slot_cost, slot_values, slots
@@ -568,7 +568,8 @@ def solve_casadi(
     per cache key, from its second use on, in the background: that solve and the first use
     run on the virtual machine; about 30 s of gcc CPU per contact set). The functions a
     solve builds are written to cache_dir by :func:`solver.ocp.casadi_cache.write_pending`
-    (a worker's after each job, else at the interpreter's exit), not in the solve's time.
+    (a worker's after each job, else at the next solve's start or at the interpreter's
+    exit), not in the solve's time.
 
     Raises Infeasible naming the most violated constraint group if IPOPT proves the
     constrained problem locally infeasible; SolverFailed naming the constraint group if the
@@ -579,6 +580,9 @@ def solve_casadi(
     and transcribed again around the solution while the exact loop closures exceed them
     (at most MAX_ROUNDS solves; SolverFailed if still exceeded).
     """
+    # what an earlier solve of this process left unwritten (a caller that never calls
+    # write_pending): at most one solve's functions wait in memory
+    write_pending()
     fraction_start = 0.0
     if warm is None:
         warm = fddp_warm_start(problem, on_iteration, should_cancel, fddp_library)

@@ -42,6 +42,7 @@ from types import ModuleType
 
 import casadi as ca
 
+from solver.cache import remove_stale_temporaries
 from solver.native import library, straight_line
 from solver.native.errors import CompilationError
 
@@ -299,16 +300,18 @@ def write_pending() -> Written:
         pending = list(_PENDING.items())
         _PENDING.clear()
     begin, files, size_b = time.perf_counter(), 0, 0
+    for folder in {path.parent for path, _ in pending if path.parent.is_dir()}:
+        remove_stale_temporaries(folder, "*.tmp")  # a writer killed before its rename
     for path, function in pending:
         if not path.parent.is_dir():
             continue
         try:
             _write(function, path)
+            size_b += path.stat().st_size
         except (OSError, RuntimeError) as error:  # RuntimeError: casadi's own write failure
             log.warning("could not save %s to the cache: %s", path.name, error)
             continue
         files += 1
-        size_b += path.stat().st_size
     written = Written(files, size_b, time.perf_counter() - begin)
     if files:
         log.info(

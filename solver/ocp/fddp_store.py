@@ -26,9 +26,9 @@ import json
 import logging
 import os
 import tempfile
-import time
 from pathlib import Path
 
+from solver.cache import remove_stale_temporaries
 from solver.ocp.fddp_library import (
     InvalidLibraryFile,
     SolutionLibrary,
@@ -41,7 +41,6 @@ from solver.ocp.problem import Problem
 log = logging.getLogger(__name__)
 
 MAX_PER_KIND = 64  # files kept per motion kind (a walk's file is about 110 kB)
-STALE_TEMPORARY_S = 3600.0  # a temporary file this old [s] is a writer's that died
 
 
 def problem_digest(kind: str, model_identity: str, schedule, x0, params: dict) -> str:
@@ -128,11 +127,7 @@ class SolutionStore:
         return path
 
     def _prune(self, kind: str) -> None:
-        now_ns = time.time_ns()
-        for path in self.directory.glob(f".{kind}-*.tmp"):
-            with contextlib.suppress(OSError):
-                if now_ns - path.stat().st_mtime_ns > STALE_TEMPORARY_S * 1e9:
-                    path.unlink()
+        remove_stale_temporaries(self.directory, f".{kind}-*.tmp")
         stamped = []
         for path in self._files(kind):
             with contextlib.suppress(OSError):  # removed meanwhile by another worker

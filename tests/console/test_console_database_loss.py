@@ -8,7 +8,8 @@ the console's heartbeat cannot get through either: the supervisor's own status s
 console-heartbeat fault and a held robot, and the page, whose telemetry comes from the
 supervisor, shows it too. A job page says its progress cannot be read, and reads it again
 once the database is back; STOP pressed again is then confirmed, and what the supervisor
-recorded meanwhile (the session's end and its reason) is in the database. Screenshots go to
+recorded meanwhile (the session's end, at the time the robot stopped, its reason, the
+whole sample log) is in the database. Screenshots go to
 build/screenshots/.
 """
 
@@ -16,6 +17,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Iterator
+from datetime import UTC, datetime, timedelta
 from itertools import pairwise
 from pathlib import Path
 
@@ -143,12 +145,15 @@ def test_a_lost_database_mid_motion_leaves_the_stop_unconfirmed_and_the_robot_st
         run_and_lose_the_database(robot_service, database, session_page, job_page, session_id)
         session_page.screenshot(path=screenshots / "38-stop-unconfirmed-database-lost.png")
         job_page.screenshot(path=screenshots / "39-job-progress-unreadable.png")
-        come_back(database, session_page, job_page)
+        restored_at = come_back(database, session_page, job_page)
         # what the supervisor recorded while the database was away landed once it was back
         with robot_service.login("ther_a") as api:
             session = _wait_session_end(api, session_id)
             assert session["state"] == "aborted", session
             assert "console's liveness token was not renewed" in session["end_reason"], session
+            # its end is when the robot stopped, not when the record could be written
+            ended_at = datetime.fromisoformat(session["ended_at"])
+            assert ended_at < restored_at - timedelta(seconds=AWAY_AFTER_HOLD_S / 2), session
             # and every log batch: reference vs measured with no hole where it was away
             times = _log_sample_times(api, session_id)
             holes = [(a, b) for a, b in pairwise(times) if b - a > 1.5 * PERIOD_S]
@@ -198,8 +203,10 @@ def run_and_lose_the_database(
     time.sleep(AWAY_AFTER_HOLD_S)
 
 
-def come_back(database: str, page: Page, job_page: Page) -> None:
+def come_back(database: str, page: Page, job_page: Page) -> datetime:
+    """The database back; when it came back."""
     _connections(database, allowed=True)
+    restored_at = datetime.now(UTC)
     # the job page reads again within its retry period, and says nothing more
     expect(job_page.locator("#job-unreachable")).to_be_empty(timeout=20_000)
     expect(job_page.locator("body")).to_contain_text("State: queued")
@@ -207,3 +214,4 @@ def come_back(database: str, page: Page, job_page: Page) -> None:
     answer = page.locator("#stop-answer")
     expect(answer).to_have_class("stop-answer ok", timeout=10_000)
     expect(answer).not_to_contain_text("not confirmed")
+    return restored_at

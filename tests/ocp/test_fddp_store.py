@@ -12,10 +12,11 @@ import numpy as np
 import pytest
 from solved import exo, problem, solved
 
+from solver.cache import STALE_TEMPORARY_S
 from solver.jobs import run_motion
 from solver.ocp import build_problem
 from solver.ocp.fddp_library import SolvedMotion
-from solver.ocp.fddp_store import STALE_TEMPORARY_S, SolutionStore
+from solver.ocp.fddp_store import SolutionStore
 
 
 def _sit(cop_margin_m: float | None = None):

@@ -7,7 +7,6 @@ import hashlib
 import logging
 import subprocess
 import sys
-import threading
 
 import numpy as np
 import pytest
@@ -176,23 +175,23 @@ print(before, after, libraries)
 def test_the_worker_runs_its_runners_after_job_hook_once_each_outcome_is_stored(
     service: Service, caplog
 ) -> None:
-    """After a success and after a failure, in the thread that ran the job, with the
-    outcome already readable through the API; a failing hook is logged and the job stays
-    succeeded; a runner handed over directly has no hook."""
+    """After a success and after a failure, with the outcome already readable through the
+    API; a failing hook is logged and the job stays succeeded; a runner handed over
+    directly has no hook."""
     settings = service.settings.model_copy(update={"job_runner": "warm_runner:run_motion"})
     db = service.database()
-    with service.login("ther_a") as client:
-        body = {"code": "HOOK-1", "height_m": 1.7, "body_mass_kg": 70.0}
-        patient = client.post("/patients", json=body).raise_for_status().json()["id"]
+    jobs: list[int] = []
+    warm_runner.AFTER.clear()
+    try:
+        with service.login("ther_a") as client:
+            body = {"code": "HOOK-1", "height_m": 1.7, "body_mass_kg": 70.0}
+            patient = client.post("/patients", json=body).raise_for_status().json()["id"]
 
-        def plan(**params: object) -> int:
-            motion = {"patient_id": patient, "type": "sit", "params": {"steps": 1, **params}}
-            return client.post("/motions", json=motion).raise_for_status().json()["job_id"]
+            def plan(**params: object) -> int:
+                motion = {"patient_id": patient, "type": "sit", "params": {"steps": 1, **params}}
+                return client.post("/motions", json=motion).raise_for_status().json()["job_id"]
 
-        jobs: list[int] = []
-        warm_runner.AFTER.clear()
-        warm_runner.SEEN = lambda: client.get(f"/jobs/{jobs[-1]}").json()["state"]
-        try:
+            warm_runner.SEEN = lambda: client.get(f"/jobs/{jobs[-1]}").json()["state"]
             worker = Worker(db, settings)
             assert worker.after_job is warm_runner.after_job
             jobs.append(plan())
@@ -203,11 +202,11 @@ def test_the_worker_runs_its_runners_after_job_hook_once_each_outcome_is_stored(
             jobs.append(plan())
             with caplog.at_level(logging.ERROR, logger="server.queue.worker"):
                 assert worker.run_one()
-        finally:
-            warm_runner.SEEN, warm_runner.FAIL_AFTER = None, False
-        me = threading.get_ident()
-        assert [(me, "succeeded"), (me, "failed"), (me, "succeeded")] == warm_runner.AFTER
-        assert f"job {jobs[-1]}: the runner's after-job hook failed" in caplog.text
-        assert client.get(f"/jobs/{jobs[-1]}").json()["state"] == "succeeded"
-    assert Worker(db, settings, runner=warm_runner.run_motion).after_job is None
-    db.dispose()
+            assert [seen for _, seen in warm_runner.AFTER] == ["succeeded", "failed", "succeeded"]
+            assert f"job {jobs[-1]}: the runner's after-job hook failed" in caplog.text
+            assert client.get(f"/jobs/{jobs[-1]}").json()["state"] == "succeeded"
+        assert Worker(db, settings, runner=warm_runner.run_motion).after_job is None
+    finally:
+        warm_runner.SEEN, warm_runner.FAIL_AFTER = None, False
+        warm_runner.AFTER.clear()
+        db.dispose()

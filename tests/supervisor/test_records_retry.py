@@ -198,6 +198,8 @@ def test_the_recorder_s_record_outlasts_a_database_away_longer_than_the_bounded_
     back = threading.Timer(away_s, _refuse_connections, (dsn, False))
     back.start()
     stopping = threading.Event()
+    safety = threading.Timer(60.0, stopping.set)  # a database that never came back ends it
+    safety.start()
     try:
         started = time.monotonic()
         with caplog.at_level(logging.WARNING, logger=records.__name__):
@@ -209,13 +211,15 @@ def test_the_recorder_s_record_outlasts_a_database_away_longer_than_the_bounded_
         took_s = time.monotonic() - started
     finally:
         back.join(30)
+        safety.cancel()
         _refuse_connections(dsn, refused=False)
     assert written and took_s >= away_s, took_s
     assert _entries(database, "supervisor.t5") == 1
-    assert "out of reach (attempt 1; trying until it is written)" in caplog.text
+    assert "out of reach (attempt 1, 0 s; trying until it is written)" in caplog.text
     assert re.search(r"supervisor event t5 written at attempt \d+", caplog.text)
 
     caplog.clear()
+    stopping.clear()
     _refuse_connections(dsn, refused=True)
     threading.Timer(0.5, stopping.set).start()
     try:

@@ -47,6 +47,8 @@ def test_an_operator_stop_slows_down_along_the_path_and_holds(rig: LoopRig) -> N
     j = int(rig.engine.playback.s)
     assert np.abs(rig.engine.sent_position - rig.table.position[j]).max() < 0.01  # on the path
     assert rig.kinds()[-2:] == ["stopping", "standstill"]
+    # the stop ends a started motion: the record says so whenever it is written
+    assert rig.events[-1]["started"] is True
 
 
 def rig_command(kind, code, rig):

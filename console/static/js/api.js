@@ -177,6 +177,8 @@ export async function api(method, path, body = undefined, { quiet401 = false, ti
 // else: every other request and stream in flight is aborted right after it is handed to the
 // browser, so it gets a connection even when those hang. Never queued, never deduplicated:
 // each press sends one. Resolves to the supervisor's answer {state, requested}.
+const STOP_STARVED_MS = 1000;
+
 export async function sendStop(sessionId, kind = "stop", timeoutS = 5) {
   const controller = new AbortController();
   const timer = setTimeout(() => controller.abort(), timeoutS * 1000);
@@ -192,6 +194,11 @@ export async function sendStop(sessionId, kind = "stop", timeoutS = 5) {
   // stop comes from the supervisor through it even when the service's database cannot
   // answer (a stream opened now would be refused with the database)
   for (const other of [...inFlight]) if (!other.keptOnStop) other.abort();
+  // no answer within STOP_STARVED_MS: every connection may be taken (the browser's six per
+  // host are shared with other tabs' streams), so the telemetry goes too
+  const starved = setTimeout(() => {
+    for (const other of [...inFlight]) other.abort();
+  }, STOP_STARVED_MS);
   let response;
   try {
     response = await sent;
@@ -201,6 +208,7 @@ export async function sendStop(sessionId, kind = "stop", timeoutS = 5) {
       : "The stop could not be sent: the service cannot be reached. Use the robot's own emergency stop switch.");
   } finally {
     clearTimeout(timer);
+    clearTimeout(starved);
   }
   if (!response.ok) {
     const error = await toError(response);
