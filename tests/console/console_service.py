@@ -8,6 +8,8 @@ import signal
 import subprocess
 import sys
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -17,7 +19,12 @@ HERE = Path(__file__).resolve().parent
 ROOT = HERE.parents[1]
 sys.path.insert(0, str(ROOT / "tests" / "server"))
 
-from service_harness import die_with_parent, password_of, prepare_service  # noqa: E402
+from service_harness import (  # noqa: E402
+    Service,
+    die_with_parent,
+    password_of,
+    prepare_service,
+)
 
 # The test browser logs in from 127.0.0.1 many times: lift the per-address allowances.
 TEST_SETTINGS = {
@@ -121,3 +128,23 @@ def prepared_env(data_dir: Path) -> dict[str, str]:
     env = dict(service.env)
     env.pop("EXO_TEST_LEDGER", None)
     return env
+
+
+@contextmanager
+def robot_service(
+    data_dir: Path,
+    worker_id: str,
+    supervisor: dict[str, float],
+    can_keys: dict[str, int],
+    database_url: str | None = None,
+) -> Iterator[Service]:
+    """API, one worker with the real solver, and the supervisor on the simulated robot
+    (``supervisor`` and ``can_keys`` override its settings), on SQLite or ``database_url``."""
+    service = prepare_service(data_dir, database_url, **TEST_SETTINGS, **REAL_SOLVER, lease_s="30")
+    try:
+        service.start_server()
+        service.start_worker(worker_id)
+        service.start_supervisor(can_keys=can_keys, **supervisor)
+        yield service
+    finally:
+        service.stop()

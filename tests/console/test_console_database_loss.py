@@ -22,13 +22,12 @@ from itertools import pairwise
 from pathlib import Path
 
 import httpx
-import psycopg
 import pytest
-from console_service import REAL_SOLVER, TEST_SETTINGS
+from console_service import robot_service as running_robot_service
 from console_world import log_in
 from playwright.sync_api import Browser, Page, expect
 from service_flow import run_flow
-from service_harness import PG_DSN, Service, postgres_database, prepare_service, require_postgres
+from service_harness import Service, allow_connections, postgres_database, require_postgres
 
 from hardware.supervisor.settings import SIMULATED_RATE_HZ
 from server.supervisor import records
@@ -65,34 +64,14 @@ def database() -> Iterator[str]:
 
 @pytest.fixture(scope="module")
 def robot_service(tmp_path_factory: pytest.TempPathFactory, database: str) -> Iterator[Service]:
-    service = prepare_service(
+    with running_robot_service(
         tmp_path_factory.mktemp("console-db-loss"),
+        "console-db-worker",
+        SUPERVISOR,
+        CAN_KEYS,
         database,
-        **TEST_SETTINGS,
-        **REAL_SOLVER,
-        lease_s="30",
-    )
-    try:
-        service.start_server()
-        service.start_worker("console-db-worker")
-        service.start_supervisor(can_keys=CAN_KEYS, **SUPERVISOR)
+    ) as service:
         yield service
-    finally:
-        service.stop()
-
-
-def _connections(database_url: str, allowed: bool) -> None:
-    """Let the service's database take connections again, or refuse every new one and end
-    the open ones (the server's pool included)."""
-    name = database_url.rsplit("/", 1)[1]
-    with psycopg.connect(PG_DSN, autocommit=True) as conn:
-        conn.execute(f'ALTER DATABASE "{name}" WITH ALLOW_CONNECTIONS {str(allowed).lower()}')
-        if not allowed:
-            conn.execute(
-                "SELECT pg_terminate_backend(pid) FROM pg_stat_activity "
-                "WHERE datname = %s AND pid <> pg_backend_pid()",
-                (name,),
-            )
 
 
 def _wait_session_end(api: httpx.Client, session_id: int, timeout_s: float = 30.0) -> dict:
@@ -159,7 +138,7 @@ def test_a_lost_database_mid_motion_leaves_the_stop_unconfirmed_and_the_robot_st
             holes = [(a, b) for a, b in pairwise(times) if b - a > 1.5 * PERIOD_S]
             assert times and not holes, holes
     finally:
-        _connections(database, allowed=True)
+        allow_connections(database, allowed=True)
         context.close()  # its telemetry stream would hold the server's shutdown
 
 
@@ -175,7 +154,7 @@ def run_and_lose_the_database(
     expect(page.locator("#robot-state")).to_have_text("active", timeout=20_000)
     assert _supervisor_status(service)["state"] == "active"
 
-    _connections(database, allowed=False)
+    allow_connections(database, allowed=False)
     lost_at = time.monotonic()
     page.click("#stop")
     answer = page.locator("#stop-answer")
@@ -205,7 +184,7 @@ def run_and_lose_the_database(
 
 def come_back(database: str, page: Page, job_page: Page) -> datetime:
     """The database back; when it came back."""
-    _connections(database, allowed=True)
+    allow_connections(database, allowed=True)
     restored_at = datetime.now(UTC)
     # the job page reads again within its retry period, and says nothing more
     expect(job_page.locator("#job-unreachable")).to_be_empty(timeout=20_000)

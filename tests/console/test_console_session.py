@@ -16,10 +16,10 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
-from console_service import REAL_SOLVER, TEST_SETTINGS
+from console_service import robot_service as running_robot_service
 from console_world import log_in
 from playwright.sync_api import Browser, Page, Route, expect
-from service_harness import Service, prepare_service
+from service_harness import Service
 
 pytestmark = [pytest.mark.browser, pytest.mark.slow]
 PATIENT = {"code": "P-ROBOT", "height_m": 1.60, "body_mass_kg": 50.0}
@@ -41,16 +41,10 @@ DESKTOP = {"width": 1920, "height": 1080}
 @pytest.fixture(scope="module")
 def robot_service(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Service]:
     """API, one worker with the real solver, and the supervisor on the simulated robot."""
-    service = prepare_service(
-        tmp_path_factory.mktemp("console-robot"), **TEST_SETTINGS, **REAL_SOLVER, lease_s="30"
-    )
-    try:
-        service.start_server()
-        service.start_worker("console-robot-worker")
-        service.start_supervisor(can_keys=CAN_KEYS, **SUPERVISOR)
+    with running_robot_service(
+        tmp_path_factory.mktemp("console-robot"), "console-robot-worker", SUPERVISOR, CAN_KEYS
+    ) as service:
         yield service
-    finally:
-        service.stop()
 
 
 def shoot(

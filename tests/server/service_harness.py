@@ -99,6 +99,21 @@ def postgres_database() -> Iterator[str]:
             conn.execute(f'DROP DATABASE IF EXISTS "{name}" WITH (FORCE)')
 
 
+def allow_connections(database_url: str, allowed: bool) -> None:
+    """Let the PostgreSQL database of ``database_url`` (a SQLAlchemy URL or a DSN ending in
+    its name) take connections again, or refuse every new one and end the open ones (a
+    server's pool included): a database out of reach, as a crash or a network cut leaves it."""
+    name = database_url.rsplit("/", 1)[1]
+    with psycopg.connect(PG_DSN, autocommit=True) as conn:
+        conn.execute(f'ALTER DATABASE "{name}" WITH ALLOW_CONNECTIONS {str(allowed).lower()}')
+        if not allowed:
+            conn.execute(
+                "SELECT pg_terminate_backend(pid) FROM pg_stat_activity "
+                "WHERE datname = %s AND pid <> pg_backend_pid()",
+                (name,),
+            )
+
+
 @dataclass
 class Service:
     """One data directory / database with its settings, server and workers."""

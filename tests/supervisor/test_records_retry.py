@@ -17,7 +17,7 @@ from typing import Any
 
 import psycopg
 import pytest
-from service_harness import postgres_database, require_postgres
+from service_harness import allow_connections, postgres_database, require_postgres
 from sqlalchemy import event, func, select
 
 from hardware.supervisor.settings import RobotConfiguration
@@ -170,18 +170,17 @@ def test_a_connection_lost_at_the_commit_is_not_written_again(
     assert _entries(pg_db[0], "supervisor.t4") == 0  # here it had not landed (one attempt)
 
 
-def _refuse_connections(dsn: str, refused: bool) -> None:
-    """The database refuses every new connection and ends the open ones, or takes them again."""
-    name = dsn.rsplit("/", 1)[1]
-    admin_dsn = dsn.rsplit("/", 1)[0] + "/postgres"
-    with psycopg.connect(admin_dsn, autocommit=True) as admin:
-        admin.execute(f'ALTER DATABASE "{name}" WITH ALLOW_CONNECTIONS {str(not refused).lower()}')
-        if refused:
-            admin.execute(
-                "SELECT pg_terminate_backend(pid) FROM pg_stat_activity "
-                "WHERE datname = %s AND pid <> pg_backend_pid()",
-                (name,),
-            )
+def _persist_until(
+    database: Database, action: str, until: threading.Event, caplog: pytest.LogCaptureFixture
+) -> tuple[bool, float]:
+    """``records.persist`` of an audit entry ``action`` with ``until``: whether it was
+    written, and how long it took [s]."""
+    started = time.monotonic()
+    with caplog.at_level(logging.WARNING, logger=records.__name__):
+        written = records.persist(
+            f"supervisor event {action}", lambda: _transition(database, action), until=until
+        )
+    return written, time.monotonic() - started
 
 
 @pytest.mark.postgres
@@ -194,50 +193,34 @@ def test_the_recorder_s_record_outlasts_a_database_away_longer_than_the_bounded_
     database, dsn = pg_db
     bounded_s = sum(records.RECORD_RETRY_PAUSE_S * n for n in range(1, records.RECORD_ATTEMPTS))
     away_s = bounded_s + 1.0
-    _refuse_connections(dsn, refused=True)
-    back = threading.Timer(away_s, _refuse_connections, (dsn, False))
+    allow_connections(dsn, allowed=False)
+    back = threading.Timer(away_s, allow_connections, (dsn, True))
     back.start()
     stopping = threading.Event()
     safety = threading.Timer(60.0, stopping.set)  # a database that never came back ends it
     safety.start()
     try:
-        started = time.monotonic()
-        with caplog.at_level(logging.WARNING, logger=records.__name__):
-            written = records.persist(
-                "supervisor event t5",
-                lambda: _transition(database, "supervisor.t5"),
-                until=stopping,
-            )
-        took_s = time.monotonic() - started
+        written, took_s = _persist_until(database, "supervisor.t5", stopping, caplog)
     finally:
         back.join(30)
         safety.cancel()
-        _refuse_connections(dsn, refused=False)
+        allow_connections(dsn, allowed=True)
     assert written and took_s >= away_s, took_s
     assert _entries(database, "supervisor.t5") == 1
     assert "out of reach (attempt 1, 0 s; trying until it is written)" in caplog.text
-    assert re.search(r"supervisor event t5 written at attempt \d+", caplog.text)
+    assert re.search(r"supervisor event supervisor.t5 written at attempt \d+", caplog.text)
 
     caplog.clear()
     stopping.clear()
-    _refuse_connections(dsn, refused=True)
+    allow_connections(dsn, allowed=False)
     threading.Timer(0.5, stopping.set).start()
     try:
-        started = time.monotonic()
-        with caplog.at_level(logging.WARNING, logger=records.__name__):
-            written = records.persist(
-                "supervisor event t6",
-                lambda: _transition(database, "supervisor.t6"),
-                until=stopping,
-            )
-        took_s = time.monotonic() - started
+        written, took_s = _persist_until(database, "supervisor.t6", stopping, caplog)
     finally:
-        _refuse_connections(dsn, refused=False)
+        allow_connections(dsn, allowed=True)
     assert not written and took_s < 1.5, took_s
-    assert (
-        "supervisor event t6 not written: the recorder was stopped while the database was out"
-        in (caplog.text)
-    )
+    stopped = "supervisor.t6 not written: the recorder was stopped while the database was out"
+    assert stopped in caplog.text
     assert _entries(database, "supervisor.t6") == 0
 
 
