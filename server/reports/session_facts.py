@@ -176,10 +176,16 @@ _EVENT_DETAILS = ("code", "actuator", "reason", "message", "category", "prefligh
 
 
 def _event(entry: AuditEntry) -> Event:
+    """The entry as an event of the report, at the time it happened: the supervisor's
+    ``occurred_at`` (its record may have been written long after, the database out of
+    reach), else the entry's own time."""
     details = entry.details or {}
     words = [f"{key} {details[key]}" for key in _EVENT_DETAILS if details.get(key) is not None]
     action = entry.action.removeprefix("supervisor.")
-    return Event(entry.at, action, entry.actor, "; ".join(words), dict(details))
+    at = entry.at
+    if isinstance(details.get("occurred_at"), str):
+        at = datetime.fromisoformat(details["occurred_at"])
+    return Event(at, action, entry.actor, "; ".join(words), dict(details))
 
 
 def parse_outcome(

@@ -205,7 +205,7 @@ class SupervisorProcess:
                 reason = f"{event['reason']} (stop category 0)"
         # whether the motion had started when the stop came (carried by the event: by the
         # time a delayed record is written, the loop may run another session)
-        started = event.get("started", self.supervisor_started(session_id))
+        started = event["started"] if "started" in event else self.supervisor_started(session_id)
         if kind in ("standstill", "fault_stop") and not started:
             state = None  # a stop before start ends nothing: the session is still scheduled
         records.persist(

@@ -19,6 +19,7 @@ import pytest
 from console_service import robot_service as running_robot_service
 from console_world import log_in
 from playwright.sync_api import Browser, Page, Route, expect
+from service_flow import run_flow
 from service_harness import Service
 
 pytestmark = [pytest.mark.browser, pytest.mark.slow]
@@ -218,3 +219,43 @@ def run_the_flow(robot_service: Service, page: Page, screenshots: Path, patient:
     robot_state(page, "holding", 20_000)
     expect(page.locator("#end-reason")).to_contain_text("operator_stop by ther_a", timeout=20_000)
     shoot(page, screenshots, "37-session-keyboard-stop")
+
+
+def test_a_stop_gets_a_connection_when_other_tabs_hold_the_rest(
+    robot_service: Service, browser: Browser
+) -> None:
+    """Five job pages (each following a queued job's event stream) and the session page
+    (its telemetry) hold the six connections a browser opens to one host. A STOP asks the
+    other tabs to end what they have in flight, so it is answered at once, and the job pages
+    follow again afterwards."""
+    with robot_service.login("ther_a") as api:
+        session_id = run_flow(api, "P-TABS", {"type": "sit"}, timeout_s=300)["session"]["id"]
+        robot_service.stop_workers()  # the jobs below stay queued, their streams open
+        patient_id = api.get(f"/sessions/{session_id}").json()["patient_id"]
+        jobs = [
+            api.post("/motions", json={"patient_id": patient_id, "type": "stand"})
+            .raise_for_status()
+            .json()["job_id"]
+            for _ in range(5)
+        ]
+    context = browser.new_context(viewport=TABLET)
+    try:
+        page = context.new_page()
+        log_in(page, robot_service.url, "ther_a")
+        job_pages = [context.new_page() for _ in jobs]
+        for job_page, job_id in zip(job_pages, jobs, strict=True):
+            job_page.goto(f"{robot_service.url}/console/#/jobs/{job_id}")
+            expect(job_page.locator("body")).to_contain_text("State: queued")
+        page.goto(f"{robot_service.url}/console/#/sessions/{session_id}")
+        # the robot's state (whatever an earlier test left) through the telemetry, the sixth
+        expect(page.locator("#robot-state[data-state]")).to_have_count(1, timeout=30_000)
+        page.wait_for_timeout(500)
+        page.click("#stop")
+        answer = page.locator("#stop-answer")
+        # without the other tabs' help it waits for a free connection until its 5 s timeout
+        expect(answer).to_have_class("stop-answer ok", timeout=2_000)
+        for job_page in job_pages:  # they followed again
+            expect(job_page.locator("#job-unreachable")).to_be_empty()
+            expect(job_page.locator("body")).to_contain_text("State: queued")
+    finally:
+        context.close()

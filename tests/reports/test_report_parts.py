@@ -2,14 +2,16 @@
 
 from __future__ import annotations
 
+from datetime import UTC, datetime
+
 import numpy as np
 import pytest
 
-from server.models import SessionState
+from server.models import AuditEntry, SessionState
 from server.reports.channels import UnknownChannel, parse_channel
 from server.reports.csv_export import csv_header
 from server.reports.session_data import Batch, gap_between
-from server.reports.session_facts import parse_outcome
+from server.reports.session_facts import _event, parse_outcome
 
 
 def _batch(t_start_s: float, rows: int, t0_s: float | None = None) -> Batch:
@@ -57,3 +59,22 @@ def test_outcomes_name_who_or_what_and_the_category() -> None:
     assert (fault.fault_class, fault.category, fault.stopped_by) == ("drive_fault", 0, None)
     done = parse_outcome(SessionState.COMPLETED, "completed")
     assert (done.state, done.category) == ("completed", None)
+
+
+def test_a_supervisor_event_is_reported_when_it_happened_not_when_it_was_written() -> None:
+    """A record written late (the database out of reach) carries ``occurred_at``; the
+    report's event is at that time. An entry without it is at the entry's own time."""
+    written = datetime(2026, 12, 18, 12, 0, 30, tzinfo=UTC)
+    happened = datetime(2026, 12, 18, 12, 0, 2, 500_000, tzinfo=UTC)
+    late = AuditEntry(
+        at=written,
+        action="supervisor.standstill",
+        actor="",
+        details={"occurred_at": happened.isoformat(), "reason": "console_heartbeat_lost"},
+    )
+    event = _event(late)
+    assert (event.at, event.action) == (happened, "standstill")
+    assert "reason console_heartbeat_lost" in event.text
+    assert _event(AuditEntry(at=written, action="supervisor.arm", actor="t", details={})).at == (
+        written
+    )

@@ -7,6 +7,7 @@ import hashlib
 import logging
 import subprocess
 import sys
+import threading
 
 import numpy as np
 import pytest
@@ -203,6 +204,8 @@ def test_the_worker_runs_its_runners_after_job_hook_once_each_outcome_is_stored(
             with caplog.at_level(logging.ERROR, logger="server.queue.worker"):
                 assert worker.run_one()
             assert [seen for _, seen in warm_runner.AFTER] == ["succeeded", "failed", "succeeded"]
+            # in the thread that ran the job: the casadi functions it built are written there
+            assert {thread for thread, _ in warm_runner.AFTER} == {threading.get_ident()}
             assert f"job {jobs[-1]}: the runner's after-job hook failed" in caplog.text
             assert client.get(f"/jobs/{jobs[-1]}").json()["state"] == "succeeded"
         assert Worker(db, settings, runner=warm_runner.run_motion).after_job is None

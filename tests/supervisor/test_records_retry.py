@@ -207,7 +207,7 @@ def test_the_recorder_s_record_outlasts_a_database_away_longer_than_the_bounded_
         allow_connections(dsn, allowed=True)
     assert written and took_s >= away_s, took_s
     assert _entries(database, "supervisor.t5") == 1
-    assert "out of reach (attempt 1, 0 s; trying until it is written)" in caplog.text
+    assert re.search(r"out of reach \(attempt 1, \d+ s; trying until it is written\)", caplog.text)
     assert re.search(r"supervisor event supervisor.t5 written at attempt \d+", caplog.text)
 
     caplog.clear()

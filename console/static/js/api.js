@@ -88,6 +88,14 @@ export function setHandlers(handlers) {
 // connections to one host and queues the rest, so a stop must never wait behind a hung one.
 const inFlight = new Set();  // {abort()} of requests and event streams
 
+// The six are shared by every tab of the console: a stop asks the others to end what they
+// have in flight, their streams included (each follows again on its own afterwards).
+const tabs = typeof BroadcastChannel === "function" ? new BroadcastChannel("recupera-console-stop") : null;
+function endInFlight({ keepTelemetry }) {
+  for (const other of [...inFlight]) if (!(keepTelemetry && other.keptOnStop)) other.abort();
+}
+if (tabs) tabs.onmessage = (event) => { if (event.data === "stop") endInFlight({ keepTelemetry: false }); };
+
 // A request the database refused as busy changed nothing: a read, or a write whose caller says
 // it may be sent again (retryBusy: registering a patient, planning, approving, scheduling),
 // is sent again after the answer's Retry-After (at most BUSY_RETRY_MAX_S), BUSY_RETRIES times.
@@ -174,11 +182,12 @@ export async function api(method, path, body = undefined, { quiet401 = false, ti
 }
 
 // Stop or emergency-stop the robot (kind "stop" | "estop"). Sent at once, before anything
-// else: every other request and stream in flight is aborted right after it is handed to the
-// browser, so it gets a connection even when those hang. Never queued, never deduplicated:
-// each press sends one. Resolves to the supervisor's answer {state, requested}.
-const STOP_STARVED_MS = 1000;
-
+// else: every other request in flight, in this tab and the console's others, is aborted
+// right after it is handed to the browser, so it gets a connection even when those hang.
+// This tab's telemetry stays: it is one connection, and the robot's state after the stop
+// comes from the supervisor through it even when the service's database cannot answer (a
+// stream opened again would be refused with the database). Never queued, never
+// deduplicated: each press sends one. Resolves to the supervisor's answer {state, requested}.
 export async function sendStop(sessionId, kind = "stop", timeoutS = 5) {
   const controller = new AbortController();
   const timer = setTimeout(() => controller.abort(), timeoutS * 1000);
@@ -190,15 +199,8 @@ export async function sendStop(sessionId, kind = "stop", timeoutS = 5) {
     signal: controller.signal,
     priority: "high",
   });
-  // the session's telemetry stays: it is one connection, and the robot's state after the
-  // stop comes from the supervisor through it even when the service's database cannot
-  // answer (a stream opened now would be refused with the database)
-  for (const other of [...inFlight]) if (!other.keptOnStop) other.abort();
-  // no answer within STOP_STARVED_MS: every connection may be taken (the browser's six per
-  // host are shared with other tabs' streams), so the telemetry goes too
-  const starved = setTimeout(() => {
-    for (const other of [...inFlight]) other.abort();
-  }, STOP_STARVED_MS);
+  endInFlight({ keepTelemetry: true });
+  tabs?.postMessage("stop");
   let response;
   try {
     response = await sent;
@@ -208,7 +210,6 @@ export async function sendStop(sessionId, kind = "stop", timeoutS = 5) {
       : "The stop could not be sent: the service cannot be reached. Use the robot's own emergency stop switch.");
   } finally {
     clearTimeout(timer);
-    clearTimeout(starved);
   }
   if (!response.ok) {
     const error = await toError(response);
@@ -255,12 +256,15 @@ export const del = (path) => api("DELETE", path);
 export function jobEvents(jobId, onJob, onEnd) {
   const source = new EventSource(`${API}/jobs/${jobId}/events`, { withCredentials: true });
   let ended = false;
+  const handle = { abort: () => end() };  // in flight: a stop in any tab ends it
   const end = () => {
     if (ended) return;
     ended = true;
     source.close();
+    inFlight.delete(handle);
     onEnd();
   };
+  inFlight.add(handle);
   for (const name of ["state", "progress"]) {
     source.addEventListener(name, (event) => {
       const job = JSON.parse(event.data);
