@@ -235,7 +235,7 @@ def run_motion(
 def after_job() -> None:
     """What a worker calls after each job's outcome is stored (and before it polls again):
     the casadi stage functions the job built are written to their cache folder
-    (:func:`solver.ocp.casadi_cache.write_pending`; a walk's took 1.5-2.9 s, which its
+    (:func:`solver.ocp.casadi_cache.write_pending`; a walk's take 1.4-1.9 s, which its
     therapist no longer waits for)."""
     from solver.ocp.casadi_cache import write_pending
 

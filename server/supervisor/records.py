@@ -214,11 +214,13 @@ def persist(
                 if until is None:
                     time.sleep(pause)
                     continue
-                # a refusal that comes back at once (a serialisation failure) is not a spin
-                pause = max(pause, RECORD_RETRY_PAUSE_MIN_S)
-                if not until.wait(pause):  # set: the recorder is stopping
+                # at least the minimum: a refusal that comes back at once is not a spin
+                if not until.wait(max(pause, RECORD_RETRY_PAUSE_MIN_S)):
                     continue
-                log.error("%s not written: the recorder was stopped while %s", what, _WHY[busy])
+                why = "busy" if busy else "out of reach"  # until set: the recorder is stopping
+                log.error(
+                    "%s not written: the recorder was stopped while the database was %s", what, why
+                )
                 return False
             if lost_at_commit(error):
                 log.error(
@@ -240,9 +242,6 @@ def persist(
                 )
             return True
         return False
-
-
-_WHY = {True: "the database was busy", False: "the database was out of reach"}
 
 
 def _log_refusal(

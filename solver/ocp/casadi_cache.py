@@ -18,7 +18,7 @@ in about twice ``-O0``'s time on CasADi's source cut into small functions
 A cache made with ``defer_writes`` keeps the functions it builds in memory and writes them
 only when :func:`write_pending` is called (by a worker once its job's result is stored,
 :func:`solver.jobs.after_job`; at the interpreter's exit for anything left): serialising a
-walk's twelve functions (about 160 MB) took 1.5-2.9 s of a 6 s cold build, time a therapist
+walk's twelve functions (about 160 MB) took 1.4-1.9 s of a 6 s cold build, time a therapist
 waited for a motion that did not need the files. Until then the cache and every other cache
 of this process find them in memory, so the actuator rounds and a second solve reuse them.
 """
@@ -300,10 +300,11 @@ def write_pending() -> Written:
         pending = list(_PENDING.items())
         _PENDING.clear()
     begin, files, size_b = time.perf_counter(), 0, 0
-    for folder in {path.parent for path, _ in pending if path.parent.is_dir()}:
+    folders = {folder for folder in {path.parent for path, _ in pending} if folder.is_dir()}
+    for folder in folders:
         remove_stale_temporaries(folder, "*.tmp")  # a writer killed before its rename
     for path, function in pending:
-        if not path.parent.is_dir():
+        if path.parent not in folders:
             continue
         try:
             _write(function, path)
