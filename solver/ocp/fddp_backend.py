@@ -135,8 +135,10 @@ def solve_fddp(
     10 s (docs/ocp.md, "Benchmark"), so the OpenMP runtime is held to ``threads`` here.
     """
     with threadpool_limits(limits=threads, user_api="openmp"), heap_kept():
+        begin, begin_cpu = time.perf_counter(), time.process_time()
         shooting, problem_stages = build_shooting_problem(problem)
         set_knot_threads(shooting, threads)
+        build = (time.perf_counter() - begin, time.process_time() - begin_cpu)
         callback = ProgressCallback(on_iteration, should_cancel, max_iterations)
         stages_run: list[FddpStage] = []
         if guess is not None:
@@ -170,7 +172,7 @@ def solve_fddp(
             start = reference_start(problem, shooting, problem_stages, harness_statics=True)
             stage = solve_stage(shooting, callback, start, remaining, "reference with harness")
             stages_run.append(stage)
-    return FddpSolution(stage.solver, shooting, problem_stages, tuple(stages_run))
+    return FddpSolution(stage.solver, shooting, problem_stages, tuple(stages_run), build)
 
 
 def _solve_cold(
@@ -364,9 +366,10 @@ def _stages_extra(solution: FddpSolution) -> dict[str, list[dict]]:
 
 class FddpSolution:
     """A finished Box-FDDP solve: states, controls and per-interval contact wrenches of its
-    last stage; iterations, wall time and process CPU time [s] summed over its stages (one
-    thread: on a loaded host the CPU time is what the solve costs, the wall time also what
-    the other processes took)."""
+    last stage; iterations, wall time and process CPU time [s] summed over its stages and
+    the build of the motion's own shooting problem (``build_s``: wall and CPU time [s]; a
+    coarse stage's times hold its own level's build). One thread: on a loaded host the CPU
+    time is what the solve costs, the wall time also what the other processes took."""
 
     def __init__(
         self,
@@ -374,6 +377,7 @@ class FddpSolution:
         shooting: crocoddyl.ShootingProblem,
         problem_stages: tuple[Stage, ...],
         stages: tuple[FddpStage, ...],
+        build_s: tuple[float, float] = (0.0, 0.0),
     ):
         self.xs = np.array(solver.xs)
         self.us = np.array(solver.us)
@@ -383,8 +387,9 @@ class FddpSolution:
         # iterations times knots over the stages (a coarse level's iterations cost less)
         self.knot_iterations = sum(stage.iterations * stage.knots for stage in stages)
         self.converged = stages[-1].converged
-        self.solve_time_s = sum(stage.solve_time_s for stage in stages)
-        self.solve_cpu_s = sum(stage.solve_cpu_s for stage in stages)  # load-independent
+        self.solve_time_s = build_s[0] + sum(stage.solve_time_s for stage in stages)
+        # load-independent
+        self.solve_cpu_s = build_s[1] + sum(stage.solve_cpu_s for stage in stages)
         self.feasibility = max(float(solver.ffeas), float(solver.hfeas))
         self.stop = float(solver.stop)
         self.wrenches = _contact_wrenches(shooting, problem_stages)

@@ -92,6 +92,8 @@ def test_the_default_walk_is_solved_coarse_to_fine_in_fewer_knot_iterations() ->
     assert [run["knots"] for run in runs] == [46, 92, 184] and all(r["converged"] for r in runs)
     assert extra["knot_iterations"] == sum(run["iterations"] * run["knots"] for run in runs)
     assert trajectory.stats.iterations == sum(run["iterations"] for run in runs)
+    # the solve's time holds its stages' and the fine problem's build before them
+    assert trajectory.stats.solve_time_s > sum(run["solve_time_s"] for run in runs)
     assert extra["knot_iterations"] < REFERENCE_KNOT_ITERATIONS
     assert trajectory.validation["passed"]
 

@@ -1,5 +1,6 @@
 """The heap kept for a solve (solver.native.heap): freed blocks reused without page faults,
-nesting, memory given back afterwards, and both backends' solves inside it."""
+nesting, up to KEPT_AFTER_BYTES kept for the next solve and the rest given back afterwards,
+and both backends' solves inside it."""
 
 from __future__ import annotations
 
@@ -22,16 +23,14 @@ pytestmark = pytest.mark.skipif(heap._LIBC is None, reason="the C library is not
 # fault counts are measured in a fresh interpreter, where that history is known: glibc's
 # defaults and a small heap.
 SCENARIO = """
-import ctypes, json, resource
+import ctypes, json, resource, sys
 from pathlib import Path
 from solver.native import heap
 from solver.native.heap import heap_kept
 
+heap.KEPT_AFTER_BYTES = int(sys.argv[1])
 BLOCK = 48 << 20  # above glibc's largest dynamic mmap threshold (32 MiB)
 libc = heap._LIBC
-libc.malloc.restype = ctypes.c_void_p
-libc.malloc.argtypes = (ctypes.c_size_t,)
-libc.free.argtypes = (ctypes.c_void_p,)
 
 def faults():  # minor faults of 4 malloc / write / free rounds of one block
     before = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
@@ -55,18 +54,29 @@ with heap_kept():
 out["depth_after_outer"] = heap._depth
 out["given_back"] = out["held"] - resident()
 out["after"] = faults()
+with heap_kept():
+    out["next_solve"] = faults()  # what the first one left at the heap's top
 print(json.dumps(out))
 """
 BLOCK_BYTES = 48 << 20
 PAGES = BLOCK_BYTES // 4096
 
 
-@pytest.fixture(scope="module")
-def scenario() -> dict[str, int]:
+def run_scenario(kept_after_bytes: int) -> dict[str, int]:
     done = subprocess.run(
-        [sys.executable, "-c", SCENARIO], capture_output=True, text=True, check=True, timeout=60
+        [sys.executable, "-c", SCENARIO, str(kept_after_bytes)],
+        capture_output=True,
+        text=True,
+        check=True,
+        timeout=60,
     )
     return json.loads(done.stdout)
+
+
+@pytest.fixture(scope="module")
+def scenario() -> dict[str, int]:
+    """The module's own KEPT_AFTER_BYTES (768 MiB), above the block."""
+    return run_scenario(heap.KEPT_AFTER_BYTES)
 
 
 def test_a_freed_block_is_reused_inside_and_mapped_afresh_outside(scenario) -> None:
@@ -74,13 +84,28 @@ def test_a_freed_block_is_reused_inside_and_mapped_afresh_outside(scenario) -> N
     assert scenario["inside"] <= 1.5 * PAGES  # the first round only
 
 
-def test_nested_uses_keep_the_heap_until_the_last_one_ends_and_it_is_given_back(
+def test_nested_uses_keep_the_heap_until_the_last_one_ends_and_the_next_solve_finds_it(
     scenario,
 ) -> None:
     assert scenario["depth_after_inner"] == 1 and scenario["depth_after_outer"] == 0
-    # the freed block stayed in the heap; on the way out malloc_trim gave it back
-    assert scenario["given_back"] >= 0.8 * BLOCK_BYTES
-    assert scenario["after"] >= 4 * PAGES * 0.9  # and the thresholds are back
+    # the freed block is below KEPT_AFTER_BYTES: it stays at the heap's top, resident
+    assert scenario["given_back"] <= 0.1 * BLOCK_BYTES
+    # the kept top serves a block outside a solve too, and the next solve: nothing mapped afresh
+    assert scenario["after"] <= 0.1 * PAGES
+    assert scenario["next_solve"] <= 0.1 * PAGES
+
+
+def test_what_is_free_above_the_kept_bytes_is_given_back_as_the_solve_ends() -> None:
+    kept = 16 << 20
+    scenario = run_scenario(kept)
+    assert scenario["inside"] <= 1.5 * PAGES
+    # 48 MiB free at the top, 16 MiB kept: about 32 MiB back to the kernel at once
+    assert scenario["given_back"] >= 0.8 * (BLOCK_BYTES - kept)
+    assert scenario["given_back"] <= BLOCK_BYTES - 0.8 * kept
+    # outside a solve the 16 MiB top cannot serve the block: glibc's mmap threshold is back
+    assert scenario["after"] >= 4 * PAGES * 0.9
+    # and the next solve maps afresh what was given back, not what was kept
+    assert 0.5 * (PAGES - kept // 4096) <= scenario["next_solve"] <= 1.5 * PAGES
 
 
 def test_a_failing_body_restores_the_count() -> None:
