@@ -6,11 +6,11 @@ its backends terminated). STOP is then answered 503 by the API, which cannot che
 the stop bar says the stop was not confirmed and what to do. The robot stops anyway, because
 the console's heartbeat cannot get through either: the supervisor's own status shows the
 console-heartbeat fault and a held robot, and the page, whose telemetry comes from the
-supervisor, shows it too. A job page says its progress cannot be read, and reads it again
-once the database is back; STOP pressed again is then confirmed, and what the supervisor
-recorded meanwhile (the session's end, at the time the robot stopped, its reason, the
-whole sample log) is in the database. Screenshots go to
-build/screenshots/.
+supervisor, shows it too, and says that the session's record beside it is its last read. A job page says its progress cannot be read, in the words of a read that
+changed nothing, and reads it again once the database is back; STOP pressed again is then
+confirmed, and what the supervisor recorded meanwhile (the session's end, at the time the
+robot stopped, its reason, the whole sample log) is in the database, and on the session
+page, which read its record again by itself. Screenshots go to build/screenshots/.
 """
 
 from __future__ import annotations
@@ -137,6 +137,11 @@ def test_a_lost_database_mid_motion_leaves_the_stop_unconfirmed_and_the_robot_st
             times = _log_sample_times(api, session_id)
             holes = [(a, b) for a, b in pairwise(times) if b - a > 1.5 * PERIOD_S]
             assert times and not holes, holes
+        # the session page read its record again by itself: the session as it is now
+        expect(session_page.locator("#session-stale")).to_be_hidden(timeout=20_000)
+        expect(session_page.locator("#session-badge")).to_have_text("aborted", timeout=20_000)
+        expect(session_page.locator("#session-badge")).not_to_have_attribute("data-stale", "true")
+        expect(session_page.locator("#end-reason")).to_contain_text("liveness token")
     finally:
         allow_connections(database, allowed=True)
         context.close()  # its telemetry stream would hold the server's shutdown
@@ -173,10 +178,20 @@ def run_and_lose_the_database(
     assert time.monotonic() - lost_at < CONSOLE_TIMEOUT_S + 10.0
     # the page sees it through its telemetry, which the supervisor sends, not the database
     expect(page.locator("#robot-state")).to_have_text("holding", timeout=20_000)
+    # and says that the session's record beside it is its last read, not the session now
+    stale = page.locator("#session-stale")
+    expect(stale).to_be_visible(timeout=20_000)
+    expect(stale).to_contain_text("The session's record cannot be read right now")
+    expect(stale).to_contain_text("comes from the robot")
+    # (its last read: "scheduled" or "running", whether the recorder had written the start)
+    expect(page.locator("#session-badge")).to_have_attribute("data-stale", "true")
 
     unreachable = job_page.locator("#job-unreachable")
     expect(unreachable).to_contain_text("The progress cannot be read right now", timeout=30_000)
     expect(unreachable).to_contain_text("tries again every")
+    # a read changed nothing: not the sentence of a write that may have to be checked
+    expect(unreachable).to_contain_text("nothing was changed")
+    expect(unreachable).not_to_contain_text("whether your last change was saved")
     # the database stays away past what the recorder's attempts used to wait (3 s), after
     # the robot's stop events were handed to it
     time.sleep(AWAY_AFTER_HOLD_S)

@@ -45,7 +45,8 @@ function fieldName(loc) {
   return parts.length ? String(parts[0]) : "";
 }
 
-async function toError(response) {
+// method: the request's; a read that fails changed nothing, a write may have to be checked
+async function toError(response, method = "GET") {
   let body = null;
   try {
     body = await response.json();
@@ -71,7 +72,9 @@ async function toError(response) {
   if (status === 503 && body?.code === "database_busy") {
     text = "The database is busy with other work. Please try again in a moment.";
   } else if (status === 503 && body?.code === "database_unavailable") {
-    text = `The database cannot be reached right now. Try again in ${retryAfter || "a few"} s, and check first whether your last change was saved; if it repeats, tell the engineer on duty.`;
+    text = SAFE.has(method)
+      ? "The service's database cannot be reached, so nothing could be read (and nothing was changed). If it lasts more than a minute, tell the engineer on duty."
+      : `The database cannot be reached right now. Try again in ${retryAfter || "a few"} s, and check first whether your last change was saved; if it repeats, tell the engineer on duty.`;
   }
   const fields = body && body.field ? { [body.field]: text } : {};
   return new ApiError(status, text || GENERIC[status] || `The service answered with an error (${status}).`, fields, body?.code ?? null);
@@ -172,7 +175,7 @@ export async function api(method, path, body = undefined, { quiet401 = false, ti
     inFlight.delete(controller);
   }
   if (!response.ok) {
-    const error = await toError(response);
+    const error = await toError(response, method);
     if (response.status === 401 && !quiet401) onUnauthenticated(error);
     throw error;
   }
@@ -212,7 +215,7 @@ export async function sendStop(sessionId, kind = "stop", timeoutS = 5) {
     clearTimeout(timer);
   }
   if (!response.ok) {
-    const error = await toError(response);
+    const error = await toError(response, "POST");
     if (response.status === 503 && String(error.code).startsWith("database_")) {
       // the login could not be checked: the stop did not reach the supervisor
       error.sentence = error.message = "The stop was not confirmed: the service's database did not answer. Press STOP again. A motion also stops by itself within a second when this console's heartbeat cannot get through; if the robot still moves, use the robot's own emergency stop switch.";

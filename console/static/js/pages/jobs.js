@@ -104,7 +104,8 @@ export async function jobPage(jobId, { ticket }) {
         draw();
       } catch (failure) {
         if (failure.aborted || failure.status === 401 || failure.status === 404) return;
-        lost.replaceChildren(message(`The progress cannot be read right now: ${failure.sentence} The page tries again every ${FOLLOW_RETRY_S} s.`, "bad"));
+        const why = failure.sentence.charAt(0).toLowerCase() + failure.sentence.slice(1);
+        lost.replaceChildren(message(`The progress cannot be read right now: ${why} The page tries again every ${FOLLOW_RETRY_S} s.`, "bad"));
         setTimeout(follow, FOLLOW_RETRY_S * 1000);
         return;
       }

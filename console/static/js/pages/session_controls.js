@@ -277,6 +277,8 @@ export function sessionControls(therapy, { ticket, onChange }) {
   poll();
   return {
     element,
+    // the robot is armed, moving or stopping for this session (its record may lag it)
+    engaged: () => Boolean(status && status.session_id === id && HEARTBEAT_STATES.has(status.state)),
     leave() {
       left = true;
       stopHeartbeat();

@@ -27,6 +27,7 @@ export async function sessionsPage() {
   );
 }
 
+const RECORD_RETRY_S = 2;
 const REPORT_NOT_YET = "The report of this session is not available: the service has none for it yet.";
 
 // The report link, checked first: GET answers 404 while there is no report (or no reports
@@ -86,18 +87,45 @@ export async function sessionPage(id, ctx) {
   const record = h("div", {}, message("Loading the session's record…", "info"));
   const report = h("div", {});
   const endReason = h("dd", { id: "end-reason" }, therapy.end_reason || "—");
-  // While the session runs, its record is polled every second until the supervisor's
-  // recorder has written how it ended (it lags the robot's state by a moment).
+  // Said while the session's record cannot be read (the service's database away): what is
+  // shown of it is the last read, and may be out of date; the robot's own state is not.
+  const stale = message("", "bad");
+  stale.id = "session-stale";
+  stale.hidden = true;
+  let lastRead = new Date();
+  // While the session runs (or the robot is armed or moving for it), its record is polled
+  // every second until the supervisor's recorder has written how it ended (it lags the
+  // robot's state by a moment). A read that fails is tried again every RECORD_RETRY_S,
+  // whatever the session's state was.
   let again = null;
   async function refresh() {
-    const fresh = await get(`/sessions/${id}`);
+    clearTimeout(again);
+    let fresh;
+    try {
+      fresh = await get(`/sessions/${id}`);
+    } catch (failure) {
+      if (!ctx.ticket() || failure.status === 401 || failure.status === 404) throw failure;
+      if (!failure.aborted) {  // a stop's abort of the read says nothing about the record
+        const why = failure.sentence.charAt(0).toLowerCase() + failure.sentence.slice(1);
+        const text = `The session's record cannot be read right now, so its state and events here are as they were at ${lastRead.toLocaleTimeString()} and may be out of date: ${why} The robot's own state, under Robot, comes from the robot. The page tries again every ${RECORD_RETRY_S} s.`;
+        if (stale.textContent !== text) stale.textContent = text;  // an alert: said once
+        stale.hidden = false;
+        badge.dataset.stale = "true";
+      }
+      again = setTimeout(() => refresh().catch(() => {}), RECORD_RETRY_S * 1000);
+      throw failure;
+    }
     if (!ctx.ticket()) return;
+    lastRead = new Date();
+    stale.hidden = true;
+    delete badge.dataset.stale;
     Object.assign(therapy, fresh);
     state.textContent = fresh.state;
     badge.replaceChildren(stateBadge(fresh.state));
     endReason.textContent = fresh.end_reason || "—";
     events.replaceChildren(eventsList(fresh));
-    if (fresh.state === "running") {
+    // the record also lags the robot's start: polled while the robot runs this session
+    if (fresh.state === "running" || (fresh.state === "scheduled" && controls?.engaged())) {
       clearTimeout(again);
       again = setTimeout(() => refresh().catch(() => {}), 1000);
       return;
@@ -113,6 +141,7 @@ export async function sessionPage(id, ctx) {
     bar.element,
     h("p", {}, h("a", { href: `#/patients/${patient.id}` }, `← Patient ${patient.code}`)),
     h("div", { class: "spread" }, h("h1", {}, `Session #${therapy.id} for ${patient.code}: ${humanize(motion.type)}`), badge),
+    stale,
     h("p", { class: "muted keys-help" }, "Stop the robot at any time with the red STOP button at the bottom of the window, or with Space or Esc anywhere on this page. Leaving this page while the robot moves stops it, too: the robot stops by itself when the console's heartbeat ends."),
     controls.element,
     h("div", { class: "session-facts" },
