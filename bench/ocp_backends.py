@@ -81,6 +81,10 @@ def row(motion: str, trajectory: Trajectory, aims: bool = True) -> dict[str, Any
     """One result line (``aims``: the issue's aim applies, i.e. a default motion)."""
     stats = trajectory.stats
     worst, where = worst_violation(trajectory)
+    knot_iterations = stats.extra.get("knot_iterations", stats.iterations * trajectory.knots)
+    # fddp's solve time holds the build of its shooting problems and starts (its "setup");
+    # casadi's build comes before its solve
+    inside = stats.extra.get("setup_time_s", 0.0)
     return {
         "motion": motion,
         "backend": stats.backend,
@@ -89,18 +93,18 @@ def row(motion: str, trajectory: Trajectory, aims: bool = True) -> dict[str, Any
         "iterations": stats.iterations,
         "solve_time_s": stats.solve_time_s,
         "solve_cpu_s": stats.extra.get("solve_cpu_s"),
-        "build_time_s": stats.extra.get("build_time_s", 0.0),
-        "build_cpu_s": stats.extra.get("build_cpu_s"),
+        "build_time_s": stats.extra.get("build_time_s", inside),
+        "build_cpu_s": stats.extra.get("build_cpu_s", stats.extra.get("setup_cpu_s")),
+        "build_inside_solve": "setup_time_s" in stats.extra,
         "paper_cost": stats.paper_cost,
         "worst_violation": worst,
         "worst_check": where,
         "validation_passed": trajectory.validation["passed"],
         "aim_s": AIMS_S.get((motion, stats.backend)) if aims else None,
         # a coarse-to-fine fddp solve's iterations weighed by their knots (fddp_coarse)
-        "knot_iterations": stats.extra.get("knot_iterations", stats.iterations * trajectory.knots),
-        "ms_per_knot_iteration": 1e3
-        * stats.solve_time_s
-        / max(stats.extra.get("knot_iterations", stats.iterations * trajectory.knots), 1),
+        "knot_iterations": knot_iterations,
+        # Box-FDDP's own time, as Talos's below (built before it is timed)
+        "ms_per_knot_iteration": 1e3 * (stats.solve_time_s - inside) / max(knot_iterations, 1),
     }
 
 
@@ -255,6 +259,10 @@ def main() -> None:
             f"{r['paper_cost']:11.5g} {r['worst_violation']:12.3g} {r['worst_check']:24s} "
             f"{r['ms_per_knot_iteration']:10.3f} {r['validation_passed']!s:5s}  {aim(r)}"
         )
+    print(
+        "fddp's build s (its shooting problems and starts) is part of its solve s; casadi's "
+        "build s comes before its solve s. ms/knot/it: Box-FDDP's own time, as Talos's."
+    )
     print(
         f"Talos-legs walk (Crocoddyl example): {talos['knots']} knots, "
         f"{talos['iterations']} iterations, {talos['solve_time_s']:.3f} s, "

@@ -7,23 +7,25 @@ to the kernel once more than its trim threshold is free. Every page of a fresh m
 of a re-grown heap is a page fault and a page the kernel zeroes. IPOPT's MUMPS allocates
 its factor storage for every factorisation, above 32 MiB on the walk: 190,000 minor faults
 and 0.47 s of system time per casadi walk, every solve. Crocoddyl's shooting data (about
-1 MB a knot: 322 MB for a walk's three levels) and its solvers, allocated per solve and
-level, cost each fddp walk of a process 120,000-130,000 faults and 0.2-0.3 s when the
-previous solve had given its memory back (docs/ocp.md, "The heap during a solve", "The heap
+1 MB a knot: about 320 MB for a walk's three levels) and its solvers, allocated per solve and
+level, cost each fddp walk of a process about 126,000 faults and 0.3 s when the previous
+solve had given its memory back (docs/ocp.md, "The heap during a solve", "The heap
 between solves").
 
 :func:`heap_kept` lifts both thresholds for the solve (1 GiB: freed memory is kept and
 reused). Afterwards the mmap threshold goes to the value glibc's own adjustment ends at
-(32 MiB) and the heap keeps up to ``KEPT_AFTER_BYTES`` (768 MiB) free at its top for the
-next solve (glibc's trim threshold and top pad): a walk's second level and every solve after
-a process's first find their memory mapped. Above that the top is given back at the next
-``free``; free blocks inside the heap stay where they are (no ``malloc_trim``, which would
-hand those pages back too). So a process that has solved holds up to its high-water mark,
-at most ``KEPT_AFTER_BYTES`` of it free at the top: the worker's trade, about 1 GB resident
-after a walk with both backends. Setting a threshold switches glibc's dynamic adjustment
-off for the process, which the values afterwards stand in for. Nested and concurrent uses
-share one count: the first in lifts, the last out restores. Nothing happens where the C
-library is not glibc (no ``mallopt``).
+(32 MiB), and the heap's free top is cut to at most ``KEPT_AFTER_BYTES`` (768 MiB), which
+stay for the next solve: the trim threshold is set to that, and the top pad (what a trim
+leaves) is raised to it for one trim, made at once, then set back to glibc's 128 KiB, so
+neither the heap's growth nor the threads' arenas (whose heaps are at most 64 MiB, below
+such a pad) keep more than before. Every solve after a process's first finds its memory
+mapped. No ``malloc_trim``, which would also hand back the free pages inside the heap: they
+stay too. So a process that has solved holds about its high-water mark, at most
+``KEPT_AFTER_BYTES`` of it free at the top of the main arena: the worker's trade, about 1 GB
+resident after a walk with both backends (docs/service.md, "A worker's memory"). Setting a
+threshold switches glibc's dynamic adjustment off for the process, which the values
+afterwards stand in for. Nested and concurrent uses share one count: the first in lifts,
+the last out restores. Nothing happens where the C library is not glibc (no ``mallopt``).
 """
 
 from __future__ import annotations
@@ -40,10 +42,11 @@ M_TOP_PAD = -2
 M_MMAP_THRESHOLD = -3
 KEPT_BYTES = 1 << 30  # both thresholds during a solve
 # afterwards: the mmap threshold glibc's dynamic adjustment stops at on 64-bit
-# (DEFAULT_MMAP_THRESHOLD_MAX), and the free heap top kept for the next solve (trim threshold
-# and top pad): a default walk's fddp solve touches about 490 MB afresh (126,000 faults)
+# (DEFAULT_MMAP_THRESHOLD_MAX), and the free heap top kept for the next solve (the trim
+# threshold): a default walk's fddp solve touches about 490 MiB afresh (126,000 4 KiB pages)
 AFTER_MMAP_THRESHOLD_BYTES = 32 << 20
 KEPT_AFTER_BYTES = 768 << 20
+GLIBC_TOP_PAD_BYTES = 128 << 10  # glibc's default top pad (mallopt(3))
 _TRIM_PROBE_BYTES = 128 << 10  # above glibc's 64 KiB consolidation threshold, below mmap
 
 _lock = threading.Lock()
@@ -94,13 +97,16 @@ def heap_kept() -> Iterator[None]:
                 AFTER_MMAP_THRESHOLD_BYTES, KEPT_AFTER_BYTES, KEPT_AFTER_BYTES
             ):
                 _trim_top()
+                _LIBC.mallopt(M_TOP_PAD, GLIBC_TOP_PAD_BYTES)
 
 
 def _trim_top() -> None:
-    """Give back what the heap's top holds above the top pad now, not at some later free:
-    glibc compares its top with the trim threshold when a freed block of at least 64 KiB
-    (FASTBIN_CONSOLIDATION_THRESHOLD) joins it. Unlike ``malloc_trim``, the free blocks
-    inside the heap keep their pages."""
+    """Give back what the main arena's top holds above the top pad now, not at some later
+    free: glibc compares its top with the trim threshold whenever a freed chunk of at least
+    64 KiB (FASTBIN_CONSOLIDATION_THRESHOLD, after merging with its free neighbours) goes
+    back to the main arena, which this one does (the calling thread's arena: the main one
+    for a solve on the main thread, as the worker's). Unlike ``malloc_trim``, the free
+    blocks inside the heap keep their pages."""
     block = _LIBC.malloc(_TRIM_PROBE_BYTES)
     if block:
         _LIBC.free(block)

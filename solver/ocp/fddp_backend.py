@@ -226,8 +226,7 @@ def _solve_from_neighbour(
     budget = max(1, int(share * max_iterations))
     callback.done = callback.calls
     stage = solve_stage(shooting, callback, start, budget, guess, init_reg=reg)
-    stage.solve_time_s += setup_s
-    stage.solve_cpu_s += setup_cpu_s
+    stage.add_setup(setup_s, setup_cpu_s)
     return stage
 
 
@@ -288,8 +287,7 @@ def _solve_coarse_to_fine(
             f"coarse, {factor} x the time step",
             stop_threshold=COARSE_STOP_THRESHOLD,
         )
-        stage.solve_time_s += setup_s
-        stage.solve_cpu_s += setup_cpu_s
+        stage.add_setup(setup_s, setup_cpu_s)
         stages_run.append(stage)
         if not stage.converged:
             return stages_run, False
@@ -305,8 +303,7 @@ def _solve_coarse_to_fine(
     stage = solve_stage(
         shooting, callback, start, remaining, "coarse-to-fine", init_reg=NEAR_START_REG
     )
-    stage.solve_time_s += setup_s
-    stage.solve_cpu_s += setup_cpu_s
+    stage.add_setup(setup_s, setup_cpu_s)
     stages_run.append(stage)
     return stages_run, stage.converged
 
@@ -338,6 +335,9 @@ def fddp_trajectory(
             "knots": problem.knots,
             "knot_iterations": solution.knot_iterations,
             "solve_cpu_s": solution.solve_cpu_s,
+            # the part of solve_time_s / solve_cpu_s that built shooting problems and starts
+            "setup_time_s": solution.setup_time_s,
+            "setup_cpu_s": solution.setup_cpu_s,
             "start": start_of(solution),
             **_stages_extra(solution),
         },
@@ -368,8 +368,10 @@ class FddpSolution:
     """A finished Box-FDDP solve: states, controls and per-interval contact wrenches of its
     last stage; iterations, wall time and process CPU time [s] summed over its stages and
     the build of the motion's own shooting problem (``build_s``: wall and CPU time [s]; a
-    coarse stage's times hold its own level's build). One thread: on a loaded host the CPU
-    time is what the solve costs, the wall time also what the other processes took."""
+    coarse stage's times hold its own level's build), and ``setup_time_s`` /
+    ``setup_cpu_s``, the part of them that built problems and starts rather than iterated.
+    One thread: on a loaded host the CPU time is what the solve costs, the wall time also
+    what the other processes took."""
 
     def __init__(
         self,
@@ -387,9 +389,13 @@ class FddpSolution:
         # iterations times knots over the stages (a coarse level's iterations cost less)
         self.knot_iterations = sum(stage.iterations * stage.knots for stage in stages)
         self.converged = stages[-1].converged
+        self.build_s = build_s
         self.solve_time_s = build_s[0] + sum(stage.solve_time_s for stage in stages)
         # load-independent
         self.solve_cpu_s = build_s[1] + sum(stage.solve_cpu_s for stage in stages)
+        # of which building problems and starts, not Box-FDDP: the fine build and the stages'
+        self.setup_time_s = build_s[0] + sum(stage.setup_time_s for stage in stages)
+        self.setup_cpu_s = build_s[1] + sum(stage.setup_cpu_s for stage in stages)
         self.feasibility = max(float(solver.ffeas), float(solver.hfeas))
         self.stop = float(solver.stop)
         self.wrenches = _contact_wrenches(shooting, problem_stages)

@@ -69,7 +69,9 @@ class ProgressCallback(crocoddyl.CallbackAbstract):
 
 
 class FddpStage:
-    """One Box-FDDP run of a solve: its start (``guess``), outcome and times [s]."""
+    """One Box-FDDP run of a solve: its start (``guess``), outcome and times [s];
+    ``setup_time_s`` / ``setup_cpu_s``: what of them went to building the stage's problem and
+    start (a coarse level's, a neighbour's transfer) rather than to Box-FDDP."""
 
     def __init__(
         self,
@@ -86,6 +88,15 @@ class FddpStage:
         self.knots = int(solver.problem.T)
         self.solve_time_s = solve_time_s
         self.solve_cpu_s = solve_cpu_s
+        self.setup_time_s = 0.0
+        self.setup_cpu_s = 0.0
+
+    def add_setup(self, wall_s: float, cpu_s: float) -> None:
+        """Count the stage's setup [s] (wall, CPU) in its times, and as its setup."""
+        self.solve_time_s += wall_s
+        self.solve_cpu_s += cpu_s
+        self.setup_time_s += wall_s
+        self.setup_cpu_s += cpu_s
 
     def to_dict(self) -> dict[str, str | bool | int | float]:
         """JSON-ready summary (the trajectory's ``stats.extra["stages"]``)."""

@@ -6,11 +6,12 @@ its backends terminated). STOP is then answered 503 by the API, which cannot che
 the stop bar says the stop was not confirmed and what to do. The robot stops anyway, because
 the console's heartbeat cannot get through either: the supervisor's own status shows the
 console-heartbeat fault and a held robot, and the page, whose telemetry comes from the
-supervisor, shows it too, and says that the session's record beside it is its last read. A job page says its progress cannot be read, in the words of a read that
-changed nothing, and reads it again once the database is back; STOP pressed again is then
-confirmed, and what the supervisor recorded meanwhile (the session's end, at the time the
-robot stopped, its reason, the whole sample log) is in the database, and on the session
-page, which read its record again by itself. Screenshots go to build/screenshots/.
+supervisor, shows it too, and says that the session's record beside it is its last read. A
+job page says its progress cannot be read, in the words of a read that changed nothing, and
+reads it again once the database is back; STOP pressed again is then confirmed, and what the
+supervisor recorded meanwhile (the session's end, at the time the robot stopped, its reason,
+the whole sample log) is in the database, and on the session page, which read its record
+again by itself. Screenshots go to build/screenshots/.
 """
 
 from __future__ import annotations

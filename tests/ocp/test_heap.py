@@ -7,6 +7,7 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 from solved import problem, solved
@@ -16,7 +17,20 @@ from solver.native.heap import heap_kept
 from solver.ocp.casadi_backend import solve_casadi
 from solver.ocp.fddp_backend import solve_fddp
 
-pytestmark = pytest.mark.skipif(heap._LIBC is None, reason="the C library is not glibc")
+
+def _huge_pages_always() -> bool:
+    """The kernel backs anonymous memory with 2 MiB pages unasked: the counts below assume
+    4 KiB pages (a fault a page), as on a kernel whose THP mode is madvise or never."""
+    path = Path("/sys/kernel/mm/transparent_hugepage/enabled")
+    return path.exists() and "[always]" in path.read_text()
+
+
+pytestmark = [
+    pytest.mark.skipif(heap._LIBC is None, reason="the C library is not glibc"),
+    pytest.mark.skipif(
+        _huge_pages_always(), reason="transparent huge pages always on: faults are not per 4 KiB"
+    ),
+]
 
 # What the heap does with a freed block depends on the process's history (a free top of
 # the heap below the trim threshold serves the next block without a fresh mapping), so the

@@ -46,7 +46,7 @@ function fieldName(loc) {
 }
 
 // method: the request's; a read that fails changed nothing, a write may have to be checked
-async function toError(response, method = "GET") {
+async function toError(response, method) {
   let body = null;
   try {
     body = await response.json();

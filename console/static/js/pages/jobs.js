@@ -105,7 +105,8 @@ export async function jobPage(jobId, { ticket }) {
       } catch (failure) {
         if (failure.aborted || failure.status === 401 || failure.status === 404) return;
         const why = failure.sentence.charAt(0).toLowerCase() + failure.sentence.slice(1);
-        lost.replaceChildren(message(`The progress cannot be read right now: ${why} The page tries again every ${FOLLOW_RETRY_S} s.`, "bad"));
+        const text = `The progress cannot be read right now: ${why} The page tries again every ${FOLLOW_RETRY_S} s.`;
+        if (lost.textContent !== text) lost.replaceChildren(message(text, "bad"));  // an alert: said once
         setTimeout(follow, FOLLOW_RETRY_S * 1000);
         return;
       }

@@ -277,8 +277,9 @@ export function sessionControls(therapy, { ticket, onChange }) {
   poll();
   return {
     element,
-    // the robot is armed, moving or stopping for this session (its record may lag it)
-    engaged: () => Boolean(status && status.session_id === id && HEARTBEAT_STATES.has(status.state)),
+    // the robot is this session's (armed, moving, stopping, holding or faulted after it):
+    // the session's record may lag it
+    mine: () => Boolean(status && status.session_id === id && status.state !== "inactive"),
     leave() {
       left = true;
       stopHeartbeat();

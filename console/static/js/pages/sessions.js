@@ -28,6 +28,7 @@ export async function sessionsPage() {
 }
 
 const RECORD_RETRY_S = 2;
+const RECORD_TIMEOUT_S = 5;  // a read that hangs counts as one that failed
 const REPORT_NOT_YET = "The report of this session is not available: the service has none for it yet.";
 
 // The report link, checked first: GET answers 404 while there is no report (or no reports
@@ -77,6 +78,7 @@ export async function sessionPage(id, ctx) {
   ctx.onLeave(() => bar.remove());
   mount(bar.element, h("p", { class: "muted" }, "Loading the session…"));
   const therapy = await get(`/sessions/${id}`);
+  let lastRead = new Date();
   const [patient, trajectory, types] = await Promise.all([get(`/patients/${therapy.patient_id}`), get(`/trajectories/${therapy.trajectory_id}`), get("/motion-types")]);
   const job = await get(`/jobs/${trajectory.job_id}`);
   const motion = await get(`/motions/${job.motion_request_id}`);
@@ -92,8 +94,8 @@ export async function sessionPage(id, ctx) {
   const stale = message("", "bad");
   stale.id = "session-stale";
   stale.hidden = true;
-  let lastRead = new Date();
-  // While the session runs (or the robot is armed or moving for it), its record is polled
+  // While the session runs (or the robot is this session's: armed, moving or holding), its
+  // record is polled
   // every second until the supervisor's recorder has written how it ended (it lags the
   // robot's state by a moment). A read that fails is tried again every RECORD_RETRY_S,
   // whatever the session's state was.
@@ -102,7 +104,7 @@ export async function sessionPage(id, ctx) {
     clearTimeout(again);
     let fresh;
     try {
-      fresh = await get(`/sessions/${id}`);
+      fresh = await get(`/sessions/${id}`, { timeoutS: RECORD_TIMEOUT_S });
     } catch (failure) {
       if (!ctx.ticket() || failure.status === 401 || failure.status === 404) throw failure;
       if (!failure.aborted) {  // a stop's abort of the read says nothing about the record
@@ -115,8 +117,8 @@ export async function sessionPage(id, ctx) {
       again = setTimeout(() => refresh().catch(() => {}), RECORD_RETRY_S * 1000);
       throw failure;
     }
-    if (!ctx.ticket()) return;
     lastRead = new Date();
+    if (!ctx.ticket()) return;
     stale.hidden = true;
     delete badge.dataset.stale;
     Object.assign(therapy, fresh);
@@ -124,8 +126,8 @@ export async function sessionPage(id, ctx) {
     badge.replaceChildren(stateBadge(fresh.state));
     endReason.textContent = fresh.end_reason || "—";
     events.replaceChildren(eventsList(fresh));
-    // the record also lags the robot's start: polled while the robot runs this session
-    if (fresh.state === "running" || (fresh.state === "scheduled" && controls?.engaged())) {
+    // the record also lags the robot's start: polled while the robot is this session's
+    if (fresh.state === "running" || (fresh.state === "scheduled" && controls?.mine())) {
       clearTimeout(again);
       again = setTimeout(() => refresh().catch(() => {}), 1000);
       return;
@@ -164,5 +166,6 @@ export async function sessionPage(id, ctx) {
     h("h2", {}, "Recorded: reference and measured positions"),
     record,
   );
-  refresh().catch((failure) => record.replaceChildren(message(failure.sentence, "bad")));
+  // a failure the stale message does not already say (a 401 or a 404) goes in the record box
+  refresh().catch((failure) => { if (stale.hidden) record.replaceChildren(message(failure.sentence, "bad")); });
 }
