@@ -33,6 +33,7 @@ from server.api.routes import (
     trajectories,
     users,
 )
+from server.api.stop_logins import RecentLogins
 from server.audit.anchor import head_path
 from server.audit.chain import anchored
 from server.db.engine import make_engine
@@ -130,6 +131,7 @@ def create_app(settings: Settings, database: Database | None = None) -> FastAPI:
     app.state.database = db
     app.state.params_checker = resolve_params_checker(settings.params_checker)
     app.state.login_guard = LoginGuard(settings)
+    app.state.recent_logins = RecentLogins()  # the stop path's (server.api.stop_logins)
     app.state.supervisor = ChannelClient(socket_path(settings.data_dir))
     install_error_handlers(app)
     app.add_middleware(PayloadLimitMiddleware, limit_bytes=settings.payload_limit_bytes)

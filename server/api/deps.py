@@ -15,11 +15,14 @@ from fastapi import Depends, Request, Response
 from fastapi.concurrency import run_in_threadpool
 from fastapi.dependencies.models import Dependant
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
+from sqlalchemy.exc import OperationalError
 from sqlalchemy.orm import Session
 
 from server.api.cookies import SESSION_COOKIE, set_session_cookies
 from server.api.login import Caller, Login, find_login, login_refusal
 from server.api.one_hop import DEFERRED_RENEWAL, after_the_route, runs_in_one_hop
+from server.api.stop_logins import STOP_FRESH_S, RecentLogins
+from server.db.engine import gave_up_on_a_lock, lost_the_database
 from server.db.sessions import Database
 from server.db.types import utc_now
 from server.errors import Forbidden, NotAuthenticated
@@ -132,8 +135,13 @@ async def get_auth_session(
     token = credentials.credentials if credentials else request.cookies.get(SESSION_COOKIE)
     if not token:
         raise NotAuthenticated("log in first: send 'Authorization: Bearer <access_token>'")
+    digest = token_digest(token)
+    recent: RecentLogins = request.app.state.recent_logins
+    stopping = _STOP_PATH.match(request.url.path) is not None
     try:
-        auth = find_login(read.connection(), token_digest(token))
+        auth = _stop_login(recent, digest, STOP_FRESH_S) if stopping else None
+        if auth is None:
+            auth = _looked_up(read, digest, recent, stopping, settings)
     finally:
         if not _route_reads(request):
             read.close()
@@ -142,7 +150,6 @@ async def get_auth_session(
         raise NotAuthenticated(refusal)
     assert auth is not None  # login_refusal refuses a missing login
     sent_csrf = request.headers.get(CSRF_HEADER, "").encode()
-    stopping = _STOP_PATH.match(request.url.path) is not None
     if (
         credentials is None
         and not stopping
@@ -168,6 +175,38 @@ async def get_auth_session(
     if credentials is None:
         set_session_cookies(request, response, settings, token, auth.csrf_token)
     return auth
+
+
+def _looked_up(
+    read: Session, digest: str, recent: RecentLogins, stopping: bool, settings: Settings
+) -> Login | None:
+    """The login of ``digest`` as the database has it (then remembered for the stop path);
+    for a stop whose database cannot answer (out of reach or busy), the login as this
+    process last confirmed it within the inactivity timeout, if it did (logged)."""
+    try:
+        auth = find_login(read.connection(), digest)
+    except OperationalError as error:
+        if not stopping or not (lost_the_database(error) or gave_up_on_a_lock(error)):
+            raise
+        auth = _stop_login(recent, digest, settings.session_inactivity_timeout_s)
+        if auth is None:
+            raise
+        logger.warning(
+            "a stop on login %d without the database, which cannot answer (%s): its login "
+            "as confirmed before",
+            auth.id,
+            error.orig,
+        )
+        return auth
+    if auth is not None:
+        recent.remember(digest, auth)
+    return auth
+
+
+def _stop_login(recent: RecentLogins, digest: str, age_s: float) -> Login | None:
+    """The login of ``digest`` if the database confirmed it within ``age_s`` [s]."""
+    confirmed = recent.confirmed_within(digest, age_s)
+    return None if confirmed is None else confirmed[0]
 
 
 # Attribute of an APIRoute: whether it (or a dependency other than the login's) takes the

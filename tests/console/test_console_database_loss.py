@@ -2,16 +2,17 @@
 browser against the API, a worker (real fddp solve) and the supervisor on the simulated robot.
 
 While a sit plays, the database refuses every connection (``ALLOW_CONNECTIONS false`` and
-its backends terminated). STOP is then answered 503 by the API, which cannot check the login:
-the stop bar says the stop was not confirmed and what to do. The robot stops anyway, because
-the console's heartbeat cannot get through either: the supervisor's own status shows the
-console-heartbeat fault and a held robot, and the page, whose telemetry comes from the
-supervisor, shows it too, and says that the session's record beside it is its last read. A
-job page says its progress cannot be read, in the words of a read that changed nothing, and
-reads it again once the database is back; STOP pressed again is then confirmed, and what the
-supervisor recorded meanwhile (the session's end, at the time the robot stopped, its reason,
-the whole sample log) is in the database, and on the session page, which read its record
-again by itself. Screenshots go to build/screenshots/.
+its backends terminated). STOP, pressed then, is confirmed and stops the robot at once: the
+API had confirmed the login before the database went away, and a stop needs nothing else of
+it (before stop 25 it was answered 503, and the robot stopped only once the console's
+heartbeat, refused alike, timed out: tests/supervisor/test_supervisor_flow.py keeps that
+path). The supervisor's own status shows the operator's stop and a held robot, and the page,
+whose telemetry comes from the supervisor, shows it too, and says that the session's record
+beside it is its last read. A job page says its progress cannot be read, in
+the words of a read that changed nothing, and reads it again once the database is back;
+STOP is confirmed again, and what the supervisor recorded meanwhile (the session's end, at
+the time the robot stopped, its reason, the whole sample log) is in the database, and on the
+session page, which read its record again by itself. Screenshots go to build/screenshots/.
 """
 
 from __future__ import annotations
@@ -105,7 +106,7 @@ def _supervisor_status(service: Service) -> dict:
     return ChannelClient(socket_path(service.data_dir), timeout_s=2.0).call("status")
 
 
-def test_a_lost_database_mid_motion_leaves_the_stop_unconfirmed_and_the_robot_stops(
+def test_a_lost_database_mid_motion_stops_the_robot_and_its_stop_still_gets_through(
     robot_service: Service, database: str, browser: Browser, screenshots: Path
 ) -> None:
     with robot_service.login("ther_a") as api:
@@ -123,14 +124,14 @@ def test_a_lost_database_mid_motion_leaves_the_stop_unconfirmed_and_the_robot_st
         job_page.goto(f"{robot_service.url}/console/#/jobs/{job_id}")
         expect(job_page.locator("body")).to_contain_text("State: queued")
         run_and_lose_the_database(robot_service, database, session_page, job_page, session_id)
-        session_page.screenshot(path=screenshots / "38-stop-unconfirmed-database-lost.png")
+        session_page.screenshot(path=screenshots / "38-stop-without-database.png")
         job_page.screenshot(path=screenshots / "39-job-progress-unreadable.png")
         restored_at = come_back(database, session_page, job_page)
         # what the supervisor recorded while the database was away landed once it was back
         with robot_service.login("ther_a") as api:
             session = _wait_session_end(api, session_id)
             assert session["state"] == "aborted", session
-            assert "console's liveness token was not renewed" in session["end_reason"], session
+            assert session["end_reason"].startswith("operator_stop by ther_a"), session
             # its end is when the robot stopped, not when the record could be written
             ended_at = datetime.fromisoformat(session["ended_at"])
             assert ended_at < restored_at - timedelta(seconds=AWAY_AFTER_HOLD_S / 2), session
@@ -142,7 +143,7 @@ def test_a_lost_database_mid_motion_leaves_the_stop_unconfirmed_and_the_robot_st
         expect(session_page.locator("#session-stale")).to_be_hidden(timeout=20_000)
         expect(session_page.locator("#session-badge")).to_have_text("aborted", timeout=20_000)
         expect(session_page.locator("#session-badge")).not_to_have_attribute("data-stale", "true")
-        expect(session_page.locator("#end-reason")).to_contain_text("liveness token")
+        expect(session_page.locator("#end-reason")).to_contain_text("operator_stop by ther_a")
     finally:
         allow_connections(database, allowed=True)
         context.close()  # its telemetry stream would hold the server's shutdown
@@ -162,21 +163,17 @@ def run_and_lose_the_database(
 
     allow_connections(database, allowed=False)
     lost_at = time.monotonic()
+    # STOP reaches the supervisor all the same: the API confirmed its login before the
+    # database went away (server.api.stop_logins), and the stop needs nothing else of it
     page.click("#stop")
     answer = page.locator("#stop-answer")
-    expect(answer).to_contain_text("The stop was not confirmed", timeout=10_000)
-    expect(answer).to_contain_text("Press STOP again")
-    expect(answer).to_have_class("stop-answer bad")
-
-    # The robot stops without the database: no heartbeat reaches the supervisor.
-    deadline = lost_at + CONSOLE_TIMEOUT_S + 10.0
+    expect(answer).to_have_class("stop-answer ok", timeout=10_000)
+    expect(answer).not_to_contain_text("not confirmed")
     status = _supervisor_status(service)
-    while status["state"] == "active" and time.monotonic() < deadline:
-        time.sleep(0.1)
-        status = _supervisor_status(service)
     assert status["state"] in ("stopping", "holding"), status
-    assert "console_heartbeat_lost" in [fault["code"] for fault in status["faults"]], status
-    assert time.monotonic() - lost_at < CONSOLE_TIMEOUT_S + 10.0
+    assert status.get("last_stop"), status  # the supervisor took this stop
+    # at once, not when the console's heartbeat, refused with the database, timed out
+    assert time.monotonic() - lost_at < CONSOLE_TIMEOUT_S, status
     # the page sees it through its telemetry, which the supervisor sends, not the database
     expect(page.locator("#robot-state")).to_have_text("holding", timeout=20_000)
     # and says that the session's record beside it is its last read, not the session now
