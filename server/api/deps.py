@@ -15,7 +15,8 @@ from fastapi import Depends, Request, Response
 from fastapi.concurrency import run_in_threadpool
 from fastapi.dependencies.models import Dependant
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
-from sqlalchemy.exc import OperationalError
+from sqlalchemy.exc import DBAPIError, OperationalError
+from sqlalchemy.exc import TimeoutError as PoolTimeout
 from sqlalchemy.orm import Session
 
 from server.api.cookies import SESSION_COOKIE, set_session_cookies
@@ -40,7 +41,7 @@ _PASSWORD_CHANGE_PATHS = frozenset(
 
 # A stop is never refused to a logged-in user: neither a missing CSRF token (a forged request
 # can only stop the robot into a held posture) nor a pending password change blocks it.
-_STOP_PATH = re.compile(rf"^{API_PREFIX}/sessions/\d+/(stop|estop)$")
+_STOP_PATH = re.compile(rf"^{API_PREFIX}/sessions/[0-9]+/(stop|estop)\Z")
 # The robot's other commands: a due login renewal runs after the command has reached the
 # supervisor and gives up quietly when the database refuses it, since behind another
 # process's write lock it would hold the command up to the busy timeout (10 s); a stop
@@ -137,9 +138,13 @@ async def get_auth_session(
         raise NotAuthenticated("log in first: send 'Authorization: Bearer <access_token>'")
     digest = token_digest(token)
     recent: RecentLogins = request.app.state.recent_logins
-    stopping = _STOP_PATH.match(request.url.path) is not None
+    # the path the router matched (the URL's may differ: it drops tabs and newlines)
+    stopping = request.method == "POST" and _STOP_PATH.match(request.scope["path"]) is not None
     try:
-        auth = _stop_login(recent, digest, STOP_FRESH_S) if stopping else None
+        auth = None
+        if stopping:  # from memory first: fresh, or while the database is known to be away
+            window_s = settings.session_inactivity_timeout_s if recent.database_lost else None
+            auth = _stop_login(recent, digest, window_s or STOP_FRESH_S)
         if auth is None:
             auth = _looked_up(read, digest, recent, stopping, settings)
     finally:
@@ -185,8 +190,11 @@ def _looked_up(
     process last confirmed it within the inactivity timeout, if it did (logged)."""
     try:
         auth = find_login(read.connection(), digest)
-    except OperationalError as error:
-        if not stopping or not (lost_the_database(error) or gave_up_on_a_lock(error)):
+    except (DBAPIError, PoolTimeout) as error:
+        lost = _lost(error)
+        if lost:
+            recent.database_lost = True
+        if not stopping or not (lost or _busy(error)):
             raise
         auth = _stop_login(recent, digest, settings.session_inactivity_timeout_s)
         if auth is None:
@@ -195,12 +203,36 @@ def _looked_up(
             "a stop on login %d without the database, which cannot answer (%s): its login "
             "as confirmed before",
             auth.id,
-            error.orig,
+            getattr(error, "orig", error),
         )
         return auth
+    recent.database_lost = False
     if auth is not None:
         recent.remember(digest, auth)
     return auth
+
+
+def _lost(error: Exception) -> bool:
+    """Whether a login lookup's ``error`` is the database out of reach: a lost or refused
+    connection (``lost_the_database``), one the driver found broken, or no pooled connection
+    free within the pool's timeout."""
+    if isinstance(error, PoolTimeout):
+        return True
+    if isinstance(error, OperationalError):
+        return lost_the_database(error)
+    return isinstance(error, DBAPIError) and error.connection_invalidated
+
+
+def _busy(error: Exception) -> bool:
+    return isinstance(error, OperationalError) and gave_up_on_a_lock(error)
+
+
+async def get_recent_logins(request: Request) -> RecentLogins:
+    """The app's memory of confirmed logins (server.api.stop_logins)."""
+    return request.app.state.recent_logins
+
+
+RecentLoginsDep = Annotated[RecentLogins, Depends(get_recent_logins)]
 
 
 def _stop_login(recent: RecentLogins, digest: str, age_s: float) -> Login | None:

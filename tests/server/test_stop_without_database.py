@@ -20,7 +20,6 @@ from service_harness import (
     require_postgres,
 )
 
-from server.api import stop_logins
 from server.api.login import Caller, Login
 from server.api.stop_logins import STOP_FRESH_S, RecentLogins
 from server.models import Role
@@ -67,33 +66,43 @@ def test_a_confirmed_login_stops_without_the_database_and_an_unconfirmed_one_doe
             assert read.status_code == 503 and _code(read) == "database_unavailable"
         finally:
             allow_connections(url, allowed=True)
-    # each logged as a stop without the database, on the login as it was confirmed
+    # the first stop found the database away (logged); the second went to memory first
     log = (svc.data_dir / "server.log").read_text()
-    assert log.count("without the database, which cannot answer") == 2, log
+    assert log.count("without the database, which cannot answer") == 1, log
 
 
-def test_a_logout_reaches_the_stop_path_once_its_freshness_window_has_passed(
+def test_a_logout_is_forgotten_by_the_stop_path_even_without_the_database(
     service: tuple[Service, str],
 ) -> None:
-    svc, _url = service
-    with svc.login("ther_a") as therapist:
+    svc, url = service
+    with svc.login("ther_a") as therapist, svc.login("ther_a") as other:
         assert therapist.get("/auth/me").status_code == 200
+        assert other.get("/auth/me").status_code == 200
         assert therapist.post("/auth/logout").status_code == 204
-        time.sleep(STOP_FRESH_S + 0.2)
-        stopped = therapist.post("/sessions/1/stop", json={})
-        assert stopped.status_code == 401, stopped.text
+        allow_connections(url, allowed=False)
+        try:
+            # within the fresh window, but forgotten: the stop must ask the database
+            ended = therapist.post("/sessions/1/stop", json={})
+            assert ended.status_code == 503 and _code(ended) == "database_unavailable"
+            # the same user's other login is still live
+            stopped = other.post("/sessions/1/stop", json={})
+            assert stopped.status_code == 503 and _code(stopped) == "supervisor_unavailable"
+        finally:
+            allow_connections(url, allowed=True)
+        # with the database back, the logout is the database's to say
+        assert therapist.post("/sessions/1/stop", json={}).status_code == 401
 
 
-def _login(login_id: int) -> Login:
+def _login(login_id: int, user_id: int | None = None) -> Login:
     now = datetime.now(UTC)
-    user = Caller(login_id, f"user{login_id}", Role.THERAPIST, True, False, now)
+    user_id = login_id if user_id is None else user_id
+    user = Caller(user_id, f"user{user_id}", Role.THERAPIST, True, False, now)
     return Login(login_id, "csrf", now, None, user)
 
 
-def test_the_recent_logins_age_and_bound(monkeypatch: pytest.MonkeyPatch) -> None:
+def test_the_recent_logins_age_bound_and_forgetting() -> None:
     clock = [100.0]
-    monkeypatch.setattr(stop_logins.time, "monotonic", lambda: clock[0])
-    recent = RecentLogins(capacity=2)
+    recent = RecentLogins(capacity=2, clock=lambda: clock[0])
     recent.remember("a", _login(1))
     clock[0] += STOP_FRESH_S
     found = recent.confirmed_within("a", STOP_FRESH_S)
@@ -107,3 +116,9 @@ def test_the_recent_logins_age_and_bound(monkeypatch: pytest.MonkeyPatch) -> Non
     assert recent.confirmed_within("b", 900.0) is None
     assert recent.confirmed_within("a", 900.0) is not None
     assert recent.confirmed_within("c", 900.0) is not None
+    recent.forget(3, login_id=99)  # another login of the user: nothing
+    assert recent.confirmed_within("c", 900.0) is not None
+    recent.remember("d", _login(1, user_id=3))  # a second login of user 3 ("a" drops out)
+    recent.forget(3, keep=1)  # a password change on login 1: the others go
+    assert recent.confirmed_within("c", 900.0) is None
+    assert recent.confirmed_within("d", 900.0) is not None

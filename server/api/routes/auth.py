@@ -12,6 +12,7 @@ from server.api.deps import (
     CurrentUser,
     DatabaseDep,
     LoginDep,
+    RecentLoginsDep,
     SettingsDep,
 )
 from server.api.one_hop import in_one_hop
@@ -76,11 +77,12 @@ def login(
 
 @router.post("/logout", status_code=204)
 @in_one_hop
-def logout(auth: LoginDep, response: Response, db: DatabaseDep) -> None:
-    """Revoke the caller's session."""
+def logout(auth: LoginDep, response: Response, db: DatabaseDep, recent: RecentLoginsDep) -> None:
+    """Revoke the caller's session (and forget it for the stop path)."""
     with db.transaction("durable") as session:
         session.get(AuthSession, auth.id).revoked_at = utc_now()
         chain.append(session, "logout", actor=auth.user, target=f"user:{auth.user.id}")
+    recent.forget(auth.user.id, login_id=auth.id)
     clear_session_cookies(response)
 
 
@@ -92,7 +94,9 @@ async def me(user: CurrentUser) -> UserPublic:
 
 @router.post("/password", status_code=204)
 @in_one_hop
-def change_password(body: PasswordChange, auth: LoginDep, db: DatabaseDep) -> None:
+def change_password(
+    body: PasswordChange, auth: LoginDep, db: DatabaseDep, recent: RecentLoginsDep
+) -> None:
     """Replace the caller's password; every other session of the caller is revoked."""
     with db.session("read") as session:  # the hash is read here only, never with the login
         password_hash = session.scalar(select(User.password_hash).where(User.id == auth.user.id))
@@ -111,3 +115,4 @@ def change_password(body: PasswordChange, auth: LoginDep, db: DatabaseDep) -> No
         ):
             other.revoked_at = utc_now()
         chain.append(session, "password.change", actor=user, target=f"user:{user.id}")
+    recent.forget(auth.user.id, keep=auth.id)

@@ -8,7 +8,7 @@ from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
 from server import accounts
-from server.api.deps import Admin, DatabaseDep, ReadSession
+from server.api.deps import Admin, DatabaseDep, ReadSession, RecentLoginsDep
 from server.api.one_hop import in_one_hop
 from server.api.schemas.common import ERROR_RESPONSES, PathId
 from server.api.schemas.users import UserCreate, UserPublic, UserUpdate
@@ -41,7 +41,9 @@ def create_user(body: UserCreate, admin: Admin, db: DatabaseDep) -> UserPublic:
 
 @router.patch("/{user_id}")
 @in_one_hop
-def update_user(user_id: PathId, body: UserUpdate, admin: Admin, db: DatabaseDep) -> UserPublic:
+def update_user(
+    user_id: PathId, body: UserUpdate, admin: Admin, db: DatabaseDep, recent: RecentLoginsDep
+) -> UserPublic:
     """Change a role or (de)activate an account; deactivation revokes its sessions (audited)."""
     with db.transaction("durable") as session:
         user = session.get(User, user_id)
@@ -58,6 +60,8 @@ def update_user(user_id: PathId, body: UserUpdate, admin: Admin, db: DatabaseDep
             if not body.active:
                 accounts.revoke_sessions(session, user_id)
         chain.append(session, "user.update", actor=admin, target=f"user:{user_id}", details=changes)
+    if body.active is False:
+        recent.forget(user_id)  # its revoked sessions, for the stop path too
     return UserPublic.model_validate(user)
 
 
@@ -69,10 +73,13 @@ def _active_admins(session: Session) -> int:
 
 @router.post("/{user_id}/revoke-sessions", status_code=204)
 @in_one_hop
-def revoke_user_sessions(user_id: PathId, admin: Admin, db: DatabaseDep) -> None:
-    """End every live session of an account (audited)."""
+def revoke_user_sessions(
+    user_id: PathId, admin: Admin, db: DatabaseDep, recent: RecentLoginsDep
+) -> None:
+    """End every live session of an account (audited), for the stop path too."""
     with db.transaction("durable") as session:
         if session.get(User, user_id) is None:
             raise NotFound("user", user_id)
         accounts.revoke_sessions(session, user_id)
         chain.append(session, "user.revoke_sessions", actor=admin, target=f"user:{user_id}")
+    recent.forget(user_id)
