@@ -9,6 +9,8 @@ time excludes that solve; its NLP build time, wall and CPU, is shown and drops t
 seconds once the stage functions are cached and compiled, at their second use; ``--cold``
 builds from an empty cache, as a first use; ``save s`` is the writing of what a build made
 into the cache, done after the solve as a worker does it once the job's result is stored).
+The fddp walk is solved once more at the end, cold as before: the first walk of a process
+maps its memory afresh, a worker's later walks find it mapped (``solver.native.heap``).
 
     python bench/ocp_backends.py [--motions sit stand walk] [--backends fddp casadi] [--json]
         [--cache DIR | --cold] [--fddp-library DIR]
@@ -229,10 +231,16 @@ def main() -> None:
         )
         wait_for_background_compiles()
         shutil.rmtree(args.cache, ignore_errors=True)
+    # the walk's fddp solve again in this process, cold as before: a worker's walks after its
+    # first, whose heap the solves before left mapped (solver.native.heap)
+    again = None
+    if "walk" in problems and "fddp" in args.backends:
+        again = row("walk", solve(problems["walk"], "fddp", fddp_library=library), aims)
     talos = talos_reference()
     fddp_rows = [r for r in rows if r["backend"] == "fddp"]
     result = {
         "rows": rows,
+        "fddp_walk_again": again,
         "talos": talos,
         "fddp_over_talos_per_knot_iteration": {
             r["motion"]: r["ms_per_knot_iteration"] / talos["ms_per_knot_iteration"]
@@ -258,6 +266,12 @@ def main() -> None:
             f"{cpu_s(r, 'deferred_save_s'):>6s} "
             f"{r['paper_cost']:11.5g} {r['worst_violation']:12.3g} {r['worst_check']:24s} "
             f"{r['ms_per_knot_iteration']:10.3f} {r['validation_passed']!s:5s}  {aim(r)}"
+        )
+    if again is not None:
+        print(
+            f"walk   fddp, again in this process (a worker's later walks): "
+            f"{again['solve_time_s']:.2f} s (build {again['build_time_s']:.2f} s inside), "
+            f"{again['iterations']} iterations, valid {again['validation_passed']}  {aim(again)}"
         )
     print(
         "fddp's build s (its shooting problems and starts) is part of its solve s; casadi's "
