@@ -97,7 +97,6 @@ def row(motion: str, trajectory: Trajectory, aims: bool = True) -> dict[str, Any
         "solve_cpu_s": stats.extra.get("solve_cpu_s"),
         "build_time_s": stats.extra.get("build_time_s", inside),
         "build_cpu_s": stats.extra.get("build_cpu_s", stats.extra.get("setup_cpu_s")),
-        "build_inside_solve": "setup_time_s" in stats.extra,
         "paper_cost": stats.paper_cost,
         "worst_violation": worst,
         "worst_check": where,

@@ -367,8 +367,8 @@ def _stages_extra(solution: FddpSolution) -> dict[str, list[dict]]:
 class FddpSolution:
     """A finished Box-FDDP solve: states, controls and per-interval contact wrenches of its
     last stage; iterations, wall time and process CPU time [s] summed over its stages and
-    the build of the motion's own shooting problem (``build_s``: wall and CPU time [s]; a
-    coarse stage's times hold its own level's build), and ``setup_time_s`` /
+    the build of the motion's own shooting problem (``build_s``, given: wall and CPU time
+    [s]; a coarse stage's times hold its own level's build), and ``setup_time_s`` /
     ``setup_cpu_s``, the part of them that built problems and starts rather than iterated.
     One thread: on a loaded host the CPU time is what the solve costs, the wall time also
     what the other processes took."""
@@ -389,7 +389,6 @@ class FddpSolution:
         # iterations times knots over the stages (a coarse level's iterations cost less)
         self.knot_iterations = sum(stage.iterations * stage.knots for stage in stages)
         self.converged = stages[-1].converged
-        self.build_s = build_s
         self.solve_time_s = build_s[0] + sum(stage.solve_time_s for stage in stages)
         # load-independent
         self.solve_cpu_s = build_s[1] + sum(stage.solve_cpu_s for stage in stages)

@@ -95,10 +95,9 @@ export async function sessionPage(id, ctx) {
   stale.id = "session-stale";
   stale.hidden = true;
   // While the session runs (or the robot is this session's: armed, moving or holding), its
-  // record is polled
-  // every second until the supervisor's recorder has written how it ended (it lags the
-  // robot's state by a moment). A read that fails is tried again every RECORD_RETRY_S,
-  // whatever the session's state was.
+  // record is polled every second until the supervisor's recorder has written how it ended
+  // (it lags the robot's state by a moment). A read that fails is tried again every
+  // RECORD_RETRY_S, whatever the session's state was.
   let again = null;
   async function refresh() {
     clearTimeout(again);
